@@ -61,6 +61,13 @@ Status ForEachObject(const std::string& path, const char* text, size_t len, simd
     ++row;
     if (rows_out) *rows_out = row - first_row;
   }
+  // ondemand stops at the array's ']': a token after it ("[...]]", "[...] [...]") is malformed.
+  const char* extra = nullptr;
+  if (!doc.current_location().get(extra)) {
+    where.row = -1;
+    return ErrorAt(where, fmt::format("unexpected content after the top-level array (byte {} of the text parsed)",
+                                      extra - text));
+  }
   return Status::Ok();
 }
 

@@ -9,6 +9,12 @@
 
 #include <simdjson.h>
 
+// ondemand::parser's layout depends on this macro; lib/nusc is built with it (simdjson::simdjson's
+// interface definition), so a translation unit without it would pass a parser of another size.
+#ifndef SIMDJSON_THREADS_ENABLED
+#error "nusc/json.h needs SIMDJSON_THREADS_ENABLED: link the target to simdjson::simdjson (or navidrive_nusc, which does so PUBLIC)"
+#endif
+
 #include "util/status.h"
 
 namespace navidrive::nusc::json {
