@@ -23,7 +23,7 @@ int main(int argc, char** argv) {
       ->capture_default_str()
       ->check(CLI::IsMember({"mini", "trainval"}));
   app.add_option("--samples-per-scene", o.samples_per_scene, "Keyframes per scene (2 Hz)")->capture_default_str();
-  app.add_option("--agents", o.agents_per_scene, "Agents per scene (-1: the preset's: mini 14, trainval 36)")
+  app.add_option("--agents", o.agents_per_scene, "Agents per scene (-1: the preset's: mini 14, trainval 76)")
       ->capture_default_str();
   app.add_option("--images", o.images, "Render camera JPEGs at keyframes: 1 yes, 0 no, -1 the preset's (mini yes)")
       ->capture_default_str();

@@ -499,7 +499,7 @@ Status RunSynth(const SynthOptions& options, SynthStats* stats_out) {
   if (!options.Check(&why)) return Status::InvalidArgument("{}", why);
   SynthOptions o = options;
   const bool trainval = o.preset == "trainval";
-  if (o.agents_per_scene < 0) o.agents_per_scene = trainval ? 36 : 14;
+  if (o.agents_per_scene < 0) o.agents_per_scene = trainval ? 76 : 14;
 
   std::vector<std::string> names;
   for (const char* split : trainval ? std::vector<const char*>{"train", "val"} : std::vector<const char*>{"mini_train", "mini_val"}) {

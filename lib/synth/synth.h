@@ -21,7 +21,7 @@ struct SynthOptions {
   int num_scenes = -1;           // -1: the preset's (mini 10, trainval 850)
   uint64_t seed = 0;
   int samples_per_scene = 40;    // keyframes (2 Hz); nuScenes scenes have ~40
-  int agents_per_scene = -1;     // -1: the preset's (mini 14, trainval 36)
+  int agents_per_scene = -1;     // -1: the preset's (mini 14, trainval 76)
   int images = -1;               // -1: the preset's (mini yes, trainval no); 0 / 1 to force
   int image_width = 320;
   int image_height = 180;
