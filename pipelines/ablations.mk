@@ -1,85 +1,137 @@
-# The paper's ablations on its released mini records (195 train / 49 val, real Qwen3-VL-8B
-# reasoning): Table 3 analog (reason / command / image on and off) and Table 2 analog (waypoint vs
-# action targets), plus the ego-MLP and constant-velocity references. The val set is 49 clips:
-# read the bootstrap confidence intervals, not the third decimal.
+# The paper's ablations as one DAG: the Driver's inputs and targets switched on and off, every
+# variant trained and scored on the same upstream shards.
+#   Table 3 analog: Navigator reasoning / command / front-camera image in the prompt, on and off.
+#   Table 2 analog: waypoint vs (a, kappa) action targets.
+#   References: the ego-MLP ("is ego status all you need") and constant velocity.
 #
-#   make -f pipelines/ablations.mk [BIN=build/bin] [OUT=out/ablations] [PRESET=tiny] [EPOCHS=3]
-#        [IMAGES_DATAROOT=DIR]   # a nuScenes dataroot with the records' CAM_FRONT images: adds
-#                                # the image variants (the shared data holds images of one scene only)
+# Upstream, built once and shared by every variant:
+#   * default: the paper's released mini records (195 train / 49 val, real Qwen3-VL-8B
+#     reasoning), imported by `nusc-slice import-navidrive` into OUT/{train,val}/{clips,
+#     commands,reasons,actions}.arrow;
+#   * DATAROOT=DIR: the stages of nuscenes.mk instead (slice -> label -> navi-gen -> action-fit,
+#     with its VERSION, TRAIN_SPLIT/VAL_SPLIT or TRAIN_SCENES/VAL_SCENES, NAVIGATOR, SHARDS ...).
+# Then one driver-sft train + predict per variant and one eval-l2 report (bootstrap 95 % CIs,
+# paired p-values) over all of them, turned into OUT/table.md by ablations_table.py.
 #
-# Every stage checks its exit code; outputs are written under OUT, models under OUT/<variant>/model.
-BIN ?= build/bin
+#   make -f pipelines/ablations.mk BIN=build/bin [OUT=out/ablations]
+#   make -f pipelines/ablations.mk DATAROOT=out/demo/dataroot OUT=out/abl-synth   # synthetic fixture
+#   make -f pipelines/ablations.mk FLAGS_no_command='--reason --no-command --seed 2'  # reruns one variant
+#
+# Every stage runs through navi-stage (pipelines/common.mk), as in nuscenes.mk: a second make runs
+# nothing, changing one variant's flags reruns that variant's train and predict and the report.
+#
+# Image variants need every train and val record's CAM_FRONT image under IMAGES_DATAROOT (default:
+# DATAROOT). The shared data holds the images of scene-0916 only (25 of the 49 val records, none
+# of the train records), so on the released records the image variants cannot run; the nusc-synth
+# fixture renders images and runs them all.
+#
+# The released val set is 49 clips (two scenes): read the bootstrap CIs, not the third decimal.
+
+.PHONY: all ablations table clean
+all: table
+# Keep what the pattern rules make (shards, model manifests): nothing here is intermediate.
+.SECONDARY:
+
+ABLATIONS_DIR := $(dir $(lastword $(MAKEFILE_LIST)))
 OUT ?= out/ablations
+BIN ?= build/bin
+DATAROOT ?=
+SPLITS := train val
+
+ifeq ($(DATAROOT),)
+# --- upstream: the released records ----------------------------------------------------------
+include $(ABLATIONS_DIR)common.mk
 DATA ?= ../shared/data/navidrive-reasons
-PRESET ?= tiny
-EPOCHS ?= 3
-GRAD_ACCUM ?= 4
-BATCH ?= 4
-LR ?= 1e-3
-VOCAB ?= 1024
-K ?= 6
-BOOTSTRAP ?= 1000
+TRAIN_JSONL ?= $(DATA)/nuscenes_reasons_mini_Qwen_8B.jsonl
+VAL_JSONL ?= $(DATA)/nuscenes_reasons_mini_val_Qwen_8B.jsonl
 IMAGES_DATAROOT ?=
+jsonl = $(if $(filter train,$(1)),$(TRAIN_JSONL),$(VAL_JSONL))
+import_outputs = $(foreach f,clips commands reasons actions,$(OUT)/$(1)/$(f).arrow)
 
-TRAIN_JSONL := $(DATA)/nuscenes_reasons_mini_Qwen_8B.jsonl
-VAL_JSONL := $(DATA)/nuscenes_reasons_mini_val_Qwen_8B.jsonl
-TR := $(OUT)/data/train
-VA := $(OUT)/data/val
-
-# variant -> driver-sft train flags (the switches of Table 3 / Table 2)
-FLAGS_full              := --reason --command --target waypoints
-FLAGS_no_reason         := --no-reason --command --target waypoints
-FLAGS_no_command        := --reason --no-command --target waypoints
-FLAGS_ego_only          := --no-reason --no-command --target waypoints
-FLAGS_actions           := --reason --command --target actions
-FLAGS_full_image        := --reason --command --image --target waypoints
-FLAGS_no_reason_image   := --no-reason --command --image --target waypoints
-VARIANTS := full no_reason no_command ego_only actions
-ifneq ($(IMAGES_DATAROOT),)
-VARIANTS += full_image no_reason_image
+# One import writes the four shards of a split (a multi-target pattern rule: one recipe run).
+$(OUT)/%/clips.arrow $(OUT)/%/commands.arrow $(OUT)/%/reasons.arrow $(OUT)/%/actions.arrow: FORCE
+	@mkdir -p $(OUT)/$*
+	$(call run,import-$*,$(OUT)/$*/import.manifest.json,$(call jsonl,$*),$(call import_outputs,$*),\
+	  $(BIN)/nusc-slice -q import-navidrive $(call jsonl,$*) --out $(OUT)/$*)
+else
+# --- upstream: nuscenes.mk's stages up to action-fit -----------------------------------------
+NUSCENES_UPSTREAM_ONLY := 1
+include $(ABLATIONS_DIR)nuscenes.mk
+ifeq ($(NAVIGATOR),none)
+$(error the ablations need Navigator reasoning: NAVIGATOR=none has none)
+endif
+IMAGES_DATAROOT ?= $(DATAROOT)
 endif
 
-SHARDS_TRAIN = --clips $(TR)/clips.arrow --commands $(TR)/commands.arrow --reasons $(TR)/reasons.arrow --actions $(TR)/actions.arrow
-SHARDS_VAL_TRAIN = --val-clips $(VA)/clips.arrow --val-commands $(VA)/commands.arrow --val-reasons $(VA)/reasons.arrow --val-actions $(VA)/actions.arrow
-SHARDS_VAL = --clips $(VA)/clips.arrow --commands $(VA)/commands.arrow --reasons $(VA)/reasons.arrow
-DATAROOT_FLAG = $(if $(IMAGES_DATAROOT),--dataroot $(IMAGES_DATAROOT),)
+# --- variants ---------------------------------------------------------------------------------
+# variant -> driver-sft train flags (the switches of Table 3 / Table 2); DRIVER_FLAGS go to every
+# transformer variant, a reference's FLAGS_<name> are all it gets.
+FLAGS_full            ?= --reason --command --no-image --target waypoints
+FLAGS_no_reason       ?= --no-reason --command --no-image --target waypoints
+FLAGS_no_command      ?= --reason --no-command --no-image --target waypoints
+FLAGS_ego_only        ?= --no-reason --no-command --no-image --target waypoints
+FLAGS_actions         ?= --reason --command --no-image --target actions
+FLAGS_full_image      ?= --reason --command --image --target waypoints
+FLAGS_no_reason_image ?= --no-reason --command --image --target waypoints
+FLAGS_image_only      ?= --no-reason --no-command --image --target waypoints
+FLAGS_mlp             ?= --model mlp --no-reason --epochs 200 --batch-size 32 --lr 2e-3
+# The tiny transformer, sized so the whole run on the released records stays within ~20 minutes
+# on two CPU cores (6 transformer trainings + predictions).
+DRIVER_FLAGS ?= --preset tiny --context 1024 --vocab-size 1024 --epochs 8 --batch-size 8 --grad-accum 1 --lr 3e-3
+PREDICT_FLAGS ?=
+K ?= 6
+BOOTSTRAP ?= 1000
 
-.PHONY: all clean
-# keep the models and predictions of the chained pattern rules
-.SECONDARY:
-all: $(OUT)/table.md
+TEXT_VARIANTS := full no_reason no_command ego_only actions
+IMAGE_VARIANTS := full_image no_reason_image image_only
+VARIANTS ?= $(TEXT_VARIANTS) $(if $(IMAGES_DATAROOT),$(IMAGE_VARIANTS))
+REFERENCES ?= mlp
+MODELS := $(VARIANTS) $(REFERENCES)
 
-$(TR)/clips.arrow: $(TRAIN_JSONL) $(BIN)/nusc-slice
-	$(BIN)/nusc-slice import-navidrive $< --out $(TR)
-$(VA)/clips.arrow: $(VAL_JSONL) $(BIN)/nusc-slice
-	$(BIN)/nusc-slice import-navidrive $< --out $(VA)
+is_image = $(filter --image,$(FLAGS_$(1)))
+variant_flags = $(if $(filter $(1),$(REFERENCES)),,$(DRIVER_FLAGS)) $(FLAGS_$(1))
+# The images a variant reads are inputs of its stages (hashed like the shards).
+image_inputs = $(if $(call is_image,$(1)),$(IMAGES_DATAROOT)/samples/CAM_FRONT)
+dataroot_flag = $(if $(call is_image,$(1)),--dataroot $(IMAGES_DATAROOT))
 
-$(OUT)/%/model/config.json: $(TR)/clips.arrow $(VA)/clips.arrow $(BIN)/driver-sft
-	rm -rf $(OUT)/$*/model
-	$(BIN)/driver-sft train $(SHARDS_TRAIN) $(SHARDS_VAL_TRAIN) $(DATAROOT_FLAG) $(FLAGS_$*) \
-	  --preset $(PRESET) --vocab-size $(VOCAB) --epochs $(EPOCHS) --grad-accum $(GRAD_ACCUM) --batch-size $(BATCH) --lr $(LR) \
-	  --out $(OUT)/$*/model > $(OUT)/$*.train.json
+TR := $(OUT)/train
+VA := $(OUT)/val
+train_inputs := $(TR)/clips.arrow $(TR)/commands.arrow $(TR)/reasons.arrow $(TR)/actions.arrow
+val_inputs := $(VA)/clips.arrow $(VA)/commands.arrow $(VA)/reasons.arrow $(VA)/actions.arrow
 
-$(OUT)/mlp/model/config.json: $(TR)/clips.arrow $(VA)/clips.arrow $(BIN)/driver-sft
-	rm -rf $(OUT)/mlp/model
-	$(BIN)/driver-sft train --model mlp --no-reason $(SHARDS_TRAIN) $(SHARDS_VAL_TRAIN) --epochs 200 --batch-size 32 \
-	  --lr 2e-3 --out $(OUT)/mlp/model > $(OUT)/mlp.train.json
+# Directory outputs (models, report) are tracked through their manifests.
+$(OUT)/%/model.manifest.json: $(train_inputs) $(val_inputs) FORCE
+	@mkdir -p $(OUT)/$*
+	$(call run,train-$*,$@,$(deps) $(call image_inputs,$*),$(OUT)/$*/model,\
+	  $(BIN)/driver-sft -q train --clips $(TR)/clips.arrow --commands $(TR)/commands.arrow \
+	  --reasons $(TR)/reasons.arrow --actions $(TR)/actions.arrow --val-clips $(VA)/clips.arrow \
+	  --val-commands $(VA)/commands.arrow --val-reasons $(VA)/reasons.arrow --val-actions $(VA)/actions.arrow \
+	  $(call dataroot_flag,$*) $(call variant_flags,$*) --out $(OUT)/$*/model)
 
-$(OUT)/%/predictions.arrow: $(OUT)/%/model/config.json
-	$(BIN)/driver-sft predict --model $(OUT)/$*/model $(SHARDS_VAL) $(DATAROOT_FLAG) --k $(K) --out $@ > $(OUT)/$*.predict.json
+$(OUT)/%/predictions.arrow: $(OUT)/%/model.manifest.json $(val_inputs) FORCE
+	$(call run,predict-$*,$@.manifest.json,$(OUT)/$*/model $(val_inputs) $(call image_inputs,$*),$@,\
+	  $(BIN)/driver-sft -q predict --model $(OUT)/$*/model --clips $(VA)/clips.arrow \
+	  --commands $(VA)/commands.arrow --reasons $(VA)/reasons.arrow $(call dataroot_flag,$*) \
+	  --k $(K) $(PREDICT_FLAGS) --out $@)
 
-$(OUT)/%/score.json: $(OUT)/%/predictions.arrow
-	$(BIN)/driver-sft score --clips $(VA)/clips.arrow --predictions $< --out $@ > /dev/null
+# --- scoring ----------------------------------------------------------------------------------
+PREDICTIONS := $(foreach m,$(MODELS),$(OUT)/$(m)/predictions.arrow)
 
-# eval-l2 (bootstrap CIs, paired p-values) when it is built; driver-sft score's table otherwise.
-$(OUT)/table.md: $(foreach v,$(VARIANTS) mlp,$(OUT)/$(v)/score.json) pipelines/ablations_table.py
-	if [ -x $(BIN)/eval-l2 ]; then \
-	  $(BIN)/eval-l2 --clips $(VA)/clips.arrow --commands $(VA)/commands.arrow --baseline cv --bootstrap $(BOOTSTRAP) \
-	    --no-figures $(foreach v,$(VARIANTS) mlp,--predictions $(OUT)/$(v)/predictions.arrow --name $(v)) \
-	    --out $(OUT)/report; \
-	fi
-	python3 pipelines/ablations_table.py $(OUT) $(VARIANTS) mlp > $@.tmp && mv $@.tmp $@
-	cat $@
+$(OUT)/report.manifest.json: $(VA)/clips.arrow $(VA)/commands.arrow $(PREDICTIONS) FORCE
+	$(call run,eval,$@,$(deps),$(OUT)/report,\
+	  $(BIN)/eval-l2 -q --clips $(VA)/clips.arrow --commands $(VA)/commands.arrow --baseline cv \
+	  --bootstrap $(BOOTSTRAP) --no-figures $(foreach m,$(MODELS),--predictions $(OUT)/$(m)/predictions.arrow --name $(m)) \
+	  --out $(OUT)/report)
+
+$(OUT)/table.md: $(OUT)/report.manifest.json $(ABLATIONS_DIR)ablations_table.py FORCE
+	$(call run,table,$@.manifest.json,$(OUT)/report/report.json $(ABLATIONS_DIR)ablations_table.py \
+	  $(foreach m,$(MODELS),$(OUT)/$(m)/model/config.json),$@,\
+	  python3 $(ABLATIONS_DIR)ablations_table.py --report $(OUT)/report/report.json \
+	  $(foreach m,$(MODELS),--model $(m)=$(OUT)/$(m)/model/config.json) --out $@)
+
+ablations: $(OUT)/table.md
+table: $(OUT)/table.md
+	@cat $<
 
 clean:
 	rm -rf $(OUT)

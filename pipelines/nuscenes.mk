@@ -37,7 +37,6 @@ SHARDS      ?= 1
 OUT         ?= out/nuscenes
 BIN         ?= build/bin
 
-STAGE := @$(BIN)/navi-stage
 SPLITS := train val
 # Explicit scene lists (comma-separated) override the splits, e.g. a scene-level hold-out:
 #   TRAIN_SCENES=$$(build/bin/nusc-slice scenes --split train --every 7 --invert)
@@ -49,17 +48,17 @@ split_flags = $(if $(call split_scenes,$(1)),--scenes $(call split_scenes,$(1)),
   --split $(if $(filter train,$(1)),$(TRAIN_SPLIT),$(VAL_SPLIT)))
 TABLES := $(DATAROOT)/$(VERSION)
 
-.PHONY: all clips commands reasons actions model predictions report table clean navidrive-jsonl FORCE
-.DELETE_ON_ERROR:
+# STAGE, FORCE, deps and the run macro.
+include $(dir $(lastword $(MAKEFILE_LIST)))common.mk
 
+.PHONY: clips commands reasons actions
+
+# NUSCENES_UPSTREAM_ONLY=1 (set by pipelines/ablations.mk, which includes this file): only the
+# stages up to action-fit, whose outputs the including DAG trains its own Drivers on.
+ifndef NUSCENES_UPSTREAM_ONLY
+.PHONY: all model predictions report table clean navidrive-jsonl
 all: table
-
-FORCE:
-deps = $(filter-out FORCE,$^)
-
-# $(call run,NAME,MANIFEST,INPUTS,OUTPUTS,COMMAND...[,OPTIONAL_INPUTS])
-run = $(STAGE) --name $(1) --manifest $(2) $(foreach f,$(3),--in $(f)) $(foreach f,$(6),--optional-in $(f)) \
-  $(foreach f,$(4),--out $(f)) -- $(5)
+endif
 
 # --- slice: one clips shard per split ---------------------------------------------------------
 $(OUT)/%/clips.arrow: $(TABLES)/scene.json FORCE
@@ -110,6 +109,12 @@ $(OUT)/%/actions.arrow: $$(foreach i,$$(PARTS),$(OUT)/%/parts/actions.$$(i).arro
 	$(call run,merge-actions-$*,$@.manifest.json,$(deps),$@,$(BIN)/shard -q cat --out $@ $(deps))
 endif
 
+clips: $(foreach s,$(SPLITS),$(OUT)/$(s)/clips.arrow)
+commands: $(foreach s,$(SPLITS),$(OUT)/$(s)/commands.arrow)
+reasons: $(foreach s,$(SPLITS),$(OUT)/$(s)/reasons.arrow)
+actions: $(foreach s,$(SPLITS),$(OUT)/$(s)/actions.arrow)
+
+ifndef NUSCENES_UPSTREAM_ONLY
 # --- Driver -----------------------------------------------------------------------------------
 USE_REASONS := $(filter-out none,$(NAVIGATOR))
 train_inputs := $(OUT)/train/clips.arrow $(OUT)/train/commands.arrow $(if $(USE_REASONS),$(OUT)/train/reasons.arrow) \
@@ -151,10 +156,6 @@ $(OUT)/%/navidrive.jsonl: $(OUT)/%/clips.arrow $(OUT)/%/commands.arrow $(if $(US
 	  $(if $(USE_REASONS),--reasons $(OUT)/$*/reasons.arrow) --actions $(OUT)/$*/actions.arrow --out $@)
 
 navidrive-jsonl: $(foreach s,$(SPLITS),$(OUT)/$(s)/navidrive.jsonl)
-clips: $(foreach s,$(SPLITS),$(OUT)/$(s)/clips.arrow)
-commands: $(foreach s,$(SPLITS),$(OUT)/$(s)/commands.arrow)
-reasons: $(foreach s,$(SPLITS),$(OUT)/$(s)/reasons.arrow)
-actions: $(foreach s,$(SPLITS),$(OUT)/$(s)/actions.arrow)
 model: $(OUT)/model.manifest.json
 predictions: $(PREDICTIONS)
 report: $(OUT)/report.manifest.json
@@ -164,3 +165,4 @@ table: $(OUT)/report.manifest.json
 
 clean:
 	rm -rf $(OUT)
+endif

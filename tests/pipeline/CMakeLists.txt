@@ -5,3 +5,10 @@ navidrive_test(pipeline_test SOURCES stage_test.cc real_data_test.cc LIBS navidr
 add_test(NAME pipeline.Dag.ReproducibleShardedIncremental
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/dag_test.sh ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/bin none)
 set_tests_properties(pipeline.Dag.ReproducibleShardedIncremental PROPERTIES TIMEOUT 900)
+
+# pipelines/ablations.mk on a small nusc-synth dataroot (+ a few released records when
+# ../shared/data is present): completes, a second make runs nothing, one variant's flags rerun
+# only that variant, the report and the table.
+add_test(NAME pipeline.Ablations.SharedUpstreamIncremental
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/ablations_test.sh ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/bin)
+set_tests_properties(pipeline.Ablations.SharedUpstreamIncremental PROPERTIES TIMEOUT 300)
