@@ -7,11 +7,12 @@ include(GoogleTest)
 set(NAVIDRIVE_TEST_WORKDIR ${CMAKE_SOURCE_DIR})
 
 # navidrive_test(<name> SOURCES ... LIBS ... [TEST_PROPERTIES ...]): one GoogleTest binary in tests/<domain>/; each TEST
-# becomes a ctest test named <domain>.Suite.Case.
+# becomes a ctest test named <domain>.Suite.Case. Every test links tests/common (shared helpers such as
+# the clips shard builder, included as "common/...").
 function(navidrive_test name)
   cmake_parse_arguments(T "" "" "SOURCES;LIBS;TEST_PROPERTIES" ${ARGN})
   add_executable(${name} ${T_SOURCES})
-  target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main)
+  target_link_libraries(${name} PRIVATE ${T_LIBS} navidrive_test_common GTest::gtest GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE NAVIDRIVE_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
                                              NAVIDRIVE_BINARY_DIR="${CMAKE_BINARY_DIR}")
   get_filename_component(domain ${CMAKE_CURRENT_SOURCE_DIR} NAME)

@@ -320,28 +320,33 @@ struct ActionsTable {
 Result<ActionsTable> ReadActionsTable(const std::string& path) {
   ASSIGN_OR_RETURN(auto reader, ShardReader::Open(path));
   RETURN_IF_ERROR(CheckDeclared(reader->schema(), path, "actions"));
-  ASSIGN_OR_RETURN(const int col_token, reader->ColumnIndex("token"));
   ASSIGN_OR_RETURN(const int col_actions, reader->ColumnIndex("actions_future"));
   const int col_status = reader->schema().FieldIndex(kColFitStatus);
   const int col_ade = reader->schema().FieldIndex(kColFitAde);
   const int col_final = reader->schema().FieldIndex(kColFitFinal);
   ActionsTable t;
+  // Null strings read as empty ones.
+  auto strings = [&](std::string_view column) -> Result<std::vector<std::string>> {
+    ASSIGN_OR_RETURN(auto values, ReadStringColumn(*reader, column));
+    std::vector<std::string> out;
+    out.reserve(values.size());
+    for (auto& v : values) out.push_back(v ? std::move(*v) : std::string());
+    return out;
+  };
+  ASSIGN_OR_RETURN(t.tokens, strings("token"));
+  if (col_status >= 0) {
+    ASSIGN_OR_RETURN(t.status, strings(kColFitStatus));
+  }
   for (int b = 0; b < reader->num_batches(); ++b) {
     ASSIGN_OR_RETURN(RecordBatch batch, reader->ReadBatch(b));
-    ASSIGN_OR_RETURN(StringView token, AsString(batch.column(col_token)));
     ASSIGN_OR_RETURN(ListView list, AsList(batch.column(col_actions)));
     ASSIGN_OR_RETURN(NumericView<double> pairs, AsFlatFixedSizeList<double>(*list.child, 2));
     for (int64_t i = 0; i < batch.num_rows; ++i) {
-      t.tokens.emplace_back(token[i]);
       std::vector<Control> row;
       if (list.IsValid(i)) {
         for (int64_t k = list.begin(i); k < list.end(i); ++k) row.push_back({pairs[2 * k], pairs[2 * k + 1]});
       }
       t.actions.push_back(std::move(row));
-    }
-    if (col_status >= 0) {
-      ASSIGN_OR_RETURN(StringView status, AsString(batch.column(col_status)));
-      for (int64_t i = 0; i < batch.num_rows; ++i) t.status.emplace_back(status[i]);
     }
     for (auto [col, out] : {std::pair{col_ade, &t.ade_m}, std::pair{col_final, &t.final_m}}) {
       if (col < 0) continue;

@@ -233,12 +233,9 @@ Result<PredictionSet> LoadPredictions(const std::string& path, const std::string
   // First pass: tokens, to find duplicates (every row of a duplicated token is excluded: which
   // one is right cannot be told).
   std::unordered_map<std::string, int> token_count;
-  for (int b = 0; b < reader->num_batches(); ++b) {
-    ASSIGN_OR_RETURN(shard::RecordBatch batch, reader->ReadBatch(b));
-    ASSIGN_OR_RETURN(auto tokens, shard::AsString(batch.column(c_token)));
-    for (int64_t i = 0; i < batch.num_rows; ++i) {
-      if (tokens.IsValid(i)) ++token_count[std::string(tokens[i])];
-    }
+  ASSIGN_OR_RETURN(const auto all_tokens, shard::ReadStringColumn(*reader, "token"));
+  for (const auto& t : all_tokens) {
+    if (t) ++token_count[*t];
   }
 
   std::vector<double> cand(kValuesPerCandidate);
@@ -366,16 +363,11 @@ Result<std::unordered_map<std::string, std::string>> LoadTokenStrings(const std:
   if (auto declared = reader->schema().GetMetadata("navidrive.schema"); declared && *declared != kind) {
     log::Warn("{}: schema metadata says '{}', reading it as {}", path, *declared, kind);
   }
-  ASSIGN_OR_RETURN(const int c_token, reader->ColumnIndex("token"));
-  ASSIGN_OR_RETURN(const int c_value, reader->ColumnIndex(column));
+  ASSIGN_OR_RETURN(auto tokens, shard::ReadStringColumn(*reader, "token"));
+  ASSIGN_OR_RETURN(auto values, shard::ReadStringColumn(*reader, column));
   std::unordered_map<std::string, std::string> out;
-  for (int b = 0; b < reader->num_batches(); ++b) {
-    ASSIGN_OR_RETURN(shard::RecordBatch batch, reader->ReadBatch(b));
-    ASSIGN_OR_RETURN(auto tokens, shard::AsString(batch.column(c_token)));
-    ASSIGN_OR_RETURN(auto values, shard::AsString(batch.column(c_value)));
-    for (int64_t i = 0; i < batch.num_rows; ++i) {
-      if (tokens.IsValid(i) && values.IsValid(i)) out.emplace(std::string(tokens[i]), std::string(values[i]));
-    }
+  for (size_t i = 0; i < tokens.size(); ++i) {
+    if (tokens[i] && values[i]) out.emplace(std::move(*tokens[i]), std::move(*values[i]));
   }
   return out;
 }

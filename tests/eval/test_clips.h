@@ -5,12 +5,14 @@
 
 #include <filesystem>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <optional>
 #include <string>
 #include <vector>
 
+#include "common/clips_shard.h"
 #include "shard/declared.h"
 #include "shard/writer.h"
 #include "util/status.h"
@@ -31,93 +33,45 @@ struct TestClip {
   std::string cam_front;  // image path relative to the dataroot
 };
 
-// The clips declared columns, plus agents (and the camera columns when `cameras`).
+// The clips declared columns, plus agents (and the camera columns when `cameras`), through the
+// shared builder (tests/common/clips_shard.h).
 inline Status WriteTestClips(const std::string& path, const std::vector<TestClip>& clips, bool agents = true,
                              bool cameras = false) {
-  using shard::DataType;
-  using shard::Field;
-  ASSIGN_OR_RETURN(const shard::DeclaredSchema* declared, shard::FindDeclaredSchema("clips"));
-  shard::Schema s = declared->ToSchema();
-  if (cameras) {
-    s.fields.push_back(Field{"image_paths", DataType::FixedSizeList(DataType::Utf8(), 6, true), false, {}});
-    s.fields.push_back(Field{"cam_intrinsic", DataType::FixedSizeList(DataType::Float64(), 54, false), false, {}});
-    s.fields.push_back(Field{"cam_extrinsic", DataType::FixedSizeList(DataType::Float64(), 42, false), false, {}});
-  }
-  if (agents) {
-    std::vector<Field> f = {
-        {"frame", DataType::Int8(), false, {}},      {"instance_token", DataType::Utf8(), false, {}},
-        {"category", DataType::Utf8(), false, {}},   {"x", DataType::Float64(), false, {}},
-        {"y", DataType::Float64(), false, {}},       {"z", DataType::Float64(), false, {}},
-        {"width", DataType::Float64(), false, {}},   {"length", DataType::Float64(), false, {}},
-        {"height", DataType::Float64(), false, {}},  {"yaw", DataType::Float64(), false, {}},
-        {"visibility", DataType::Int8(), false, {}},
-    };
-    s.fields.push_back(Field{"agents", DataType::List(DataType::Struct(std::move(f)), false), false, {}});
-  }
-  declared->BaseMetadata("eval-test").StampOnto(&s);
-  ASSIGN_OR_RETURN(auto w, shard::ShardWriter::Open(path, s));
+  std::vector<test_common::ClipsShardRow> rows;
   for (const TestClip& c : clips) {
-    RETURN_IF_ERROR(w->column<shard::StringBuilder>("token").Append(c.token));
-    RETURN_IF_ERROR(w->column<shard::StringBuilder>("scene_name").Append(c.scene));
-    w->column<shard::NumericBuilder<int64_t>>("timestamp_us").Append(0);
-    double past[12] = {0};
-    w->column<shard::FixedSizeListBuilder>("wp_past").AppendValues(past);
-    double fut[36];
+    test_common::ClipsShardRow r;
+    r.token = c.token;
+    r.scene_name = c.scene;
     for (int i = 0; i < 12; ++i) {
-      fut[3 * i] = c.gt[2 * i];
-      fut[3 * i + 1] = c.gt[2 * i + 1];
-      fut[3 * i + 2] = 0;
+      r.wp_future[3 * i] = c.gt[2 * i];
+      r.wp_future[3 * i + 1] = c.gt[2 * i + 1];
     }
-    w->column<shard::FixedSizeListBuilder>("wp_future").AppendValues(fut);
-    w->column<shard::NumericBuilder<double>>("speed_mps").Append(c.speed);
-    const double acc[2] = {c.accel_x, c.accel_y};
-    w->column<shard::FixedSizeListBuilder>("accel_mps2").AppendValues(acc);
-    w->column<shard::NumericBuilder<double>>("yaw_rate_rps").Append(c.yaw_rate);
-    RETURN_IF_ERROR(w->column<shard::StringBuilder>("ego_state_source").Append("can_bus"));
-    if (cameras) {
-      auto& img = w->column<shard::FixedSizeListBuilder>("image_paths");
-      img.Append();
-      auto& items = img.child_as<shard::StringBuilder>();
-      for (int k = 0; k < 6; ++k) {
-        if (k == 3 && !c.cam_front.empty()) {
-          RETURN_IF_ERROR(items.Append(c.cam_front));
-        } else {
-          items.AppendNull();
-        }
-      }
-      // CAM_FRONT-like calibration for every camera: 1266 px focal length, 1.5 m high, looking forward.
-      double K[54], E[42];
-      for (int k = 0; k < 6; ++k) {
-        const double k9[9] = {1266.4, 0, 816.3, 0, 1266.4, 491.5, 0, 0, 1};
-        const double e7[7] = {1.70, 0.0, 1.51, 0.5, -0.5, 0.5, -0.5};
-        std::copy(k9, k9 + 9, K + 9 * k);
-        std::copy(e7, e7 + 7, E + 7 * k);
-      }
-      w->column<shard::FixedSizeListBuilder>("cam_intrinsic").AppendValues(K);
-      w->column<shard::FixedSizeListBuilder>("cam_extrinsic").AppendValues(E);
+    r.speed_mps = c.speed;
+    r.accel_mps2 = {c.accel_x, c.accel_y};
+    r.yaw_rate_rps = c.yaw_rate;
+    r.image_paths[3] = c.cam_front;  // CAM_FRONT; the other cameras null
+    // CAM_FRONT-like calibration for every camera: 1266 px focal length, 1.5 m high, looking forward.
+    for (int k = 0; k < 6; ++k) {
+      const double k9[9] = {1266.4, 0, 816.3, 0, 1266.4, 491.5, 0, 0, 1};
+      const double e7[7] = {1.70, 0.0, 1.51, 0.5, -0.5, 0.5, -0.5};
+      std::copy(k9, k9 + 9, r.cam_intrinsic.begin() + 9 * k);
+      std::copy(e7, e7 + 7, r.cam_extrinsic.begin() + 7 * k);
     }
-    if (agents) {
-      auto& list = w->column<shard::ListBuilder>("agents");
-      list.Append();
-      auto& st = list.child_as<shard::StructBuilder>();
-      for (const TestAgent& a : c.agents) {
-        st.Append();
-        st.child_as<shard::NumericBuilder<int8_t>>(0).Append(static_cast<int8_t>(a.frame));
-        RETURN_IF_ERROR(st.child_as<shard::StringBuilder>(1).Append("inst"));
-        RETURN_IF_ERROR(st.child_as<shard::StringBuilder>(2).Append("vehicle.car"));
-        st.child_as<shard::NumericBuilder<double>>(3).Append(a.x);
-        st.child_as<shard::NumericBuilder<double>>(4).Append(a.y);
-        st.child_as<shard::NumericBuilder<double>>(5).Append(a.z);
-        st.child_as<shard::NumericBuilder<double>>(6).Append(a.width);
-        st.child_as<shard::NumericBuilder<double>>(7).Append(a.length);
-        st.child_as<shard::NumericBuilder<double>>(8).Append(a.height);
-        st.child_as<shard::NumericBuilder<double>>(9).Append(a.yaw);
-        st.child_as<shard::NumericBuilder<int8_t>>(10).Append(2);
-      }
+    for (const TestAgent& a : c.agents) {
+      test_common::ClipsShardAgent sa;
+      sa.frame = a.frame;
+      sa.x = a.x, sa.y = a.y, sa.z = a.z;
+      sa.width = a.width, sa.length = a.length, sa.height = a.height, sa.yaw = a.yaw;
+      r.agents.push_back(sa);
     }
-    RETURN_IF_ERROR(w->EndRows(1));
+    rows.push_back(std::move(r));
   }
-  return w->Finish();
+  test_common::ClipsShardColumns columns;
+  columns.image_paths = cameras;
+  columns.calibration = cameras;
+  columns.agents = agents;
+  columns.producer = "eval-test";
+  return test_common::WriteClipsShard(path, rows, columns);
 }
 
 struct TestPrediction {

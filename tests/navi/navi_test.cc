@@ -12,6 +12,7 @@
 #include "navi/replay.h"
 #include "navi/score.h"
 #include "navi/sections.h"
+#include "shard/declared.h"
 #include "shard/inspect.h"
 #include "shard/reader.h"
 #include "test_clips.h"

@@ -1,5 +1,5 @@
-// Hand-made clips shards for the navi tests: the declared clips columns plus image_paths
-// (fixed_size_list<utf8, 6>, clips order) and agents (list<struct<...>>) as nusc-slice writes them.
+// Hand-made clips for the navi tests, written as clips shards (the declared columns plus
+// image_paths and agents) by the shared builder of tests/common, and their camera JPEGs.
 #pragma once
 
 #include <gtest/gtest.h>
@@ -13,9 +13,8 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "common/clips_shard.h"
 #include "navi/clip_input.h"
-#include "shard/declared.h"
-#include "shard/writer.h"
 
 namespace navidrive::navi::testing {
 
@@ -25,24 +24,6 @@ inline std::string TempDir(const std::string& name) {
   std::filesystem::remove_all(dir);
   std::filesystem::create_directories(dir);
   return dir.string();
-}
-
-inline shard::Schema ClipsSchema() {
-  using shard::DataType;
-  using shard::Field;
-  shard::Schema s = (*shard::FindDeclaredSchema("clips"))->ToSchema();
-  s.fields.push_back(Field{"image_paths", DataType::FixedSizeList(DataType::Utf8(), 6, true), false, {}});
-  std::vector<Field> agent_fields = {
-      {"frame", DataType::Int8(), false, {}},          {"instance_token", DataType::Utf8(), false, {}},
-      {"category", DataType::Utf8(), false, {}},       {"x", DataType::Float64(), false, {}},
-      {"y", DataType::Float64(), false, {}},           {"z", DataType::Float64(), false, {}},
-      {"width", DataType::Float64(), false, {}},       {"length", DataType::Float64(), false, {}},
-      {"height", DataType::Float64(), false, {}},      {"yaw", DataType::Float64(), false, {}},
-      {"visibility", DataType::Int8(), false, {}},
-  };
-  s.fields.push_back(Field{"agents", DataType::List(DataType::Struct(std::move(agent_fields)), false), false, {}});
-  (*shard::FindDeclaredSchema("clips"))->BaseMetadata("navi-test").StampOnto(&s);
-  return s;
 }
 
 // A straight drive at `speed` m/s: past keyframes behind the ego on the x axis; the future runs
@@ -76,49 +57,30 @@ inline Agent MakeAgent(int frame, const std::string& id, const std::string& cate
   return a;
 }
 
+// The clips shard of `clips`, through the shared builder (tests/common/clips_shard.h).
 inline void WriteClips(const std::string& path, const std::vector<ClipInput>& clips) {
-  auto w = shard::ShardWriter::Open(path, ClipsSchema());
-  ASSERT_TRUE(w.ok()) << w.status().ToString();
-  auto& wr = **w;
+  std::vector<test_common::ClipsShardRow> rows;
   for (const ClipInput& c : clips) {
-    ASSERT_TRUE(wr.column<shard::StringBuilder>("token").Append(c.token).ok());
-    ASSERT_TRUE(wr.column<shard::StringBuilder>("scene_name").Append(c.scene_name).ok());
-    wr.column<shard::NumericBuilder<int64_t>>("timestamp_us").Append(0);
-    wr.column<shard::FixedSizeListBuilder>("wp_past").AppendValues(c.wp_past.data());
-    wr.column<shard::FixedSizeListBuilder>("wp_future").AppendValues(c.wp_future.data());
-    wr.column<shard::NumericBuilder<double>>("speed_mps").Append(c.speed_mps);
-    wr.column<shard::FixedSizeListBuilder>("accel_mps2").AppendValues(c.accel_mps2.data());
-    wr.column<shard::NumericBuilder<double>>("yaw_rate_rps").Append(c.yaw_rate_rps);
-    ASSERT_TRUE(wr.column<shard::StringBuilder>("ego_state_source").Append("can_bus").ok());
-    auto& images = wr.column<shard::FixedSizeListBuilder>("image_paths");
-    images.Append();
-    for (const std::string& p : c.image_paths) {
-      if (p.empty()) {
-        images.child_as<shard::StringBuilder>().AppendNull();
-      } else {
-        ASSERT_TRUE(images.child_as<shard::StringBuilder>().Append(p).ok());
-      }
-    }
-    auto& agents = wr.column<shard::ListBuilder>("agents");
-    agents.Append();
-    auto& st = agents.child_as<shard::StructBuilder>();
+    test_common::ClipsShardRow r;
+    r.token = c.token;
+    r.scene_name = c.scene_name;
+    r.wp_past = c.wp_past;
+    r.wp_future = c.wp_future;
+    r.speed_mps = c.speed_mps;
+    r.accel_mps2 = c.accel_mps2;
+    r.yaw_rate_rps = c.yaw_rate_rps;
+    r.image_paths = c.image_paths;
     for (const Agent& a : c.agents) {
-      st.Append();
-      st.child_as<shard::NumericBuilder<int8_t>>(0).Append(static_cast<int8_t>(a.frame));
-      ASSERT_TRUE(st.child_as<shard::StringBuilder>(1).Append(a.instance_token).ok());
-      ASSERT_TRUE(st.child_as<shard::StringBuilder>(2).Append(a.category).ok());
-      st.child_as<shard::NumericBuilder<double>>(3).Append(a.x);
-      st.child_as<shard::NumericBuilder<double>>(4).Append(a.y);
-      st.child_as<shard::NumericBuilder<double>>(5).Append(a.z);
-      st.child_as<shard::NumericBuilder<double>>(6).Append(a.width);
-      st.child_as<shard::NumericBuilder<double>>(7).Append(a.length);
-      st.child_as<shard::NumericBuilder<double>>(8).Append(a.height);
-      st.child_as<shard::NumericBuilder<double>>(9).Append(a.yaw);
-      st.child_as<shard::NumericBuilder<int8_t>>(10).Append(static_cast<int8_t>(a.visibility));
+      r.agents.push_back({a.frame, a.instance_token, a.category, a.x, a.y, a.z, a.width, a.length, a.height, a.yaw,
+                          a.visibility});
     }
-    ASSERT_TRUE(wr.EndRows(1).ok());
+    rows.push_back(std::move(r));
   }
-  ASSERT_TRUE(wr.Finish().ok());
+  test_common::ClipsShardColumns columns;
+  columns.image_paths = true;
+  columns.producer = "navi-test";
+  const Status st = test_common::WriteClipsShard(path, rows, columns);
+  ASSERT_TRUE(st.ok()) << st.ToString();
 }
 
 // 6 JPEGs per clip under dataroot (each camera a different flat colour, 1600 x 900 like nuScenes).
