@@ -21,3 +21,16 @@ if(TARGET navidrive_driver)
   target_link_libraries(driver_bench PRIVATE navidrive_driver benchmark::benchmark)
   set_target_properties(driver_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 endif()
+# navi: --backend openai requests/s vs concurrency against FakeOpenAiServer (200 ms replies), client
+# CPU per request, image encoding throughput. Uses the test double and the clips builder of tests/.
+if(TARGET navidrive_navi AND TARGET navidrive_test_common)
+  find_package(OpenCV 4 REQUIRED COMPONENTS core imgcodecs imgproc)
+  find_package(Threads REQUIRED)
+  pkg_check_modules(NAVI_BENCH_HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+  add_executable(navi_bench navi_bench.cc ${CMAKE_SOURCE_DIR}/tests/navi/fake_openai_server.cc)
+  target_include_directories(navi_bench PRIVATE ${CMAKE_SOURCE_DIR}/tests/navi)
+  target_link_libraries(navi_bench PRIVATE navidrive_navi navidrive_test_common opencv_core opencv_imgcodecs
+                        opencv_imgproc nlohmann_json::nlohmann_json PkgConfig::NAVI_BENCH_HTTPLIB Threads::Threads
+                        benchmark::benchmark)
+  set_target_properties(navi_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+endif()

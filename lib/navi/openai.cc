@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iterator>
 #include <random>
 #include <thread>
 
@@ -137,6 +138,87 @@ std::string ChatCompletionsUrl(const std::string& endpoint) {
   return url + "/v1/chat/completions";
 }
 
+namespace {
+
+// Days from 1970-01-01 to y-m-d in the proleptic Gregorian calendar (H. Hinnant's days_from_civil).
+int64_t DaysFromCivil(int64_t y, int m, int d) {
+  y -= m <= 2 ? 1 : 0;
+  const int64_t era = (y >= 0 ? y : y - 399) / 400;
+  const int64_t yoe = y - era * 400;
+  const int64_t doy = (153 * (m > 2 ? m - 3 : m + 9) + 2) / 5 + d - 1;
+  const int64_t doe = yoe * 365 + yoe / 4 - yoe / 100 + doy;
+  return era * 146097 + doe - 719468;
+}
+
+bool IsLeapYear(int64_t y) { return (y % 4 == 0 && y % 100 != 0) || y % 400 == 0; }
+
+// The value of the `digits` decimal digits at text[pos...], or -1 when any is not a digit.
+int64_t Digits(std::string_view text, size_t pos, size_t digits) {
+  int64_t v = 0;
+  for (size_t i = pos; i < pos + digits; ++i) {
+    if (text[i] < '0' || text[i] > '9') return -1;
+    v = 10 * v + (text[i] - '0');
+  }
+  return v;
+}
+
+std::string_view TrimOws(std::string_view s) {
+  auto ows = [](char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\n'; };
+  while (!s.empty() && ows(s.front())) s.remove_prefix(1);
+  while (!s.empty() && ows(s.back())) s.remove_suffix(1);
+  return s;
+}
+
+}  // namespace
+
+std::optional<int64_t> ParseImfFixdate(std::string_view t) {
+  // "Sun, 06 Nov 1994 08:49:37 GMT": fixed width, 29 characters.
+  constexpr std::string_view kDays[] = {"Mon", "Tue", "Wed", "Thu", "Fri", "Sat", "Sun"};
+  constexpr std::string_view kMonths[] = {"Jan", "Feb", "Mar", "Apr", "May", "Jun",
+                                          "Jul", "Aug", "Sep", "Oct", "Nov", "Dec"};
+  if (t.size() != 29 || t.substr(3, 2) != ", " || t[7] != ' ' || t[11] != ' ' || t[16] != ' ' || t[19] != ':' ||
+      t[22] != ':' || t.substr(25) != " GMT") {
+    return std::nullopt;
+  }
+  if (std::find(std::begin(kDays), std::end(kDays), t.substr(0, 3)) == std::end(kDays)) return std::nullopt;
+  const auto month_it = std::find(std::begin(kMonths), std::end(kMonths), t.substr(8, 3));
+  if (month_it == std::end(kMonths)) return std::nullopt;
+  const int month = static_cast<int>(month_it - std::begin(kMonths)) + 1;
+  const int64_t day = Digits(t, 5, 2), year = Digits(t, 12, 4);
+  const int64_t hour = Digits(t, 17, 2), minute = Digits(t, 20, 2), second = Digits(t, 23, 2);
+  if (day < 0 || year < 0 || hour < 0 || minute < 0 || second < 0) return std::nullopt;
+  constexpr int kMonthDays[] = {31, 28, 31, 30, 31, 30, 31, 31, 30, 31, 30, 31};
+  const int month_days = kMonthDays[month - 1] + (month == 2 && IsLeapYear(year) ? 1 : 0);
+  // Second 60: a leap second, as the grammar allows.
+  if (day < 1 || day > month_days || hour > 23 || minute > 59 || second > 60) return std::nullopt;
+  return DaysFromCivil(year, month, static_cast<int>(day)) * 86400 + hour * 3600 + minute * 60 + second;
+}
+
+Result<double> ParseRetryAfter(std::string_view value, std::chrono::system_clock::time_point now) {
+  const std::string_view v = TrimOws(value);
+  // delay-seconds is 1*DIGIT; a decimal fraction ("1.5"), which some servers send, is accepted too.
+  const size_t dot = v.find('.');
+  const std::string_view whole = v.substr(0, dot);
+  const std::string_view frac = dot == std::string_view::npos ? std::string_view() : v.substr(dot + 1);
+  auto all_digits = [](std::string_view d) {
+    return !d.empty() && std::all_of(d.begin(), d.end(), [](char c) { return c >= '0' && c <= '9'; });
+  };
+  if (all_digits(whole) && (dot == std::string_view::npos || all_digits(frac))) {
+    double seconds = 0;  // a double: a long run of digits saturates instead of overflowing
+    for (char c : whole) seconds = 10 * seconds + (c - '0');
+    double scale = 0.1;
+    for (char c : frac) seconds += (c - '0') * scale, scale /= 10;
+    return seconds;
+  }
+  if (const auto date = ParseImfFixdate(v)) {
+    const double now_s = std::chrono::duration<double>(now.time_since_epoch()).count();
+    return std::max(0.0, static_cast<double>(*date) - now_s);
+  }
+  return Status::InvalidData("Retry-After '{}': neither delay-seconds nor an HTTP-date (IMF-fixdate, e.g. "
+                             "'Wed, 21 Oct 2015 07:28:00 GMT')",
+                             std::string(v.substr(0, 60)));
+}
+
 void Throttle::PauseUntil(std::chrono::steady_clock::time_point t) {
   std::lock_guard<std::mutex> lock(mu_);
   not_before_ = std::max(not_before_, t);
@@ -160,18 +242,14 @@ size_t WriteBody(char* data, size_t size, size_t n, void* user) {
   return size * n;
 }
 
+// Keeps the value of a Retry-After header (the last one, without the line break) in *user.
 size_t ReadHeader(char* data, size_t size, size_t n, void* user) {
   std::string_view line(data, size * n);
   constexpr std::string_view kName = "retry-after:";
   if (line.size() > kName.size()) {
     bool same = true;
     for (size_t i = 0; i < kName.size() && same; ++i) same = std::tolower(static_cast<unsigned char>(line[i])) == kName[i];
-    if (same) {
-      const std::string value(line.substr(kName.size()));
-      char* end = nullptr;
-      const double v = std::strtod(value.c_str(), &end);
-      if (end != value.c_str() && v >= 0) *static_cast<double*>(user) = v;
-    }
+    if (same) *static_cast<std::optional<std::string>*>(user) = std::string(line.substr(kName.size()));
   }
   return size * n;
 }
@@ -233,7 +311,7 @@ Result<ChatReply> ChatClient::Complete(const std::string& request_json, CallStat
   for (int attempt = 0; attempt <= m.policy.max_retries; ++attempt) {
     if (m.throttle) m.throttle->Wait();
     std::string body;
-    double retry_after = -1;
+    std::optional<std::string> retry_after_header;
     char errbuf[CURL_ERROR_SIZE] = {0};
     CURL* h = m.curl;
     curl_easy_setopt(h, CURLOPT_URL, m.url.c_str());
@@ -244,12 +322,14 @@ Result<ChatReply> ChatClient::Complete(const std::string& request_json, CallStat
     curl_easy_setopt(h, CURLOPT_WRITEFUNCTION, WriteBody);
     curl_easy_setopt(h, CURLOPT_WRITEDATA, &body);
     curl_easy_setopt(h, CURLOPT_HEADERFUNCTION, ReadHeader);
-    curl_easy_setopt(h, CURLOPT_HEADERDATA, &retry_after);
+    curl_easy_setopt(h, CURLOPT_HEADERDATA, &retry_after_header);
     curl_easy_setopt(h, CURLOPT_ERRORBUFFER, errbuf);
     curl_easy_setopt(h, CURLOPT_TIMEOUT_MS, static_cast<long>(m.policy.request_timeout_s * 1000));
     curl_easy_setopt(h, CURLOPT_CONNECTTIMEOUT_MS, static_cast<long>(m.policy.connect_timeout_s * 1000));
     curl_easy_setopt(h, CURLOPT_NOSIGNAL, 1L);
-    curl_easy_setopt(h, CURLOPT_ACCEPT_ENCODING, "");
+    // gzip only, as the OpenAI SDKs ask: replies are small, and brotli at a server's default quality
+    // (11, e.g. cpp-httplib) costs milliseconds of server CPU per reply.
+    curl_easy_setopt(h, CURLOPT_ACCEPT_ENCODING, "gzip");
     const auto t0 = std::chrono::steady_clock::now();
     const CURLcode rc = curl_easy_perform(h);
     const double latency = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -283,6 +363,19 @@ Result<ChatReply> ChatClient::Complete(const std::string& request_json, CallStat
     if (attempt == m.policy.max_retries) break;
     double delay = std::min(m.policy.backoff_max_s, m.policy.backoff_base_s * std::pow(2.0, attempt));
     delay *= std::uniform_real_distribution<double>(0.5, 1.0)(m.rng);
+    double retry_after = -1;
+    if (retry_after_header) {
+      auto parsed = ParseRetryAfter(*retry_after_header, std::chrono::system_clock::now());
+      if (parsed.ok()) {
+        retry_after = *parsed;
+      } else {
+        log::Warn("{}: {}; using the backoff instead", m.url, parsed.status().message());
+      }
+    }
+    if (retry_after > m.policy.max_retry_after_s) {
+      log::Warn("{}: Retry-After asks for {:.0f} s; waiting {:.0f} s (the cap)", m.url, retry_after,
+                m.policy.max_retry_after_s);
+    }
     if (retry_after >= 0) {
       const double ra = std::min(retry_after, m.policy.max_retry_after_s);
       delay = std::max(delay, ra);

@@ -9,7 +9,9 @@
 #include <cstdint>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "util/status.h"
@@ -30,7 +32,7 @@ struct RetryPolicy {
   double backoff_max_s = 30.0;
   double request_timeout_s = 120.0;
   double connect_timeout_s = 10.0;
-  double max_retry_after_s = 120.0;  // a longer Retry-After is capped (and logged)
+  double max_retry_after_s = 120.0;  // a longer Retry-After (either form) is capped (and logged)
   bool Check(std::string* why) const;
 };
 
@@ -58,6 +60,19 @@ std::string ErrorBodyMessage(std::string_view body);
 // "http://h:8000" -> "http://h:8000/v1/chat/completions"; ".../v1" -> ".../v1/chat/completions";
 // a URL already ending in /chat/completions is kept.
 std::string ChatCompletionsUrl(const std::string& endpoint);
+
+// An IMF-fixdate (RFC 9110 section 5.6.7, "Sun, 06 Nov 1994 08:49:37 GMT") as seconds since
+// the Unix epoch; nullopt when `text` is not one (wrong shape, unknown day or month name, a day
+// the month lacks, a time out of range, a zone other than GMT). The day name is not checked
+// against the date.
+std::optional<int64_t> ParseImfFixdate(std::string_view text);
+
+// The wait a Retry-After header value asks for, in seconds (RFC 9110 section 10.2.3): either
+// delay-seconds (1*DIGIT; a decimal fraction is accepted too) or an HTTP-date, which counts from
+// `now` and is clamped at 0 when it has passed. Surrounding whitespace is ignored. Not capped
+// here (the client applies RetryPolicy::max_retry_after_s). An error names the value when it is
+// neither form.
+Result<double> ParseRetryAfter(std::string_view value, std::chrono::system_clock::time_point now);
 
 // Shared by the clients of one run: after a 429 with Retry-After, nobody sends before it passes.
 class Throttle {

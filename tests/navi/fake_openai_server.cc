@@ -48,6 +48,7 @@ FakeOpenAiServer::FakeOpenAiServer(Behaviour behaviour, int threads)
     const FakeReply r = behaviour_(index, body);
     if (r.delay_s > 0) std::this_thread::sleep_for(std::chrono::duration<double>(r.delay_s));
     if (r.retry_after_s >= 0) res.set_header("Retry-After", std::to_string(static_cast<int>(r.retry_after_s)));
+    if (!r.retry_after.empty()) res.set_header("Retry-After", r.retry_after);
     res.status = r.status;
     std::string out;
     if (!r.raw_body.empty()) {

@@ -23,7 +23,8 @@ struct FakeReply {
   std::string content = "Perception: a clear road.\n\nAction: Keep straight.\n\nReasoning: nothing is in the way.";
   std::string raw_body;          // when set, sent as is instead of the JSON built from content
   double delay_s = 0;            // sleep before answering
-  double retry_after_s = -1;     // >= 0: a Retry-After header
+  double retry_after_s = -1;     // >= 0: a Retry-After header of delay-seconds
+  std::string retry_after;       // when set, a Retry-After header with this value as is (an HTTP-date, junk)
   bool drop_connection = false;  // send headers and part of the body, then close
   int64_t prompt_tokens = 1200;
   int64_t completion_tokens = 80;

@@ -22,19 +22,10 @@ namespace navidrive::navi {
 namespace {
 
 using testing::MakeAgent;
+using testing::ReadColumn;
 using testing::StraightClip;
 
 const std::string kReasons = "../shared/data/navidrive-reasons";
-
-// One utf8 column of a shard (nullopt for nulls), failing the test on an unreadable shard.
-std::vector<std::optional<std::string>> ReadColumn(const std::string& path, const std::string& name) {
-  auto reader = shard::ShardReader::Open(path);
-  EXPECT_TRUE(reader.ok()) << reader.status().ToString();
-  if (!reader.ok()) return {};
-  auto column = shard::ReadStringColumn(**reader, name);
-  EXPECT_TRUE(column.ok()) << column.status().ToString();
-  return column.ok() ? *column : std::vector<std::optional<std::string>>{};
-}
 
 TEST(Sections, ReleasedLayoutAndMarkdown) {
   const Sections s = ParseSections(

@@ -1,11 +1,27 @@
 // --backend openai against FakeOpenAiServer (a protocol test double in this process): request
 // shape, usage accounting, retries on 429 / 5xx / dropped connections / timeouts, the reply cache
-// (resume and free re-runs), per-clip errors in the error column, and throughput vs concurrency.
+// (resume and free re-runs, also of a SIGKILLed navi-gen process), per-clip errors in the error
+// column, Retry-After in both forms, and bounded concurrency.
 #include <gtest/gtest.h>
 
+#include <fcntl.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <chrono>
+#include <condition_variable>
+#include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <filesystem>
+#include <map>
+#include <mutex>
+#include <set>
+#include <thread>
+
+#include <fmt/core.h>
 
 #include "fake_openai_server.h"
 #include "navi/generate.h"
@@ -20,15 +36,7 @@ namespace {
 
 using testing::FakeOpenAiServer;
 using testing::FakeReply;
-
-std::vector<std::optional<std::string>> ReadColumn(const std::string& path, const std::string& name) {
-  auto reader = shard::ShardReader::Open(path);
-  EXPECT_TRUE(reader.ok()) << reader.status().ToString();
-  if (!reader.ok()) return {};
-  auto column = shard::ReadStringColumn(**reader, name);
-  EXPECT_TRUE(column.ok()) << column.status().ToString();
-  return column.ok() ? *column : std::vector<std::optional<std::string>>{};
-}
+using testing::ReadColumn;
 
 std::vector<int64_t> ReadInt64(const std::string& path, const std::string& name) {
   std::vector<int64_t> out;
@@ -40,6 +48,17 @@ std::vector<int64_t> ReadInt64(const std::string& path, const std::string& name)
     for (int64_t i = 0; i < batch->num_rows; ++i) out.push_back(v[i]);
   }
   return out;
+}
+
+// Which RunDir clip a request is for: tok k drives at 2 + 0.5 k m/s, and the prompt says so.
+int ClipOf(const nlohmann::json& req) {
+  if (!req.is_object()) return -1;
+  const std::string user = req["messages"][1]["content"].dump();
+  for (int k = 0; k < 100; ++k) {
+    const std::string x = fmt::format("speed: {:.2f} m/s", 2.0 + 0.5 * k);
+    if (user.find(x) != std::string::npos) return k;
+  }
+  return -1;
 }
 
 // A run directory: n clips with 6 small images each, and options pointing at `endpoint`.
@@ -153,23 +172,107 @@ TEST(OpenAi, RetriesOn429WithRetryAfterAnd5xxAndDroppedConnections) {
   EXPECT_FALSE(ReadColumn(run.o.out_path, "error")[0].has_value());
 }
 
+// Expected epoch seconds computed by hand: days since 1970-01-01 (365 a year plus one per leap
+// year passed, plus the days of the months before), times 86400, plus the time of day.
+TEST(OpenAi, ImfFixdateByHand) {
+  // 2015-10-21: 45 years (11 of them leap: 1972..2012) = 16436 days; Jan..Sep of 2015 = 273 days,
+  // + 20 = 16729 days = 1445385600 s; 07:28:00 = 26880 s.
+  EXPECT_EQ(ParseImfFixdate("Wed, 21 Oct 2015 07:28:00 GMT"), int64_t{1445412480});
+  // RFC 9110's example. 1994-11-06: 24 years (6 leap) = 8766 days; Jan..Oct = 304, + 5 = 9075 days
+  // = 784080000 s; 08:49:37 = 31777 s.
+  EXPECT_EQ(ParseImfFixdate("Sun, 06 Nov 1994 08:49:37 GMT"), int64_t{784111777});
+  // 2024-02-29 (a leap day): 54 years (13 leap: 1972..2020) = 19723 days; + 31 + 28 = 19782 days.
+  EXPECT_EQ(ParseImfFixdate("Thu, 29 Feb 2024 00:00:00 GMT"), int64_t{19782} * 86400);
+  // 2000 is a leap year (divisible by 400): 30 years, 7 leap (1972..1996) = 10957 days.
+  EXPECT_EQ(ParseImfFixdate("Sat, 01 Jan 2000 00:00:00 GMT"), int64_t{10957} * 86400);
+  EXPECT_EQ(ParseImfFixdate("Tue, 29 Feb 2000 23:59:59 GMT"), int64_t{10957 + 31 + 28} * 86400 + 86399);
+  EXPECT_EQ(ParseImfFixdate("Thu, 01 Jan 1970 00:00:00 GMT"), int64_t{0});
+
+  EXPECT_EQ(ParseImfFixdate("Wed, 29 Feb 2023 00:00:00 GMT"), std::nullopt);  // 2023 is not a leap year
+  EXPECT_EQ(ParseImfFixdate("Mon, 01 Mar 1900 00:00:00 GMT").has_value(), true);
+  EXPECT_EQ(ParseImfFixdate("Thu, 29 Feb 1900 00:00:00 GMT"), std::nullopt);  // 1900: divisible by 100, not 400
+  EXPECT_EQ(ParseImfFixdate("Wed, 31 Apr 2015 07:28:00 GMT"), std::nullopt);
+  EXPECT_EQ(ParseImfFixdate("Wed, 00 Oct 2015 07:28:00 GMT"), std::nullopt);
+  EXPECT_EQ(ParseImfFixdate("Wed, 21 Oct 2015 24:00:00 GMT"), std::nullopt);
+  EXPECT_EQ(ParseImfFixdate("Wed, 21 Oct 2015 07:60:00 GMT"), std::nullopt);
+  EXPECT_EQ(ParseImfFixdate("Wed, 21 Oct 2015 07:28:00 UTC"), std::nullopt);
+  EXPECT_EQ(ParseImfFixdate("Wed, 21 oct 2015 07:28:00 GMT"), std::nullopt);  // names are case-sensitive
+  EXPECT_EQ(ParseImfFixdate("Wed, 21 Okt 2015 07:28:00 GMT"), std::nullopt);
+  EXPECT_EQ(ParseImfFixdate("Wen, 21 Oct 2015 07:28:00 GMT"), std::nullopt);
+  EXPECT_EQ(ParseImfFixdate("Wed, 21 Oct 15 07:28:00 GMT"), std::nullopt);
+  EXPECT_EQ(ParseImfFixdate("Wed, 1 Oct 2015 07:28:00 GMT"), std::nullopt);
+  EXPECT_EQ(ParseImfFixdate("Wed 21 Oct 2015 07:28:00 GMT"), std::nullopt);
+  EXPECT_EQ(ParseImfFixdate("Wednesday, 21-Oct-15 07:28:00 GMT"), std::nullopt);  // obsolete RFC 850 form
+  EXPECT_EQ(ParseImfFixdate("Wed, 2x Oct 2015 07:28:00 GMT"), std::nullopt);
+  EXPECT_EQ(ParseImfFixdate(""), std::nullopt);
+}
+
+TEST(OpenAi, RetryAfterDelaySecondsOrHttpDate) {
+  const auto at = [](int64_t epoch_s) { return std::chrono::system_clock::time_point(std::chrono::seconds(epoch_s)); };
+  const auto now = at(1445412480 - 30);  // 30 s before Wed, 21 Oct 2015 07:28:00 GMT
+  auto ra = [&](std::string_view v, std::chrono::system_clock::time_point t) -> double {
+    auto r = ParseRetryAfter(v, t);
+    EXPECT_TRUE(r.ok()) << v << ": " << r.status().ToString();
+    return r.ok() ? *r : -1;
+  };
+  EXPECT_EQ(ra("120", now), 120.0);
+  EXPECT_EQ(ra(" 7\r\n", now), 7.0);  // as the header callback sees the line
+  EXPECT_EQ(ra("0", now), 0.0);
+  EXPECT_EQ(ra("1.5", now), 1.5);  // not in the grammar, but sent by some servers
+  EXPECT_EQ(ra("Wed, 21 Oct 2015 07:28:00 GMT", now), 30.0);
+  EXPECT_EQ(ra(" Wed, 21 Oct 2015 07:28:00 GMT\r\n", now), 30.0);
+  EXPECT_EQ(ra("Wed, 21 Oct 2015 07:28:00 GMT", now + std::chrono::milliseconds(29500)), 0.5);
+  // A date that has passed: no wait (clamped at 0, not negative).
+  EXPECT_EQ(ra("Wed, 21 Oct 2015 07:28:00 GMT", at(1445412480 + 3600)), 0.0);
+  // 1 day and 1 hour ahead: 90000 s (the client caps it at RetryPolicy::max_retry_after_s).
+  EXPECT_EQ(ra("Thu, 22 Oct 2015 08:28:00 GMT", at(1445412480)), 90000.0);
+
+  for (std::string_view bad : {"", "  ", "-5", "1.", ".5", "1e3", "soon", "12 s", "Wed, 21 Oct 2015 07:28:00", "Wed, 32 Oct 2015 07:28:00 GMT"}) {
+    auto r = ParseRetryAfter(bad, now);
+    ASSERT_FALSE(r.ok()) << "'" << bad << "' parsed as " << *r;
+    EXPECT_NE(r.status().message().find("neither delay-seconds nor an HTTP-date"), std::string::npos) << r.status().message();
+  }
+}
+
+// An HTTP-date Retry-After through the client: one in the past retries at once, one a day ahead is
+// capped by max_retry_after_s (without the cap this test would wait a day), junk falls back to the
+// backoff. Each 429 is followed by a success.
+TEST(OpenAi, RetryAfterHttpDateIsHonouredAndCapped) {
+  const auto http_date = [](std::chrono::system_clock::time_point t) {
+    const std::time_t tt = std::chrono::system_clock::to_time_t(t);
+    std::tm tm{};
+    gmtime_r(&tt, &tm);
+    char buf[64];
+    std::strftime(buf, sizeof buf, "%a, %d %b %Y %H:%M:%S GMT", &tm);
+    return std::string(buf);
+  };
+  const auto now = std::chrono::system_clock::now();
+  const std::vector<std::string> headers = {http_date(now - std::chrono::hours(1)), http_date(now + std::chrono::hours(24)),
+                                            "whenever"};
+  FakeOpenAiServer server([&](int i, const nlohmann::json&) {
+    FakeReply r;
+    if (i % 2 == 0) r.status = 429, r.retry_after = headers[static_cast<size_t>(i / 2) % headers.size()];
+    return r;
+  });
+  RunDir run("retry_date", 3, server.endpoint());
+  run.o.concurrency = 1;
+  run.o.retry.max_retry_after_s = 0.2;
+  NaviGenStats stats;
+  ASSERT_TRUE(RunNaviGen(run.o, &stats).ok());
+  EXPECT_EQ(server.requests(), 6);
+  EXPECT_EQ(stats.http_429, 3);
+  EXPECT_EQ(stats.retries, 3);
+  for (const auto& e : ReadColumn(run.o.out_path, "error")) EXPECT_FALSE(e.has_value()) << *e;
+}
+
 TEST(OpenAi, FailuresLandInTheErrorColumnAndResumeFromCache) {
   // tok0: 400 (not retried); tok1: always 500; tok2: malformed JSON; tok3: no sections;
   // tok4: slower than the timeout; tok5: fine.
   std::atomic<bool> healthy{false};
-  auto clip_of = [](const nlohmann::json& req) {
-    const std::string user = req["messages"][1]["content"].dump();
-    for (int k = 0; k < 10; ++k) {
-      // tok k drives at 2 + 0.5 k m/s.
-      const std::string x = fmt::format("speed: {:.2f} m/s", 2.0 + 0.5 * k);
-      if (user.find(x) != std::string::npos) return k;
-    }
-    return -1;
-  };
   FakeOpenAiServer server([&](int, const nlohmann::json& req) {
     FakeReply r;
     if (healthy) return r;
-    switch (clip_of(req)) {
+    switch (ClipOf(req)) {
       case 0: r.status = 400; break;
       case 1: r.status = 500; break;
       case 2: r.raw_body = "{\"choices\": [ {\"message\": "; break;
@@ -210,6 +313,149 @@ TEST(OpenAi, FailuresLandInTheErrorColumnAndResumeFromCache) {
   EXPECT_FALSE(errors2[0].has_value());
   EXPECT_TRUE(errors2[3].has_value());
   EXPECT_FALSE(errors2[4].has_value());
+}
+
+// A child process with stdout and stderr to `log`; the pid, or -1.
+pid_t Spawn(const std::vector<std::string>& argv, const std::string& log) {
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  posix_spawn_file_actions_addopen(&fa, 1, log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
+  posix_spawn_file_actions_adddup2(&fa, 1, 2);
+  std::vector<char*> args;
+  for (const std::string& a : argv) args.push_back(const_cast<char*>(a.c_str()));
+  args.push_back(nullptr);
+  pid_t pid = -1;
+  const int rc = posix_spawn(&pid, args[0], &fa, nullptr, args.data(), environ);
+  posix_spawn_file_actions_destroy(&fa);
+  return rc == 0 ? pid : -1;
+}
+
+// Completed entries of a reply cache (atomic writes leave dot-named temp files until renamed).
+std::vector<std::string> CacheEntries(const std::string& dir) {
+  std::vector<std::string> out;
+  std::error_code ec;
+  for (auto it = std::filesystem::recursive_directory_iterator(dir, ec);
+       !ec && it != std::filesystem::recursive_directory_iterator(); it.increment(ec)) {
+    const std::string name = it->path().filename().string();
+    if (it->is_regular_file() && name[0] != '.' && it->path().extension() == ".json") out.push_back(it->path().string());
+  }
+  return out;
+}
+
+// The issue's resume check with a real process: navi-gen --backend openai is SIGKILLed after some
+// replies reached the cache and others are still on the wire (the server holds them), then run
+// again. The second run completes, asks only for the clips whose reply had not landed, and writes
+// the shard an uninterrupted run writes, byte for byte. Which run sent a request is told by its API
+// key (not part of the cache key).
+TEST(OpenAi, KilledProcessResumesWithoutAskingAgain) {
+  const char* bin_dir = std::getenv("NAVIDRIVE_BIN");
+  const std::string bin = std::string(bin_dir ? bin_dir : NAVIDRIVE_BINARY_DIR "/bin") + "/navi-gen";
+  ASSERT_TRUE(std::filesystem::exists(bin)) << bin;
+  constexpr int kClips = 12, kLanded = 5, kConcurrency = 3;
+  std::mutex gate_mu;
+  std::condition_variable gate_cv;
+  bool gate_open = false;
+  FakeOpenAiServer server([&](int index, const nlohmann::json& req) {
+    FakeReply r;
+    const int k = ClipOf(req);
+    r.content = fmt::format("Perception: clip {} ahead.\n\nAction: Keep straight.\n\nReasoning: clip {} is clear.", k, k);
+    r.delay_s = 0.05;
+    if (index >= kLanded) {  // a slow reply: held until the killed run is gone
+      std::unique_lock<std::mutex> lock(gate_mu);
+      gate_cv.wait_for(lock, std::chrono::seconds(60), [&] { return gate_open; });
+    }
+    return r;
+  });
+  RunDir run("resume", kClips, server.endpoint());
+  auto navi_gen = [&](const std::string& out, const std::string& cache, const std::string& key) {
+    ::setenv("NAVI_RESUME_TEST_KEY", key.c_str(), 1);
+    const pid_t pid = Spawn({bin, "--clips", run.o.clips_path, "--out", out, "--backend", "openai", "--dataroot",
+                             run.o.dataroot, "--endpoint", server.endpoint(), "--model", "fake-vlm", "--api-key-env",
+                             "NAVI_RESUME_TEST_KEY", "--cache-dir", cache, "--concurrency", std::to_string(kConcurrency),
+                             "--image-max-side", "128", "--max-retries", "0", "--timeout-s", "120"},
+                            run.dir + "/log.txt");
+    ::unsetenv("NAVI_RESUME_TEST_KEY");
+    return pid;
+  };
+  const std::string cache = run.dir + "/cache", out = run.dir + "/reasons.arrow";
+
+  // Run 1: killed once kLanded replies are cached; kConcurrency more requests are held by the server.
+  const pid_t first = navi_gen(out, cache, "run1");
+  ASSERT_GT(first, 0);
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  int wstatus = 0;
+  bool exited_early = false;
+  while (CacheEntries(cache).size() < kLanded && std::chrono::steady_clock::now() < deadline) {
+    if (::waitpid(first, &wstatus, WNOHANG) == first) {
+      exited_early = true;
+      break;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  if (!exited_early) {
+    ::kill(first, SIGKILL);
+    ASSERT_EQ(::waitpid(first, &wstatus, 0), first);
+  }
+  ASSERT_FALSE(exited_early) << *ReadFileToString(run.dir + "/log.txt");
+  EXPECT_TRUE(WIFSIGNALED(wstatus) && WTERMSIG(wstatus) == SIGKILL);
+  EXPECT_FALSE(std::filesystem::exists(out));  // killed before the shard was written
+  const std::vector<std::string> entries = CacheEntries(cache);
+  ASSERT_EQ(entries.size(), static_cast<size_t>(kLanded)) << "the server answers only " << kLanded << " requests";
+  std::set<int> landed;
+  for (const std::string& e : entries) {
+    const nlohmann::json j = nlohmann::json::parse(*ReadFileToString(e));
+    int k = -1;
+    ASSERT_EQ(std::sscanf(j["content"].get<std::string>().c_str(), "Perception: clip %d", &k), 1) << e;
+    landed.insert(k);
+  }
+  ASSERT_EQ(landed.size(), static_cast<size_t>(kLanded));
+  {
+    std::lock_guard<std::mutex> lock(gate_mu);
+    gate_open = true;
+  }
+  gate_cv.notify_all();
+
+  // Run 2 completes.
+  const pid_t second = navi_gen(out, cache, "run2");
+  ASSERT_GT(second, 0);
+  ASSERT_EQ(::waitpid(second, &wstatus, 0), second);
+  ASSERT_TRUE(WIFEXITED(wstatus) && WEXITSTATUS(wstatus) == 0) << *ReadFileToString(run.dir + "/log.txt");
+  const auto text = ReadColumn(out, "text");
+  ASSERT_EQ(text.size(), static_cast<size_t>(kClips));
+  for (int k = 0; k < kClips; ++k) {
+    ASSERT_TRUE(text[k].has_value()) << "row " << k;
+    EXPECT_NE(text[k]->find(fmt::format("clip {} ahead", k)), std::string::npos) << *text[k];
+  }
+  for (const auto& e : ReadColumn(out, "error")) EXPECT_FALSE(e.has_value()) << *e;
+
+  // What each run asked for: run 2 exactly the clips without a cached reply, each once.
+  const std::vector<nlohmann::json> bodies = server.bodies();
+  const std::vector<std::string> auth = server.authorizations();
+  ASSERT_EQ(bodies.size(), auth.size());
+  std::map<int, int> asked_by_run2;
+  int asked_by_run1 = 0;
+  for (size_t i = 0; i < bodies.size(); ++i) {
+    if (auth[i] == "Bearer run2") ++asked_by_run2[ClipOf(bodies[i])];
+    if (auth[i] == "Bearer run1") ++asked_by_run1;
+  }
+  EXPECT_GE(asked_by_run1, kLanded);
+  EXPECT_LE(asked_by_run1, kLanded + kConcurrency);
+  std::map<int, int> want;
+  for (int k = 0; k < kClips; ++k) {
+    if (!landed.count(k)) want[k] = 1;
+  }
+  EXPECT_EQ(asked_by_run2, want);
+
+  // An uninterrupted run with its own cache writes the same bytes.
+  const std::string out3 = run.dir + "/uninterrupted.arrow";
+  const pid_t third = navi_gen(out3, run.dir + "/cache3", "run3");
+  ASSERT_GT(third, 0);
+  ASSERT_EQ(::waitpid(third, &wstatus, 0), third);
+  ASSERT_TRUE(WIFEXITED(wstatus) && WEXITSTATUS(wstatus) == 0) << *ReadFileToString(run.dir + "/log.txt");
+  const auto resumed_bytes = ReadFileToString(out), uninterrupted_bytes = ReadFileToString(out3);
+  ASSERT_TRUE(resumed_bytes.ok() && uninterrupted_bytes.ok());
+  EXPECT_TRUE(*resumed_bytes == *uninterrupted_bytes) << "resumed and uninterrupted shards differ";
+  EXPECT_EQ(server.requests(), static_cast<int>(bodies.size()) + kClips);
 }
 
 TEST(OpenAi, ServerDownMissingKeyAndMissingImage) {
@@ -268,30 +514,36 @@ TEST(OpenAi, UnitPieces) {
   EXPECT_DOUBLE_EQ(s.max_s, 1.0);
 }
 
-// The issue's benchmark: with 200 ms per reply, throughput follows concurrency.
-TEST(OpenAi, ThroughputFollowsConcurrency) {
-  FakeOpenAiServer server([](int, const nlohmann::json&) {
-    FakeReply r;
-    r.delay_s = 0.2;
-    return r;
-  });
-  for (int c : {1, 8, 32}) {
-    const int n = c == 1 ? 10 : 8 * c;
-    RunDir run("tput" + std::to_string(c), n, server.endpoint(), 64);
+// Bounded concurrency: with --concurrency c the server has c requests in hand at once, and never
+// more. The first c requests wait at the server until all c have arrived, so they can only pass if
+// the client sends them together. (Throughput and client CPU per request are measured by
+// bench/navi_bench.cc, not asserted here.)
+TEST(OpenAi, ConcurrencyIsReachedAndBounded) {
+  for (int c : {1, 4, 16}) {
+    std::mutex mu;
+    std::condition_variable cv;
+    int arrived = 0, in_flight = 0, max_in_flight = 0;
+    FakeOpenAiServer server([&](int, const nlohmann::json&) {
+      {
+        std::unique_lock<std::mutex> lock(mu);
+        ++arrived;
+        max_in_flight = std::max(max_in_flight, ++in_flight);
+        cv.notify_all();
+        cv.wait_for(lock, std::chrono::seconds(30), [&] { return arrived >= c; });
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+      std::lock_guard<std::mutex> lock(mu);
+      --in_flight;
+      return FakeReply{};
+    });
+    RunDir run("conc" + std::to_string(c), 3 * c, server.endpoint(), 64);
     run.o.concurrency = c;
     run.o.no_cache = true;
     NaviGenStats stats;
     ASSERT_TRUE(RunNaviGen(run.o, &stats).ok());
-    // Requests per second over the request phase (LoadClips and the shard write excluded).
-    const double rps = n / stats.elapsed_s;
-    const double ideal = c / 0.2;
-    std::printf("concurrency %2d: %d requests in %.3f s = %.1f req/s (ideal %.0f, %.2f x); client CPU %.3f ms/request "
-                "(image encoding excluded); %ld images encoded in %.3f s CPU; latency p50 %.3f p99 %.3f s\n",
-                c, n, stats.elapsed_s, rps, ideal, rps / ideal, 1e3 * stats.client_cpu_s / n,
-                static_cast<long>(stats.images_encoded), stats.image_encode_cpu_s, stats.latency.p50_s,
-                stats.latency.p99_s);
-    EXPECT_GE(rps, 0.7 * ideal) << "concurrency " << c;  // the issue asks 0.9x; slack for a shared 2-core box
-    EXPECT_LT(stats.client_cpu_s / n, 0.005);
+    EXPECT_EQ(server.requests(), 3 * c);
+    EXPECT_EQ(stats.rows_with_error, 0);
+    EXPECT_EQ(max_in_flight, c) << "concurrency " << c;
   }
 }
 

@@ -6,6 +6,7 @@
 
 #include <array>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -15,6 +16,7 @@
 
 #include "common/clips_shard.h"
 #include "navi/clip_input.h"
+#include "shard/reader.h"
 
 namespace navidrive::navi::testing {
 
@@ -24,6 +26,16 @@ inline std::string TempDir(const std::string& name) {
   std::filesystem::remove_all(dir);
   std::filesystem::create_directories(dir);
   return dir.string();
+}
+
+// One utf8 column of a shard (nullopt for nulls), failing the test on an unreadable shard.
+inline std::vector<std::optional<std::string>> ReadColumn(const std::string& path, const std::string& name) {
+  auto reader = shard::ShardReader::Open(path);
+  EXPECT_TRUE(reader.ok()) << reader.status().ToString();
+  if (!reader.ok()) return {};
+  auto column = shard::ReadStringColumn(**reader, name);
+  EXPECT_TRUE(column.ok()) << column.status().ToString();
+  return column.ok() ? *column : std::vector<std::optional<std::string>>{};
 }
 
 // A straight drive at `speed` m/s: past keyframes behind the ego on the x axis; the future runs
