@@ -3,13 +3,43 @@
 #include "clip/navidrive_jsonl.h"
 #include "clip/slicer.h"
 #include "nusc/splits.h"
+#include <unistd.h>
+
 #include <cstdio>
+#include <cstdlib>
+#include <string>
 
 #include "util/cli.h"
 
 using namespace navidrive;
 
+namespace {
+
+// Slicing the trainval train split faults in ~2 GB of fresh heap (table rows, simdjson's index,
+// and the clip batch, whose column buffers grow by doubling): ~500 k page faults, a third of the
+// CPU time. With transparent huge pages in `madvise` mode (the Debian default), glibc's
+// `glibc.malloc.hugetlb=1` tunable makes malloc ask for 2 MiB pages and cuts the faults ~10x.
+// glibc reads tunables only at startup, so the tool re-executes itself once with it set. Setting
+// GLIBC_TUNABLES=glibc.malloc.hugetlb=0 (or any hugetlb value) keeps the process as started.
+void ReexecWithHugePages(char** argv) {
+  const char* env = std::getenv("GLIBC_TUNABLES");
+  const bool had = env != nullptr;
+  const std::string old = had ? env : "";
+  if (old.find("glibc.malloc.hugetlb") != std::string::npos) return;
+  const std::string value = old.empty() ? "glibc.malloc.hugetlb=1" : old + ":glibc.malloc.hugetlb=1";
+  if (::setenv("GLIBC_TUNABLES", value.c_str(), 1) != 0) return;
+  ::execv("/proc/self/exe", argv);  // returns only on failure: carry on without
+  if (had) {
+    ::setenv("GLIBC_TUNABLES", old.c_str(), 1);
+  } else {
+    ::unsetenv("GLIBC_TUNABLES");
+  }
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
+  ReexecWithHugePages(argv);
   cli::Tool tool("nusc-slice",
                  "Cut nuScenes scenes into clips (4 past + current + 12 future keyframes, stride 1) with waypoints "
                  "in the current ego frame, ego state, cameras and agents.\n"

@@ -5,7 +5,13 @@
 #include <cmath>
 #include <filesystem>
 #include <limits>
+#include <condition_variable>
+#include <ctime>
 #include <map>
+#include <mutex>
+#include <optional>
+#include <stop_token>
+#include <thread>
 
 #include <fmt/core.h>
 
@@ -31,18 +37,28 @@ using shard::Field;
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-// Seconds since the previous call (the -v timing breakdown).
+// Wall and this thread's CPU seconds since the previous call (the -v timing breakdown; CPU
+// time stays meaningful when other jobs share the machine).
 class Lap {
  public:
-  double operator()() {
+  std::string operator()() {
     const auto now = std::chrono::steady_clock::now();
-    const double s = std::chrono::duration<double>(now - last_).count();
+    const double cpu = ThreadCpu();
+    const std::string s = fmt::format("{:.2f} s ({:.2f} s CPU on the main thread)",
+                                      std::chrono::duration<double>(now - last_).count(), cpu - last_cpu_);
     last_ = now;
+    last_cpu_ = cpu;
     return s;
   }
 
  private:
+  static double ThreadCpu() {
+    timespec ts{};
+    ::clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+  }
   std::chrono::steady_clock::time_point last_ = std::chrono::steady_clock::now();
+  double last_cpu_ = ThreadCpu();
 };
 
 shard::Schema ClipsSchema(const shard::DeclaredSchema& declared) {
@@ -84,6 +100,71 @@ shard::Schema ClipsSchema(const shard::DeclaredSchema& declared) {
   s.fields.push_back(std::move(agents));
   return s;
 }
+
+// Reads the scenes' CAN bus pose files on a thread of its own, in the order the slicer asks for
+// them, at most kAhead scenes ahead of it: parsing them overlaps the table loading and the window
+// building instead of adding to them. Results (the poses, or the error the slicer would have met
+// reading the file itself) are handed out by scene name.
+class CanPrefetcher {
+ public:
+  static constexpr size_t kAhead = 48;
+
+  CanPrefetcher(std::string dataroot, std::vector<std::string> scenes)
+      : dataroot_(std::move(dataroot)), scenes_(std::move(scenes)), results_(scenes_.size()), taken_(scenes_.size()) {
+    for (size_t i = 0; i < scenes_.size(); ++i) order_.emplace(scenes_[i], i);
+    thread_ = std::jthread([this](std::stop_token stop) { Run(stop); });
+  }
+  ~CanPrefetcher() {
+    {
+      // Under the lock, so the reader cannot miss it between testing its wait condition and waiting.
+      std::lock_guard lock(mu_);
+      thread_.request_stop();
+    }
+    cv_.notify_all();
+  }
+
+  // What LoadCanPoses(dataroot, scene) returns; nullopt when the scene is not one this
+  // prefetcher reads, or was taken already (the caller then reads the file itself).
+  std::optional<Result<std::vector<nusc::CanPose>>> Take(const std::string& scene) {
+    auto it = order_.find(scene);
+    if (it == order_.end()) return std::nullopt;
+    const size_t i = it->second;
+    std::unique_lock lock(mu_);
+    if (taken_[i]) return std::nullopt;
+    taken_[i] = true;
+    consumed_ = std::max(consumed_, i + 1);
+    cv_.notify_all();
+    cv_.wait(lock, [&] { return results_[i].has_value(); });
+    std::optional<Result<std::vector<nusc::CanPose>>> out = std::move(results_[i]);
+    results_[i].reset();
+    return out;
+  }
+
+ private:
+  void Run(std::stop_token stop) {
+    for (size_t i = 0; i < scenes_.size(); ++i) {
+      {
+        std::unique_lock lock(mu_);
+        cv_.wait(lock, [&] { return stop.stop_requested() || i < consumed_ + kAhead; });
+        if (stop.stop_requested()) return;
+      }
+      auto poses = nusc::LoadCanPoses(dataroot_, scenes_[i]);
+      std::lock_guard lock(mu_);
+      results_[i].emplace(std::move(poses));
+      cv_.notify_all();
+    }
+  }
+
+  std::string dataroot_;
+  std::vector<std::string> scenes_;
+  std::map<std::string, size_t> order_;
+  std::mutex mu_;
+  std::condition_variable cv_;
+  std::vector<std::optional<Result<std::vector<nusc::CanPose>>>> results_;
+  std::vector<bool> taken_;
+  size_t consumed_ = 0;  // scenes [0, consumed_) were asked for or passed over
+  std::jthread thread_;  // last: joined before the members it uses go
+};
 
 struct SceneInputs {
   const nusc::Scene* scene;
@@ -170,8 +251,25 @@ Status RunSlice(const SliceOptions& o, SliceStats* stats_out) {
   Lap lap;
   nusc::LoadOptions load;
   load.annotations = o.agents;
+  const bool skip_blacklist = o.exclude_can_blacklist || o.ego_state == EgoStateMode::kCanBus;
+  // The CAN bus files of a split's (or the listed) scenes, in the slicing order (by name), are
+  // read meanwhile; with neither, every scene of the dataroot, known once the tables are loaded.
+  std::unique_ptr<CanPrefetcher> can_prefetch;
+  auto start_can_prefetch = [&](std::vector<std::string> names) {
+    if (o.ego_state == EgoStateMode::kEgoPose) return;
+    std::sort(names.begin(), names.end());
+    names.erase(std::unique(names.begin(), names.end()), names.end());
+    std::erase_if(names, [&](const std::string& n) { return skip_blacklist && nusc::IsCanBlacklisted(n); });
+    can_prefetch = std::make_unique<CanPrefetcher>(o.dataroot, std::move(names));
+  };
+  if (!o.split.empty()) {
+    ASSIGN_OR_RETURN(std::vector<std::string> names, nusc::SplitScenes(o.split));
+    start_can_prefetch(std::move(names));
+  } else if (!o.scenes.empty()) {
+    start_can_prefetch(o.scenes);
+  }
   ASSIGN_OR_RETURN(auto db, Database::Load(o.dataroot, o.version, load));
-  log::Debug("timing: tables loaded and indexed in {:.2f} s", lap());
+  log::Debug("timing: tables loaded and indexed in {}", lap());
   SliceStats stats;
 
   // Scenes: the split's / the list's that the dataroot has, else all, in name order.
@@ -200,6 +298,11 @@ Status RunSlice(const SliceOptions& o, SliceStats* stats_out) {
               db->TablePath("scene"));
   }
   if (scene_ids.empty()) return Status::NotFound("{}: no scenes selected", db->TablePath("scene"));
+  if (!can_prefetch) {
+    std::vector<std::string> names;
+    for (int32_t id : scene_ids) names.push_back(db->scenes[id].name);
+    start_can_prefetch(std::move(names));
+  }
 
   ASSIGN_OR_RETURN(const shard::DeclaredSchema* declared, shard::FindDeclaredSchema("clips"));
   shard::Schema schema = ClipsSchema(*declared);
@@ -207,7 +310,7 @@ Status RunSlice(const SliceOptions& o, SliceStats* stats_out) {
   meta.params_json = ParamsJson(o);
   ASSIGN_OR_RETURN(std::string tables_hash, HashTables(*db));
   meta.input_hashes = {{"dataroot_tables", tables_hash}};
-  log::Debug("timing: table hashes in {:.2f} s", lap());
+  log::Debug("timing: table hashes in {}", lap());
   meta.StampOnto(&schema);
   ASSIGN_OR_RETURN(auto writer, shard::ShardWriter::Open(o.out_path, schema));
   std::unique_ptr<AtomicFile> jsonl;
@@ -233,8 +336,29 @@ Status RunSlice(const SliceOptions& o, SliceStats* stats_out) {
   auto& col_extrinsic = writer->column<shard::FixedSizeListBuilder>("cam_extrinsic");
   auto& col_agents = writer->column<shard::ListBuilder>("agents");
   auto& agent = col_agents.child_as<shard::StructBuilder>();
+  // The agent struct's fields, looked up once (child_as is a checked cast).
+  auto& agent_frame = agent.child_as<shard::NumericBuilder<int8_t>>(0);
+  auto& agent_instance = agent.child_as<shard::StringBuilder>(1);
+  auto& agent_category = agent.child_as<shard::StringBuilder>(2);
+  auto& agent_x = agent.child_as<shard::NumericBuilder<double>>(3);
+  auto& agent_y = agent.child_as<shard::NumericBuilder<double>>(4);
+  auto& agent_z = agent.child_as<shard::NumericBuilder<double>>(5);
+  auto& agent_width = agent.child_as<shard::NumericBuilder<double>>(6);
+  auto& agent_length = agent.child_as<shard::NumericBuilder<double>>(7);
+  auto& agent_height = agent.child_as<shard::NumericBuilder<double>>(8);
+  auto& agent_yaw = agent.child_as<shard::NumericBuilder<double>>(9);
+  auto& agent_visibility = agent.child_as<shard::NumericBuilder<int8_t>>(10);
+  auto& images = col_images.child_as<shard::StringBuilder>();
+  // Per keyframe of the current scene: its annotations that pass the visibility and radius
+  // filters in that keyframe's own ego frame, nearest first (a keyframe is in up to 13 windows).
+  struct Candidate {
+    double dist;
+    int32_t ann;
+    nusc::Mat3 rotation;  // the box's, worked out once for the up to 13 windows it is in
+  };
+  std::vector<std::vector<Candidate>> candidates;
+  std::vector<std::string> image_paths;
 
-  const bool skip_blacklist = o.exclude_can_blacklist || o.ego_state == EgoStateMode::kCanBus;
   const int64_t max_gap_us = static_cast<int64_t>(std::llround(o.max_can_gap_s * 1e6));
   command::Thresholds thresholds;
 
@@ -266,7 +390,8 @@ Status RunSlice(const SliceOptions& o, SliceStats* stats_out) {
       in.pose_time_us.push_back(ep.timestamp);
     }
     if (o.ego_state != EgoStateMode::kEgoPose) {
-      auto can = nusc::LoadCanPoses(o.dataroot, name);
+      auto prefetched = can_prefetch ? can_prefetch->Take(name) : std::nullopt;
+      auto can = prefetched ? std::move(*prefetched) : nusc::LoadCanPoses(o.dataroot, name);
       if (can.ok()) {
         in.can = std::move(can).value();
         in.can_path = nusc::CanPosePath(o.dataroot, name);
@@ -275,6 +400,25 @@ Status RunSlice(const SliceOptions& o, SliceStats* stats_out) {
       }
     }
     ++stats.scenes_used;
+
+    if (o.agents) {
+      candidates.resize(static_cast<size_t>(n));
+      for (int k = 0; k < n; ++k) {
+        std::vector<Candidate>& list = candidates[k];
+        list.clear();
+        const nusc::Frame own_frame = nusc::MakeFrame(in.poses[k]);
+        for (int32_t a : db->sample_annotations[in.keyframes[k]]) {
+          const nusc::SampleAnnotation& ann = db->annotations[a];
+          if (ann.visibility < o.min_visibility) continue;
+          const nusc::Vec3 own = nusc::ToFrame(own_frame, ann.translation);
+          const double dist = std::hypot(own[0], own[1]);
+          if (dist > o.agent_radius_m) continue;
+          list.push_back({dist, a, nusc::RotationMatrix(ann.rotation)});
+        }
+        std::stable_sort(list.begin(), list.end(),
+                         [](const Candidate& x, const Candidate& y) { return x.dist < y.dist; });
+      }
+    }
 
     for (int c = kNumPast; c + kNumFuture < n; ++c) {
       Window w;
@@ -324,11 +468,10 @@ Status RunSlice(const SliceOptions& o, SliceStats* stats_out) {
       const auto& slots = db->sample_slots[in.keyframes[c]];
       RETURN_IF_ERROR(col_lidar.Append(db->sample_data[slots[nusc::kLidarSlot]].filename));
 
-      std::vector<std::string> image_paths;
+      image_paths.clear();
       double intrinsic[9 * nusc::kNumCameras];
       double extrinsic[7 * nusc::kNumCameras];
       col_images.Append();
-      auto& images = col_images.child_as<shard::StringBuilder>();
       bool all_cameras = true;
       for (int i = 0; i < nusc::kNumCameras; ++i) {
         const int32_t sd = slots[1 + i];
@@ -341,7 +484,7 @@ Status RunSlice(const SliceOptions& o, SliceStats* stats_out) {
         }
         const nusc::SampleData& d = db->sample_data[sd];
         RETURN_IF_ERROR(images.Append(d.filename));
-        image_paths.push_back(d.filename);
+        image_paths.emplace_back(d.filename);
         const nusc::CalibratedSensor& cs = db->calibrated_sensors[d.calibrated_sensor];
         for (int k = 0; k < 9; ++k) intrinsic[9 * i + k] = cs.has_intrinsic ? cs.intrinsic[k] : kNaN;
         const double e[7] = {cs.pose.translation[0], cs.pose.translation[1], cs.pose.translation[2], cs.pose.rotation[0],
@@ -353,46 +496,32 @@ Status RunSlice(const SliceOptions& o, SliceStats* stats_out) {
 
       col_agents.Append();
       if (o.agents) {
-        struct Row {
-          int frame;
-          double dist;
-          int32_t ann;
-        };
-        std::vector<Row> rows;
+        const nusc::Frame cur_frame = nusc::MakeFrame(cur);
+        int64_t num_rows = 0;
         for (int f = 0; f <= kNumFuture; ++f) {
-          const int k = c + f;
-          const size_t first = rows.size();
-          for (int32_t a : db->sample_annotations[in.keyframes[k]]) {
-            const nusc::SampleAnnotation& ann = db->annotations[a];
-            if (ann.visibility < o.min_visibility) continue;
-            const nusc::Vec3 own = nusc::ToFrame(in.poses[k], ann.translation);
-            const double dist = std::hypot(own[0], own[1]);
-            if (dist > o.agent_radius_m) continue;
-            rows.push_back({f, dist, a});
+          for (const Candidate& cand : candidates[c + f]) {
+            const nusc::SampleAnnotation& ann = db->annotations[cand.ann];
+            const auto rel = nusc::Relative(cur_frame, ann.translation, cand.rotation);
+            std::string_view category;
+            if (ann.instance >= 0 && db->instances[ann.instance].category >= 0) {
+              category = db->categories[db->instances[ann.instance].category].name;
+            }
+            agent.Append();
+            agent_frame.Append(static_cast<int8_t>(f));
+            RETURN_IF_ERROR(agent_instance.Append(ann.instance_token));
+            RETURN_IF_ERROR(agent_category.Append(category));
+            agent_x.Append(rel.x);
+            agent_y.Append(rel.y);
+            agent_z.Append(rel.z);
+            agent_width.Append(ann.size[0]);
+            agent_length.Append(ann.size[1]);
+            agent_height.Append(ann.size[2]);
+            agent_yaw.Append(rel.yaw);
+            agent_visibility.Append(static_cast<int8_t>(ann.visibility));
+            ++num_rows;
           }
-          std::stable_sort(rows.begin() + first, rows.end(), [](const Row& a, const Row& b) { return a.dist < b.dist; });
         }
-        for (const Row& r : rows) {
-          const nusc::SampleAnnotation& ann = db->annotations[r.ann];
-          const auto rel = nusc::Relative(cur, nusc::Pose{ann.translation, ann.rotation});
-          std::string_view category;
-          if (ann.instance >= 0 && db->instances[ann.instance].category >= 0) {
-            category = db->categories[db->instances[ann.instance].category].name;
-          }
-          agent.Append();
-          agent.child_as<shard::NumericBuilder<int8_t>>(0).Append(static_cast<int8_t>(r.frame));
-          RETURN_IF_ERROR(agent.child_as<shard::StringBuilder>(1).Append(ann.instance_token));
-          RETURN_IF_ERROR(agent.child_as<shard::StringBuilder>(2).Append(category));
-          agent.child_as<shard::NumericBuilder<double>>(3).Append(rel.x);
-          agent.child_as<shard::NumericBuilder<double>>(4).Append(rel.y);
-          agent.child_as<shard::NumericBuilder<double>>(5).Append(rel.z);
-          agent.child_as<shard::NumericBuilder<double>>(6).Append(ann.size[0]);
-          agent.child_as<shard::NumericBuilder<double>>(7).Append(ann.size[1]);
-          agent.child_as<shard::NumericBuilder<double>>(8).Append(ann.size[2]);
-          agent.child_as<shard::NumericBuilder<double>>(9).Append(rel.yaw);
-          agent.child_as<shard::NumericBuilder<int8_t>>(10).Append(static_cast<int8_t>(ann.visibility));
-        }
-        stats.agents += static_cast<int64_t>(rows.size());
+        stats.agents += num_rows;
       }
       RETURN_IF_ERROR(writer->EndRows(1));
 
@@ -418,10 +547,10 @@ Status RunSlice(const SliceOptions& o, SliceStats* stats_out) {
     return Status::InvalidData("{}: no windows: every selected scene is shorter than {} keyframes or excluded",
                                db->TablePath("scene"), kWindow);
   }
-  log::Debug("timing: slicing (CAN bus, windows, agents, column building) in {:.2f} s", lap());
+  log::Debug("timing: slicing (CAN bus, windows, agents, column building) in {}", lap());
   RETURN_IF_ERROR(writer->Finish());
   if (jsonl) RETURN_IF_ERROR(jsonl->Commit());
-  log::Debug("timing: shard written in {:.2f} s", lap());
+  log::Debug("timing: shard written in {}", lap());
   progress.Finish();
   log::Info("{} clips from {} scenes -> {} (ego state: {} can_bus, {} ego_pose{}); skipped scenes: {} shorter than {} "
             "keyframes, {} CAN-blacklisted, {} not in the dataroot; {} agent boxes",

@@ -17,8 +17,10 @@ Result<std::vector<CanPose>> LoadCanPoses(const std::string& dataroot, const std
   std::error_code ec;
   if (!std::filesystem::exists(path, ec)) return Status::NotFound("{}: no CAN bus pose file", path);
   ASSIGN_OR_RETURN(simdjson::padded_string text, json::LoadFile(path));
-  simdjson::ondemand::parser parser;
+  // One parser per thread for all the scenes' files: its buffers are allocated once.
+  thread_local simdjson::ondemand::parser parser;
   std::vector<CanPose> out;
+  out.reserve(text.size() / 200);  // a message is ~290 bytes of JSON
   RETURN_IF_ERROR(json::ForEachObject(path, text, &parser, [&](int64_t row, json::Object& o) -> Status {
     CanPose m;
     bool has_utime = false;
@@ -26,22 +28,26 @@ Result<std::vector<CanPose>> LoadCanPoses(const std::string& dataroot, const std
       simdjson::ondemand::field field;
       json::Where w{&path, row, {}, {}};
       if (auto e = std::move(field_result).get(field)) return json::ErrorAt(w, e);
-      std::string_view key;
-      if (auto e = field.unescaped_key().get(key)) return json::ErrorAt(w, e);
-      w.field = key;
+      // Keys compared unescaped (every CAN bus key is plain ASCII).
+      const simdjson::ondemand::raw_json_string key = field.key();
       json::Value& v = field.value();
-      if (key == "utime") {
+      auto is = [&](const char* name) {
+        if (!key.unsafe_is_equal(name)) return false;
+        w.field = name;
+        return true;
+      };
+      if (is("utime")) {
         has_utime = true;
         RETURN_IF_ERROR(json::GetInt64(v, w, &m.utime));
-      } else if (key == "pos") {
+      } else if (is("pos")) {
         RETURN_IF_ERROR(json::GetDoubles(v, w, m.pos.data(), 3));
-      } else if (key == "vel") {
+      } else if (is("vel")) {
         RETURN_IF_ERROR(json::GetDoubles(v, w, m.vel.data(), 3));
-      } else if (key == "accel") {
+      } else if (is("accel")) {
         RETURN_IF_ERROR(json::GetDoubles(v, w, m.accel.data(), 3));
-      } else if (key == "rotation_rate") {
+      } else if (is("rotation_rate")) {
         RETURN_IF_ERROR(json::GetDoubles(v, w, m.rotation_rate.data(), 3));
-      } else if (key == "orientation") {
+      } else if (is("orientation")) {
         RETURN_IF_ERROR(json::GetDoubles(v, w, m.orientation.data(), 4));
       }
     }

@@ -25,22 +25,29 @@ double WrapAngle(double a) {
   return a - kPi;
 }
 
-Vec3 ToFrame(const Pose& frame, const Vec3& p) {
-  const Mat3 r = RotationMatrix(frame.rotation);
+Frame MakeFrame(const Pose& pose) { return Frame{pose.translation, RotationMatrix(pose.rotation)}; }
+
+Vec3 ToFrame(const Frame& frame, const Vec3& p) {
+  const Mat3& r = frame.rotation;
   const Vec3 d{p[0] - frame.translation[0], p[1] - frame.translation[1], p[2] - frame.translation[2]};
   // r^T d
   return {r[0][0] * d[0] + r[1][0] * d[1] + r[2][0] * d[2], r[0][1] * d[0] + r[1][1] * d[1] + r[2][1] * d[2],
           r[0][2] * d[0] + r[1][2] * d[1] + r[2][2] * d[2]};
 }
 
-RelativePose2 Relative(const Pose& frame, const Pose& child) {
-  const Vec3 p = ToFrame(frame, child.translation);
-  const Mat3 rf = RotationMatrix(frame.rotation);
-  const Mat3 rc = RotationMatrix(child.rotation);
+Vec3 ToFrame(const Pose& frame, const Vec3& p) { return ToFrame(MakeFrame(frame), p); }
+
+RelativePose2 Relative(const Frame& frame, const Vec3& child_translation, const Mat3& rc) {
+  const Vec3 p = ToFrame(frame, child_translation);
+  const Mat3& rf = frame.rotation;
   // (rf^T rc) column 0 gives the child's x axis in the frame.
   const double m00 = rf[0][0] * rc[0][0] + rf[1][0] * rc[1][0] + rf[2][0] * rc[2][0];
   const double m10 = rf[0][1] * rc[0][0] + rf[1][1] * rc[1][0] + rf[2][1] * rc[2][0];
   return {p[0], p[1], p[2], std::atan2(m10, m00)};
+}
+
+RelativePose2 Relative(const Pose& frame, const Pose& child) {
+  return Relative(MakeFrame(frame), child.translation, RotationMatrix(child.rotation));
 }
 
 }  // namespace navidrive::nusc

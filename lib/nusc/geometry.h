@@ -34,4 +34,15 @@ RelativePose2 Relative(const Pose& frame, const Pose& child);
 // A point of the parent frame in the frame of `frame`.
 Vec3 ToFrame(const Pose& frame, const Vec3& point);
 
+// A pose with its rotation matrix worked out once, for the many boxes put into one frame; the
+// results equal the Pose overloads' bit for bit (the same operations in the same order).
+struct Frame {
+  Vec3 translation{0, 0, 0};
+  Mat3 rotation{};
+};
+Frame MakeFrame(const Pose& pose);
+Vec3 ToFrame(const Frame& frame, const Vec3& point);
+// child_rotation = RotationMatrix(child.rotation).
+RelativePose2 Relative(const Frame& frame, const Vec3& child_translation, const Mat3& child_rotation);
+
 }  // namespace navidrive::nusc

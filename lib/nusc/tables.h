@@ -14,7 +14,6 @@
 #include <memory>
 #include <string>
 #include <string_view>
-#include <unordered_map>
 #include <vector>
 
 #include "nusc/geometry.h"
@@ -32,6 +31,8 @@ inline constexpr int kLidarSlot = 0;
 inline constexpr int kNumSlots = 1 + kNumCameras;
 int ChannelSlot(std::string_view channel);
 
+// The tables with many rows hold their strings as views into the Database's string arena (one
+// allocation per MiB instead of one per field); the small ones own theirs.
 struct Scene {
   std::string token, name, description, log_token, first_sample_token, last_sample_token;
   int nbr_samples = 0;
@@ -39,20 +40,20 @@ struct Scene {
 };
 
 struct Sample {
-  std::string token, scene_token, prev, next;
+  std::string_view token, scene_token, prev, next;
   int64_t timestamp = 0;
   int32_t scene = -1;
 };
 
 struct SampleData {
-  std::string token, sample_token, ego_pose_token, calibrated_sensor_token, filename;
+  std::string_view token, sample_token, ego_pose_token, calibrated_sensor_token, filename;
   int64_t timestamp = 0;
   bool is_key_frame = false;
   int32_t sample = -1, ego_pose = -1, calibrated_sensor = -1;
 };
 
 struct EgoPose {
-  std::string token;
+  std::string_view token;
   int64_t timestamp = 0;
   Pose pose;  // ego -> world
 };
@@ -70,7 +71,7 @@ struct Sensor {
 };
 
 struct SampleAnnotation {
-  std::string token, sample_token, instance_token;
+  std::string_view token, sample_token, instance_token;
   int visibility = 0;  // the visibility token as a number (1: 0-40 %, 2: 40-60 %, 3: 60-80 %, 4: 80-100 %)
   Vec3 translation{}, size{};  // world; size = width, length, height
   Quat rotation{1, 0, 0, 0};
@@ -78,7 +79,7 @@ struct SampleAnnotation {
 };
 
 struct Instance {
-  std::string token, category_token;
+  std::string_view token, category_token;
   int32_t category = -1;
 };
 
@@ -88,6 +89,38 @@ struct Category {
 
 struct Log {
   std::string token, logfile, location;
+};
+
+// Append-only string storage: views into it stay valid for its lifetime.
+class StringArena {
+ public:
+  std::string_view Add(std::string_view s);
+
+ private:
+  std::vector<std::unique_ptr<char[]>> blocks_;
+  char* next_ = nullptr;
+  size_t left_ = 0;
+};
+
+// token -> row index: open addressing over (hash, key view, value), a few times faster to build
+// and probe than std::unordered_map for millions of 32-character tokens. Keys are not copied.
+class TokenIndex {
+ public:
+  void Reserve(size_t n);
+  // False (and no change) when the key is already there.
+  bool Insert(std::string_view key, int32_t value);
+  int32_t Find(std::string_view key) const;  // -1 when absent
+  size_t size() const { return size_; }
+
+ private:
+  struct Slot {
+    uint64_t hash = 0;
+    std::string_view key;
+    int32_t value = -1;  // -1: empty
+  };
+  void Grow();
+  std::vector<Slot> slots_;
+  size_t size_ = 0;
 };
 
 struct LoadOptions {
@@ -137,11 +170,8 @@ class Database {
   bool has_annotations() const { return has_annotations_; }
 
  private:
-  using Index = std::unordered_map<std::string_view, int32_t>;
-  static int32_t Find(const Index& index, std::string_view key) {
-    auto it = index.find(key);
-    return it == index.end() ? -1 : it->second;
-  }
+  using Index = TokenIndex;
+  static int32_t Find(const Index& index, std::string_view key) { return index.Find(key); }
   Status Resolve();
 
   std::string dataroot_, version_;
@@ -149,6 +179,8 @@ class Database {
   Index scene_index_, scene_name_index_, sample_index_;
   bool has_annotations_ = false;
   std::map<std::string, std::string> table_hashes_;
+  // One per loading thread; the views in the rows point here.
+  StringArena strings_, annotation_strings_;
 };
 
 }  // namespace navidrive::nusc
