@@ -8,4 +8,6 @@ navidrive_test(navi_openai_test SOURCES openai_test.cc fake_openai_server.cc
                LIBS navidrive_navi opencv_core opencv_imgcodecs opencv_imgproc nlohmann_json::nlohmann_json
                     PkgConfig::HTTPLIB Threads::Threads)
 # The resume test runs navi-gen as a child process.
-add_dependencies(navi_openai_test navi-gen)
+if(TARGET navi-gen)
+  add_dependencies(navi_openai_test navi-gen)
+endif()
