@@ -92,7 +92,7 @@ def main():
     out.append("")
     out.append("### Table 3 analog: Driver inputs (waypoint targets)")
     out.append("")
-    out.append("| reason | command | image " + cols[1:])
+    out.append("| reason | command | image |" + cols[1:])
     out.append("|---|---|---" + sep)
     for n in waypoints:
         p = configs[n]["prompt"]
@@ -100,7 +100,7 @@ def main():
     out.append("")
     out.append("### Table 2 analog: waypoint vs action targets")
     out.append("")
-    out.append("| target | prompt " + cols[1:])
+    out.append("| target | prompt |" + cols[1:])
     out.append("|---|---" + sep)
     pair_prompts = {(configs[n]["prompt"]["reason"], configs[n]["prompt"]["command"], configs[n]["prompt"]["image"])
                     for n in actions}
@@ -114,7 +114,7 @@ def main():
     out.append("")
     out.append("### References")
     out.append("")
-    out.append("| reference " + cols[1:])
+    out.append("| reference |" + cols[1:])
     out.append("|---" + sep)
     for n in refs:
         out.append(row(n, "ego-MLP" if configs[n]["model"]["kind"] == "mlp" else configs[n]["model"]["kind"]))
