@@ -18,15 +18,18 @@ namespace {
 // Slicing the trainval train split faults in ~2 GB of fresh heap (table rows, simdjson's index,
 // and the clip batch, whose column buffers grow by doubling): ~500 k page faults, a third of the
 // CPU time. With transparent huge pages in `madvise` mode (the Debian default), glibc's
-// `glibc.malloc.hugetlb=1` tunable makes malloc ask for 2 MiB pages and cuts the faults ~10x.
-// glibc reads tunables only at startup, so the tool re-executes itself once with it set. Setting
-// GLIBC_TUNABLES=glibc.malloc.hugetlb=0 (or any hugetlb value) keeps the process as started.
-void ReexecWithHugePages(char** argv) {
+// `glibc.malloc.hugetlb=1` tunable makes malloc ask for 2 MiB pages and cuts the faults ~10x;
+// `mmap_max=0` with a high `trim_threshold` keeps freed blocks (a column's buffer before it grew)
+// in the heap for the next ones instead of unmapping them, so fewer fresh pages are zeroed. glibc
+// reads tunables only at startup, so the tool re-executes itself once with them set. Any
+// glibc.malloc.hugetlb in GLIBC_TUNABLES (e.g. =0) keeps the process as started.
+void ReexecWithMallocTunables(char** argv) {
   const char* env = std::getenv("GLIBC_TUNABLES");
   const bool had = env != nullptr;
   const std::string old = had ? env : "";
   if (old.find("glibc.malloc.hugetlb") != std::string::npos) return;
-  const std::string value = old.empty() ? "glibc.malloc.hugetlb=1" : old + ":glibc.malloc.hugetlb=1";
+  const std::string ours = "glibc.malloc.hugetlb=1:glibc.malloc.mmap_max=0:glibc.malloc.trim_threshold=17179869184";
+  const std::string value = old.empty() ? ours : old + ":" + ours;
   if (::setenv("GLIBC_TUNABLES", value.c_str(), 1) != 0) return;
   ::execv("/proc/self/exe", argv);  // returns only on failure: carry on without
   if (had) {
@@ -39,7 +42,7 @@ void ReexecWithHugePages(char** argv) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  ReexecWithHugePages(argv);
+  ReexecWithMallocTunables(argv);
   cli::Tool tool("nusc-slice",
                  "Cut nuScenes scenes into clips (4 past + current + 12 future keyframes, stride 1) with waypoints "
                  "in the current ego frame, ego state, cameras and agents.\n"

@@ -76,7 +76,7 @@ class TableReader {
  private:
   // Small enough that the text and simdjson's index of it (~5x) stay modest, large enough that
   // per-chunk costs vanish.
-  static constexpr size_t kChunkBytes = size_t{8} << 20;
+  static constexpr size_t kChunkBytes = size_t{2} << 20;
   std::string dir_;
   simdjson::ondemand::parser parser_;
   std::map<std::string, std::string> hashes_;
@@ -218,8 +218,8 @@ std::string Database::TablePath(std::string_view table) const {
 std::string_view StringArena::Add(std::string_view s) {
   if (s.empty()) return {};
   if (s.size() > left_) {
-    const size_t block = std::max<size_t>(size_t{1} << 20, s.size());
-    blocks_.push_back(std::make_unique<char[]>(block));
+    const size_t block = std::max<size_t>(size_t{4} << 20, s.size());
+    blocks_.push_back(std::unique_ptr<char[]>(new char[block]));  // not zeroed: every byte handed out is written
     next_ = blocks_.back().get();
     left_ = block;
   }
