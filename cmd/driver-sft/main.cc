@@ -39,7 +39,7 @@ int main(int argc, char** argv) {
   // train
   driver::TrainOptions train;
   std::string train_target = "waypoints", preset = "small", model_kind = "lm";
-  int vocab = 0, layers = 0, width = 0, heads = 0, context = 0;
+  int vocab = 0, layers = 0, width = 0, heads = 0, context = 0, ego_tokens = -1;
   CLI::App* t = tool.AddSubcommand("train", "Train a Driver model into --out", [&]() -> Status {
     ASSIGN_OR_RETURN(train.model, driver::PresetConfig(preset));
     train.model.kind = model_kind;
@@ -48,6 +48,7 @@ int main(int argc, char** argv) {
     if (width > 0) train.model.d_model = width, train.model.d_ff = 4 * width;
     if (heads > 0) train.model.n_heads = heads;
     if (context > 0) train.model.context = context;
+    if (ego_tokens >= 0) train.model.ego_tokens = ego_tokens;
     train.model.image = train.prompt.image;
     ASSIGN_OR_RETURN(train.prompt.target, driver::ParseTarget(train_target));
     ASSIGN_OR_RETURN(driver::TrainSummary s, driver::Train(train));
@@ -72,6 +73,8 @@ int main(int argc, char** argv) {
   t->add_option("--heads", heads, "Override the preset's head count");
   t->add_option("--context", context, "Override the preset's context length");
   t->add_option("--vocab-size", vocab, "Override the preset's tokenizer size");
+  t->add_option("--ego-tokens", ego_tokens,
+                "Override the preset's ego-status encoder: numeric ego inputs -> N prefix embeddings (0: text only)");
   t->add_option("--out", train.out_dir, "Model directory");
   t->add_option("--epochs", train.epochs, "Epochs")->capture_default_str();
   t->add_option("--grad-accum", train.grad_accum, "Micro-batches per optimizer step")->capture_default_str();

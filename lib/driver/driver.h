@@ -31,11 +31,16 @@ struct ModelConfig {
   int image_h = 64;
   int image_w = 128;
   int visual_tokens = 8;
+  // Ego-status encoder: the numeric ego inputs (past trajectory, speed, accel, yaw rate and, with
+  // --command, the command one-hot), normalized and mapped by a 2-layer MLP to ego_tokens
+  // embeddings placed after the visual tokens, alongside the same values written as text in the
+  // prompt. 0 disables it (the text-only Driver of the paper).
+  int ego_tokens = 0;
   int mlp_hidden = 256;
   int mlp_layers = 3;
   bool Check(std::string* why) const;
 };
-// tiny: 2 layers x 64 wide (CI fixture); small: 6 x 256 (~5 M parameters).
+// tiny: 2 layers x 64 wide (CI fixture); small: 6 x 256 (~5 M parameters); both with 4 ego tokens.
 Result<ModelConfig> PresetConfig(const std::string& preset);
 
 struct TrainOptions {

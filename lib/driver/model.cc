@@ -22,6 +22,7 @@ bool ModelConfig::Check(std::string* why) const {
   if (image && (image_h < 16 || image_w < 16 || visual_tokens != 8)) {
     return *why = "image encoder needs images of at least 16 x 16 and 8 visual tokens", false;
   }
+  if (ego_tokens < 0 || ego_tokens > 16) return *why = "--ego-tokens must be in [0, 16]", false;
   return true;
 }
 
@@ -30,8 +31,10 @@ Result<ModelConfig> PresetConfig(const std::string& preset) {
   c.preset = preset;
   if (preset == "tiny") {
     c.vocab_size = 400, c.d_model = 64, c.n_layers = 2, c.n_heads = 2, c.d_ff = 256, c.context = 512;
+    c.ego_tokens = 4;
   } else if (preset == "small") {
     c.vocab_size = 2048, c.d_model = 256, c.n_layers = 6, c.n_heads = 8, c.d_ff = 1024, c.context = 1024;
+    c.ego_tokens = 4;
   } else {
     return Status::InvalidArgument("--preset '{}': expected tiny or small", preset);
   }
@@ -54,6 +57,18 @@ torch::Tensor ImageEncoderImpl::forward(const torch::Tensor& images) {
   return x.flatten(2).transpose(1, 2);                     // [B, 8, D]
 }
 
+EgoEncoderImpl::EgoEncoderImpl(const ModelConfig& c) : tokens(c.ego_tokens), d_model(c.d_model) {
+  fc1 = register_module("fc1", nn::Linear(kNumEgoFeatures, c.d_model));
+  fc2 = register_module("fc2", nn::Linear(c.d_model, c.ego_tokens * c.d_model));
+  in_mean = register_buffer("in_mean", torch::zeros({kNumEgoFeatures}));
+  in_std = register_buffer("in_std", torch::ones({kNumEgoFeatures}));
+}
+
+torch::Tensor EgoEncoderImpl::forward(const torch::Tensor& features) {
+  auto x = torch::gelu(fc1((features - in_mean) / in_std));
+  return fc2(x).view({features.size(0), tokens, d_model});
+}
+
 BlockImpl::BlockImpl(const ModelConfig& c) : n_heads(c.n_heads) {
   ln1 = register_module("ln1", nn::LayerNorm(nn::LayerNormOptions({c.d_model})));
   ln2 = register_module("ln2", nn::LayerNorm(nn::LayerNormOptions({c.d_model})));
@@ -67,13 +82,26 @@ torch::Tensor BlockImpl::forward(const torch::Tensor& x, const torch::Tensor& ma
   const int64_t B = x.size(0), T = x.size(1), D = x.size(2), hd = D / n_heads;
   auto qkv_out = qkv(ln1(x)).view({B, T, 3, n_heads, hd}).permute({2, 0, 3, 1, 4});  // [3, B, H, T, hd]
   auto q = qkv_out[0], k = qkv_out[1], v = qkv_out[2];
-  if (cache != nullptr) {
+  if (cache != nullptr && cache->capacity > 0) {
+    if (!cache->k.defined()) {
+      cache->k = torch::empty({B, n_heads, cache->capacity, hd}, k.options());
+      cache->v = torch::empty({B, n_heads, cache->capacity, hd}, v.options());
+      cache->len = 0;
+    }
+    TORCH_CHECK(cache->len + T <= cache->capacity, "KV cache of ", cache->capacity, " positions overflows");
+    cache->k.narrow(2, cache->len, T).copy_(k);
+    cache->v.narrow(2, cache->len, T).copy_(v);
+    cache->len += T;
+    k = cache->k.narrow(2, 0, cache->len);
+    v = cache->v.narrow(2, 0, cache->len);
+  } else if (cache != nullptr) {
     if (cache->k.defined()) {
       k = torch::cat({cache->k, k}, 2);
       v = torch::cat({cache->v, v}, 2);
     }
     cache->k = k;
     cache->v = v;
+    cache->len = k.size(2);
   }
   auto att = torch::matmul(q, k.transpose(-2, -1)) * (1.0 / std::sqrt(static_cast<double>(hd)));
   // -1e9, not -inf: a left-pad query that may attend to nothing gets a uniform (ignored) row
@@ -91,11 +119,12 @@ DriverLMImpl::DriverLMImpl(const ModelConfig& c) : config(c) {
   for (int i = 0; i < c.n_layers; ++i) blocks.push_back(register_module("block" + std::to_string(i), Block(c)));
   ln_f = register_module("ln_f", nn::LayerNorm(nn::LayerNormOptions({c.d_model})));
   if (c.image) image_encoder = register_module("image_encoder", ImageEncoder(c));
+  if (c.ego_tokens > 0) ego_encoder = register_module("ego_encoder", EgoEncoder(c));
   // GPT-2 initialization: N(0, 0.02), residual projections scaled by 1/sqrt(2 L).
   torch::NoGradGuard guard;
   for (auto& p : named_parameters()) {
     const std::string& name = p.key();
-    if (name.find("image_encoder") != std::string::npos) continue;
+    if (name.find("image_encoder") != std::string::npos || name.find("ego_encoder") != std::string::npos) continue;
     if (name.find("ln") != std::string::npos) continue;
     if (name.size() >= 4 && name.compare(name.size() - 4, 4, "bias") == 0) {
       p.value().zero_();
@@ -108,13 +137,16 @@ DriverLMImpl::DriverLMImpl(const ModelConfig& c) : config(c) {
 }
 
 torch::Tensor DriverLMImpl::Hidden(const torch::Tensor& ids, const torch::Tensor& pos, const torch::Tensor& key_valid,
-                                   const torch::Tensor& is_visual, const torch::Tensor& images,
-                                   std::vector<LayerCache>* cache) {
+                                   const Prefix& prefix, std::vector<LayerCache>* cache) {
   const int64_t T = ids.size(1), Tk = key_valid.size(1), past = Tk - T;
   auto x = tok_emb(ids);
-  if (config.image && images.defined() && is_visual.defined()) {
-    auto vis = image_encoder(images);  // [B, V, D], fills the is_visual slots row by row
-    x = x.masked_scatter(is_visual.unsqueeze(-1).expand_as(x), vis.to(x.dtype()));
+  if (config.image && prefix.images.defined() && prefix.is_visual.defined()) {
+    auto vis = image_encoder(prefix.images);  // [B, V, D], fills the is_visual slots row by row
+    x = x.masked_scatter(prefix.is_visual.unsqueeze(-1).expand_as(x), vis.to(x.dtype()));
+  }
+  if (config.ego_tokens > 0 && prefix.ego.defined() && prefix.is_ego.defined()) {
+    auto ego = ego_encoder(prefix.ego);  // [B, E, D], fills the is_ego slots row by row
+    x = x.masked_scatter(prefix.is_ego.unsqueeze(-1).expand_as(x), ego.to(x.dtype()));
   }
   x = x + pos_emb(pos);
   auto opts = torch::TensorOptions().device(ids.device());
@@ -157,6 +189,7 @@ nlohmann::ordered_json ModelJson(const ModelConfig& c) {
           {"d_model", c.d_model}, {"n_layers", c.n_layers}, {"n_heads", c.n_heads},
           {"d_ff", c.d_ff},       {"context", c.context},   {"image", c.image},
           {"image_h", c.image_h}, {"image_w", c.image_w},   {"visual_tokens", c.visual_tokens},
+          {"ego_tokens", c.ego_tokens},
           {"mlp_hidden", c.mlp_hidden}, {"mlp_layers", c.mlp_layers}};
 }
 
@@ -197,6 +230,7 @@ Status ParseConfigJson(const std::string& path, ModelConfig* model, PromptOption
     model->image_h = m.at("image_h");
     model->image_w = m.at("image_w");
     model->visual_tokens = m.at("visual_tokens");
+    model->ego_tokens = m.value("ego_tokens", 0);  // configs written before the ego encoder have none
     model->mlp_hidden = m.at("mlp_hidden");
     model->mlp_layers = m.at("mlp_layers");
     const auto& p = j.at("prompt");

@@ -14,8 +14,13 @@
 
 namespace navidrive::driver {
 
+// Keys / values of the positions decoded so far. With capacity > 0 the first forward allocates
+// [B, H, capacity, head_dim] once and later steps write in place (no per-step reallocation of
+// the whole cache); with capacity 0 it grows by concatenation.
 struct LayerCache {
-  torch::Tensor k, v;  // [B, H, T, head_dim]
+  torch::Tensor k, v;
+  int64_t len = 0;
+  int64_t capacity = 0;
 };
 
 // A small CNN over [B, 3, H, W] images -> [B, visual_tokens, d_model].
@@ -26,6 +31,23 @@ struct ImageEncoderImpl : torch::nn::Module {
   int tokens_h = 2, tokens_w = 4;
 };
 TORCH_MODULE(ImageEncoder);
+
+// Normalized numeric ego inputs [B, kNumEgoFeatures] -> [B, ego_tokens, d_model]. The
+// normalization (training-set mean / std) is a buffer, saved with the weights.
+struct EgoEncoderImpl : torch::nn::Module {
+  EgoEncoderImpl(const ModelConfig& c);
+  torch::Tensor forward(const torch::Tensor& features);
+  torch::nn::Linear fc1{nullptr}, fc2{nullptr};
+  torch::Tensor in_mean, in_std;
+  int tokens, d_model;
+};
+TORCH_MODULE(EgoEncoder);
+
+// What fills the prefix slots of a batch: is_visual / is_ego [B, T] bool mark the slots, images
+// [B, 3, H, W] and ego [B, kNumEgoFeatures] their inputs (any of them undefined: no such slots).
+struct Prefix {
+  torch::Tensor is_visual, images, is_ego, ego;
+};
 
 struct BlockImpl : torch::nn::Module {
   BlockImpl(const ModelConfig& c);
@@ -40,17 +62,18 @@ TORCH_MODULE(Block);
 // Decoder-only pre-norm transformer; the output head is tied to the token embedding.
 struct DriverLMImpl : torch::nn::Module {
   DriverLMImpl(const ModelConfig& c);
-  // ids [B, T]; pos [B, T]; key_valid [B, Tk] (Tk = cached + T); is_visual [B, T] bool (or
-  // undefined) marks the slots the image encoder fills; images [B, 3, H, W] or undefined.
-  // Returns hidden states [B, T, D] after the final norm.
+  // ids [B, T]; pos [B, T]; key_valid [B, Tk] (Tk = cached + T); prefix: the slots the image and
+  // ego encoders fill (empty during incremental decoding). Returns hidden states [B, T, D] after
+  // the final norm.
   torch::Tensor Hidden(const torch::Tensor& ids, const torch::Tensor& pos, const torch::Tensor& key_valid,
-                       const torch::Tensor& is_visual, const torch::Tensor& images, std::vector<LayerCache>* cache);
+                       const Prefix& prefix, std::vector<LayerCache>* cache);
   torch::Tensor Logits(const torch::Tensor& hidden) { return torch::matmul(hidden, tok_emb->weight.t()); }
   ModelConfig config;
   torch::nn::Embedding tok_emb{nullptr}, pos_emb{nullptr};
   std::vector<Block> blocks;
   torch::nn::LayerNorm ln_f{nullptr};
   ImageEncoder image_encoder{nullptr};
+  EgoEncoder ego_encoder{nullptr};
 };
 TORCH_MODULE(DriverLM);
 

@@ -1,4 +1,6 @@
 // Training and prediction loops of the Driver (torch).
+#include <malloc.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -71,9 +73,23 @@ Result<torch::Device> PickDevice(const std::string& name) {
 
 // One encoded example: ids with the number of leading visual slots (after <s>) and where the
 // target starts.
+// Torch allocates and frees activation-sized blocks at every step; glibc returns blocks above
+// its mmap threshold to the kernel at once, so every step paid page faults on fresh pages (a
+// fifth of training time was system time). Keep them in the heap for reuse instead.
+void KeepLargeAllocationsInTheHeap() {
+  static const bool once = [] {
+    mallopt(M_MMAP_THRESHOLD, 512 << 20);
+    mallopt(M_TRIM_THRESHOLD, 1 << 30);
+    return true;
+  }();
+  (void)once;
+}
+
 struct Encoded {
   std::vector<int> ids;
   int visual_begin = -1;  // index of the first visual slot, -1 when none
+  int ego_begin = -1;     // index of the first ego slot, -1 when none
+  int ego_end = -1;
   int target_begin = 0;   // first target token (ids[target_begin - 1] is <assistant>)
   int example = 0;
 };
@@ -84,7 +100,7 @@ struct Encoder {
   bool image;
   int64_t truncated = 0;
 
-  // Prompt ids: <s> [visual slots] system "\n" [reasoning] user <assistant>. The reasoning is cut
+  // Prompt ids: <s> [visual slots] [ego slots] system "\n" [reasoning] user <assistant>. The reasoning is cut
   // first when the prompt plus `reserve` target tokens would not fit the context.
   Result<Encoded> Prompt(const Example& e, int reserve) {
     Encoded out;
@@ -92,6 +108,11 @@ struct Encoder {
     if (image) {
       out.visual_begin = 1;
       for (int i = 0; i < model->visual_tokens; ++i) out.ids.push_back(Tokenizer::kPad);
+    }
+    if (model->ego_tokens > 0) {
+      out.ego_begin = static_cast<int>(out.ids.size());
+      for (int i = 0; i < model->ego_tokens; ++i) out.ids.push_back(Tokenizer::kPad);
+      out.ego_end = static_cast<int>(out.ids.size());
     }
     std::vector<int> sys = tok->Encode(e.system + "\n");
     std::vector<int> reason = e.reasoning.empty() ? std::vector<int>{} : tok->Encode("Navigator reasoning:\n" + e.reasoning + "\n");
@@ -144,19 +165,37 @@ Result<std::vector<torch::Tensor>> LoadImages(const std::vector<Example>& exampl
   return out;
 }
 
-// A left-padded batch: ids / pos [B, T], key_valid [B, T], is_visual [B, T].
+// The ego encoder's input rows: the numeric ego features, with the command one-hot zeroed when
+// the command is not part of the prompt (so --no-command hides it from both paths).
+torch::Tensor EgoInputs(const std::vector<Example>& ex, const PromptOptions& prompt) {
+  std::vector<float> f;
+  f.reserve(ex.size() * kNumEgoFeatures);
+  for (const Example& e : ex) {
+    for (int i = 0; i < kNumEgoFeatures; ++i) f.push_back(i >= 16 && !prompt.command ? 0.0f : static_cast<float>(e.ego[i]));
+  }
+  return torch::from_blob(f.data(), {static_cast<int64_t>(ex.size()), kNumEgoFeatures}, torch::kFloat32).clone();
+}
+
+// What a batch's prefix slots are filled from, indexed by Encoded::example (either may be null).
+struct PrefixInputs {
+  const std::vector<torch::Tensor>* images = nullptr;
+  const torch::Tensor* ego = nullptr;  // [N, kNumEgoFeatures]
+};
+
+// A left-padded batch: ids / pos [B, T], key_valid [B, T], prefix slots and their inputs.
 struct Batch {
-  torch::Tensor ids, pos, valid, is_visual, images, targets, target_index;
+  torch::Tensor ids, pos, valid, targets, target_index;
+  Prefix prefix;
   int64_t tokens = 0;
   int64_t target_tokens = 0;
 };
 
-Batch MakeBatch(const std::vector<const Encoded*>& rows, const std::vector<torch::Tensor>* images, bool with_targets) {
+Batch MakeBatch(const std::vector<const Encoded*>& rows, const PrefixInputs& inputs, bool with_targets) {
   const int64_t B = static_cast<int64_t>(rows.size());
   int64_t T = 0;
   for (const Encoded* r : rows) T = std::max<int64_t>(T, static_cast<int64_t>(r->ids.size()));
   std::vector<int64_t> ids(B * T, Tokenizer::kPad), pos(B * T, 0);
-  std::vector<uint8_t> valid(B * T, 0), vis(B * T, 0);
+  std::vector<uint8_t> valid(B * T, 0), vis(B * T, 0), ego(B * T, 0);
   std::vector<int64_t> tgt_index, tgt;
   Batch b;
   for (int64_t i = 0; i < B; ++i) {
@@ -166,7 +205,8 @@ Batch MakeBatch(const std::vector<const Encoded*>& rows, const std::vector<torch
       ids[i * T + pad + j] = r.ids[j];
       pos[i * T + pad + j] = j;
       valid[i * T + pad + j] = 1;
-      if (r.visual_begin >= 0 && j >= 1 && j < 1 + 8) vis[i * T + pad + j] = 1;
+      if (r.visual_begin >= 0 && j >= r.visual_begin && j < r.visual_begin + 8) vis[i * T + pad + j] = 1;
+      if (r.ego_begin >= 0 && j >= r.ego_begin && j < r.ego_end) ego[i * T + pad + j] = 1;
     }
     b.tokens += n;
     if (with_targets) {
@@ -181,11 +221,17 @@ Batch MakeBatch(const std::vector<const Encoded*>& rows, const std::vector<torch
   b.ids = torch::from_blob(ids.data(), {B, T}, l).clone();
   b.pos = torch::from_blob(pos.data(), {B, T}, l).clone();
   b.valid = torch::from_blob(valid.data(), {B, T}, torch::kUInt8).clone().to(torch::kBool);
-  b.is_visual = torch::from_blob(vis.data(), {B, T}, torch::kUInt8).clone().to(torch::kBool);
-  if (images != nullptr) {
+  if (inputs.images != nullptr) {
+    b.prefix.is_visual = torch::from_blob(vis.data(), {B, T}, torch::kUInt8).clone().to(torch::kBool);
     std::vector<torch::Tensor> imgs;
-    for (const Encoded* r : rows) imgs.push_back((*images)[r->example]);
-    b.images = torch::stack(imgs);
+    for (const Encoded* r : rows) imgs.push_back((*inputs.images)[r->example]);
+    b.prefix.images = torch::stack(imgs);
+  }
+  if (inputs.ego != nullptr && rows[0]->ego_begin >= 0) {
+    b.prefix.is_ego = torch::from_blob(ego.data(), {B, T}, torch::kUInt8).clone().to(torch::kBool);
+    std::vector<int64_t> idx;
+    for (const Encoded* r : rows) idx.push_back(r->example);
+    b.prefix.ego = inputs.ego->index_select(0, torch::from_blob(idx.data(), {B}, l).clone());
   }
   if (with_targets) {
     b.target_index = torch::from_blob(tgt_index.data(), {static_cast<int64_t>(tgt_index.size())}, l).clone();
@@ -196,14 +242,15 @@ Batch MakeBatch(const std::vector<const Encoded*>& rows, const std::vector<torch
 }
 
 void ToDevice(Batch* b, torch::Device d) {
-  for (torch::Tensor* t : {&b->ids, &b->pos, &b->valid, &b->is_visual, &b->images, &b->targets, &b->target_index}) {
+  for (torch::Tensor* t : {&b->ids, &b->pos, &b->valid, &b->prefix.is_visual, &b->prefix.images, &b->prefix.is_ego,
+                          &b->prefix.ego, &b->targets, &b->target_index}) {
     if (t->defined()) *t = t->to(d);
   }
 }
 
 // Summed NLL of the batch's target tokens.
 torch::Tensor SumNll(DriverLM& model, const Batch& b) {
-  auto h = model->Hidden(b.ids, b.pos, b.valid, b.is_visual, b.images, nullptr);
+  auto h = model->Hidden(b.ids, b.pos, b.valid, b.prefix, nullptr);
   auto sel = h.reshape({-1, h.size(2)}).index_select(0, b.target_index);
   auto logits = model->Logits(sel);
   return torch::nn::functional::cross_entropy(
@@ -348,6 +395,7 @@ Result<TrainSummary> TrainMlp(const TrainOptions& o, const std::vector<Example>&
 }  // namespace
 
 Result<TrainSummary> Train(const TrainOptions& o) {
+  KeepLargeAllocationsInTheHeap();
   std::string why;
   if (!o.Check(&why)) return Status::InvalidArgument("{}", why);
   ASSIGN_OR_RETURN(const torch::Device device, PickDevice(o.device));
@@ -424,9 +472,18 @@ Result<TrainSummary> Train(const TrainOptions& o) {
     ASSIGN_OR_RETURN(train_img, LoadImages(train, mc));
     ASSIGN_OR_RETURN(val_img, LoadImages(val, mc));
   }
+  const torch::Tensor train_ego = EgoInputs(train, prompt), val_ego = EgoInputs(val, prompt);
+  const PrefixInputs train_in{prompt.image ? &train_img : nullptr, mc.ego_tokens > 0 ? &train_ego : nullptr};
+  const PrefixInputs val_in{prompt.image ? &val_img : nullptr, mc.ego_tokens > 0 ? &val_ego : nullptr};
 
   torch::manual_seed(o.seed);
   DriverLM model(mc);
+  if (mc.ego_tokens > 0) {
+    // the training set's statistics (a --resume replaces them with the checkpoint's, the same)
+    torch::NoGradGuard g;
+    model->ego_encoder->in_mean.copy_(train_ego.mean(0));
+    if (train_ego.size(0) > 1) model->ego_encoder->in_std.copy_(train_ego.std(0).clamp_min(1e-3));
+  }
   model->to(device);
   auto opt = MakeOptimizer(*model, o);
   TrainSummary sum;
@@ -464,7 +521,7 @@ Result<TrainSummary> Train(const TrainOptions& o) {
   }
   sum.start_epoch = start_epoch;
 
-  auto eval_loss = [&](const std::vector<Encoded>& data, const std::vector<torch::Tensor>* imgs) -> double {
+  auto eval_loss = [&](const std::vector<Encoded>& data, const PrefixInputs& inputs) -> double {
     torch::NoGradGuard g;
     model->eval();
     double nll = 0;
@@ -472,7 +529,7 @@ Result<TrainSummary> Train(const TrainOptions& o) {
     for (size_t i = 0; i < data.size(); i += 8) {
       std::vector<const Encoded*> rows;
       for (size_t j = i; j < std::min(data.size(), i + 8); ++j) rows.push_back(&data[j]);
-      Batch b = MakeBatch(rows, imgs, true);
+      Batch b = MakeBatch(rows, inputs, true);
       ToDevice(&b, device);
       nll += SumNll(model, b).item<double>();
       count += b.target_tokens;
@@ -511,7 +568,7 @@ Result<TrainSummary> Train(const TrainOptions& o) {
       double step_nll = 0;
       int64_t step_tokens = 0;
       for (size_t m = 0; m < micro.size(); ++m) {
-        Batch b = MakeBatch(micro[m], prompt.image ? &train_img : nullptr, true);
+        Batch b = MakeBatch(micro[m], train_in, true);
         ToDevice(&b, device);
         auto nll = SumNll(model, b);
         const double v = nll.item<double>();
@@ -545,7 +602,7 @@ Result<TrainSummary> Train(const TrainOptions& o) {
     progress.Finish();
     std::string val_text;
     if (!val_enc.empty()) {
-      const double vl = eval_loss(val_enc, prompt.image ? &val_img : nullptr);
+      const double vl = eval_loss(val_enc, val_in);
       sum.val_losses.push_back(vl);
       csv += fmt::format("{},{},val,,{:.6f},,\n", epoch + 1, step, vl);
       val_text = fmt::format(", validation loss {:.4f}", vl);
@@ -637,6 +694,7 @@ int PickToken(const float* logits, int vocab, const std::vector<int>* allowed, C
 }  // namespace
 
 Result<PredictSummary> Predict(const PredictOptions& o) {
+  KeepLargeAllocationsInTheHeap();
   std::string why;
   if (!o.Check(&why)) return Status::InvalidArgument("{}", why);
   ASSIGN_OR_RETURN(const torch::Device device, PickDevice(o.device));
@@ -719,6 +777,7 @@ Result<PredictSummary> Predict(const PredictOptions& o) {
       log::Warn("{} of {} prompts were longer than the context of {} tokens (with {} reserved for the answer): their reasoning was truncated",
                 enc.truncated, ex.size(), mc.context, max_new);
     }
+    const torch::Tensor ego_all = EgoInputs(ex, prompt);
     const int K = o.k;
     Progress progress("driver-sft predict", static_cast<int64_t>(ex.size()), "clips");
     int64_t generated = 0;
@@ -738,11 +797,13 @@ Result<PredictSummary> Predict(const PredictOptions& o) {
       std::vector<Encoded> local(rows.size());
       std::vector<const Encoded*> lrows;
       for (size_t i = 0; i < rows.size(); ++i) local[i] = *rows[i], local[i].example = static_cast<int>(i), lrows.push_back(&local[i]);
-      Batch b = MakeBatch(lrows, prompt.image ? &imgs : nullptr, false);
+      const torch::Tensor ego = ego_all.slice(0, static_cast<int64_t>(b0), static_cast<int64_t>(b1));
+      Batch b = MakeBatch(lrows, PrefixInputs{prompt.image ? &imgs : nullptr, mc.ego_tokens > 0 ? &ego : nullptr}, false);
       ToDevice(&b, device);
       const int64_t Bc = static_cast<int64_t>(rows.size()), R = Bc * K, T = b.ids.size(1);
-      std::vector<LayerCache> cache;
-      auto h = model->Hidden(b.ids, b.pos, b.valid, b.is_visual, b.images, &cache);
+      std::vector<LayerCache> cache(static_cast<size_t>(mc.n_layers));
+      for (auto& c : cache) c.capacity = T + max_new;
+      auto h = model->Hidden(b.ids, b.pos, b.valid, b.prefix, &cache);
       auto logits = model->Logits(h.select(1, T - 1)).repeat_interleave(K, 0);  // [R, V]
       for (auto& c : cache) c.k = c.k.repeat_interleave(K, 0), c.v = c.v.repeat_interleave(K, 0);
       auto valid = b.valid.repeat_interleave(K, 0);
@@ -783,7 +844,7 @@ Result<PredictSummary> Predict(const PredictOptions& o) {
         auto ids = torch::from_blob(next.data(), {R, 1}, torch::kLong).clone().to(device);
         auto pos = torch::from_blob(next_pos.data(), {R, 1}, torch::kLong).clone().to(device);
         valid = torch::cat({valid, torch::ones({R, 1}, torch::TensorOptions().dtype(torch::kBool).device(device))}, 1);
-        auto hs = model->Hidden(ids, pos, valid, torch::Tensor(), torch::Tensor(), &cache);
+        auto hs = model->Hidden(ids, pos, valid, Prefix{}, &cache);
         logits = model->Logits(hs.select(1, 0));
         for (auto& p : next_pos) ++p;
       }
@@ -837,6 +898,7 @@ Result<PredictSummary> Predict(const PredictOptions& o) {
 
 Result<double> BenchmarkTrainStep(const ModelConfig& mc, int batch, int seq_len, int target_len, int steps,
                                   int threads) {
+  KeepLargeAllocationsInTheHeap();
   std::string why;
   if (!mc.Check(&why)) return Status::InvalidArgument("{}", why);
   if (seq_len > mc.context || target_len >= seq_len || steps < 1) {
@@ -855,7 +917,7 @@ Result<double> BenchmarkTrainStep(const ModelConfig& mc, int batch, int seq_len,
     r.target_begin = seq_len - target_len;
     ptrs.push_back(&r);
   }
-  Batch b = MakeBatch(ptrs, nullptr, true);
+  Batch b = MakeBatch(ptrs, PrefixInputs{}, true);
   auto step = [&]() {
     opt->zero_grad();
     (SumNll(model, b) / static_cast<double>(b.target_tokens)).backward();

@@ -352,6 +352,59 @@ TEST(Train, OverfitsFourExamplesAndPredictsTheirWaypoints) {
   }
 }
 
+// The ego encoder reads the command one-hot only when the command is part of the prompt: with
+// --no-command, clips whose commands differ must get byte-identical predictions.
+TEST(Train, NoCommandHidesTheCommandFromTheEgoEncoderToo) {
+  const auto rows = FourRows();
+  const fs::path data = TempDir("nocmd_data");
+  WriteShards(data, rows);
+  std::vector<Row> flipped = rows;
+  for (Row& r : flipped) r.command = "Hard_Left";
+  const fs::path data2 = TempDir("nocmd_data2");
+  WriteShards(data2, flipped);
+  const fs::path model = TempDir("nocmd_model");
+  TrainOptions o = TinyTrain(data, model);
+  ASSERT_EQ(o.model.ego_tokens, 4);  // the preset's ego encoder is on
+  o.prompt.reason = false;
+  o.prompt.command = false;
+  o.epochs = 3;
+  ASSERT_TRUE(Train(o).ok());
+  std::ifstream cfg(model / "config.json");
+  const auto j = nlohmann::json::parse(cfg);
+  EXPECT_EQ(j["model"]["ego_tokens"], 4);
+  EXPECT_EQ(j["prompt"]["command"], false);
+  std::vector<std::vector<double>> preds;
+  for (const fs::path& d : {data, data2}) {
+    PredictOptions p;
+    p.model_dir = model.string();
+    p.shards = PathsIn(d);
+    p.out_path = (d / "pred.arrow").string();
+    p.k = 1;
+    ASSERT_TRUE(Predict(p).ok());
+    preds.push_back(WaypointValues(p.out_path));
+  }
+  ASSERT_EQ(preds[0].size(), 4u * 24u);
+  EXPECT_EQ(preds[0], preds[1]);
+  // With the command on, the same flip reaches the model (text and ego one-hot): the
+  // predictions of an overfit-free, 3-epoch model still change somewhere.
+  const fs::path model2 = TempDir("cmd_model");
+  TrainOptions o2 = TinyTrain(data, model2);
+  o2.prompt.reason = false;
+  o2.epochs = 3;
+  ASSERT_TRUE(Train(o2).ok());
+  std::vector<std::vector<double>> preds2;
+  for (const fs::path& d : {data, data2}) {
+    PredictOptions p;
+    p.model_dir = model2.string();
+    p.shards = PathsIn(d);
+    p.out_path = (d / "pred2.arrow").string();
+    p.k = 1;
+    ASSERT_TRUE(Predict(p).ok());
+    preds2.push_back(WaypointValues(p.out_path));
+  }
+  EXPECT_NE(preds2[0], preds2[1]);
+}
+
 TEST(Predict, RandomWeightsStillParseIntoTwelveWaypoints) {
   const fs::path data = TempDir("random_data");
   WriteShards(data, FourRows(), /*images=*/true);
