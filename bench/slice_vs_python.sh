@@ -9,6 +9,14 @@
 # Usage: bench/slice_vs_python.sh [BIN_DIR]     (default build/bin)
 # Env:   DATAROOT=/tmp/synth-trainval  SYNTH=1 (0: reuse an existing DATAROOT)  PYTHON=python3
 #        CHECK=1 (first compare both slicers' output on a small dataroot)
+#        PYTHON_TIME_LOG=FILE (reuse the `/usr/bin/time -v` log of an earlier Python run on the same
+#        DATAROOT — it takes ~5 min and ~7.5 GB — instead of running it again)
+#        RUNS=1 (nusc-slice runs; the fastest is reported, as the machine may be shared)
+#
+# Last measured (commit c432c93; 34 k samples, 2.61 M sample_data, 1.196 M annotations; other
+# jobs shared the 2 cores): nusc-slice 6.3-8.8 s wall, 5.5-7.6 s CPU, 1.35-1.42 GB peak RSS at load
+# 3.8-5.8; Python 267 s wall, 143 s CPU, 7.47 GB at load 7.4-8. Compare CPU seconds when the
+# loads differ: 19-26x less CPU, 5.3-5.5x less memory.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BIN=${1:-build/bin}
@@ -16,6 +24,8 @@ DATAROOT=${DATAROOT:-/tmp/synth-trainval}
 SYNTH=${SYNTH:-1}
 PYTHON=${PYTHON:-python3}
 CHECK=${CHECK:-1}
+PYTHON_TIME_LOG=${PYTHON_TIME_LOG:-}
+RUNS=${RUNS:-1}
 OUT_CLIPS=/tmp/trainval_clips.arrow
 OUT_PY=/tmp/trainval_clips_py.pkl
 LOGS=$(mktemp -d /tmp/slice_vs_python.XXXXXX)
@@ -51,12 +61,23 @@ fi
 echo "dataset: $(du -sh "$DATAROOT" | cut -f1) ($(du -sh "$DATAROOT/v1.0-trainval" | cut -f1) tables, $(du -sh "$DATAROOT/can_bus" | cut -f1) CAN bus)"
 sync
 
-echo "== nusc-slice (train split)"
-/usr/bin/time -v "$BIN/nusc-slice" -q --dataroot "$DATAROOT" --version v1.0-trainval --split train \
-    --out "$OUT_CLIPS" 2> "$LOGS/slice.time"
-echo "== python3 bench/slice_python.py (train split)"
-/usr/bin/time -v "$PYTHON" bench/slice_python.py --dataroot "$DATAROOT" --version v1.0-trainval --split train \
-    --out "$OUT_PY" 2> "$LOGS/python.time"
+for run in $(seq 1 "$RUNS"); do
+  echo "== nusc-slice (train split) run $run; load before: $(cut -d' ' -f1-3 /proc/loadavg)"
+  /usr/bin/time -v "$BIN/nusc-slice" -q --dataroot "$DATAROOT" --version v1.0-trainval --split train \
+      --out "$OUT_CLIPS" 2> "$LOGS/slice.$run.time"
+  echo "   $(wall_s "$LOGS/slice.$run.time") s wall, $(cpu_s "$LOGS/slice.$run.time") s CPU"
+  if [[ ! -f "$LOGS/slice.time" ]] || (( $(echo "$(wall_s "$LOGS/slice.$run.time") < $(wall_s "$LOGS/slice.time")" | bc -l) )); then
+    cp "$LOGS/slice.$run.time" "$LOGS/slice.time"
+  fi
+done
+if [[ -n "$PYTHON_TIME_LOG" ]]; then
+  echo "== python3 bench/slice_python.py (train split): reusing $PYTHON_TIME_LOG"
+  cp "$PYTHON_TIME_LOG" "$LOGS/python.time"
+else
+  echo "== python3 bench/slice_python.py (train split); load before: $(cut -d' ' -f1-3 /proc/loadavg)"
+  /usr/bin/time -v "$PYTHON" bench/slice_python.py --dataroot "$DATAROOT" --version v1.0-trainval --split train \
+      --out "$OUT_PY" 2> "$LOGS/python.time"
+fi
 grep '^slice_python:' "$LOGS/python.time" || true
 
 cw=$(wall_s "$LOGS/slice.time"); cr=$(rss_kb "$LOGS/slice.time"); cc=$(cpu_s "$LOGS/slice.time")
