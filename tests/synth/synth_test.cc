@@ -152,5 +152,30 @@ TEST(Synth, SlicesIntoTwentyFourClipsPerScene) {
   EXPECT_EQ(reader->num_rows(), 8 * 24);
 }
 
+// `--preset trainval` stands in for the real v1.0-trainval in benchmarks, so its tables must be as
+// large per scene as the real ones: 850 scenes with 34,149 samples, 2,631,083 sample_data rows,
+// 1,166,187 annotations and 64,386 instances (the devkit's table counts). Three cycles of the 7
+// scenario kinds, counted with an independent JSON reader, within 15 % of the real per-scene sizes.
+TEST(Synth, TrainvalPresetMatchesRealTableSizesPerScene) {
+  SynthOptions o;
+  o.out_dir = Dir() + "/trainval";
+  o.preset = "trainval";
+  o.num_scenes = 21;
+  o.overwrite = true;
+  ASSERT_TRUE(RunSynth(o, nullptr).ok());
+  auto rows = [&](const char* table) {
+    std::ifstream in(o.out_dir + "/v1.0-trainval/" + table + ".json");
+    return static_cast<double>(json::parse(in).size()) / o.num_scenes;
+  };
+  const std::map<std::string, double> real_per_scene = {{"sample", 34149.0 / 850},
+                                                        {"sample_data", 2631083.0 / 850},
+                                                        {"sample_annotation", 1166187.0 / 850},
+                                                        {"instance", 64386.0 / 850}};
+  for (const auto& [table, real] : real_per_scene) {
+    const double ours = rows(table.c_str());
+    EXPECT_NEAR(ours / real, 1.0, 0.15) << table << ": " << ours << " rows per scene, real " << real;
+  }
+}
+
 }  // namespace
 }  // namespace navidrive::synth
