@@ -362,6 +362,67 @@ Status RunSlice(const SliceOptions& o, SliceStats* stats_out) {
   const int64_t max_gap_us = static_cast<int64_t>(std::llround(o.max_can_gap_s * 1e6));
   command::Thresholds thresholds;
 
+  auto category_of = [&](const nusc::SampleAnnotation& ann) -> std::string_view {
+    if (ann.instance >= 0 && db->instances[ann.instance].category >= 0) {
+      return db->categories[db->instances[ann.instance].category].name;
+    }
+    return {};
+  };
+  // Whether an annotation is an agent of its own keyframe (pose = that keyframe's ego pose).
+  auto is_agent = [&](const nusc::SampleAnnotation& ann, const nusc::Frame& own_frame, double* dist) {
+    if (ann.visibility < o.min_visibility) return false;
+    const nusc::Vec3 own = nusc::ToFrame(own_frame, ann.translation);
+    *dist = std::hypot(own[0], own[1]);
+    return *dist <= o.agent_radius_m;
+  };
+  if (o.agents) {
+    // The agents column holds most of the shard (~5 M boxes on trainval train). Counting its boxes
+    // and string bytes first lets its buffers be allocated once at their final size: grown by
+    // doubling they would be copied and zeroed twice over (~0.5 s and ~0.5 GB more at that size).
+    int64_t boxes = 0, instance_bytes = 0, category_bytes = 0;
+    std::vector<int64_t> count, ibytes, cbytes;
+    for (int32_t scene_id : scene_ids) {
+      if (skip_blacklist && nusc::IsCanBlacklisted(db->scenes[scene_id].name)) continue;
+      const std::vector<int32_t>& keyframes = db->scene_samples[scene_id];
+      const int n = static_cast<int>(keyframes.size());
+      if (n < kWindow) continue;
+      count.assign(n, 0), ibytes.assign(n, 0), cbytes.assign(n, 0);
+      for (int k = 0; k < n; ++k) {
+        const int32_t sd = db->sample_slots[keyframes[k]][nusc::kLidarSlot];
+        if (sd < 0) break;  // an error the slicing loop reports
+        const nusc::Frame own_frame = nusc::MakeFrame(db->ego_poses[db->sample_data[sd].ego_pose].pose);
+        for (int32_t a : db->sample_annotations[keyframes[k]]) {
+          const nusc::SampleAnnotation& ann = db->annotations[a];
+          double dist;
+          if (!is_agent(ann, own_frame, &dist)) continue;
+          ++count[k];
+          ibytes[k] += static_cast<int64_t>(ann.instance_token.size());
+          cbytes[k] += static_cast<int64_t>(category_of(ann).size());
+        }
+      }
+      for (int c = kNumPast; c + kNumFuture < n; ++c) {
+        for (int f = 0; f <= kNumFuture; ++f) {
+          boxes += count[c + f], instance_bytes += ibytes[c + f], category_bytes += cbytes[c + f];
+        }
+      }
+    }
+    // Buffers get their capacity from one bulk append each (of zeros), then Reset() empties them
+    // and keeps it. Strings stay under the 2 GiB a batch can hold, or the appends fail below.
+    if (boxes > 0 && instance_bytes < (int64_t{1} << 31) && category_bytes < (int64_t{1} << 31)) {
+      const std::vector<char> zeros(static_cast<size_t>(std::max({boxes * 8, instance_bytes, category_bytes})));
+      agent_frame.AppendValues(reinterpret_cast<const int8_t*>(zeros.data()), boxes);
+      agent_visibility.AppendValues(reinterpret_cast<const int8_t*>(zeros.data()), boxes);
+      for (auto* b : {&agent_x, &agent_y, &agent_z, &agent_width, &agent_length, &agent_height, &agent_yaw}) {
+        b->AppendValues(reinterpret_cast<const double*>(zeros.data()), boxes);
+      }
+      for (auto [b, bytes] : {std::pair{&agent_instance, instance_bytes}, std::pair{&agent_category, category_bytes}}) {
+        RETURN_IF_ERROR(b->Append(std::string_view(zeros.data(), static_cast<size_t>(bytes))));
+        for (int64_t i = 1; i < boxes; ++i) RETURN_IF_ERROR(b->Append({}));
+      }
+      col_agents.Reset();
+    }
+  }
+
   Progress progress("slicing scenes", static_cast<int64_t>(scene_ids.size()), "scenes");
   for (int32_t scene_id : scene_ids) {
     progress.Add(1);
@@ -409,10 +470,8 @@ Status RunSlice(const SliceOptions& o, SliceStats* stats_out) {
         const nusc::Frame own_frame = nusc::MakeFrame(in.poses[k]);
         for (int32_t a : db->sample_annotations[in.keyframes[k]]) {
           const nusc::SampleAnnotation& ann = db->annotations[a];
-          if (ann.visibility < o.min_visibility) continue;
-          const nusc::Vec3 own = nusc::ToFrame(own_frame, ann.translation);
-          const double dist = std::hypot(own[0], own[1]);
-          if (dist > o.agent_radius_m) continue;
+          double dist;
+          if (!is_agent(ann, own_frame, &dist)) continue;
           list.push_back({dist, a, nusc::RotationMatrix(ann.rotation)});
         }
         std::stable_sort(list.begin(), list.end(),
@@ -502,10 +561,7 @@ Status RunSlice(const SliceOptions& o, SliceStats* stats_out) {
           for (const Candidate& cand : candidates[c + f]) {
             const nusc::SampleAnnotation& ann = db->annotations[cand.ann];
             const auto rel = nusc::Relative(cur_frame, ann.translation, cand.rotation);
-            std::string_view category;
-            if (ann.instance >= 0 && db->instances[ann.instance].category >= 0) {
-              category = db->categories[db->instances[ann.instance].category].name;
-            }
+            const std::string_view category = category_of(ann);
             agent.Append();
             agent_frame.Append(static_cast<int8_t>(f));
             RETURN_IF_ERROR(agent_instance.Append(ann.instance_token));
