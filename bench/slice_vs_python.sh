@@ -13,10 +13,10 @@
 #        DATAROOT — it takes ~5 min and ~7.5 GB — instead of running it again)
 #        RUNS=1 (nusc-slice runs; the fastest is reported, as the machine may be shared)
 #
-# Last measured (commit c432c93; 34 k samples, 2.61 M sample_data, 1.196 M annotations; other
-# jobs shared the 2 cores): nusc-slice 6.3-8.8 s wall, 5.5-7.6 s CPU, 1.35-1.42 GB peak RSS at load
-# 3.8-5.8; Python 267 s wall, 143 s CPU, 7.47 GB at load 7.4-8. Compare CPU seconds when the
-# loads differ: 19-26x less CPU, 5.3-5.5x less memory.
+# Last measured (commit 31b6422; 34 k samples, 2.61 M sample_data, 1.196 M annotations; other
+# jobs shared the 2 cores): nusc-slice 6.4-9.6 s wall, 5.4-8.5 s CPU, 1.25 GB peak RSS at load ~4.4;
+# Python 267 s wall, 143 s CPU, 7.47 GB at load 7.4-8. The loads differed, so compare CPU seconds
+# too: 17-27x less CPU; 6.0x less memory.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BIN=${1:-build/bin}
