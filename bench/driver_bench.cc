@@ -1,9 +1,11 @@
-// Driver benchmarks: the training step (tokens/s, and model-FLOPs utilization against the
-// machine's fp32 matmul peak given by --peak-gflops / NAVIDRIVE_PEAK_GFLOPS, default 177), and
+// Driver benchmarks: this machine's fp32 matmul peak (BM_MatmulPeak, the same libtorch/BLAS),
+// the training step (tokens/s, and model-FLOPs utilization against the peak measured in the same
+// run; NAVIDRIVE_PEAK_GFLOPS overrides it), and
 // the grammar mask the sampler computes per decoding step. The PyTorch side-by-side is
 // bench/driver_bench_vs_pytorch.sh.
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <cstdlib>
 
 #include "driver/driver.h"
@@ -13,6 +15,23 @@
 using namespace navidrive::driver;
 
 namespace {
+
+double g_peak_gflops = 0;  // measured by BM_MatmulPeak (registered first, so it runs first)
+
+void BM_MatmulPeak(benchmark::State& state) {
+  double gflops = 0;
+  for (auto _ : state) {
+    auto r = MeasureMatmulGflops(static_cast<int>(state.range(0)), 5, 0);
+    if (!r.ok()) {
+      state.SkipWithError(r.status().ToString().c_str());
+      return;
+    }
+    gflops = *r;
+  }
+  g_peak_gflops = std::max(g_peak_gflops, gflops);
+  state.counters["gflops"] = gflops;
+}
+BENCHMARK(BM_MatmulPeak)->Arg(512)->Arg(1024)->Arg(2048)->Unit(benchmark::kMillisecond)->Iterations(1);
 
 // Width, layers, heads as the benchmark's arguments; batch 16 x 298 tokens, 140 supervised (the
 // real-scale run's mean sequence).
@@ -37,9 +56,10 @@ void BM_TrainStep(benchmark::State& state) {
   // 6 x non-embedding parameters per token, plus the attention score / value products.
   const double flops_per_token = 6.0 * L * 12 * d * d + 6.0 * L * 2 * seq * d + 6.0 * d * c.vocab_size * target / seq;
   const char* peak_env = std::getenv("NAVIDRIVE_PEAK_GFLOPS");
-  const double peak = peak_env ? std::atof(peak_env) : 177.0;
+  const double peak = peak_env ? std::atof(peak_env) : g_peak_gflops > 0 ? g_peak_gflops : 1.0;
   state.counters["tokens_per_s"] = tps;
   state.counters["model_gflops"] = tps * flops_per_token / 1e9;
+  state.counters["peak_gflops"] = peak;
   state.counters["mfu"] = tps * flops_per_token / 1e9 / peak;
 }
 BENCHMARK(BM_TrainStep)->Args({64, 2, 2})->Args({128, 4, 4})->Args({256, 6, 8})->Unit(benchmark::kMillisecond)->Iterations(1);

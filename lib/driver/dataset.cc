@@ -209,7 +209,7 @@ Result<std::vector<Example>> AssembleExamples(const ShardPaths& paths, const Pro
     for (int64_t i = 0; i < n; ++i) {
       auto c = command::ParseCommand(names[i]);
       if (!c.ok()) return c.status().WithContext(fmt::format("{}: row {} (token {})", paths.commands, i, tokens[i]));
-      out[i].ego[16 + static_cast<int>(*c)] = 1.0;
+      out[i].ego[kCommandFeatureBegin + static_cast<int>(*c)] = 1.0;
       if (options.command) out[i].user += "Command: " + std::string(command::CommandName(*c)) + ".\n";
     }
   }

@@ -18,6 +18,7 @@ inline constexpr int kNumPast = 4;
 // Numeric ego inputs of the MLP baseline: wp_past (12), speed, accel (2), yaw rate, command
 // one-hot (6).
 inline constexpr int kNumEgoFeatures = 12 + 1 + 2 + 1 + 6;
+inline constexpr int kCommandFeatureBegin = 16;  // the one-hot's first index
 
 enum class Target { kWaypoints, kActions };
 const char* TargetName(Target t);

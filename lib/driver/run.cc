@@ -171,7 +171,7 @@ torch::Tensor EgoInputs(const std::vector<Example>& ex, const PromptOptions& pro
   std::vector<float> f;
   f.reserve(ex.size() * kNumEgoFeatures);
   for (const Example& e : ex) {
-    for (int i = 0; i < kNumEgoFeatures; ++i) f.push_back(i >= 16 && !prompt.command ? 0.0f : static_cast<float>(e.ego[i]));
+    for (int i = 0; i < kNumEgoFeatures; ++i) f.push_back(i >= kCommandFeatureBegin && !prompt.command ? 0.0f : static_cast<float>(e.ego[i]));
   }
   return torch::from_blob(f.data(), {static_cast<int64_t>(ex.size()), kNumEgoFeatures}, torch::kFloat32).clone();
 }
@@ -313,6 +313,20 @@ Status CheckedLoss(double loss, int epoch, int64_t step, int64_t micro, const st
 
 // ---- the ego-MLP baseline ----
 
+// Input normalization of the ego features (the MLP's and the ego encoder's): continuous features
+// by the training set's mean / std (a floor of 0.01 keeps a feature constant in training from
+// blowing up elsewhere); the command one-hot stays as it is, so a command absent from training
+// reads as 1, not as (1 - 0) / floor.
+void SetEgoNormalization(const torch::Tensor& train_features, torch::Tensor& mean, torch::Tensor& std) {
+  torch::NoGradGuard g;
+  auto m = train_features.mean(0);
+  auto s = train_features.size(0) > 1 ? train_features.std(0).clamp_min(1e-2) : torch::ones_like(m);
+  m.slice(0, kCommandFeatureBegin, kNumEgoFeatures).zero_();
+  s.slice(0, kCommandFeatureBegin, kNumEgoFeatures).fill_(1.0);
+  mean.copy_(m);
+  std.copy_(s);
+}
+
 torch::Tensor EgoFeatures(const std::vector<Example>& ex) {
   std::vector<float> f;
   for (const Example& e : ex) f.insert(f.end(), e.ego.begin(), e.ego.end());
@@ -334,8 +348,7 @@ Result<TrainSummary> TrainMlp(const TrainOptions& o, const std::vector<Example>&
   auto x = EgoFeatures(train), y = EgoTargets(train);
   {
     torch::NoGradGuard g;
-    model->in_mean.copy_(x.mean(0));
-    model->in_std.copy_(x.std(0).clamp_min(1e-3));
+    SetEgoNormalization(x, model->in_mean, model->in_std);
     model->out_scale.copy_(y.abs().mean(0).clamp_min(0.1));
   }
   sum.parameters = CountParameters(*model);
@@ -478,12 +491,8 @@ Result<TrainSummary> Train(const TrainOptions& o) {
 
   torch::manual_seed(o.seed);
   DriverLM model(mc);
-  if (mc.ego_tokens > 0) {
-    // the training set's statistics (a --resume replaces them with the checkpoint's, the same)
-    torch::NoGradGuard g;
-    model->ego_encoder->in_mean.copy_(train_ego.mean(0));
-    if (train_ego.size(0) > 1) model->ego_encoder->in_std.copy_(train_ego.std(0).clamp_min(1e-3));
-  }
+  // the training set's statistics (a --resume replaces them with the checkpoint's, the same)
+  if (mc.ego_tokens > 0) SetEgoNormalization(train_ego, model->ego_encoder->in_mean, model->ego_encoder->in_std);
   model->to(device);
   auto opt = MakeOptimizer(*model, o);
   TrainSummary sum;
@@ -894,6 +903,21 @@ Result<PredictSummary> Predict(const PredictOptions& o) {
   log::Info("predicted {} clips, {} candidates in {:.1f} s ({:.1f} trajectories/s); {} parse failures; wrote {}",
             sum.rows, sum.candidates, sum.seconds, sum.trajectories_per_s, sum.parse_failures, o.out_path);
   return sum;
+}
+
+Result<double> MeasureMatmulGflops(int n, int reps, int threads) {
+  if (n < 16 || reps < 1) return Status::InvalidArgument("need n >= 16 and reps >= 1");
+  if (threads > 0) torch::set_num_threads(threads);
+  torch::manual_seed(0);
+  auto a = torch::randn({n, n}), b = torch::randn({n, n}), c = torch::empty({n, n});
+  torch::matmul_out(c, a, b);
+  double best = 1e30;
+  for (int i = 0; i < reps; ++i) {
+    const auto t0 = std::chrono::steady_clock::now();
+    torch::matmul_out(c, a, b);
+    best = std::min(best, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  }
+  return 2.0 * n * n * static_cast<double>(n) / best / 1e9;
 }
 
 Result<double> BenchmarkTrainStep(const ModelConfig& mc, int batch, int seq_len, int target_len, int steps,

@@ -523,6 +523,20 @@ TEST(Mlp, BaselineTrainsAndPredictsOneCandidate) {
   auto ps = Predict(p);
   ASSERT_TRUE(ps.ok()) << ps.status().ToString();
   EXPECT_EQ(ps->candidates, 4);
+  // A command the training set never had (Hard_Right) must not blow the input up: the one-hot
+  // is not divided by a near-zero training spread. The hand bound: the prediction moves by less
+  // than the largest future distance of the fixture (8 m/s x 6 s = 48 m) from the seen-command one.
+  std::vector<Row> unseen = FourRows();
+  for (Row& r : unseen) r.command = "Hard_Right";
+  const fs::path data2 = TempDir("mlp_unseen");
+  WriteShards(data2, unseen);
+  p.shards = PathsIn(data2);
+  p.out_path = (data2 / "pred.arrow").string();
+  ASSERT_TRUE(Predict(p).ok());
+  const std::vector<double> seen = WaypointValues((model / "pred.arrow").string());
+  const std::vector<double> other = WaypointValues(p.out_path);
+  ASSERT_EQ(seen.size(), other.size());
+  for (size_t i = 0; i < seen.size(); ++i) EXPECT_LT(std::abs(seen[i] - other[i]), 48.0) << "value " << i;
 }
 
 TEST(SharedData, ReleasedMiniRecordsAssembleAndExport) {
