@@ -18,10 +18,16 @@ namespace {
 
 double g_peak_gflops = 0;  // measured by BM_MatmulPeak (registered first, so it runs first)
 
+// Torch intra-op threads for both benchmarks: NAVIDRIVE_THREADS (0 or unset: torch's default).
+int Threads() {
+  const char* t = std::getenv("NAVIDRIVE_THREADS");
+  return t ? std::atoi(t) : 0;
+}
+
 void BM_MatmulPeak(benchmark::State& state) {
   double gflops = 0;
   for (auto _ : state) {
-    auto r = MeasureMatmulGflops(static_cast<int>(state.range(0)), 5, 0);
+    auto r = MeasureMatmulGflops(static_cast<int>(state.range(0)), 5, Threads());
     if (!r.ok()) {
       state.SkipWithError(r.status().ToString().c_str());
       return;
@@ -45,7 +51,7 @@ void BM_TrainStep(benchmark::State& state) {
   const int batch = 16, seq = 298, target = 140;
   double tps = 0;
   for (auto _ : state) {
-    auto r = BenchmarkTrainStep(c, batch, seq, target, 3, 0);
+    auto r = BenchmarkTrainStep(c, batch, seq, target, 3, Threads());
     if (!r.ok()) {
       state.SkipWithError(r.status().ToString().c_str());
       return;
