@@ -352,6 +352,18 @@ TEST(Train, OverfitsFourExamplesAndPredictsTheirWaypoints) {
   }
 }
 
+// Greedy waypoints (k = 1) of a model on the shards in `data`, written beside them as `name`.
+std::vector<double> GreedyWaypoints(const fs::path& model, const fs::path& data, const std::string& name) {
+  PredictOptions p;
+  p.model_dir = model.string();
+  p.shards = PathsIn(data);
+  p.out_path = (data / name).string();
+  p.k = 1;
+  auto s = Predict(p);
+  EXPECT_TRUE(s.ok()) << s.status().ToString();
+  return s.ok() ? WaypointValues(p.out_path) : std::vector<double>{};
+}
+
 // The ego encoder reads the command one-hot only when the command is part of the prompt: with
 // --no-command, clips whose commands differ must get byte-identical predictions.
 TEST(Train, NoCommandHidesTheCommandFromTheEgoEncoderToo) {
@@ -373,36 +385,17 @@ TEST(Train, NoCommandHidesTheCommandFromTheEgoEncoderToo) {
   const auto j = nlohmann::json::parse(cfg);
   EXPECT_EQ(j["model"]["ego_tokens"], 4);
   EXPECT_EQ(j["prompt"]["command"], false);
-  std::vector<std::vector<double>> preds;
-  for (const fs::path& d : {data, data2}) {
-    PredictOptions p;
-    p.model_dir = model.string();
-    p.shards = PathsIn(d);
-    p.out_path = (d / "pred.arrow").string();
-    p.k = 1;
-    ASSERT_TRUE(Predict(p).ok());
-    preds.push_back(WaypointValues(p.out_path));
-  }
-  ASSERT_EQ(preds[0].size(), 4u * 24u);
-  EXPECT_EQ(preds[0], preds[1]);
+  const std::vector<double> a = GreedyWaypoints(model, data, "pred.arrow");
+  ASSERT_EQ(a.size(), 4u * 24u);
+  EXPECT_EQ(a, GreedyWaypoints(model, data2, "pred.arrow"));
   // With the command on, the same flip reaches the model (text and ego one-hot): the
-  // predictions of an overfit-free, 3-epoch model still change somewhere.
+  // predictions of a 3-epoch model change somewhere.
   const fs::path model2 = TempDir("cmd_model");
   TrainOptions o2 = TinyTrain(data, model2);
   o2.prompt.reason = false;
   o2.epochs = 3;
   ASSERT_TRUE(Train(o2).ok());
-  std::vector<std::vector<double>> preds2;
-  for (const fs::path& d : {data, data2}) {
-    PredictOptions p;
-    p.model_dir = model2.string();
-    p.shards = PathsIn(d);
-    p.out_path = (d / "pred2.arrow").string();
-    p.k = 1;
-    ASSERT_TRUE(Predict(p).ok());
-    preds2.push_back(WaypointValues(p.out_path));
-  }
-  EXPECT_NE(preds2[0], preds2[1]);
+  EXPECT_NE(GreedyWaypoints(model2, data, "pred2.arrow"), GreedyWaypoints(model2, data2, "pred2.arrow"));
 }
 
 TEST(Predict, RandomWeightsStillParseIntoTwelveWaypoints) {
