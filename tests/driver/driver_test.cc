@@ -325,7 +325,7 @@ TEST(Train, OverfitsFourExamplesAndPredictsTheirWaypoints) {
   o.batch_size = 4;
   o.lr = 3e-3;
   o.warmup_frac = 0.05;
-  o.threads = 2;
+  o.threads = 1;  // 2 threads under a parallel ctest oversubscribe the cores (OpenMP spin-waits)
   auto s = Train(o);
   ASSERT_TRUE(s.ok()) << s.status().ToString();
   EXPECT_LT(s->step_losses.back(), 0.05);
