@@ -71,8 +71,6 @@ Result<torch::Device> PickDevice(const std::string& name) {
   return torch::Device(torch::kCPU);
 }
 
-// One encoded example: ids with the number of leading visual slots (after <s>) and where the
-// target starts.
 // Torch allocates and frees activation-sized blocks at every step; glibc returns blocks above
 // its mmap threshold to the kernel at once, so every step paid page faults on fresh pages (a
 // fifth of training time was system time). Keep them in the heap for reuse instead.
@@ -85,6 +83,8 @@ void KeepLargeAllocationsInTheHeap() {
   (void)once;
 }
 
+// One encoded example: ids with the prefix slots (visual, then ego, after <s>) and where the
+// target starts.
 struct Encoded {
   std::vector<int> ids;
   int visual_begin = -1;  // index of the first visual slot, -1 when none
