@@ -113,7 +113,7 @@ int main(int argc, char** argv) {
   p->add_option("--batch-size", pred.batch_size, "Clips per decoding batch")->capture_default_str();
   p->add_option("--stride", pred.stride, "Predict every n-th clip")->capture_default_str();
   p->add_option("--seed", pred.seed, "Sampling seed")->capture_default_str();
-  p->add_option("--threads", pred.threads, "Torch intra-op threads (0: default)");
+  p->add_option("--threads", pred.threads, "Torch intra-op threads (0: torch's default; decoding is fastest on 1)")->capture_default_str();
   p->add_option("--device", pred.device, "cpu or cuda")->capture_default_str();
 
   // export

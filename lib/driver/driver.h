@@ -92,7 +92,7 @@ struct PredictOptions {
   int batch_size = 8;       // clips per decoding batch (x k rows)
   int64_t stride = 1;       // predict every stride-th clip
   uint64_t seed = 0;
-  int threads = 0;
+  int threads = 1;  // decode steps are small ops: 1 thread measured 2x faster than 2 (29 vs 15 trajectories/s)
   std::string device = "cpu";
   bool Check(std::string* why) const;
 };
