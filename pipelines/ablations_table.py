@@ -90,18 +90,17 @@ def main():
     out.append("")
     out.append(f"**The validation set is tiny ({n_val} clips): differences inside the CIs are noise.**")
     out.append("")
-    out.append("### Table 3 analog: Driver inputs (waypoint targets)")
-    out.append("")
-    out.append("| reason | command | image |" + cols[1:])
-    out.append("|---|---|---" + sep)
+    def section(title, lead_cols):
+        """A table's heading, header and separator; lead_cols: the names before the shared columns."""
+        out.extend([f"### {title}", "", "| " + " | ".join(lead_cols) + " |" + cols[1:],
+                    "|---" * len(lead_cols) + sep])
+
+    section("Table 3 analog: Driver inputs (waypoint targets)", ["reason", "command", "image"])
     for n in waypoints:
         p = configs[n]["prompt"]
         out.append(row(n, f"{tick(p['reason'])} | {tick(p['command'])} | {tick(p['image'])}"))
     out.append("")
-    out.append("### Table 2 analog: waypoint vs action targets")
-    out.append("")
-    out.append("| target | prompt |" + cols[1:])
-    out.append("|---|---" + sep)
+    section("Table 2 analog: waypoint vs action targets", ["target", "prompt"])
     pair_prompts = {(configs[n]["prompt"]["reason"], configs[n]["prompt"]["command"], configs[n]["prompt"]["image"])
                     for n in actions}
     for n in waypoints + actions:
@@ -112,10 +111,7 @@ def main():
         what = "+".join(w for w, on in (("reason", key[0]), ("command", key[1]), ("image", key[2])) if on) or "ego only"
         out.append(row(n, f"{p['target']} | {what}"))
     out.append("")
-    out.append("### References")
-    out.append("")
-    out.append("| reference |" + cols[1:])
-    out.append("|---" + sep)
+    section("References", ["reference"])
     for n in refs:
         out.append(row(n, "ego-MLP" if configs[n]["model"]["kind"] == "mlp" else configs[n]["model"]["kind"]))
     for name, m in entries.items():

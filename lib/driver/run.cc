@@ -165,13 +165,16 @@ Result<std::vector<torch::Tensor>> LoadImages(const std::vector<Example>& exampl
   return out;
 }
 
-// The ego encoder's input rows: the numeric ego features, with the command one-hot zeroed when
-// the command is not part of the prompt (so --no-command hides it from both paths).
-torch::Tensor EgoInputs(const std::vector<Example>& ex, const PromptOptions& prompt) {
+// The numeric ego features of the examples [N, kNumEgoFeatures] (the ego-MLP's input and the ego
+// encoder's), with the command one-hot zeroed when `with_command` is off (so --no-command hides
+// it from the ego encoder as well as from the text).
+torch::Tensor EgoFeatures(const std::vector<Example>& ex, bool with_command = true) {
   std::vector<float> f;
   f.reserve(ex.size() * kNumEgoFeatures);
   for (const Example& e : ex) {
-    for (int i = 0; i < kNumEgoFeatures; ++i) f.push_back(i >= kCommandFeatureBegin && !prompt.command ? 0.0f : static_cast<float>(e.ego[i]));
+    for (int i = 0; i < kNumEgoFeatures; ++i) {
+      f.push_back(i >= kCommandFeatureBegin && !with_command ? 0.0f : static_cast<float>(e.ego[i]));
+    }
   }
   return torch::from_blob(f.data(), {static_cast<int64_t>(ex.size()), kNumEgoFeatures}, torch::kFloat32).clone();
 }
@@ -327,11 +330,6 @@ void SetEgoNormalization(const torch::Tensor& train_features, torch::Tensor& mea
   std.copy_(s);
 }
 
-torch::Tensor EgoFeatures(const std::vector<Example>& ex) {
-  std::vector<float> f;
-  for (const Example& e : ex) f.insert(f.end(), e.ego.begin(), e.ego.end());
-  return torch::from_blob(f.data(), {static_cast<int64_t>(ex.size()), kNumEgoFeatures}, torch::kFloat32).clone();
-}
 torch::Tensor EgoTargets(const std::vector<Example>& ex) {
   std::vector<float> f;
   for (const Example& e : ex) {
@@ -485,7 +483,7 @@ Result<TrainSummary> Train(const TrainOptions& o) {
     ASSIGN_OR_RETURN(train_img, LoadImages(train, mc));
     ASSIGN_OR_RETURN(val_img, LoadImages(val, mc));
   }
-  const torch::Tensor train_ego = EgoInputs(train, prompt), val_ego = EgoInputs(val, prompt);
+  const torch::Tensor train_ego = EgoFeatures(train, prompt.command), val_ego = EgoFeatures(val, prompt.command);
   const PrefixInputs train_in{prompt.image ? &train_img : nullptr, mc.ego_tokens > 0 ? &train_ego : nullptr};
   const PrefixInputs val_in{prompt.image ? &val_img : nullptr, mc.ego_tokens > 0 ? &val_ego : nullptr};
 
@@ -786,7 +784,7 @@ Result<PredictSummary> Predict(const PredictOptions& o) {
       log::Warn("{} of {} prompts were longer than the context of {} tokens (with {} reserved for the answer): their reasoning was truncated",
                 enc.truncated, ex.size(), mc.context, max_new);
     }
-    const torch::Tensor ego_all = EgoInputs(ex, prompt);
+    const torch::Tensor ego_all = EgoFeatures(ex, prompt.command);
     const int K = o.k;
     Progress progress("driver-sft predict", static_cast<int64_t>(ex.size()), "clips");
     int64_t generated = 0;
