@@ -43,6 +43,7 @@ BENCHMARK(BM_MatmulPeak)->Arg(512)->Arg(1024)->Arg(2048)->Unit(benchmark::kMilli
 // real-scale run's mean sequence).
 void BM_TrainStep(benchmark::State& state) {
   ModelConfig c;
+  c.numbers = "digits";  // the real-scale run's tokenizer: 416 tokens, numbers digit by digit
   c.vocab_size = 416;
   c.d_model = static_cast<int>(state.range(0));
   c.n_layers = static_cast<int>(state.range(1));
@@ -75,7 +76,7 @@ void BM_GrammarMask(benchmark::State& state) {
   double wp[36];
   for (int i = 0; i < 36; ++i) wp[i] = 0.37 * i - 3;
   for (int i = 0; i < 50; ++i) corpus.push_back(FormatWaypointTarget(wp) + " the road ahead is clear");
-  Tokenizer tok = Tokenizer::Train(corpus, 600).value();
+  Tokenizer tok = Tokenizer::Train(corpus, 600, NumberTokens::kPieces).value();
   const std::string text = FormatWaypointTarget(wp);
   for (auto _ : state) {
     OutputGrammar g(2, 2);  // cold cache: the first candidate of a predict run

@@ -38,12 +38,13 @@ int main(int argc, char** argv) {
 
   // train
   driver::TrainOptions train;
-  std::string train_target = "waypoints", preset = "small", model_kind = "lm";
+  std::string train_target = "waypoints", preset = "small", model_kind = "lm", numbers = "pieces";
   int vocab = 0, layers = 0, width = 0, heads = 0, context = 0, ego_tokens = -1;
   CLI::App* t = tool.AddSubcommand("train", "Train a Driver model into --out", [&]() -> Status {
     ASSIGN_OR_RETURN(train.model, driver::PresetConfig(preset));
     train.model.kind = model_kind;
     if (vocab > 0) train.model.vocab_size = vocab;
+    train.model.numbers = numbers;
     if (layers > 0) train.model.n_layers = layers;
     if (width > 0) train.model.d_model = width, train.model.d_ff = 4 * width;
     if (heads > 0) train.model.n_heads = heads;
@@ -73,6 +74,11 @@ int main(int argc, char** argv) {
   t->add_option("--heads", heads, "Override the preset's head count");
   t->add_option("--context", context, "Override the preset's context length");
   t->add_option("--vocab-size", vocab, "Override the preset's tokenizer size");
+  t->add_option("--number-tokens", numbers,
+                "How the tokenizer spells numbers: pieces (12.34 -> 12 .34: whole meters, then centimeters) or "
+                "digits (1 2 . 3 4)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"pieces", "digits"}));
   t->add_option("--ego-tokens", ego_tokens,
                 "Override the preset's ego-status encoder: numeric ego inputs -> N prefix embeddings (0: text only)");
   t->add_option("--out", train.out_dir, "Model directory");
@@ -107,6 +113,10 @@ int main(int argc, char** argv) {
   p->add_option("--out", pred.out_path, "Predictions shard to write");
   p->add_option("--k", pred.k, "Candidates per clip")->capture_default_str();
   p->add_flag("--greedy-first,!--no-greedy-first", pred.greedy_first, "Candidate 0 is the greedy decode")->capture_default_str();
+  p->add_option("--samples", pred.samples,
+                "Decode M >= K samples per clip and write their consensus: candidate 0 their mean, 1..K-1 the means "
+                "of K-1 k-means clusters of them (replaces --greedy-first; 0: off)")
+      ->capture_default_str();
   p->add_option("--temperature", pred.temperature, "Sampling temperature")->capture_default_str();
   p->add_option("--top-p", pred.top_p, "Nucleus mass")->capture_default_str();
   p->add_flag("--constrained,!--unconstrained", pred.constrained, "Grammar-constrained decoding")->capture_default_str();

@@ -9,7 +9,8 @@ add_library(navidrive_driver_data STATIC
   ${CMAKE_CURRENT_SOURCE_DIR}/dataset.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/tokenizer.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/grammar.cc
-  ${CMAKE_CURRENT_SOURCE_DIR}/score.cc)
+  ${CMAKE_CURRENT_SOURCE_DIR}/score.cc
+  ${CMAKE_CURRENT_SOURCE_DIR}/consensus.cc)
 target_include_directories(navidrive_driver_data PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_link_libraries(navidrive_driver_data PUBLIC navidrive_shard navidrive_action navidrive_command
   PRIVATE nlohmann_json::nlohmann_json)

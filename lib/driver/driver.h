@@ -20,6 +20,7 @@ struct ModelConfig {
   std::string kind = "lm";  // lm | mlp
   std::string preset = "small";
   int vocab_size = 2048;  // tokenizer target size (the trained one may be smaller)
+  std::string numbers = "pieces";  // how the tokenizer spells numbers: pieces | digits (tokenizer.h)
   int d_model = 256;
   int n_layers = 6;
   int n_heads = 8;
@@ -85,7 +86,10 @@ struct PredictOptions {
   ShardPaths shards;  // clips (+ commands / reasons / dataroot as the model's prompt needs)
   std::string out_path;
   int k = 6;
-  bool greedy_first = true;  // candidate 0 is the greedy decode, 1..k-1 sampled
+  bool greedy_first = true;  // candidate 0 is the greedy decode, 1..k-1 sampled (without samples)
+  // > 0: decode this many samples per clip (>= k) and write their consensus (consensus.h):
+  // candidate 0 the mean of all, 1..k-1 the means of k-1 clusters; greedy_first does not apply.
+  int samples = 0;
   double temperature = 0.7;
   double top_p = 0.8;
   bool constrained = true;  // grammar-constrained decoding

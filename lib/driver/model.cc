@@ -3,6 +3,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "driver/tokenizer.h"
 #include "util/file.h"
 #include "util/version.h"
 // after the navidrive headers (see model.h)
@@ -18,7 +19,11 @@ bool ModelConfig::Check(std::string* why) const {
     return *why = "d_model must be >= 8 and divisible by n_heads; n_layers >= 1", false;
   }
   if (context < 64) return *why = "--context must be >= 64", false;
-  if (vocab_size < 260) return *why = "--vocab-size must be >= 260", false;
+  if (numbers != "digits" && numbers != "pieces") return *why = "--number-tokens must be digits or pieces", false;
+  const int min_vocab = 260 + (numbers == "pieces" ? Tokenizer::kNumberPieces : 0);
+  if (vocab_size < min_vocab) {
+    return *why = fmt::format("--vocab-size must be >= {} with --number-tokens {}", min_vocab, numbers), false;
+  }
   if (image && (image_h < 16 || image_w < 16 || visual_tokens != 8)) {
     return *why = "image encoder needs images of at least 16 x 16 and 8 visual tokens", false;
   }
@@ -30,7 +35,7 @@ Result<ModelConfig> PresetConfig(const std::string& preset) {
   ModelConfig c;
   c.preset = preset;
   if (preset == "tiny") {
-    c.vocab_size = 400, c.d_model = 64, c.n_layers = 2, c.n_heads = 2, c.d_ff = 256, c.context = 512;
+    c.vocab_size = 512, c.d_model = 64, c.n_layers = 2, c.n_heads = 2, c.d_ff = 256, c.context = 512;
     c.ego_tokens = 4;
   } else if (preset == "small") {
     c.vocab_size = 2048, c.d_model = 256, c.n_layers = 6, c.n_heads = 8, c.d_ff = 1024, c.context = 1024;
@@ -186,6 +191,7 @@ namespace {
 
 nlohmann::ordered_json ModelJson(const ModelConfig& c) {
   return {{"kind", c.kind},       {"preset", c.preset},     {"vocab_size", c.vocab_size},
+          {"numbers", c.numbers},
           {"d_model", c.d_model}, {"n_layers", c.n_layers}, {"n_heads", c.n_heads},
           {"d_ff", c.d_ff},       {"context", c.context},   {"image", c.image},
           {"image_h", c.image_h}, {"image_w", c.image_w},   {"visual_tokens", c.visual_tokens},
@@ -221,6 +227,7 @@ Status ParseConfigJson(const std::string& path, ModelConfig* model, PromptOption
     model->kind = m.at("kind");
     model->preset = m.at("preset");
     model->vocab_size = m.at("vocab_size");
+    model->numbers = m.value("numbers", "digits");  // configs written before the pieces mode spell digits
     model->d_model = m.at("d_model");
     model->n_layers = m.at("n_layers");
     model->n_heads = m.at("n_heads");

@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include "action/kinematics.h"
+#include "driver/consensus.h"
 #include "driver/grammar.h"
 #include "driver/tokenizer.h"
 #include "shard/builder.h"
@@ -55,6 +56,7 @@ bool PredictOptions::Check(std::string* why) const {
   if (shards.clips.empty()) return *why = "--clips is required", false;
   if (out_path.empty()) return *why = "--out is required", false;
   if (k < 1 || k > 64) return *why = "--k must be in [1, 64]", false;
+  if (samples != 0 && (samples < k || samples > 256)) return *why = "--samples must be 0 or in [--k, 256]", false;
   if (!(temperature > 0) || !(top_p > 0) || top_p > 1) return *why = "--temperature must be > 0 and --top-p in (0, 1]", false;
   if (batch_size < 1 || stride < 1) return *why = "--batch-size and --stride must be >= 1", false;
   if (device != "cpu" && device != "cuda") return *why = "--device must be cpu or cuda", false;
@@ -260,6 +262,18 @@ torch::Tensor SumNll(DriverLM& model, const Batch& b) {
       logits, b.targets, torch::nn::functional::CrossEntropyFuncOptions().reduction(torch::kSum));
 }
 
+// log p(target tokens) of each row of a batch made with targets, under the raw model distribution
+// (what the sampler's log-prob column sums).
+std::vector<double> RowLogprobs(DriverLM& model, const Batch& b) {
+  auto h = model->Hidden(b.ids, b.pos, b.valid, b.prefix, nullptr);
+  auto sel = h.reshape({-1, h.size(2)}).index_select(0, b.target_index);
+  auto lp = torch::log_softmax(model->Logits(sel), -1).gather(1, b.targets.unsqueeze(1)).squeeze(1);
+  auto row = torch::div(b.target_index, b.ids.size(1), "floor");
+  auto sums = torch::zeros({b.ids.size(0)}, lp.options().dtype(torch::kFloat64)).index_add_(0, row, lp.to(torch::kFloat64));
+  sums = sums.to(torch::kCPU).contiguous();
+  return std::vector<double>(sums.data_ptr<double>(), sums.data_ptr<double>() + sums.numel());
+}
+
 std::string Fingerprint(const std::string& config_json) { return HashBytes(config_json); }
 
 double LrAt(const TrainOptions& o, int64_t step, int64_t total) {
@@ -446,7 +460,8 @@ Result<TrainSummary> Train(const TrainOptions& o) {
       corpus.push_back(e.user);
       corpus.push_back(e.target);
     }
-    ASSIGN_OR_RETURN(tok, Tokenizer::Train(corpus, o.model.vocab_size));
+    ASSIGN_OR_RETURN(const NumberTokens numbers, ParseNumberTokens(o.model.numbers));
+    ASSIGN_OR_RETURN(tok, Tokenizer::Train(corpus, o.model.vocab_size, numbers));
     RETURN_IF_ERROR(tok.Save(tok_path));
   }
   ModelConfig mc = o.model;
@@ -724,8 +739,8 @@ Result<PredictSummary> Predict(const PredictOptions& o) {
   schema.fields.push_back({"parse_failures", DataType::Int32(), false, {}});
   shard::ShardMetadata meta = declared->BaseMetadata("driver-sft");
   meta.params_json = fmt::format(
-      R"({{"subcommand":"predict","k":{},"greedy_first":{},"temperature":{},"top_p":{},"constrained":{},"stride":{},"seed":{},"model":"{}"}})",
-      o.k, o.greedy_first, o.temperature, o.top_p, o.constrained, o.stride, o.seed, mc.preset);
+      R"({{"subcommand":"predict","k":{},"greedy_first":{},"samples":{},"temperature":{},"top_p":{},"constrained":{},"stride":{},"seed":{},"model":"{}"}})",
+      o.k, o.samples == 0 && o.greedy_first, o.samples, o.temperature, o.top_p, o.constrained, o.stride, o.seed, mc.preset);
   ASSIGN_OR_RETURN(const std::string clips_hash, HashFile(o.shards.clips));
   meta.input_hashes = {{"clips", clips_hash}, {"model", HashBytes(cfg)}};
   meta.StampOnto(&schema);
@@ -759,8 +774,13 @@ Result<PredictSummary> Predict(const PredictOptions& o) {
     }
     sum.rows = sum.candidates = static_cast<int64_t>(ex.size());
   } else {
-    ASSIGN_OR_RETURN(Tokenizer tok, Tokenizer::Load((dir / "tokenizer.json").string()));
-    if (HashBytes(tok.ToJson()) != tok_hash) {
+    // the hash is of the saved bytes, so a tokenizer written by an earlier version still matches
+    const std::string tok_path = (dir / "tokenizer.json").string();
+    ASSIGN_OR_RETURN(const std::string tok_text, ReadFileToString(tok_path));
+    auto parsed_tok = Tokenizer::FromJson(tok_text);
+    if (!parsed_tok.ok()) return parsed_tok.status().WithContext(tok_path);
+    Tokenizer tok = std::move(parsed_tok).value();
+    if (HashBytes(tok_text) != tok_hash) {
       return Status::InvalidData("{}: tokenizer.json does not match the hash in config.json", o.model_dir);
     }
     mc.vocab_size = tok.vocab_size();
@@ -786,6 +806,10 @@ Result<PredictSummary> Predict(const PredictOptions& o) {
     }
     const torch::Tensor ego_all = EgoFeatures(ex, prompt.command);
     const int K = o.k;
+    const int S = o.samples > 0 ? o.samples : K;  // decoded rows per clip
+    if (o.samples > 0) {
+      log::Info("{} samples per clip; candidate 0 is their mean, 1..{} the means of {} clusters of them", S, K - 1, K - 1);
+    }
     Progress progress("driver-sft predict", static_cast<int64_t>(ex.size()), "clips");
     int64_t generated = 0;
     for (size_t b0 = 0; b0 < prompts.size(); b0 += static_cast<size_t>(o.batch_size)) {
@@ -807,20 +831,20 @@ Result<PredictSummary> Predict(const PredictOptions& o) {
       const torch::Tensor ego = ego_all.slice(0, static_cast<int64_t>(b0), static_cast<int64_t>(b1));
       Batch b = MakeBatch(lrows, PrefixInputs{prompt.image ? &imgs : nullptr, mc.ego_tokens > 0 ? &ego : nullptr}, false);
       ToDevice(&b, device);
-      const int64_t Bc = static_cast<int64_t>(rows.size()), R = Bc * K, T = b.ids.size(1);
+      const int64_t Bc = static_cast<int64_t>(rows.size()), R = Bc * S, T = b.ids.size(1);
       std::vector<LayerCache> cache(static_cast<size_t>(mc.n_layers));
       for (auto& c : cache) c.capacity = T + max_new;
       auto h = model->Hidden(b.ids, b.pos, b.valid, b.prefix, &cache);
-      auto logits = model->Logits(h.select(1, T - 1)).repeat_interleave(K, 0);  // [R, V]
-      for (auto& c : cache) c.k = c.k.repeat_interleave(K, 0), c.v = c.v.repeat_interleave(K, 0);
-      auto valid = b.valid.repeat_interleave(K, 0);
+      auto logits = model->Logits(h.select(1, T - 1)).repeat_interleave(S, 0);  // [R, V]
+      for (auto& c : cache) c.k = c.k.repeat_interleave(S, 0), c.v = c.v.repeat_interleave(S, 0);
+      auto valid = b.valid.repeat_interleave(S, 0);
       std::vector<int64_t> next_pos(R);
       std::vector<Candidate> cands(R);
       for (int64_t r = 0; r < R; ++r) {
-        const int64_t ci = r / K;
-        const int k = static_cast<int>(r % K);
+        const int64_t ci = r / S;
+        const int k = static_cast<int>(r % S);
         next_pos[r] = static_cast<int64_t>(rows[ci]->ids.size());
-        cands[r].greedy = o.greedy_first && k == 0;
+        cands[r].greedy = o.samples == 0 && o.greedy_first && k == 0;
         cands[r].rng.seed(SeedFor(o.seed, ex[b0 + ci].token, k));
         cands[r].state = grammar.Start();
       }
@@ -855,37 +879,88 @@ Result<PredictSummary> Predict(const PredictOptions& o) {
         logits = model->Logits(hs.select(1, 0));
         for (auto& p : next_pos) ++p;
       }
+      // Per clip: the candidates' texts, log-probs and parsed pairs (model output space), then written.
+      std::vector<std::vector<std::string>> texts(Bc);
+      std::vector<std::vector<double>> logprobs(Bc);
+      std::vector<std::vector<Pairs>> parsed(Bc);
+      std::vector<int32_t> failures(Bc, 0);
+      for (int64_t ci = 0; ci < Bc; ++ci) {
+        for (int k = 0; k < S; ++k) {
+          const Candidate& c = cands[ci * S + k];
+          std::string text = tok.Decode(c.ids);
+          auto pairs = ParsePairs(text, 2, actions ? 3 : 2);
+          if (!pairs || !c.done) {
+            ++failures[ci];
+            if (o.samples > 0) continue;  // a failed sample drops out of the consensus
+          } else {
+            parsed[ci].push_back(*pairs);
+          }
+          if (o.samples == 0) texts[ci].push_back(std::move(text)), logprobs[ci].push_back(c.logprob);
+        }
+      }
+      if (o.samples > 0) {
+        // consensus candidates, written back as text with the target's decimals (the stored
+        // values are the text's), scored under the model by teacher forcing
+        std::vector<Encoded> scored;
+        std::vector<int64_t> owner;
+        for (int64_t ci = 0; ci < Bc; ++ci) {
+          std::vector<Pairs> cons = ConsensusCandidates(parsed[ci], K);
+          parsed[ci].clear();
+          for (const Pairs& c : cons) {
+            std::string text;
+            if (actions) {
+              text = FormatActionTarget(c.data());
+            } else {
+              double wp[3 * kNumFuture] = {};
+              for (int i = 0; i < kNumFuture; ++i) wp[3 * i] = c[2 * i], wp[3 * i + 1] = c[2 * i + 1];
+              text = FormatWaypointTarget(wp);
+            }
+            auto back = ParsePairs(text, 2, actions ? 3 : 2);
+            if (!back) return Status::Internal("token {}: consensus candidate '{}' does not parse", ex[b0 + ci].token, text);
+            parsed[ci].push_back(*back);
+            Encoded sc = local[ci];
+            std::vector<int> target = tok.Encode(text);
+            sc.ids.insert(sc.ids.end(), target.begin(), target.end());
+            sc.ids.push_back(Tokenizer::kEos);
+            scored.push_back(std::move(sc));
+            owner.push_back(ci);
+            texts[ci].push_back(std::move(text));
+          }
+        }
+        if (!scored.empty()) {
+          std::vector<const Encoded*> srows;
+          for (const Encoded& e : scored) srows.push_back(&e);
+          Batch sb = MakeBatch(srows, PrefixInputs{prompt.image ? &imgs : nullptr, mc.ego_tokens > 0 ? &ego : nullptr}, true);
+          ToDevice(&sb, device);
+          const std::vector<double> lp = RowLogprobs(model, sb);
+          for (size_t i = 0; i < lp.size(); ++i) logprobs[owner[i]].push_back(lp[i]);
+        }
+      }
       for (int64_t ci = 0; ci < Bc; ++ci) {
         const Example& e = ex[b0 + ci];
         RETURN_IF_ERROR(out_token.Append(e.token));
         out_wp.Append();
         out_text.Append();
         out_lp.Append();
-        int32_t failures = 0;
-        for (int k = 0; k < K; ++k) {
-          const Candidate& c = cands[ci * K + k];
-          const std::string text = tok.Decode(c.ids);
-          RETURN_IF_ERROR(out_text_item.Append(text));
-          out_lp_item.Append(c.logprob);
-          auto pairs = ParsePairs(text, 2, actions ? 3 : 2);
-          if (!pairs || !c.done) {
-            ++failures;
-            continue;
-          }
+        for (size_t k = 0; k < texts[ci].size(); ++k) {
+          RETURN_IF_ERROR(out_text_item.Append(texts[ci][k]));
+          out_lp_item.Append(logprobs[ci][k]);
+        }
+        for (const Pairs& pairs : parsed[ci]) {
           double xy[24];
           if (actions) {
             std::vector<action::Control> controls;
-            for (int i = 0; i < kNumFuture; ++i) controls.push_back({(*pairs)[2 * i], (*pairs)[2 * i + 1]});
+            for (int i = 0; i < kNumFuture; ++i) controls.push_back({pairs[2 * i], pairs[2 * i + 1]});
             const auto states = action::Integrate({0, 0, 0, e.speed_mps}, controls, action::kDtS);
             for (int i = 0; i < kNumFuture; ++i) xy[2 * i] = states[i].x_m, xy[2 * i + 1] = states[i].y_m;
           } else {
-            std::copy(pairs->begin(), pairs->end(), xy);
+            std::copy(pairs.begin(), pairs.end(), xy);
           }
           out_cand.AppendValues(xy);
           ++sum.candidates;
         }
-        out_fail.Append(failures);
-        sum.parse_failures += failures;
+        out_fail.Append(failures[ci]);
+        sum.parse_failures += failures[ci];
         RETURN_IF_ERROR(writer->EndRows());
         ++sum.rows;
       }

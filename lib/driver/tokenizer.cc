@@ -15,22 +15,52 @@ bool IsLetter(unsigned char c) { return (c >= 'a' && c <= 'z') || (c >= 'A' && c
 bool IsDigit(unsigned char c) { return c >= '0' && c <= '9'; }
 uint64_t Key(int a, int b) { return (static_cast<uint64_t>(a) << 32) | static_cast<uint32_t>(b); }
 
+// The fixed merges of pieces mode, in order, as ids: ". d" for each digit (ids 260..269), then
+// ".d1 d2" (the 100 two-digit fractions), then "d1 d2" for d1 = 1..9 (the integers 10..99).
+std::vector<std::pair<int, int>> NumberPieceMerges() {
+  constexpr int kFirst = Tokenizer::kByteBase + 256;
+  auto byte = [](char c) { return Tokenizer::kByteBase + static_cast<unsigned char>(c); };
+  std::vector<std::pair<int, int>> m;
+  for (int d = 0; d < 10; ++d) m.emplace_back(byte('.'), byte(static_cast<char>('0' + d)));
+  for (int d1 = 0; d1 < 10; ++d1) {
+    for (int d2 = 0; d2 < 10; ++d2) m.emplace_back(kFirst + d1, byte(static_cast<char>('0' + d2)));
+  }
+  for (int d1 = 1; d1 < 10; ++d1) {
+    for (int d2 = 0; d2 < 10; ++d2) m.emplace_back(byte(static_cast<char>('0' + d1)), byte(static_cast<char>('0' + d2)));
+  }
+  return m;
+}
+
 }  // namespace
 
-std::vector<std::string_view> Tokenizer::Chunks(std::string_view text) {
+Result<NumberTokens> ParseNumberTokens(std::string_view name) {
+  if (name == "digits") return NumberTokens::kDigits;
+  if (name == "pieces") return NumberTokens::kPieces;
+  return Status::InvalidArgument("number tokens '{}': expected digits or pieces", name);
+}
+
+const char* NumberTokensName(NumberTokens mode) { return mode == NumberTokens::kPieces ? "pieces" : "digits"; }
+
+std::vector<std::string_view> Tokenizer::Chunks(std::string_view text) const {
+  const bool pieces = numbers_ == NumberTokens::kPieces;
+  // pieces mode: a point followed by a digit starts a fraction chunk
+  auto fraction_at = [&](size_t k) { return pieces && text[k] == '.' && k + 1 < text.size() && IsDigit(text[k + 1]); };
   std::vector<std::string_view> out;
   size_t i = 0;
   const size_t n = text.size();
   while (i < n) {
     const unsigned char c = text[i];
     size_t j = i + 1;
-    if (IsDigit(c)) {
-      // a single digit
+    if (IsDigit(c) || fraction_at(i)) {
+      // digits mode: a single digit; pieces mode: a run of digits, after the point if any
+      if (pieces) {
+        while (j < n && IsDigit(text[j])) ++j;
+      }
     } else if (IsLetter(c) || (c == ' ' && i + 1 < n && IsLetter(text[i + 1]))) {
       while (j < n && IsLetter(text[j])) ++j;
     } else {
       // other bytes, stopping before a digit, a letter, or a space that starts a word
-      while (j < n && !IsDigit(text[j]) && !IsLetter(text[j]) &&
+      while (j < n && !IsDigit(text[j]) && !IsLetter(text[j]) && !fraction_at(j) &&
              !(text[j] == ' ' && j + 1 < n && IsLetter(text[j + 1]))) {
         ++j;
       }
@@ -52,14 +82,18 @@ void Tokenizer::Build() {
   cache_.clear();
 }
 
-Result<Tokenizer> Tokenizer::Train(const std::vector<std::string>& corpus, int vocab_size) {
-  if (vocab_size < kByteBase + 256) {
-    return Status::InvalidArgument("vocabulary size {} is below the {} specials and bytes", vocab_size, kByteBase + 256);
+Result<Tokenizer> Tokenizer::Train(const std::vector<std::string>& corpus, int vocab_size, NumberTokens numbers) {
+  const int fixed = numbers == NumberTokens::kPieces ? kNumberPieces : 0;
+  if (vocab_size < kByteBase + 256 + fixed) {
+    return Status::InvalidArgument("vocabulary size {} is below the {} specials, bytes{}", vocab_size,
+                                   kByteBase + 256 + fixed, fixed > 0 ? " and number pieces" : "");
   }
   if (corpus.empty()) return Status::InvalidArgument("cannot train a tokenizer on an empty corpus");
+  Tokenizer t;
+  t.numbers_ = numbers;
   std::map<std::string, int64_t> counts;  // ordered: deterministic word order
   for (const std::string& text : corpus) {
-    for (std::string_view c : Chunks(text)) {
+    for (std::string_view c : t.Chunks(text)) {
       if (c.size() >= 2) ++counts[std::string(c)];
     }
   }
@@ -71,23 +105,9 @@ Result<Tokenizer> Tokenizer::Train(const std::vector<std::string>& corpus, int v
     words.push_back(std::move(s));
     freq.push_back(f);
   }
-  Tokenizer t;
   const int num_merges = vocab_size - kByteBase - 256;
   int next_id = kByteBase + 256;
-  std::unordered_map<uint64_t, int64_t> pair_count;
-  for (int m = 0; m < num_merges; ++m) {
-    pair_count.clear();
-    for (size_t w = 0; w < words.size(); ++w) {
-      const auto& s = words[w];
-      for (size_t k = 0; k + 1 < s.size(); ++k) pair_count[Key(s[k], s[k + 1])] += freq[w];
-    }
-    uint64_t best = 0;
-    int64_t best_count = 1;  // a merge must occur at least twice
-    for (const auto& [key, c] : pair_count) {
-      if (c > best_count || (c == best_count && best_count > 1 && key < best)) best = key, best_count = c;
-    }
-    if (best_count < 2) break;
-    const int a = static_cast<int>(best >> 32), b = static_cast<int>(best & 0xffffffffu);
+  auto apply = [&](int a, int b) {
     t.merges_.emplace_back(a, b);
     for (auto& s : words) {
       size_t out = 0;
@@ -102,6 +122,24 @@ Result<Tokenizer> Tokenizer::Train(const std::vector<std::string>& corpus, int v
       s.resize(out);
     }
     ++next_id;
+  };
+  if (fixed > 0) {
+    for (const auto& [a, b] : NumberPieceMerges()) apply(a, b);
+  }
+  std::unordered_map<uint64_t, int64_t> pair_count;
+  for (int m = fixed; m < num_merges; ++m) {
+    pair_count.clear();
+    for (size_t w = 0; w < words.size(); ++w) {
+      const auto& s = words[w];
+      for (size_t k = 0; k + 1 < s.size(); ++k) pair_count[Key(s[k], s[k + 1])] += freq[w];
+    }
+    uint64_t best = 0;
+    int64_t best_count = 1;  // a merge must occur at least twice
+    for (const auto& [key, c] : pair_count) {
+      if (c > best_count || (c == best_count && best_count > 1 && key < best)) best = key, best_count = c;
+    }
+    if (best_count < 2) break;
+    apply(static_cast<int>(best >> 32), static_cast<int>(best & 0xffffffffu));
   }
   t.Build();
   return t;
@@ -150,6 +188,7 @@ std::string Tokenizer::ToJson() const {
   nlohmann::ordered_json j;
   j["type"] = "navidrive-byte-bpe";
   j["version"] = 1;
+  j["numbers"] = NumberTokensName(numbers_);
   j["specials"] = {"<pad>", "<s>", "</s>", "<assistant>"};
   j["vocab_size"] = vocab_size();
   nlohmann::json m = nlohmann::json::array();
@@ -165,6 +204,10 @@ Result<Tokenizer> Tokenizer::FromJson(std::string_view json) {
     return Status::InvalidData("not a navidrive byte-level BPE tokenizer");
   }
   Tokenizer t;
+  // tokenizers saved before the pieces mode have no "numbers" key: digits
+  auto mode = ParseNumberTokens(j.value("numbers", "digits"));
+  if (!mode.ok()) return mode.status();
+  t.numbers_ = *mode;
   int next_id = kByteBase + 256;
   for (const auto& m : j["merges"]) {
     if (!m.is_array() || m.size() != 2 || !m[0].is_number_integer() || !m[1].is_number_integer()) {
@@ -176,6 +219,12 @@ Result<Tokenizer> Tokenizer::FromJson(std::string_view json) {
     }
     t.merges_.emplace_back(a, b);
     ++next_id;
+  }
+  if (t.numbers_ == NumberTokens::kPieces) {
+    const auto fixed = NumberPieceMerges();
+    if (t.merges_.size() < fixed.size() || !std::equal(fixed.begin(), fixed.end(), t.merges_.begin())) {
+      return Status::InvalidData("tokenizer in pieces mode does not begin with the number-piece merges");
+    }
   }
   t.Build();
   if (j.value("vocab_size", -1) != t.vocab_size()) {

@@ -11,6 +11,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "driver/consensus.h"
 #include "driver/dataset.h"
 #include "driver/driver.h"
 #include "driver/grammar.h"
@@ -145,8 +146,8 @@ TrainOptions TinyTrain(const fs::path& data, const fs::path& out) {
 TEST(Tokenizer, DeterministicRoundTripAndDigitsStaySingle) {
   const std::vector<std::string> corpus = {"the road ahead is clear, the car keeps its lane",
                                            "(12.34, -0.56), (13.00, 0.25)", "the the the road road"};
-  auto a = Tokenizer::Train(corpus, 300).value();
-  auto b = Tokenizer::Train(corpus, 300).value();
+  auto a = Tokenizer::Train(corpus, 300, NumberTokens::kDigits).value();
+  auto b = Tokenizer::Train(corpus, 300, NumberTokens::kDigits).value();
   EXPECT_EQ(a.ToJson(), b.ToJson());
   EXPECT_GT(a.vocab_size(), 260);
   const std::string text = "the road (12.34, -0.56) ahead\nünïcode";
@@ -157,6 +158,50 @@ TEST(Tokenizer, DeterministicRoundTripAndDigitsStaySingle) {
   EXPECT_EQ(c.Encode(text), a.Encode(text));
   EXPECT_FALSE(Tokenizer::FromJson("{\"type\": \"other\"}").ok());
   EXPECT_FALSE(Tokenizer::FromJson(R"({"type":"navidrive-byte-bpe","merges":[[999,5]],"vocab_size":261})").ok());
+  // a tokenizer saved before the "numbers" key existed reads as digits
+  auto old = Tokenizer::FromJson(R"({"type":"navidrive-byte-bpe","merges":[],"vocab_size":260})");
+  ASSERT_TRUE(old.ok());
+  EXPECT_EQ(old->numbers(), NumberTokens::kDigits);
+  EXPECT_EQ(old->Encode("12.34").size(), 5u);
+}
+
+TEST(Tokenizer, NumberPiecesSpellWholeMetersThenCentimeters) {
+  const std::vector<std::string> corpus = {"the road ahead is clear, the car keeps its lane",
+                                           "(12.34, -0.56), (13.00, 0.25)", "speed 4.20 m/s.\n"};
+  EXPECT_FALSE(Tokenizer::Train(corpus, 400, NumberTokens::kPieces).ok());  // below 260 + 200
+  auto a = Tokenizer::Train(corpus, 520, NumberTokens::kPieces).value();
+  EXPECT_EQ(a.ToJson(), Tokenizer::Train(corpus, 520, NumberTokens::kPieces).value().ToJson());
+  EXPECT_EQ(a.numbers(), NumberTokens::kPieces);
+  auto pieces = [&](std::string_view text) {
+    std::vector<std::string> out;
+    for (int id : a.Encode(text)) out.push_back(a.Piece(id));
+    return out;
+  };
+  // every value written with 2 decimals below 100 m is an integer piece and a fraction piece,
+  // including ones the corpus never had
+  for (int cm = 0; cm < 10000; cm += 7) {
+    const std::string v = fmt::format("{}.{:02d}", cm / 100, cm % 100);
+    const auto p = pieces(v);
+    ASSERT_EQ(p.size(), 2u) << v;
+    EXPECT_EQ(p[0], std::to_string(cm / 100));
+    EXPECT_EQ(p[1], fmt::format(".{:02d}", cm % 100));
+  }
+  std::vector<std::string> numeric;
+  for (const std::string& p : pieces("(12.34, -0.56)")) {
+    if (p.find_first_of("0123456789") != std::string::npos) numeric.push_back(p);
+  }
+  EXPECT_EQ(numeric, (std::vector<std::string>{"12", ".34", "0", ".56"}));
+  // a sentence's full stop is not a fraction; 3-digit integers and 3-decimal fractions still round-trip
+  const std::string text = "speed 4.20 m/s.\n(123.45, -0.012) ahead.";
+  EXPECT_EQ(a.Decode(a.Encode(text)), text);
+  EXPECT_EQ(pieces("4.20."), (std::vector<std::string>{"4", ".20", "."}));
+  auto b = Tokenizer::FromJson(a.ToJson());
+  ASSERT_TRUE(b.ok()) << b.status().ToString();
+  EXPECT_EQ(b->Encode(text), a.Encode(text));
+  // a pieces tokenizer whose fixed merges were altered is refused
+  nlohmann::json bad = nlohmann::json::parse(a.ToJson());
+  std::swap(bad["merges"][0], bad["merges"][1]);  // ".1" made before ".0": still valid ids
+  EXPECT_FALSE(Tokenizer::FromJson(bad.dump()).ok());
 }
 
 // ---- grammar ----
@@ -185,6 +230,31 @@ TEST(Grammar, AcceptsTheTargetFormatOnly) {
   const std::string formatted = FormatWaypointTarget(wp);
   EXPECT_EQ(formatted.substr(0, 14), "(1.00, 0.00), ");  // 1.005 prints as 1.00 (binary 1.00499..), -0.00 as 0.00
   EXPECT_TRUE(ParsePairs(formatted).has_value());
+}
+
+// ---- consensus ----
+
+TEST(Consensus, MeanThenClusterMeansLargestFirst) {
+  // five constant-offset trajectories: x = 0, 0.3, 0.6 (one mode) and 10, 10.4 (another), y = 1
+  auto shifted = [](double x) {
+    Pairs p{};
+    for (int i = 0; i < 12; ++i) p[2 * i] = x + i, p[2 * i + 1] = 1;
+    return p;
+  };
+  const std::vector<Pairs> s = {shifted(0), shifted(10), shifted(0.3), shifted(10.4), shifted(0.6)};
+  EXPECT_NEAR(MeanPairDistance(s[0], s[3]), 10.4, 1e-12);
+  const auto c = ConsensusCandidates(s, 3);
+  ASSERT_EQ(c.size(), 3u);
+  // by hand: the mean of all (21.3 / 5 = 4.26), then the 3-sample mode (0.3), then the 2-sample one (10.2)
+  for (int i = 0; i < 12; ++i) {
+    EXPECT_NEAR(c[0][2 * i], 4.26 + i, 1e-12);
+    EXPECT_NEAR(c[1][2 * i], 0.3 + i, 1e-12);
+    EXPECT_NEAR(c[2][2 * i], 10.2 + i, 1e-12);
+    EXPECT_NEAR(c[1][2 * i + 1], 1.0, 1e-12);
+  }
+  EXPECT_EQ(ClusterMeans(s, 9).size(), 5u);  // no more clusters than samples
+  EXPECT_EQ(ConsensusCandidates(s, 1).size(), 1u);
+  EXPECT_TRUE(ConsensusCandidates({}, 6).empty());
 }
 
 // ---- dataset ----
@@ -350,6 +420,44 @@ TEST(Train, OverfitsFourExamplesAndPredictsTheirWaypoints) {
       EXPECT_NEAR(xy[24 * c + 2 * w + 1], want[3 * w + 1], 0.011) << "row " << i << " waypoint " << w;
     }
   }
+  // Consensus of 8 samples: 3 candidates per row, the first (their mean) on the memorized
+  // waypoints too, its log-prob scored by a full forward pass. Where its text is the greedy one,
+  // that score must equal the log-prob the KV-cached decoder summed for the greedy candidate.
+  auto lps = [](const std::string& path) {
+    auto r = ShardReader::Open(path).value();
+    auto b = r->ReadBatch(0).value();
+    auto l = AsList(b.column(r->ColumnIndex("candidate_logprob").value())).value();
+    auto t = AsList(b.column(r->ColumnIndex("candidate_text").value())).value();
+    auto lv = AsNumeric<double>(*l.child).value();
+    auto tv = AsString(*t.child).value();
+    std::vector<std::pair<std::string, double>> first;
+    for (int i = 0; i < 4; ++i) first.emplace_back(std::string(tv[t.begin(i)]), lv[l.begin(i)]);
+    return first;
+  };
+  const auto greedy = lps(p.out_path);
+  p.samples = 8;
+  p.out_path = (model / "pred_consensus.arrow").string();
+  ps = Predict(p);
+  ASSERT_TRUE(ps.ok()) << ps.status().ToString();
+  EXPECT_EQ(ps->candidates, 12);
+  EXPECT_EQ(ps->parse_failures, 0);
+  const std::vector<double> cons = WaypointValues(p.out_path);
+  ASSERT_EQ(cons.size(), 4u * 3u * 24u);
+  const auto first = lps(p.out_path);
+  int same_text = 0;
+  for (int i = 0; i < 4; ++i) {
+    const std::vector<double> want = FutureOf(rows[i], i);
+    for (int w = 0; w < 12; ++w) EXPECT_NEAR(cons[72 * i + 2 * w], want[3 * w], 0.021) << "row " << i;
+    EXPECT_LE(first[i].second, 0.0);
+    EXPECT_GT(first[i].second, -20.0);  // a memorized text; an unrelated one scores hundreds of nats lower
+    if (first[i].first == greedy[i].first) {
+      ++same_text;
+      EXPECT_NEAR(first[i].second, greedy[i].second, 1e-3) << "row " << i;
+    }
+  }
+  EXPECT_GT(same_text, 0);
+  p.samples = 2;  // fewer than k
+  EXPECT_FALSE(Predict(p).ok());
 }
 
 // Greedy waypoints (k = 1) of a model on the shards in `data`, written beside them as `name`.
