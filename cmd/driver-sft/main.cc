@@ -92,6 +92,9 @@ int main(int argc, char** argv) {
   t->add_option("--clip", train.clip_norm, "Gradient norm clip")->capture_default_str();
   t->add_option("--seed", train.seed, "Seed of initialization and data order")->capture_default_str();
   t->add_flag("--resume", train.resume, "Continue from the last checkpoint in --out");
+  t->add_option("--init", train.init_dir,
+                "Fine-tune a trained Driver LM directory: its architecture, tokenizer and weights (model flags "
+                "ignored), fresh optimizer and schedule");
   t->add_option("--threads", train.threads, "Torch intra-op threads (0: default)");
   t->add_option("--device", train.device, "cpu or cuda")->capture_default_str();
   t->add_option("--max-steps", train.max_steps, "Stop after this many optimizer steps");

@@ -60,6 +60,10 @@ struct TrainOptions {
   double clip_norm = 1.0;
   uint64_t seed = 0;
   bool resume = false;
+  // A trained Driver LM directory to start from (fine-tuning): its model config and tokenizer
+  // replace the preset's, its weights the random initialization; optimizer and schedule start
+  // fresh. The prompt options may differ (e.g. reasoning added), the image encoder may not.
+  std::string init_dir;
   int threads = 0;  // 0: torch's default
   std::string device = "cpu";
   int64_t max_steps = -1;  // stop after this many optimizer steps (benchmarks); -1: all

@@ -48,6 +48,7 @@ bool TrainOptions::Check(std::string* why) const {
   if (model.kind == "mlp" && train.commands.empty()) return *why = "--model mlp needs --commands (its one-hot input)", false;
   if (prompt.target == Target::kActions && train.actions.empty()) return *why = "--actions is required with --target actions", false;
   if (device != "cpu" && device != "cuda") return *why = "--device must be cpu or cuda", false;
+  if (!init_dir.empty() && model.kind != "lm") return *why = "--init needs --model lm", false;
   return model.Check(why);
 }
 
@@ -448,9 +449,30 @@ Result<TrainSummary> Train(const TrainOptions& o) {
     return TrainMlp(o, train, val, cfg);
   }
 
-  // Tokenizer: trained on the training corpus (deterministic), or the saved one on --resume.
+  // Tokenizer: trained on the training corpus (deterministic), the saved one on --resume, or the
+  // --init model's (with its model config and, below, its weights).
   Tokenizer tok;
-  if (o.resume && fs::exists(tok_path)) {
+  ModelConfig mc = o.model;
+  std::string init_cfg;
+  if (!o.init_dir.empty()) {
+    const fs::path init(o.init_dir);
+    PromptOptions init_prompt;
+    std::string init_tok_hash;
+    RETURN_IF_ERROR(ParseConfigJson((init / "config.json").string(), &mc, &init_prompt, &init_tok_hash)
+                        .WithContext("--init"));
+    ASSIGN_OR_RETURN(init_cfg, ReadFileToString((init / "config.json").string()));
+    if (mc.kind != "lm") return Status::InvalidArgument("--init {}: not a Driver LM (kind {})", o.init_dir, mc.kind);
+    if (prompt.image != mc.image) {
+      return Status::InvalidArgument("--init {}: the model was trained {} the image encoder; --image must match",
+                                     o.init_dir, mc.image ? "with" : "without");
+    }
+    ASSIGN_OR_RETURN(const std::string tok_text, ReadFileToString((init / "tokenizer.json").string()));
+    if (HashBytes(tok_text) != init_tok_hash) {
+      return Status::InvalidData("--init {}: tokenizer.json does not match the hash in config.json", o.init_dir);
+    }
+    ASSIGN_OR_RETURN(tok, Tokenizer::FromJson(tok_text));
+    RETURN_IF_ERROR(WriteFileAtomic(tok_path, tok_text));
+  } else if (o.resume && fs::exists(tok_path)) {
     ASSIGN_OR_RETURN(tok, Tokenizer::Load(tok_path));
   } else {
     std::vector<std::string> corpus;
@@ -464,7 +486,6 @@ Result<TrainSummary> Train(const TrainOptions& o) {
     ASSIGN_OR_RETURN(tok, Tokenizer::Train(corpus, o.model.vocab_size, numbers));
     RETURN_IF_ERROR(tok.Save(tok_path));
   }
-  ModelConfig mc = o.model;
   mc.vocab_size = tok.vocab_size();
   const std::string cfg = ConfigJson(mc, prompt, HashBytes(tok.ToJson()));
   if (o.resume && fs::exists(cfg_path)) {
@@ -506,6 +527,13 @@ Result<TrainSummary> Train(const TrainOptions& o) {
   DriverLM model(mc);
   // the training set's statistics (a --resume replaces them with the checkpoint's, the same)
   if (mc.ego_tokens > 0) SetEgoNormalization(train_ego, model->ego_encoder->in_mean, model->ego_encoder->in_std);
+  if (!o.init_dir.empty()) {
+    // weights and the ego normalization the init model was trained with
+    RETURN_IF_ERROR(LoadCheckpoint((fs::path(o.init_dir) / "model.pt").string(), *model, Fingerprint(init_cfg), nullptr,
+                                   nullptr, nullptr)
+                        .WithContext("--init"));
+    log::Info("initialized from {}", o.init_dir);
+  }
   model->to(device);
   auto opt = MakeOptimizer(*model, o);
   TrainSummary sum;

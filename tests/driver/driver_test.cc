@@ -458,6 +458,36 @@ TEST(Train, OverfitsFourExamplesAndPredictsTheirWaypoints) {
   EXPECT_GT(same_text, 0);
   p.samples = 2;  // fewer than k
   EXPECT_FALSE(Predict(p).ok());
+
+  // --init: fine-tuning starts from the overfit weights (first-step loss near the final one, not
+  // ~ln(vocab)), with its tokenizer and architecture whatever the preset flags say.
+  const fs::path tuned = TempDir("init_model");
+  TrainOptions f = TinyTrain(data, tuned);
+  f.prompt.reason = false;
+  f.init_dir = model.string();
+  f.model.n_layers = 5;  // ignored: the init model's architecture wins
+  f.epochs = 1;
+  f.grad_accum = 1;
+  f.batch_size = 4;
+  f.lr = 1e-5;
+  auto fs_ = Train(f);
+  ASSERT_TRUE(fs_.ok()) << fs_.status().ToString();
+  EXPECT_LT(fs_->step_losses[0], 0.1);
+  EXPECT_EQ(ReadFileToString((tuned / "tokenizer.json").string()).value(),
+            ReadFileToString((model / "tokenizer.json").string()).value());
+  std::ifstream ca(model / "config.json"), cb(tuned / "config.json");
+  EXPECT_EQ(nlohmann::json::parse(ca)["model"], nlohmann::json::parse(cb)["model"]);
+  f.prompt.image = f.model.image = true;  // the init model has no image encoder
+  WriteShards(data, rows, /*images=*/true);
+  f.out_dir = TempDir("init_image").string();
+  auto bad = Train(f);
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.status().ToString().find("image encoder"), std::string::npos) << bad.status().ToString();
+  f.prompt.image = f.model.image = false;
+  f.init_dir = (model / "missing").string();
+  bad = Train(f);
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.status().ToString().find("--init"), std::string::npos) << bad.status().ToString();
 }
 
 // Greedy waypoints (k = 1) of a model on the shards in `data`, written beside them as `name`.
