@@ -16,6 +16,8 @@
 #   make -f pipelines/ablations.mk BIN=build/bin [OUT=out/ablations]
 #   make -f pipelines/ablations.mk DATAROOT=out/demo/dataroot OUT=out/abl-synth   # synthetic fixture
 #   make -f pipelines/ablations.mk FLAGS_no_command='--reason --no-command --seed 2'  # reruns one variant
+#   make -f pipelines/ablations.mk INIT=traj-model DRIVER_FLAGS='--epochs 3 --batch-size 8 --grad-accum 1 --lr 5e-4'
+#                                          # every variant fine-tuned from a trained trajectory model
 #
 # Every stage runs through navi-stage (pipelines/common.mk), as in nuscenes.mk: a second make runs
 # nothing, changing one variant's flags reruns that variant's train and predict and the report.
@@ -80,6 +82,10 @@ FLAGS_mlp             ?= --model mlp --no-reason --epochs 200 --batch-size 32 --
 DRIVER_FLAGS ?= --preset tiny --context 1024 --vocab-size 1024 --epochs 8 --batch-size 8 --grad-accum 1 --lr 3e-3
 PREDICT_FLAGS ?=
 K ?= 6
+# A trained Driver LM directory every transformer variant fine-tunes from (driver-sft train
+# --init: its architecture and tokenizer replace DRIVER_FLAGS' model flags), e.g. a model trained
+# on ../shared/data/nuscenes-traj-train; an input of every variant's train stage.
+INIT ?=
 BOOTSTRAP ?= 1000
 
 TEXT_VARIANTS := full no_reason no_command ego_only actions
@@ -89,7 +95,8 @@ REFERENCES ?= mlp
 MODELS := $(VARIANTS) $(REFERENCES)
 
 is_image = $(filter --image,$(FLAGS_$(1)))
-variant_flags = $(if $(filter $(1),$(REFERENCES)),,$(DRIVER_FLAGS)) $(FLAGS_$(1))
+variant_flags = $(if $(filter $(1),$(REFERENCES)),,$(DRIVER_FLAGS) $(if $(INIT),--init $(INIT))) $(FLAGS_$(1))
+init_inputs = $(if $(filter $(1),$(REFERENCES)),,$(INIT))
 # The images a variant reads are inputs of its stages (hashed like the shards).
 image_inputs = $(if $(call is_image,$(1)),$(IMAGES_DATAROOT)/samples/CAM_FRONT)
 dataroot_flag = $(if $(call is_image,$(1)),--dataroot $(IMAGES_DATAROOT))
@@ -102,7 +109,7 @@ val_inputs := $(VA)/clips.arrow $(VA)/commands.arrow $(VA)/reasons.arrow $(VA)/a
 # Directory outputs (models, report) are tracked through their manifests.
 $(OUT)/%/model.manifest.json: $(train_inputs) $(val_inputs) FORCE
 	@mkdir -p $(OUT)/$*
-	$(call run,train-$*,$@,$(deps) $(call image_inputs,$*),$(OUT)/$*/model,\
+	$(call run,train-$*,$@,$(deps) $(call image_inputs,$*) $(call init_inputs,$*),$(OUT)/$*/model,\
 	  $(BIN)/driver-sft -q train --clips $(TR)/clips.arrow --commands $(TR)/commands.arrow \
 	  --reasons $(TR)/reasons.arrow --actions $(TR)/actions.arrow --val-clips $(VA)/clips.arrow \
 	  --val-commands $(VA)/commands.arrow --val-reasons $(VA)/reasons.arrow --val-actions $(VA)/actions.arrow \
