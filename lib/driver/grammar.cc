@@ -49,7 +49,8 @@ int OutputGrammar::Step(int state, unsigned char c) const {
       if (c == '-') return Pack({s.wp, s.coord, kAfterMinus, 0});
       [[fallthrough]];
     case kAfterMinus:
-      return Digit(c) ? Pack({s.wp, s.coord, kInt, 1}) : kReject;
+      // no leading zeros: after a first 0 only the point may follow (counter 3: no more digits)
+      return Digit(c) ? Pack({s.wp, s.coord, kInt, c == '0' ? 3 : 1}) : kReject;
     case kInt:
       if (Digit(c) && s.counter < 3) return Pack({s.wp, s.coord, kInt, s.counter + 1});
       return c == '.' ? Pack({s.wp, s.coord, kDec, 0}) : kReject;

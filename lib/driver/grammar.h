@@ -1,5 +1,6 @@
 // The Driver's output grammar: exactly 12 pairs "(n, n), (n, n), ..., (n, n)" where a number is
-// -?[0-9]{1,3}\.[0-9]{d} (d = 2 for waypoints; 2 then 3 for (a, kappa) actions), then </s>.
+// -?(0|[1-9][0-9]{0,2})\.[0-9]{d} (d = 2 for waypoints; 2 then 3 for (a, kappa) actions), then
+// </s>: no leading zeros, which the number-piece tokens could otherwise spell ("0" "16.00").
 // A byte-level DFA; the sampler walks every vocabulary token's bytes through it to mask the
 // logits, so every finished candidate parses, whatever the weights.
 #pragma once

@@ -62,6 +62,19 @@ torch::Tensor ImageEncoderImpl::forward(const torch::Tensor& images) {
   return x.flatten(2).transpose(1, 2);                     // [B, 8, D]
 }
 
+namespace {
+
+// Normalized ego inputs are clamped to +-kEgoClampSigma: a heading flip in the pose fallback
+// (a yaw rate of -7.5 rad/s, 88 sigma, seen in the traj-train hold-out) would otherwise drive the
+// encoders far outside anything trained (no traj-train training window exceeds 10 sigma).
+constexpr double kEgoClampSigma = 10.0;
+
+torch::Tensor NormalizeEgo(const torch::Tensor& features, const torch::Tensor& mean, const torch::Tensor& std) {
+  return ((features - mean) / std).clamp(-kEgoClampSigma, kEgoClampSigma);
+}
+
+}  // namespace
+
 EgoEncoderImpl::EgoEncoderImpl(const ModelConfig& c) : tokens(c.ego_tokens), d_model(c.d_model) {
   fc1 = register_module("fc1", nn::Linear(kNumEgoFeatures, c.d_model));
   fc2 = register_module("fc2", nn::Linear(c.d_model, c.ego_tokens * c.d_model));
@@ -70,7 +83,7 @@ EgoEncoderImpl::EgoEncoderImpl(const ModelConfig& c) : tokens(c.ego_tokens), d_m
 }
 
 torch::Tensor EgoEncoderImpl::forward(const torch::Tensor& features) {
-  auto x = torch::gelu(fc1((features - in_mean) / in_std));
+  auto x = torch::gelu(fc1(NormalizeEgo(features, in_mean, in_std)));
   return fc2(x).view({features.size(0), tokens, d_model});
 }
 
@@ -178,7 +191,7 @@ EgoMlpImpl::EgoMlpImpl(const ModelConfig& c) {
 }
 
 torch::Tensor EgoMlpImpl::forward(const torch::Tensor& features) {
-  return net->forward((features - in_mean) / in_std) * out_scale;
+  return net->forward(NormalizeEgo(features, in_mean, in_std)) * out_scale;
 }
 
 int64_t CountParameters(torch::nn::Module& m) {

@@ -33,7 +33,8 @@ struct ImageEncoderImpl : torch::nn::Module {
 TORCH_MODULE(ImageEncoder);
 
 // Normalized numeric ego inputs [B, kNumEgoFeatures] -> [B, ego_tokens, d_model]. The
-// normalization (training-set mean / std) is a buffer, saved with the weights.
+// normalization (training-set mean / std) is a buffer, saved with the weights; normalized values
+// are clamped to +-10 (the ego-MLP's too).
 struct EgoEncoderImpl : torch::nn::Module {
   EgoEncoderImpl(const ModelConfig& c);
   torch::Tensor forward(const torch::Tensor& features);

@@ -39,6 +39,7 @@ struct Row {
   double speed;
   std::string command;
   std::string reason;
+  double yaw_rate = 0.0;
 };
 
 // Straight-line futures at each row's speed with a lateral offset per command, so targets differ.
@@ -69,7 +70,7 @@ void WriteShards(const fs::path& dir, const std::vector<Row>& rows, bool images 
     w->column<NumericBuilder<double>>("speed_mps").Append(r.speed);
     const double accel[2] = {0.0, 0.0};
     w->column<FixedSizeListBuilder>("accel_mps2").AppendValues(accel);
-    w->column<NumericBuilder<double>>("yaw_rate_rps").Append(0.0);
+    w->column<NumericBuilder<double>>("yaw_rate_rps").Append(r.yaw_rate);
     ASSERT_TRUE(w->column<StringBuilder>("ego_state_source").Append("synthetic").ok());
     if (images) {
       auto& l = w->column<FixedSizeListBuilder>("image_paths");
@@ -220,6 +221,9 @@ TEST(Grammar, AcceptsTheTargetFormatOnly) {
   EXPECT_FALSE(ParsePairs(good + ", (1.00, 2.00)").has_value());           // 13 pairs
   EXPECT_FALSE(ParsePairs("(1.0, 0.00)" + good.substr(12)).has_value());    // one decimal
   EXPECT_FALSE(ParsePairs("(1234.00, 0.00)" + good.substr(12)).has_value());
+  EXPECT_FALSE(ParsePairs("(01.00, 0.00)" + good.substr(12)).has_value());   // leading zero
+  EXPECT_FALSE(ParsePairs("(1.00, -00.00)" + good.substr(12)).has_value());
+  EXPECT_TRUE(ParsePairs("(100.00, -0.05)" + good.substr(12)).has_value());
   // actions: kappa with 3 decimals
   std::string act;
   for (int i = 0; i < 12; ++i) act += std::string(i ? ", " : "") + "(0.50, -0.012)";
@@ -668,6 +672,21 @@ TEST(Mlp, BaselineTrainsAndPredictsOneCandidate) {
   const std::vector<double> other = WaypointValues(p.out_path);
   ASSERT_EQ(seen.size(), other.size());
   for (size_t i = 0; i < seen.size(); ++i) EXPECT_LT(std::abs(seen[i] - other[i]), 48.0) << "value " << i;
+  // Normalized inputs are clamped at 10 sigma: training had yaw rate 0 everywhere (std floor
+  // 0.01), so 0.05 rad/s (5 sigma) moves the prediction, while 0.5 and 5 rad/s (50 and 500 sigma)
+  // both read as 10 sigma and predict the same.
+  auto with_yaw = [&](double yaw, const std::string& name) {
+    std::vector<Row> r = FourRows();
+    for (Row& x : r) x.yaw_rate = yaw;
+    const fs::path d = TempDir(name);
+    WriteShards(d, r);
+    p.shards = PathsIn(d);
+    p.out_path = (d / "pred.arrow").string();
+    EXPECT_TRUE(Predict(p).ok());
+    return WaypointValues(p.out_path);
+  };
+  EXPECT_NE(with_yaw(0.05, "mlp_yaw5"), seen);
+  EXPECT_EQ(with_yaw(0.5, "mlp_yaw50"), with_yaw(5.0, "mlp_yaw500"));
 }
 
 TEST(SharedData, ReleasedMiniRecordsAssembleAndExport) {
