@@ -228,9 +228,8 @@ std::string ConfigJson(const ModelConfig& model, const PromptOptions& prompt, co
   return j.dump(2) + "\n";
 }
 
-Status ParseConfigJson(const std::string& path, ModelConfig* model, PromptOptions* prompt,
+Status ParseConfigJson(const std::string& path, const std::string& text, ModelConfig* model, PromptOptions* prompt,
                        std::string* tokenizer_hash) {
-  ASSIGN_OR_RETURN(const std::string text, ReadFileToString(path));
   nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
   if (j.is_discarded() || !j.is_object() || j.value("format", "") != "navidrive-driver") {
     return Status::InvalidData("{} is not a navidrive Driver config", path);

@@ -91,7 +91,8 @@ int64_t CountParameters(torch::nn::Module& m);
 
 // config.json of a model directory.
 std::string ConfigJson(const ModelConfig& model, const PromptOptions& prompt, const std::string& tokenizer_hash);
-Status ParseConfigJson(const std::string& path, ModelConfig* model, PromptOptions* prompt,
+// `text` is the content of `path` (named in errors).
+Status ParseConfigJson(const std::string& path, const std::string& text, ModelConfig* model, PromptOptions* prompt,
                        std::string* tokenizer_hash);
 
 // Weights (+ optimizer state, epoch, step when given) with a fingerprint of the config; loading

@@ -255,20 +255,21 @@ void ToDevice(Batch* b, torch::Device d) {
 }
 
 // Summed NLL of the batch's target tokens.
-torch::Tensor SumNll(DriverLM& model, const Batch& b) {
+// Logits at the positions that predict the batch's target tokens [n_targets, V].
+torch::Tensor TargetLogits(DriverLM& model, const Batch& b) {
   auto h = model->Hidden(b.ids, b.pos, b.valid, b.prefix, nullptr);
-  auto sel = h.reshape({-1, h.size(2)}).index_select(0, b.target_index);
-  auto logits = model->Logits(sel);
+  return model->Logits(h.reshape({-1, h.size(2)}).index_select(0, b.target_index));
+}
+
+torch::Tensor SumNll(DriverLM& model, const Batch& b) {
   return torch::nn::functional::cross_entropy(
-      logits, b.targets, torch::nn::functional::CrossEntropyFuncOptions().reduction(torch::kSum));
+      TargetLogits(model, b), b.targets, torch::nn::functional::CrossEntropyFuncOptions().reduction(torch::kSum));
 }
 
 // log p(target tokens) of each row of a batch made with targets, under the raw model distribution
 // (what the sampler's log-prob column sums).
 std::vector<double> RowLogprobs(DriverLM& model, const Batch& b) {
-  auto h = model->Hidden(b.ids, b.pos, b.valid, b.prefix, nullptr);
-  auto sel = h.reshape({-1, h.size(2)}).index_select(0, b.target_index);
-  auto lp = torch::log_softmax(model->Logits(sel), -1).gather(1, b.targets.unsqueeze(1)).squeeze(1);
+  auto lp = torch::log_softmax(TargetLogits(model, b), -1).gather(1, b.targets.unsqueeze(1)).squeeze(1);
   auto row = torch::div(b.target_index, b.ids.size(1), "floor");
   auto sums = torch::zeros({b.ids.size(0)}, lp.options().dtype(torch::kFloat64)).index_add_(0, row, lp.to(torch::kFloat64));
   sums = sums.to(torch::kCPU).contiguous();
@@ -276,6 +277,36 @@ std::vector<double> RowLogprobs(DriverLM& model, const Batch& b) {
 }
 
 std::string Fingerprint(const std::string& config_json) { return HashBytes(config_json); }
+
+// A saved model directory's config.json, read once: the parsed options and the text (whose hash
+// is the weights' fingerprint).
+struct ModelDir {
+  ModelConfig model;
+  PromptOptions prompt;
+  std::string config_json;
+  std::string tokenizer_hash;
+};
+
+Result<ModelDir> ReadModelDir(const fs::path& dir) {
+  ModelDir d;
+  const std::string path = (dir / "config.json").string();
+  ASSIGN_OR_RETURN(d.config_json, ReadFileToString(path));
+  RETURN_IF_ERROR(ParseConfigJson(path, d.config_json, &d.model, &d.prompt, &d.tokenizer_hash));
+  return d;
+}
+
+// tokenizer.json of a model directory, checked against config.json's hash of its saved bytes (so
+// a tokenizer written by an earlier version still matches).
+Result<Tokenizer> LoadTokenizer(const fs::path& dir, const ModelDir& d) {
+  const std::string path = (dir / "tokenizer.json").string();
+  ASSIGN_OR_RETURN(const std::string text, ReadFileToString(path));
+  if (HashBytes(text) != d.tokenizer_hash) {
+    return Status::InvalidData("{}: tokenizer.json does not match the hash in config.json", dir.string());
+  }
+  auto tok = Tokenizer::FromJson(text);
+  if (!tok.ok()) return tok.status().WithContext(path);
+  return tok;
+}
 
 double LrAt(const TrainOptions& o, int64_t step, int64_t total) {
   const int64_t warm = std::max<int64_t>(1, static_cast<int64_t>(o.warmup_frac * total));
@@ -455,23 +486,20 @@ Result<TrainSummary> Train(const TrainOptions& o) {
   ModelConfig mc = o.model;
   std::string init_cfg;
   if (!o.init_dir.empty()) {
-    const fs::path init(o.init_dir);
-    PromptOptions init_prompt;
-    std::string init_tok_hash;
-    RETURN_IF_ERROR(ParseConfigJson((init / "config.json").string(), &mc, &init_prompt, &init_tok_hash)
-                        .WithContext("--init"));
-    ASSIGN_OR_RETURN(init_cfg, ReadFileToString((init / "config.json").string()));
+    auto init = ReadModelDir(o.init_dir);
+    if (!init.ok()) return init.status().WithContext("--init");
+    mc = init->model;
+    init_cfg = init->config_json;
     if (mc.kind != "lm") return Status::InvalidArgument("--init {}: not a Driver LM (kind {})", o.init_dir, mc.kind);
     if (prompt.image != mc.image) {
       return Status::InvalidArgument("--init {}: the model was trained {} the image encoder; --image must match",
                                      o.init_dir, mc.image ? "with" : "without");
     }
-    ASSIGN_OR_RETURN(const std::string tok_text, ReadFileToString((init / "tokenizer.json").string()));
-    if (HashBytes(tok_text) != init_tok_hash) {
-      return Status::InvalidData("--init {}: tokenizer.json does not match the hash in config.json", o.init_dir);
-    }
-    ASSIGN_OR_RETURN(tok, Tokenizer::FromJson(tok_text));
-    RETURN_IF_ERROR(WriteFileAtomic(tok_path, tok_text));
+    auto init_tok = LoadTokenizer(o.init_dir, *init);
+    if (!init_tok.ok()) return init_tok.status().WithContext("--init");
+    tok = std::move(init_tok).value();
+    // saved as this version writes it: config.json below hashes these bytes
+    RETURN_IF_ERROR(tok.Save(tok_path));
   } else if (o.resume && fs::exists(tok_path)) {
     ASSIGN_OR_RETURN(tok, Tokenizer::Load(tok_path));
   } else {
@@ -750,11 +778,10 @@ Result<PredictSummary> Predict(const PredictOptions& o) {
   ASSIGN_OR_RETURN(const torch::Device device, PickDevice(o.device));
   if (o.threads > 0) torch::set_num_threads(o.threads);
   const fs::path dir(o.model_dir);
-  ModelConfig mc;
-  PromptOptions prompt;
-  std::string tok_hash;
-  RETURN_IF_ERROR(ParseConfigJson((dir / "config.json").string(), &mc, &prompt, &tok_hash));
-  ASSIGN_OR_RETURN(const std::string cfg, ReadFileToString((dir / "config.json").string()));
+  ASSIGN_OR_RETURN(const ModelDir saved, ReadModelDir(dir));
+  ModelConfig mc = saved.model;
+  const PromptOptions& prompt = saved.prompt;
+  const std::string& cfg = saved.config_json;
   ASSIGN_OR_RETURN(std::vector<Example> all, AssembleExamples(o.shards, prompt, false));
   std::vector<Example> ex;
   for (size_t i = 0; i < all.size(); i += static_cast<size_t>(o.stride)) ex.push_back(std::move(all[i]));
@@ -802,15 +829,7 @@ Result<PredictSummary> Predict(const PredictOptions& o) {
     }
     sum.rows = sum.candidates = static_cast<int64_t>(ex.size());
   } else {
-    // the hash is of the saved bytes, so a tokenizer written by an earlier version still matches
-    const std::string tok_path = (dir / "tokenizer.json").string();
-    ASSIGN_OR_RETURN(const std::string tok_text, ReadFileToString(tok_path));
-    auto parsed_tok = Tokenizer::FromJson(tok_text);
-    if (!parsed_tok.ok()) return parsed_tok.status().WithContext(tok_path);
-    Tokenizer tok = std::move(parsed_tok).value();
-    if (HashBytes(tok_text) != tok_hash) {
-      return Status::InvalidData("{}: tokenizer.json does not match the hash in config.json", o.model_dir);
-    }
+    ASSIGN_OR_RETURN(Tokenizer tok, LoadTokenizer(dir, saved));
     mc.vocab_size = tok.vocab_size();
     DriverLM model(mc);
     RETURN_IF_ERROR(LoadCheckpoint((dir / "model.pt").string(), *model, Fingerprint(cfg), nullptr, nullptr, nullptr));
@@ -917,11 +936,10 @@ Result<PredictSummary> Predict(const PredictOptions& o) {
           const Candidate& c = cands[ci * S + k];
           std::string text = tok.Decode(c.ids);
           auto pairs = ParsePairs(text, 2, actions ? 3 : 2);
-          if (!pairs || !c.done) {
-            ++failures[ci];
-            if (o.samples > 0) continue;  // a failed sample drops out of the consensus
-          } else {
+          if (pairs && c.done) {
             parsed[ci].push_back(*pairs);
+          } else {
+            ++failures[ci];  // counted; with --samples it drops out of the consensus
           }
           if (o.samples == 0) texts[ci].push_back(std::move(text)), logprobs[ci].push_back(c.logprob);
         }
