@@ -69,6 +69,12 @@ int main(int argc, char** argv) {
   app.add_option("--max-can-gap-s", o.max_can_gap_s, "Largest keyframe-to-CAN-message gap")->capture_default_str();
   app.add_flag("--exclude-can-blacklist", o.exclude_can_blacklist,
                "Drop scenes 161-168, 170-176, 309-314 and 419 (as the paper's loader) in any ego-state mode");
+  app.add_option("--max-heading-step", o.max_heading_step_rad,
+                 "Largest ego heading change (rad) between consecutive keyframes a car can make; windows spanning "
+                 "a larger one (a pose flip) are counted and their scenes named (0: no check)")
+      ->capture_default_str();
+  app.add_flag("--drop-heading-jumps", o.drop_heading_jumps,
+               "Leave out the windows spanning such a heading jump (their frame, waypoints and yaw rate are wrong)");
   app.add_flag("!--no-agents", o.agents, "Leave the agents column empty (skips the annotation tables)");
   app.add_option("--agent-radius-m", o.agent_radius_m, "Agents within this distance")->capture_default_str();
   app.add_option("--min-visibility", o.min_visibility, "Agents with at least this visibility level (1-4)")

@@ -202,9 +202,9 @@ std::string ParamsJson(const SliceOptions& o) {
   std::string scenes;
   for (size_t i = 0; i < o.scenes.size(); ++i) scenes += fmt::format("{}\"{}\"", i ? ", " : "", o.scenes[i]);
   return fmt::format(
-      R"({{"version": "{}", "split": "{}", "scenes": [{}], "ego_state": "{}", "max_can_gap_s": {}, "exclude_can_blacklist": {}, "agents": {}, "agent_radius_m": {}, "min_visibility": {}, "num_past": {}, "num_future": {}}})",
+      R"({{"version": "{}", "split": "{}", "scenes": [{}], "ego_state": "{}", "max_can_gap_s": {}, "exclude_can_blacklist": {}, "agents": {}, "agent_radius_m": {}, "min_visibility": {}, "max_heading_step_rad": {}, "drop_heading_jumps": {}, "num_past": {}, "num_future": {}}})",
       o.version, o.split, scenes, mode, o.max_can_gap_s, o.exclude_can_blacklist, o.agents, o.agent_radius_m,
-      o.min_visibility, kNumPast, kNumFuture);
+      o.min_visibility, o.max_heading_step_rad, o.drop_heading_jumps, kNumPast, kNumFuture);
 }
 
 Result<std::string> HashTables(const Database& db) {
@@ -243,6 +243,7 @@ bool SliceOptions::Check(std::string* why) const {
   if (!(max_can_gap_s > 0)) return *why = "--max-can-gap-s must be > 0", false;
   if (!(agent_radius_m > 0)) return *why = "--agent-radius-m must be > 0", false;
   if (min_visibility < 0 || min_visibility > 4) return *why = "--min-visibility must be 0..4", false;
+  if (!(max_heading_step_rad >= 0)) return *why = "--max-heading-step must be >= 0 (0: no check)", false;
   return true;
 }
 
@@ -479,7 +480,28 @@ Status RunSlice(const SliceOptions& o, SliceStats* stats_out) {
       }
     }
 
+    // Heading steps between consecutive keyframes over the limit: jump_before[k] counts those in
+    // [0, k), so a window [c - 4, c + 12] spans one when jump_before[c + 12] > jump_before[c - 4].
+    std::vector<int> jump_before(n, 0);
+    double worst_step = 0;
+    int worst_k = -1;
+    for (int k = 0; k + 1 < n; ++k) {
+      const double step = std::abs(nusc::Relative(in.poses[k], in.poses[k + 1]).yaw);
+      const bool jump = o.max_heading_step_rad > 0 && step > o.max_heading_step_rad;
+      jump_before[k + 1] = jump_before[k] + (jump ? 1 : 0);
+      if (jump && step > worst_step) worst_step = step, worst_k = k;
+    }
+    int64_t scene_jump_windows = 0;
+
     for (int c = kNumPast; c + kNumFuture < n; ++c) {
+      if (jump_before[c + kNumFuture] > jump_before[c - kNumPast]) {
+        ++scene_jump_windows;
+        ++stats.windows_heading_jump;
+        if (o.drop_heading_jumps) {
+          ++stats.windows_dropped;
+          continue;
+        }
+      }
       Window w;
       const nusc::Pose& cur = in.poses[c];
       for (int j = 0; j < kNumPast; ++j) {
@@ -598,6 +620,15 @@ Status RunSlice(const SliceOptions& o, SliceStats* stats_out) {
       ++stats.windows;
       ++(w.from_can ? stats.windows_can_bus : stats.windows_ego_pose);
     }
+    if (scene_jump_windows > 0) {
+      const auto moved = nusc::Relative(in.poses[worst_k], in.poses[worst_k + 1]);
+      log::Warn("{}: the ego pose heading turns {:.2f} rad between keyframes {} and {} ({:.2f} s apart, {:.3f} m "
+                "moved; {} step(s) over --max-heading-step {}): {} window(s) span it, {}",
+                name, worst_step, db->samples[in.keyframes[worst_k]].token, db->samples[in.keyframes[worst_k + 1]].token,
+                (in.pose_time_us[worst_k + 1] - in.pose_time_us[worst_k]) * 1e-6, std::hypot(moved.x, moved.y),
+                jump_before[n - 1], o.max_heading_step_rad, scene_jump_windows,
+                o.drop_heading_jumps ? "left out" : "kept (--drop-heading-jumps leaves them out)");
+    }
   }
   if (stats.windows == 0) {
     return Status::InvalidData("{}: no windows: every selected scene is shorter than {} keyframes or excluded",
@@ -609,12 +640,15 @@ Status RunSlice(const SliceOptions& o, SliceStats* stats_out) {
   log::Debug("timing: shard written in {}", lap());
   progress.Finish();
   log::Info("{} clips from {} scenes -> {} (ego state: {} can_bus, {} ego_pose{}); skipped scenes: {} shorter than {} "
-            "keyframes, {} CAN-blacklisted, {} not in the dataroot; {} agent boxes",
+            "keyframes, {} CAN-blacklisted, {} not in the dataroot; {} agent boxes{}",
             stats.windows, stats.scenes_used, o.out_path, stats.windows_can_bus, stats.windows_ego_pose,
             stats.can_gap_fallbacks ? fmt::format(", {} for lack of a CAN message within {} s", stats.can_gap_fallbacks,
                                                   o.max_can_gap_s)
                                     : "",
-            stats.scenes_too_short, kWindow, stats.scenes_blacklisted, stats.scenes_missing, stats.agents);
+            stats.scenes_too_short, kWindow, stats.scenes_blacklisted, stats.scenes_missing, stats.agents,
+            stats.windows_heading_jump
+                ? fmt::format("; {} windows span a heading jump ({} left out)", stats.windows_heading_jump, stats.windows_dropped)
+                : "");
   if (stats_out) *stats_out = stats;
   return Status::Ok();
 }

@@ -21,7 +21,12 @@
 //
 // Skipped, with counts in the log: scenes shorter than 17 keyframes; scenes of the split that are
 // not in the dataroot; CAN-blacklisted scenes when exclude_can_blacklist (implied by
-// ego_state = can_bus). Errors (naming file and token; nothing is written): malformed tables,
+// ego_state = can_bus).
+// Heading jumps: a car cannot turn by more than max_heading_step_rad between two keyframes (half
+// a second; the 700 train scenes turn by at most 0.5 rad outside scene-0945, whose ego pose flips
+// by ~pi while the car stands). A window spanning such a step has a wrong frame (its waypoints,
+// yaws and yaw rate are rotated by the flip): each is counted and the scene named in a warning,
+// and left out when drop_heading_jumps. Errors (naming file and token; nothing is written): malformed tables,
 // dangling tokens, duplicate or non-monotonic timestamps, a keyframe without LIDAR_TOP, and in
 // can_bus mode a missing CAN file or a keyframe without a pose message within max_can_gap_s.
 #pragma once
@@ -53,6 +58,8 @@ struct SliceOptions {
   bool agents = true;
   double agent_radius_m = 30.0;
   int min_visibility = 2;
+  double max_heading_step_rad = 1.5;  // 0: no check
+  bool drop_heading_jumps = false;
   bool Check(std::string* why) const;
 };
 
@@ -66,6 +73,8 @@ struct SliceStats {
   int64_t windows_ego_pose = 0;
   int64_t can_gap_fallbacks = 0;    // auto mode: CAN file present but no message near the keyframe
   int64_t agents = 0;
+  int64_t windows_heading_jump = 0;  // spanning a keyframe step over max_heading_step_rad
+  int64_t windows_dropped = 0;       // of those, left out (drop_heading_jumps)
 };
 
 Result<EgoStateMode> ParseEgoStateMode(std::string_view text);  // auto | can_bus | ego_pose

@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <set>
 
 #include <nlohmann/json.hpp>
 
@@ -174,6 +175,33 @@ TEST(Slice, TrajTrainWindowsAndCommandHistogram) {
   EXPECT_EQ(stats.windows, 16930);
   EXPECT_EQ(stats.scenes_used, 700);
   EXPECT_EQ(stats.windows_ego_pose, 16930);  // no CAN bus in this dataroot
+  // Heading jumps recounted from the shard's own relative yaws (past, current 0, future): 22
+  // windows, all of scene-0945, whose pose flips by ~pi at a standstill; no other scene turns by
+  // more than 1.5 rad in half a second.
+  std::map<std::string, int> jump_windows;
+  {
+    auto reader = shard::ShardReader::Open(o.out_path);
+    ASSERT_TRUE(reader.ok());
+    for (int b = 0; b < (*reader)->num_batches(); ++b) {
+      auto batch = (*reader)->ReadBatch(b);
+      auto scene = shard::AsString(batch->column((*reader)->ColumnIndex("scene_name").value())).value();
+      auto past = shard::AsFlatFixedSizeList<double>(batch->column((*reader)->ColumnIndex("wp_past").value()), 12).value();
+      auto fut = shard::AsFlatFixedSizeList<double>(batch->column((*reader)->ColumnIndex("wp_future").value()), 36).value();
+      for (int64_t i = 0; i < batch->num_rows; ++i) {
+        std::vector<double> yaw;
+        for (int k = 0; k < 4; ++k) yaw.push_back(past.values[12 * i + 3 * k + 2]);
+        yaw.push_back(0);
+        for (int k = 0; k < 12; ++k) yaw.push_back(fut.values[36 * i + 3 * k + 2]);
+        double worst = 0;
+        for (size_t k = 0; k + 1 < yaw.size(); ++k) {
+          worst = std::max(worst, std::abs(std::remainder(yaw[k + 1] - yaw[k], 2 * M_PI)));
+        }
+        if (worst > 1.5) ++jump_windows[std::string(scene[i])];
+      }
+    }
+  }
+  EXPECT_EQ(jump_windows, (std::map<std::string, int>{{"scene-0945", 22}}));
+  EXPECT_EQ(stats.windows_heading_jump, 22);
 
   command::LabelerOptions lo;
   lo.clips_path = o.out_path;
@@ -212,6 +240,13 @@ TEST(Slice, TrajTrainWindowsAndCommandHistogram) {
   std::string line;
   for (const auto& [c, n] : hist_ours) line += c + "=" + std::to_string(n) + " ";
   std::printf("traj-train command histogram: %s\n", line.c_str());
+
+  o.drop_heading_jumps = true;
+  o.agents = false;
+  o.out_path = dir + "/clips_dropped.arrow";
+  ASSERT_TRUE(RunSlice(o, &stats).ok());
+  EXPECT_EQ(stats.windows, 16930 - 22);
+  EXPECT_EQ(stats.windows_dropped, 22);
 }
 
 // The agents column checked independently of lib/nusc and lib/clip: on a small nusc-synth
@@ -388,6 +423,76 @@ TEST(Slice, AgentsColumnMatchesAnIndependentComputation) {
   EXPECT_GT(dropped_radius, 20);
   std::printf("agents: %d clips, %d boxes (%d future) equal; dropped %d for visibility < 2, %d beyond 30 m\n",
               checked_clips, checked_boxes, future_boxes, dropped_visibility, dropped_radius);
+}
+
+// One keyframe's ego pose turned by pi about z (the flip scene-0945 has): every window holding
+// that keyframe spans two impossible heading steps. By hand: 40 keyframes give windows c = 4..27;
+// those holding keyframe 20 are c = 8..24 (17), the rest c = 4..7 and 25..27 (7).
+TEST(Slice, HeadingJumpWindowsCountedAndDropped) {
+  const std::string dir = TempDir("headingjump");
+  const std::string root = dir + "/synth";
+  synth::SynthOptions so;
+  so.out_dir = root;
+  so.num_scenes = 1;
+  so.seed = 5;
+  so.images = 0;
+  so.sweeps = false;
+  so.can_bus = false;
+  so.agents_per_scene = 0;
+  so.overwrite = true;
+  ASSERT_TRUE(synth::RunSynth(so, nullptr).ok());
+  const std::string tables = root + "/v1.0-mini";
+  std::vector<std::pair<int64_t, std::string>> samples;
+  for (const auto& s : ReadJson(tables + "/sample.json")) samples.emplace_back(s["timestamp"].get<int64_t>(), s["token"]);
+  ASSERT_EQ(samples.size(), 40u);
+  std::sort(samples.begin(), samples.end());
+  const std::string flipped = samples[20].second;
+  std::set<std::string> poses;
+  for (const auto& d : ReadJson(tables + "/sample_data.json")) {
+    if (d["sample_token"] == flipped && d["is_key_frame"].get<bool>()) poses.insert(d["ego_pose_token"]);
+  }
+  ASSERT_FALSE(poses.empty());
+  nlohmann::json ego = ReadJson(tables + "/ego_pose.json");
+  for (auto& e : ego) {
+    if (!poses.count(e["token"])) continue;
+    const double w = e["rotation"][0], x = e["rotation"][1], y = e["rotation"][2], z = e["rotation"][3];
+    e["rotation"] = {-z, y, -x, w};  // q * (0, 0, 0, 1): a half turn about the vertical
+  }
+  std::ofstream(tables + "/ego_pose.json") << ego.dump();
+
+  std::vector<std::string> expected_kept;
+  for (int c = 4; c <= 27; ++c) {
+    if (c < 8 || c > 24) expected_kept.push_back(samples[c].second);
+  }
+  SliceOptions o;
+  o.dataroot = root;
+  o.version = "v1.0-mini";
+  o.agents = false;
+  o.out_path = dir + "/kept.arrow";
+  SliceStats stats;
+  ASSERT_TRUE(RunSlice(o, &stats).ok());
+  EXPECT_EQ(stats.windows, 24);
+  EXPECT_EQ(stats.windows_heading_jump, 17);
+  EXPECT_EQ(stats.windows_dropped, 0);
+
+  o.drop_heading_jumps = true;
+  o.out_path = dir + "/dropped.arrow";
+  ASSERT_TRUE(RunSlice(o, &stats).ok());
+  EXPECT_EQ(stats.windows, 7);
+  EXPECT_EQ(stats.windows_heading_jump, 17);
+  EXPECT_EQ(stats.windows_dropped, 17);
+  EXPECT_EQ(ReadStrings(o.out_path, {"token"}).at("token"), expected_kept);
+
+  o.max_heading_step_rad = 0;  // no check
+  o.out_path = dir + "/unchecked.arrow";
+  ASSERT_TRUE(RunSlice(o, &stats).ok());
+  EXPECT_EQ(stats.windows, 24);
+  EXPECT_EQ(stats.windows_heading_jump, 0);
+
+  o.max_heading_step_rad = -1;
+  const Status st = RunSlice(o, &stats);
+  EXPECT_FALSE(st.ok());
+  EXPECT_NE(st.message().find("--max-heading-step"), std::string::npos) << st.ToString();
 }
 
 TEST(Slice, CanBusRequiredFailsWithoutPartialShard) {
