@@ -20,6 +20,8 @@ TRAIN_SPLIT ?= mini_train
 VAL_SPLIT   ?= mini_val
 # Ego state: auto (CAN bus where present, else ego-pose finite differences), can_bus, ego_pose.
 EGO_STATE   ?= auto
+# More nusc-slice switches, e.g. --drop-heading-jumps (leave out windows spanning a pose flip).
+SLICE_FLAGS ?=
 # Navigator: grounded (embedded, no GPU) | replay (REPLAY_TRAIN / REPLAY_VAL JSONL) | openai
 # (ENDPOINT, MODEL) | none.
 NAVIGATOR   ?= grounded
@@ -65,7 +67,7 @@ $(OUT)/%/clips.arrow: $(TABLES)/scene.json FORCE
 	@mkdir -p $(@D)
 	$(call run,slice-$*,$@.manifest.json,$(TABLES),$@,\
 	  $(BIN)/nusc-slice -q --dataroot $(DATAROOT) --version $(VERSION) $(call split_flags,$*) \
-	  --ego-state $(EGO_STATE) --out $@,$(DATAROOT)/can_bus)
+	  --ego-state $(EGO_STATE) $(SLICE_FLAGS) --out $@,$(DATAROOT)/can_bus)
 
 # --- label ------------------------------------------------------------------------------------
 $(OUT)/%/commands.arrow: $(OUT)/%/clips.arrow FORCE
