@@ -256,9 +256,31 @@ TEST(Consensus, MeanThenClusterMeansLargestFirst) {
     EXPECT_NEAR(c[2][2 * i], 10.2 + i, 1e-12);
     EXPECT_NEAR(c[1][2 * i + 1], 1.0, 1e-12);
   }
-  EXPECT_EQ(ClusterMeans(s, 9).size(), 5u);  // no more clusters than samples
+  EXPECT_EQ(ConsensusCandidates(s, 9).size(), 6u);  // the mean and no more clusters than samples
   EXPECT_EQ(ConsensusCandidates(s, 1).size(), 1u);
   EXPECT_TRUE(ConsensusCandidates({}, 6).empty());
+}
+
+// The mean is a center of the k-means, so the samples near it are its own and the two other
+// candidates go to the outer modes. Offsets 0, 0.2 | 5, 5.2 | 10, 10.6; by hand: mean 31 / 6;
+// seeds the sample farthest from it (10.6), then the one farthest from {31/6, 10.6} (0); 5 and
+// 5.2 stay with the mean (1/6 and 1/30 away), so the centers become 10.3 and 0.1, two samples
+// each (tie: seeded first).
+TEST(Consensus, MeanIsAFixedCenter) {
+  auto shifted = [](double x) {
+    Pairs p{};
+    for (int i = 0; i < 12; ++i) p[2 * i] = x + 2 * i, p[2 * i + 1] = -x;
+    return p;
+  };
+  const std::vector<Pairs> s = {shifted(0), shifted(0.2), shifted(5), shifted(5.2), shifted(10), shifted(10.6)};
+  const auto c = ConsensusCandidates(s, 3);
+  ASSERT_EQ(c.size(), 3u);
+  for (int i = 0; i < 12; ++i) {
+    EXPECT_NEAR(c[0][2 * i], 31.0 / 6 + 2 * i, 1e-12);
+    EXPECT_NEAR(c[1][2 * i], 10.3 + 2 * i, 1e-12);
+    EXPECT_NEAR(c[2][2 * i], 0.1 + 2 * i, 1e-12);
+    EXPECT_NEAR(c[2][2 * i + 1], -0.1, 1e-12);
+  }
 }
 
 // ---- dataset ----
