@@ -85,7 +85,7 @@ def main():
     out = []
     out.append("Min-of-K at-time L2 in metres (the paper's convention: the best of K sampled candidates by "
                "ADE, L2 at exactly 1/2/3 s); `single` is candidate 0 (the greedy decode, or with `predict "
-               "--samples` the consensus mean), at-time and averaged over 0.5-T s. Brackets: bootstrap 95 % "
+               "--samples` the consensus median), at-time and averaged over 0.5-T s. Brackets: bootstrap 95 % "
                "CIs over clips; `avg vs full`: paired bootstrap of the at-time avg difference with the full "
                "variant on the same clips.")
     out.append("")

@@ -117,8 +117,9 @@ int main(int argc, char** argv) {
   p->add_option("--k", pred.k, "Candidates per clip")->capture_default_str();
   p->add_flag("--greedy-first,!--no-greedy-first", pred.greedy_first, "Candidate 0 is the greedy decode")->capture_default_str();
   p->add_option("--samples", pred.samples,
-                "Decode M >= K samples per clip and write their consensus: candidate 0 their mean, 1..K-1 the means "
-                "of the other clusters of a k-means that holds the mean as one center (replaces --greedy-first; 0: off)")
+                "Decode M >= K samples per clip and write their consensus: candidate 0 their coordinate-wise median, "
+                "1..K-1 the means of the other clusters of a k-means that holds the median as one center (replaces "
+                "--greedy-first; 0: off)")
       ->capture_default_str();
   p->add_option("--temperature", pred.temperature, "Sampling temperature")->capture_default_str();
   p->add_option("--top-p", pred.top_p, "Nucleus mass")->capture_default_str();

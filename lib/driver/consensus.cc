@@ -24,14 +24,25 @@ Pairs MeanOf(const std::vector<Pairs>& samples, const std::vector<int>& members)
   return m;
 }
 
+Pairs MedianOf(const std::vector<Pairs>& samples) {
+  Pairs m{};
+  const size_t n = samples.size(), mid = n / 2;
+  std::vector<double> v(n);
+  for (int j = 0; j < 24; ++j) {
+    for (size_t i = 0; i < n; ++i) v[i] = samples[i][j];
+    std::nth_element(v.begin(), v.begin() + mid, v.end());
+    m[j] = v[mid];
+    if (n % 2 == 0) m[j] = 0.5 * (m[j] + *std::max_element(v.begin(), v.begin() + mid));
+  }
+  return m;
+}
+
 }  // namespace
 
 std::vector<Pairs> ConsensusCandidates(const std::vector<Pairs>& samples, int k, int iterations) {
   const int n = static_cast<int>(samples.size());
   if (n == 0 || k < 1) return {};
-  std::vector<int> all(n);
-  std::iota(all.begin(), all.end(), 0);
-  std::vector<Pairs> centers = {MeanOf(samples, all)};  // center 0: held at the mean
+  std::vector<Pairs> centers = {MedianOf(samples)};  // center 0: held at the median
   const int total = 1 + std::min(k - 1, n);
   // seeds: repeatedly the sample farthest from every center so far
   std::vector<double> nearest(n);

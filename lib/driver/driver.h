@@ -92,7 +92,8 @@ struct PredictOptions {
   int k = 6;
   bool greedy_first = true;  // candidate 0 is the greedy decode, 1..k-1 sampled (without samples)
   // > 0: decode this many samples per clip (>= k) and write their consensus (consensus.h):
-  // candidate 0 the mean of all, 1..k-1 the means of k-1 clusters; greedy_first does not apply.
+  // candidate 0 their coordinate-wise median, 1..k-1 the means of the k-means clusters around
+  // it; greedy_first does not apply.
   int samples = 0;
   double temperature = 0.7;
   double top_p = 0.8;

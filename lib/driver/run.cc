@@ -855,7 +855,7 @@ Result<PredictSummary> Predict(const PredictOptions& o) {
     const int K = o.k;
     const int S = o.samples > 0 ? o.samples : K;  // decoded rows per clip
     if (o.samples > 0) {
-      log::Info("{} samples per clip; candidate 0 is their mean, 1..{} the means of {} clusters of them", S, K - 1, K - 1);
+      log::Info("{} samples per clip; candidate 0 is their median, 1..{} the means of {} clusters of them", S, K - 1, K - 1);
     }
     Progress progress("driver-sft predict", static_cast<int64_t>(ex.size()), "clips");
     int64_t generated = 0;

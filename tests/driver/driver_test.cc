@@ -238,45 +238,53 @@ TEST(Grammar, AcceptsTheTargetFormatOnly) {
 
 // ---- consensus ----
 
-TEST(Consensus, MeanThenClusterMeansLargestFirst) {
-  // five constant-offset trajectories: x = 0, 0.3, 0.6 (one mode) and 10, 10.4 (another), y = 1
+TEST(Consensus, MedianThenClusterMeansLargestFirst) {
+  // seven constant-offset trajectories: x = 0, 0.2, 0.6, 1 (one mode), 10, 10.4 (another) and a
+  // wild 300, y = 1
   auto shifted = [](double x) {
     Pairs p{};
     for (int i = 0; i < 12; ++i) p[2 * i] = x + i, p[2 * i + 1] = 1;
     return p;
   };
-  const std::vector<Pairs> s = {shifted(0), shifted(10), shifted(0.3), shifted(10.4), shifted(0.6)};
-  EXPECT_NEAR(MeanPairDistance(s[0], s[3]), 10.4, 1e-12);
+  const std::vector<Pairs> s = {shifted(0),  shifted(10),  shifted(0.2), shifted(300),
+                                shifted(0.6), shifted(10.4), shifted(1)};
+  EXPECT_NEAR(MeanPairDistance(s[0], s[5]), 10.4, 1e-12);
   const auto c = ConsensusCandidates(s, 3);
   ASSERT_EQ(c.size(), 3u);
-  // by hand: the mean of all (21.3 / 5 = 4.26), then the 3-sample mode (0.3), then the 2-sample one (10.2)
+  // by hand: the median 1 (the mean, 46.03, would follow the 300); seeds 300 (farthest from 1),
+  // then 10.4 (farthest from {1, 300}); 0..1 stay with the median, 10 and 10.4 make 10.2 (two
+  // samples) and 300 is alone: 10.2 before 300
   for (int i = 0; i < 12; ++i) {
-    EXPECT_NEAR(c[0][2 * i], 4.26 + i, 1e-12);
-    EXPECT_NEAR(c[1][2 * i], 0.3 + i, 1e-12);
-    EXPECT_NEAR(c[2][2 * i], 10.2 + i, 1e-12);
+    EXPECT_NEAR(c[0][2 * i], 1 + i, 1e-12);
+    EXPECT_NEAR(c[1][2 * i], 10.2 + i, 1e-12);
+    EXPECT_NEAR(c[2][2 * i], 300 + i, 1e-12);
     EXPECT_NEAR(c[1][2 * i + 1], 1.0, 1e-12);
   }
-  EXPECT_EQ(ConsensusCandidates(s, 9).size(), 6u);  // the mean and no more clusters than samples
+  EXPECT_EQ(ConsensusCandidates(s, 12).size(), 8u);  // the median and no more clusters than samples
   EXPECT_EQ(ConsensusCandidates(s, 1).size(), 1u);
   EXPECT_TRUE(ConsensusCandidates({}, 6).empty());
+  // an even count: the mean of the two middle values
+  const auto two = ConsensusCandidates({shifted(0), shifted(1), shifted(3), shifted(7)}, 1);
+  EXPECT_NEAR(two[0][0], 2.0, 1e-12);
+  EXPECT_NEAR(two[0][22], 13.0, 1e-12);
 }
 
-// The mean is a center of the k-means, so the samples near it are its own and the two other
-// candidates go to the outer modes. Offsets 0, 0.2 | 5, 5.2 | 10, 10.6; by hand: mean 31 / 6;
-// seeds the sample farthest from it (10.6), then the one farthest from {31/6, 10.6} (0); 5 and
-// 5.2 stay with the mean (1/6 and 1/30 away), so the centers become 10.3 and 0.1, two samples
-// each (tie: seeded first).
-TEST(Consensus, MeanIsAFixedCenter) {
+// Candidate 0 is a center of the k-means, so the samples near it are its own and the two other
+// candidates go to the outer modes. Offsets 0, 0.2 | 5, 5.2, 5.4 | 10, 10.6; by hand: median
+// 5.2; seeds the sample farthest from it (10.6), then the one farthest from {5.2, 10.6} (0); 5..5.4
+// stay with the median, so the centers become 10.3 and 0.1, two samples each (tie: seeded first).
+TEST(Consensus, MedianIsAFixedCenter) {
   auto shifted = [](double x) {
     Pairs p{};
     for (int i = 0; i < 12; ++i) p[2 * i] = x + 2 * i, p[2 * i + 1] = -x;
     return p;
   };
-  const std::vector<Pairs> s = {shifted(0), shifted(0.2), shifted(5), shifted(5.2), shifted(10), shifted(10.6)};
+  const std::vector<Pairs> s = {shifted(0),   shifted(0.2), shifted(5),   shifted(5.2),
+                                shifted(5.4), shifted(10),  shifted(10.6)};
   const auto c = ConsensusCandidates(s, 3);
   ASSERT_EQ(c.size(), 3u);
   for (int i = 0; i < 12; ++i) {
-    EXPECT_NEAR(c[0][2 * i], 31.0 / 6 + 2 * i, 1e-12);
+    EXPECT_NEAR(c[0][2 * i], 5.2 + 2 * i, 1e-12);
     EXPECT_NEAR(c[1][2 * i], 10.3 + 2 * i, 1e-12);
     EXPECT_NEAR(c[2][2 * i], 0.1 + 2 * i, 1e-12);
     EXPECT_NEAR(c[2][2 * i + 1], -0.1, 1e-12);
@@ -446,7 +454,7 @@ TEST(Train, OverfitsFourExamplesAndPredictsTheirWaypoints) {
       EXPECT_NEAR(xy[24 * c + 2 * w + 1], want[3 * w + 1], 0.011) << "row " << i << " waypoint " << w;
     }
   }
-  // Consensus of 8 samples: 3 candidates per row, the first (their mean) on the memorized
+  // Consensus of 8 samples: 3 candidates per row, the first (their median) on the memorized
   // waypoints too, its log-prob scored by a full forward pass. Where its text is the greedy one,
   // that score must equal the log-prob the KV-cached decoder summed for the greedy candidate.
   auto lps = [](const std::string& path) {
