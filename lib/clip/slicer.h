@@ -21,14 +21,15 @@
 //
 // Skipped, with counts in the log: scenes shorter than 17 keyframes; scenes of the split that are
 // not in the dataroot; CAN-blacklisted scenes when exclude_can_blacklist (implied by
-// ego_state = can_bus).
-// Heading jumps: a car cannot turn by more than max_heading_step_rad between two keyframes (half
-// a second; the 700 train scenes turn by at most 0.5 rad outside scene-0945, whose ego pose flips
-// by ~pi while the car stands). A window spanning such a step has a wrong frame (its waypoints,
-// yaws and yaw rate are rotated by the flip): each is counted and the scene named in a warning,
-// and left out when drop_heading_jumps. Errors (naming file and token; nothing is written): malformed tables,
+// ego_state = can_bus). Errors (naming file and token; nothing is written): malformed tables,
 // dangling tokens, duplicate or non-monotonic timestamps, a keyframe without LIDAR_TOP, and in
 // can_bus mode a missing CAN file or a keyframe without a pose message within max_can_gap_s.
+//
+// Heading jumps: a car cannot turn by more than max_heading_step_rad between two keyframes (half
+// a second; the 700 train scenes turn by at most 0.5 rad outside scene-0945, whose ego pose flips
+// by ~pi while the car stands). A window spanning such a step is in a wrong frame (its waypoints,
+// yaws and pose-derived yaw rate follow the flip): each is counted and its scene named in a
+// warning, and left out when drop_heading_jumps.
 #pragma once
 
 #include <cstdint>

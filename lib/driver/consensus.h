@@ -23,9 +23,9 @@ double MeanPairDistance(const Pairs& a, const Pairs& b);
 // middle values); then min(k - 1, samples) more: seeded one by one with the sample farthest from
 // every center so far (the median first), then Lloyd iterations (each sample to its nearest
 // center, the median included; the free centers move to their members' mean; an emptied one
-// stays) until the assignment is stable, at most `iterations`. Deterministic: ties go
-// to the lower index. The free centers come largest cluster first (ties: the one seeded first).
-// Empty when there are no samples or k < 1.
+// stays) until the assignment is stable, at most `iterations`. Deterministic: ties go to the
+// lower index. The free centers come largest cluster first (ties: the one seeded first). Empty
+// when there are no samples or k < 1.
 std::vector<Pairs> ConsensusCandidates(const std::vector<Pairs>& samples, int k, int iterations = 50);
 
 }  // namespace navidrive::driver
