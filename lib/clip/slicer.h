@@ -26,10 +26,10 @@
 // can_bus mode a missing CAN file or a keyframe without a pose message within max_can_gap_s.
 //
 // Heading jumps: a car cannot turn by more than max_heading_step_rad between two keyframes (half
-// a second; the 700 train scenes turn by at most 0.5 rad outside scene-0945, whose ego pose flips
-// by ~pi while the car stands). A window spanning such a step is in a wrong frame (its waypoints,
-// yaws and pose-derived yaw rate follow the flip): each is counted and its scene named in a
-// warning, and left out when drop_heading_jumps.
+// a second; outside scene-0945 the 700 train scenes turn by at most 0.33 rad, and there the ego
+// pose flips by ~pi while the car stands). A window spanning such a step is in a wrong frame (its
+// waypoints, yaws and pose-derived yaw rate follow the flip): each is counted and its scene named
+// in a warning, and left out when drop_heading_jumps.
 #pragma once
 
 #include <cstdint>
