@@ -483,13 +483,13 @@ Status RunSlice(const SliceOptions& o, SliceStats* stats_out) {
     // Heading steps between consecutive keyframes over the limit: jump_before[k] counts those in
     // [0, k), so a window [c - 4, c + 12] spans one when jump_before[c + 12] > jump_before[c - 4].
     std::vector<int> jump_before(n, 0);
-    double worst_step = 0;
+    nusc::RelativePose2 worst{};  // the largest such step, from keyframe worst_k to worst_k + 1
     int worst_k = -1;
     for (int k = 0; k + 1 < n; ++k) {
-      const double step = std::abs(nusc::Relative(in.poses[k], in.poses[k + 1]).yaw);
-      const bool jump = o.max_heading_step_rad > 0 && step > o.max_heading_step_rad;
+      const auto step = nusc::Relative(in.poses[k], in.poses[k + 1]);
+      const bool jump = o.max_heading_step_rad > 0 && std::abs(step.yaw) > o.max_heading_step_rad;
       jump_before[k + 1] = jump_before[k] + (jump ? 1 : 0);
-      if (jump && step > worst_step) worst_step = step, worst_k = k;
+      if (jump && std::abs(step.yaw) > std::abs(worst.yaw)) worst = step, worst_k = k;
     }
     int64_t scene_jump_windows = 0;
 
@@ -621,11 +621,11 @@ Status RunSlice(const SliceOptions& o, SliceStats* stats_out) {
       ++(w.from_can ? stats.windows_can_bus : stats.windows_ego_pose);
     }
     if (scene_jump_windows > 0) {
-      const auto moved = nusc::Relative(in.poses[worst_k], in.poses[worst_k + 1]);
       log::Warn("{}: the ego pose heading turns {:.2f} rad between keyframes {} and {} ({:.2f} s apart, {:.3f} m "
                 "moved; {} step(s) over --max-heading-step {}): {} window(s) span it, {}",
-                name, worst_step, db->samples[in.keyframes[worst_k]].token, db->samples[in.keyframes[worst_k + 1]].token,
-                (in.pose_time_us[worst_k + 1] - in.pose_time_us[worst_k]) * 1e-6, std::hypot(moved.x, moved.y),
+                name, std::abs(worst.yaw), db->samples[in.keyframes[worst_k]].token,
+                db->samples[in.keyframes[worst_k + 1]].token,
+                (in.pose_time_us[worst_k + 1] - in.pose_time_us[worst_k]) * 1e-6, std::hypot(worst.x, worst.y),
                 jump_before[n - 1], o.max_heading_step_rad, scene_jump_windows,
                 o.drop_heading_jumps ? "left out" : "kept (--drop-heading-jumps leaves them out)");
     }

@@ -15,15 +15,6 @@ double MeanPairDistance(const Pairs& a, const Pairs& b) {
 
 namespace {
 
-Pairs MeanOf(const std::vector<Pairs>& samples, const std::vector<int>& members) {
-  Pairs m{};
-  for (int i : members) {
-    for (int j = 0; j < 24; ++j) m[j] += samples[i][j];
-  }
-  for (double& v : m) v /= static_cast<double>(members.size());
-  return m;
-}
-
 Pairs MedianOf(const std::vector<Pairs>& samples) {
   Pairs m{};
   const size_t n = samples.size(), mid = n / 2;
@@ -65,12 +56,16 @@ std::vector<Pairs> ConsensusCandidates(const std::vector<Pairs>& samples, int k,
       if (assign[i] != best_c) assign[i] = best_c, changed = true;
     }
     if (!changed) break;
+    // the free centers move to their members' mean (an emptied one stays); center 0 is held
+    std::vector<Pairs> sum(total, Pairs{});
+    std::vector<int> count(total, 0);
+    for (int i = 0; i < n; ++i) {
+      ++count[assign[i]];
+      for (int j = 0; j < 24; ++j) sum[assign[i]][j] += samples[i][j];
+    }
     for (int c = 1; c < total; ++c) {
-      std::vector<int> members;
-      for (int i = 0; i < n; ++i) {
-        if (assign[i] == c) members.push_back(i);
-      }
-      if (!members.empty()) centers[c] = MeanOf(samples, members);
+      if (count[c] == 0) continue;
+      for (int j = 0; j < 24; ++j) centers[c][j] = sum[c][j] / count[c];
     }
   }
   std::vector<int> size(total, 0);
