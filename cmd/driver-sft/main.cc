@@ -102,7 +102,9 @@ int main(int argc, char** argv) {
 
   // predict
   driver::PredictOptions pred;
+  std::string select_name = "risk";
   CLI::App* p = tool.AddSubcommand("predict", "Sample K trajectories per clip into a predictions shard", [&]() -> Status {
+    ASSIGN_OR_RETURN(pred.select, driver::ParseSelection(select_name));
     ASSIGN_OR_RETURN(driver::PredictSummary s, driver::Predict(pred));
     std::printf("{\"rows\": %lld, \"candidates\": %lld, \"parse_failures\": %lld, \"seconds\": %.2f, "
                 "\"trajectories_per_s\": %.2f, \"generated_tokens_per_s\": %.1f, \"truncated_prompts\": %lld}\n",
@@ -117,9 +119,13 @@ int main(int argc, char** argv) {
   p->add_option("--k", pred.k, "Candidates per clip")->capture_default_str();
   p->add_flag("--greedy-first,!--no-greedy-first", pred.greedy_first, "Candidate 0 is the greedy decode")->capture_default_str();
   p->add_option("--samples", pred.samples,
-                "Decode M >= K samples per clip and write their consensus: candidate 0 their coordinate-wise median, "
-                "1..K-1 the means of the other clusters of a k-means that holds the median as one center (replaces "
-                "--greedy-first; 0: off)")
+                "Decode M >= K samples per clip and write K candidates chosen from them: candidate 0 their "
+                "coordinate-wise median, 1..K-1 by --select (replaces --greedy-first; 0: off)")
+      ->capture_default_str();
+  p->add_option("--select", select_name,
+                "With --samples: risk = the K-1 candidates (from the cluster means and the samples) that lower the "
+                "mean at-time L2 at 1/2/3 s the samples expect when each, as the truth, picks its nearest by ADE; "
+                "clusters = the means of the other clusters of a k-means that holds the median as one center")
       ->capture_default_str();
   p->add_option("--temperature", pred.temperature, "Sampling temperature")->capture_default_str();
   p->add_option("--top-p", pred.top_p, "Nucleus mass")->capture_default_str();

@@ -78,4 +78,88 @@ std::vector<Pairs> ConsensusCandidates(const std::vector<Pairs>& samples, int k,
   return out;
 }
 
+Result<Selection> ParseSelection(std::string_view name) {
+  if (name == "clusters") return Selection::kClusters;
+  if (name == "risk") return Selection::kRisk;
+  return Status::InvalidArgument("--select '{}': expected risk or clusters", name);
+}
+
+double AtTimeError(const Pairs& truth, const Pairs& candidate) {
+  double s = 0;
+  for (int i : {1, 3, 5}) s += std::hypot(truth[2 * i] - candidate[2 * i], truth[2 * i + 1] - candidate[2 * i + 1]);
+  return s / 3;
+}
+
+std::vector<Pairs> RiskCandidates(const std::vector<Pairs>& samples, int k,
+                                  const std::function<Pairs(const Pairs&)>& to_xy, int passes) {
+  const int n = static_cast<int>(samples.size());
+  if (n == 0 || k < 1) return {};
+  std::vector<Pairs> pool = ConsensusCandidates(samples, k);
+  const int clusters = static_cast<int>(pool.size());  // the median, then the cluster means
+  pool.insert(pool.end(), samples.begin(), samples.end());
+  const int p = static_cast<int>(pool.size()), total = std::min(k, p);
+  auto xy = [&](const Pairs& a) { return to_xy ? to_xy(a) : a; };
+  std::vector<Pairs> sample_xy(n), pool_xy(p);
+  for (int i = 0; i < n; ++i) sample_xy[i] = xy(samples[i]);
+  for (int j = 0; j < p; ++j) pool_xy[j] = xy(pool[j]);
+  // near[i * p + j]: how close sample i finds pool entry j (infinite when j is sample i itself,
+  // or a cluster mean equal to it); charge[i * p + j]: what it costs when j is the one it picks
+  const double inf = std::numeric_limits<double>::infinity();
+  std::vector<double> near(static_cast<size_t>(n) * p), charge(near.size());
+  for (int i = 0; i < n; ++i) {
+    for (int j = 0; j < p; ++j) {
+      const bool itself = j >= clusters ? j - clusters == i : j > 0 && samples[i] == pool[j];
+      near[i * p + j] = itself ? inf : MeanPairDistance(sample_xy[i], pool_xy[j]);
+      charge[i * p + j] = AtTimeError(sample_xy[i], pool_xy[j]);
+    }
+  }
+  auto cost = [&](const std::vector<int>& set) {
+    double s = 0;
+    for (int i = 0; i < n; ++i) {
+      int pick = set[0];
+      double best = near[i * p + pick];
+      for (size_t m = 1; m < set.size(); ++m) {
+        if (near[i * p + set[m]] < best) best = near[i * p + set[m]], pick = set[m];
+      }
+      s += charge[i * p + pick];
+    }
+    return s / n;
+  };
+  // Charges that differ by less than this are equal (sums of the same terms in another order):
+  // the lower pool entry keeps its place, so an entry no sample would pick leaves the cluster
+  // means in place rather than a rounding-noise choice among the samples.
+  constexpr double kTie = 1e-12;
+  auto in = [](const std::vector<int>& set, int j) { return std::find(set.begin(), set.end(), j) != set.end(); };
+  std::vector<int> set = {0};
+  while (static_cast<int>(set.size()) < total) {
+    int best_j = -1;
+    double best = inf;
+    set.push_back(-1);
+    for (int j = 1; j < p; ++j) {
+      if (in(set, j)) continue;
+      set.back() = j;
+      const double c = cost(set);
+      if (best_j < 0 || c < best - kTie) best = c, best_j = j;
+    }
+    set.back() = best_j;
+  }
+  for (int pass = 0; pass < passes; ++pass) {
+    bool changed = false;
+    for (int m = 1; m < total; ++m) {
+      double current = cost(set);
+      for (int j = 1; j < p; ++j) {
+        if (in(set, j)) continue;
+        std::vector<int> trial = set;
+        trial[m] = j;
+        const double c = cost(trial);
+        if (c < current - kTie) set = std::move(trial), current = c, changed = true;
+      }
+    }
+    if (!changed) break;
+  }
+  std::vector<Pairs> out;
+  for (int j : set) out.push_back(pool[j]);
+  return out;
+}
+
 }  // namespace navidrive::driver

@@ -7,10 +7,21 @@
 // draws (where a mean follows them); the other clusters keep the distinct modes (brake vs go,
 // turn vs straight) apart for the min-of-K, and holding candidate 0 as a center spends none of
 // them on the samples it already covers.
+//
+// Risk selection (the default) goes one step further: the samples are the model's own estimate of
+// where the car goes, so they can score any set of K candidates the way eval-l2 scores them —
+// each sample, taken as the ground truth, picks the candidate nearest to it by ADE (the paper's
+// min-of-K rule) and is charged that candidate's mean at-time error at 1, 2 and 3 s (the table's
+// Avg.). RiskCandidates keeps candidate 0 (the median) and chooses the K - 1 others from the
+// cluster means and the samples themselves to lower that expected charge.
 #pragma once
 
 #include <array>
+#include <functional>
+#include <string_view>
 #include <vector>
+
+#include "util/status.h"
 
 namespace navidrive::driver {
 
@@ -27,5 +38,28 @@ double MeanPairDistance(const Pairs& a, const Pairs& b);
 // lower index. The free centers come largest cluster first (ties: the one seeded first). Empty
 // when there are no samples or k < 1.
 std::vector<Pairs> ConsensusCandidates(const std::vector<Pairs>& samples, int k, int iterations = 50);
+
+// How --samples M become K candidates: the clusters above, or risk selection.
+enum class Selection { kClusters, kRisk };
+Result<Selection> ParseSelection(std::string_view name);  // "clusters" | "risk"
+
+// The mean at-time error of `candidate` against `truth` at 1, 2 and 3 s (waypoints 2, 4, 6).
+double AtTimeError(const Pairs& truth, const Pairs& candidate);
+
+// Risk selection. The pool is ConsensusCandidates(samples, k) followed by the samples; pool entry
+// 0 (the median) is always candidate 0. The charge of a set S is the mean over the samples s of
+// AtTimeError(s, c) where c is the member of S with the least MeanPairDistance to s (ties: the
+// member placed first). A sample is never matched with itself — its own pool entry, or a cluster
+// mean equal to it in all 24 values (a cluster of it alone) — which would charge 0 by
+// construction; the median and the other samples stay open to it. The other members are
+// added one at a time, each the pool entry that lowers the charge most (ties, within 1e-12: the
+// lowest index, so where nothing helps the cluster means fill in); then, position by position, a
+// member is replaced by any pool entry outside S that lowers the charge by more than 1e-12,
+// until a pass changes nothing or `passes` passes have run. Distances and charges are
+// taken between to_xy(pairs) — the identity for waypoints; actions integrate to waypoints first.
+// Returns min(k, pool size) candidates in the order chosen; empty when there are no samples or
+// k < 1. Deterministic.
+std::vector<Pairs> RiskCandidates(const std::vector<Pairs>& samples, int k,
+                                  const std::function<Pairs(const Pairs&)>& to_xy = nullptr, int passes = 10);
 
 }  // namespace navidrive::driver

@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "driver/consensus.h"
 #include "driver/dataset.h"
 #include "util/status.h"
 
@@ -91,10 +92,12 @@ struct PredictOptions {
   std::string out_path;
   int k = 6;
   bool greedy_first = true;  // candidate 0 is the greedy decode, 1..k-1 sampled (without samples)
-  // > 0: decode this many samples per clip (>= k) and write their consensus (consensus.h):
-  // candidate 0 their coordinate-wise median, 1..k-1 the means of the k-means clusters around
-  // it; greedy_first does not apply.
+  // > 0: decode this many samples per clip (>= k) and write k candidates chosen from them
+  // (consensus.h): candidate 0 their coordinate-wise median, 1..k-1 by `select` — risk selection
+  // from the cluster means and the samples, or the means of the k-means clusters around the
+  // median; greedy_first does not apply.
   int samples = 0;
+  Selection select = Selection::kRisk;
   double temperature = 0.7;
   double top_p = 0.8;
   bool constrained = true;  // grammar-constrained decoding

@@ -716,6 +716,17 @@ struct Candidate {
   bool greedy = false;
 };
 
+// The 12 (a, kappa) pairs of an action target as the waypoints they drive from rest at the
+// origin with the clip's current speed.
+Pairs ActionsToWaypoints(const Pairs& actions, double speed_mps) {
+  std::vector<action::Control> controls;
+  for (int i = 0; i < kNumFuture; ++i) controls.push_back({actions[2 * i], actions[2 * i + 1]});
+  const auto states = action::Integrate({0, 0, 0, speed_mps}, controls, action::kDtS);
+  Pairs xy{};
+  for (int i = 0; i < kNumFuture; ++i) xy[2 * i] = states[i].x_m, xy[2 * i + 1] = states[i].y_m;
+  return xy;
+}
+
 uint64_t SeedFor(uint64_t seed, const std::string& token, int k) {
   return std::hash<std::string>{}(token) ^ (seed * 0x9E3779B97F4A7C15ULL) ^ (static_cast<uint64_t>(k + 1) * 0xBF58476D1CE4E5B9ULL);
 }
@@ -855,7 +866,12 @@ Result<PredictSummary> Predict(const PredictOptions& o) {
     const int K = o.k;
     const int S = o.samples > 0 ? o.samples : K;  // decoded rows per clip
     if (o.samples > 0) {
-      log::Info("{} samples per clip; candidate 0 is their median, 1..{} the means of {} clusters of them", S, K - 1, K - 1);
+      if (o.select == Selection::kRisk) {
+        log::Info("{} samples per clip; candidate 0 is their median, 1..{} chosen from the cluster means and the "
+                  "samples to lower the at-time error the samples expect", S, K - 1);
+      } else {
+        log::Info("{} samples per clip; candidate 0 is their median, 1..{} the means of {} clusters of them", S, K - 1, K - 1);
+      }
     }
     Progress progress("driver-sft predict", static_cast<int64_t>(ex.size()), "clips");
     int64_t generated = 0;
@@ -950,7 +966,15 @@ Result<PredictSummary> Predict(const PredictOptions& o) {
         std::vector<Encoded> scored;
         std::vector<int64_t> owner;
         for (int64_t ci = 0; ci < Bc; ++ci) {
-          std::vector<Pairs> cons = ConsensusCandidates(parsed[ci], K);
+          std::vector<Pairs> cons;
+          if (o.select == Selection::kClusters) {
+            cons = ConsensusCandidates(parsed[ci], K);
+          } else if (actions) {
+            const double speed = ex[b0 + ci].speed_mps;
+            cons = RiskCandidates(parsed[ci], K, [speed](const Pairs& a) { return ActionsToWaypoints(a, speed); });
+          } else {
+            cons = RiskCandidates(parsed[ci], K);
+          }
           parsed[ci].clear();
           for (const Pairs& c : cons) {
             std::string text;
@@ -993,16 +1017,8 @@ Result<PredictSummary> Predict(const PredictOptions& o) {
           out_lp_item.Append(logprobs[ci][k]);
         }
         for (const Pairs& pairs : parsed[ci]) {
-          double xy[24];
-          if (actions) {
-            std::vector<action::Control> controls;
-            for (int i = 0; i < kNumFuture; ++i) controls.push_back({pairs[2 * i], pairs[2 * i + 1]});
-            const auto states = action::Integrate({0, 0, 0, e.speed_mps}, controls, action::kDtS);
-            for (int i = 0; i < kNumFuture; ++i) xy[2 * i] = states[i].x_m, xy[2 * i + 1] = states[i].y_m;
-          } else {
-            std::copy(pairs.begin(), pairs.end(), xy);
-          }
-          out_cand.AppendValues(xy);
+          const Pairs xy = actions ? ActionsToWaypoints(pairs, e.speed_mps) : pairs;
+          out_cand.AppendValues(xy.data());
           ++sum.candidates;
         }
         out_fail.Append(failures[ci]);

@@ -291,6 +291,66 @@ TEST(Consensus, MedianIsAFixedCenter) {
   }
 }
 
+// Risk selection against the clusters, by hand. p(a, b): x = a at waypoints 1..6 and b at 7..12,
+// y = 0, so ADE = (|da| + |db|) / 2 and the at-time charge (waypoints 2, 4, 6) = |da|. Samples
+// s0 p(2,20), s1 p(0,10), s2 p(0,10), s3 p(6,10), s4 p(6,0): the median is p(2,10); ADE to it
+// 5, 1, 1, 2, 7, so the k-means seeds s4, and nothing else joins it: the clusters give p(6,0).
+// Charges with {median, p(6,0)}: s4 may not match the cluster of itself alone, so everyone
+// takes the median: 0 + 2 + 2 + 4 + 4 = 12, 2.4 per sample. With {median, s3 = p(6,10)}: s4
+// finds s3 nearer (ADE 5) than the median (7) and pays 0, s3 may not match itself and pays 4:
+// 0 + 2 + 2 + 4 + 0 = 8, 1.6 — the lowest (s1 or s2: 2.0, s0 or s4: 2.4), and no swap improves it.
+TEST(Consensus, RiskSelectionByHand) {
+  auto p = [](double a, double b) {
+    Pairs t{};
+    for (int i = 0; i < 12; ++i) t[2 * i] = i < 6 ? a : b;
+    return t;
+  };
+  const std::vector<Pairs> s = {p(2, 20), p(0, 10), p(0, 10), p(6, 10), p(6, 0)};
+  EXPECT_NEAR(AtTimeError(s[0], s[3]), 4.0, 1e-12);
+  const auto clusters = ConsensusCandidates(s, 2);
+  ASSERT_EQ(clusters.size(), 2u);
+  EXPECT_EQ(clusters[0], p(2, 10));
+  EXPECT_EQ(clusters[1], p(6, 0));
+  const auto risk = RiskCandidates(s, 2);
+  ASSERT_EQ(risk.size(), 2u);
+  EXPECT_EQ(risk[0], p(2, 10));
+  EXPECT_EQ(risk[1], p(6, 10));
+  // distances and charges are taken between to_xy(pairs). Dropping the b half makes ADE = |da| / 2
+  // and s3, s4 both 6: {median, p(6,0)} now serves s3 at 0 (s4 may not match its own cluster
+  // and pays 4): 0 + 2 + 2 + 0 + 4 = 8, 1.6; s3's entry (s3 pays 4, s4 0) and s4's (s4 pays 4,
+  // s3 0) tie at 1.6, s1 / s2 give 2.0, s0 2.4; the tie goes to the lowest entry, the cluster.
+  auto front = [](const Pairs& t) {
+    Pairs f = t;
+    for (int i = 6; i < 12; ++i) f[2 * i] = 0;
+    return f;
+  };
+  const auto front_risk = RiskCandidates(s, 2, front);
+  ASSERT_EQ(front_risk.size(), 2u);
+  EXPECT_EQ(front_risk[1], p(6, 0));
+  // a lone wild sample serves nothing but itself. Offsets 0, 1, 2, 3, 20 (ADE = charge = the
+  // offset difference): the median 2, the clusters' second candidate the 20 alone. Were a
+  // sample allowed to match itself, {2, 20} would charge 2 + 1 + 0 + 1 + 0 = 4 and win; barred, the 20
+  // pays 18 to the median whatever is chosen, and the best second candidate is 1 (0 → 1, 1 → the
+  // median 1, 3 → 1: 1 + 1 + 0 + 1 + 18 = 21), tied with 3 (2 + 1 + 0 + 1 + 17) and placed
+  // before it in the pool
+  auto shifted = [](double x) {
+    Pairs t{};
+    for (int i = 0; i < 12; ++i) t[2 * i] = x + i;
+    return t;
+  };
+  const std::vector<Pairs> wild = {shifted(0), shifted(1), shifted(2), shifted(3), shifted(20)};
+  EXPECT_EQ(ConsensusCandidates(wild, 2)[1], shifted(20));
+  const auto barred = RiskCandidates(wild, 2);
+  ASSERT_EQ(barred.size(), 2u);
+  EXPECT_EQ(barred[0], shifted(2));
+  EXPECT_EQ(barred[1], shifted(1));
+  EXPECT_EQ(RiskCandidates(s, 1).size(), 1u);
+  EXPECT_TRUE(RiskCandidates({}, 6).empty());
+  EXPECT_EQ(*ParseSelection("risk"), Selection::kRisk);
+  EXPECT_EQ(*ParseSelection("clusters"), Selection::kClusters);
+  EXPECT_FALSE(ParseSelection("kmeans").ok());
+}
+
 // ---- dataset ----
 
 TEST(Dataset, PromptSwitchesAndTargetText) {
@@ -490,6 +550,18 @@ TEST(Train, OverfitsFourExamplesAndPredictsTheirWaypoints) {
     }
   }
   EXPECT_GT(same_text, 0);
+  // The default selection is risk; --select clusters draws the same samples (per-row seeds), so
+  // candidate 0, their median, is the same; the other candidates come from the same pool.
+  EXPECT_EQ(p.select, Selection::kRisk);
+  p.select = Selection::kClusters;
+  p.out_path = (model / "pred_clusters.arrow").string();
+  ASSERT_TRUE(Predict(p).ok());
+  const std::vector<double> clusters = WaypointValues(p.out_path);
+  ASSERT_EQ(clusters.size(), cons.size());
+  for (int i = 0; i < 4; ++i) {
+    for (int j = 0; j < 24; ++j) EXPECT_EQ(clusters[72 * i + j], cons[72 * i + j]) << "row " << i;
+  }
+  p.select = Selection::kRisk;
   p.samples = 2;  // fewer than k
   EXPECT_FALSE(Predict(p).ok());
 

@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # pipelines/ablations.mk end to end on a small nusc-synth dataroot (images included, so the image
 # variants run too), with a Driver shrunk to a few optimizer steps:
-#  1. the DAG completes and writes both tables, one row per variant, switches read from the models;
+#  1. the DAG completes and writes both tables, one row per variant, switches read from the models
+#     (each predict picks its 2 candidates from 4 samples by risk selection, the actions variant
+#     in the waypoints its actions drive);
 #  2. a second make runs nothing;
 #  3. changing one variant's flags reruns exactly that variant's train and predict, the eval
 #     report and the table;
@@ -26,6 +28,7 @@ val_scene=$(echo "$scenes" | sed -n 2p)
 tiny="--preset tiny --layers 1 --width 32 --heads 2 --context 1024 --epochs 1 --batch-size 4 --grad-accum 1 --max-steps 2"
 args=(BIN="$bin" OUT=out DATAROOT="$work/dataroot" TRAIN_SCENES="$train_scene" VAL_SCENES="$val_scene"
       VARIANTS="full no_reason actions full_image" DRIVER_FLAGS="$tiny" K=2 BOOTSTRAP=50
+      PREDICT_FLAGS="--samples 4 --temperature 1 --top-p 1"
       FLAGS_mlp="--model mlp --no-reason --epochs 2 --batch-size 8")
 run() {  # run DIR make-args...
   local dir=$1; shift
