@@ -1,13 +1,19 @@
 // Driver benchmarks: this machine's fp32 matmul peak (BM_MatmulPeak, the same libtorch/BLAS),
 // the training step (tokens/s, and model-FLOPs utilization against the peak measured in the same
 // run; NAVIDRIVE_PEAK_GFLOPS overrides it), and
-// the grammar mask the sampler computes per decoding step. The PyTorch side-by-side is
+// the grammar mask the sampler computes per decoding step, and the two ways predict --samples
+// turns one clip's samples into K = 6 candidates (BM_Selection: 0 = clusters, 1 = risk; the
+// second argument is the sample count), to set beside the decoding time of those samples. The
+// PyTorch side-by-side is
 // bench/driver_bench_vs_pytorch.sh.
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdlib>
+#include <random>
 
+#include "driver/consensus.h"
 #include "driver/driver.h"
 #include "driver/grammar.h"
 #include "driver/tokenizer.h"
@@ -86,6 +92,26 @@ void BM_GrammarMask(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_GrammarMask)->Unit(benchmark::kMillisecond);
+
+// Samples shaped like a Driver's: speeds around 8 m/s with a spread, a few turning, rounded to
+// the two decimals the text carries.
+void BM_Selection(benchmark::State& state) {
+  std::mt19937_64 rng(7);
+  std::normal_distribution<double> speed(8, 1), curve(0, 0.02);
+  std::vector<Pairs> samples(state.range(1));
+  for (Pairs& p : samples) {
+    const double v = speed(rng), c = curve(rng);
+    for (int i = 0; i < 12; ++i) {
+      const double t = 0.5 * (i + 1);
+      p[2 * i] = std::round(100 * v * t) / 100, p[2 * i + 1] = std::round(100 * c * v * v * t * t / 2) / 100;
+    }
+  }
+  for (auto _ : state) {
+    auto c = state.range(0) == 0 ? ConsensusCandidates(samples, 6) : RiskCandidates(samples, 6);
+    benchmark::DoNotOptimize(c.data());
+  }
+}
+BENCHMARK(BM_Selection)->Args({0, 48})->Args({1, 48})->Args({0, 96})->Args({1, 96})->Unit(benchmark::kMillisecond);
 
 }  // namespace
 
