@@ -328,11 +328,11 @@ TEST(Consensus, RiskSelectionByHand) {
   ASSERT_EQ(front_risk.size(), 2u);
   EXPECT_EQ(front_risk[1], p(6, 0));
   // a lone wild sample serves nothing but itself. Offsets 0, 1, 2, 3, 20 (ADE = charge = the
-  // offset difference): the median 2, the clusters' second candidate the 20 alone. Were a
-  // sample allowed to match itself, {2, 20} would charge 2 + 1 + 0 + 1 + 0 = 4 and win; barred, the 20
-  // pays 18 to the median whatever is chosen, and the best second candidate is 1 (0 → 1, 1 → the
-  // median 1, 3 → 1: 1 + 1 + 0 + 1 + 18 = 21), tied with 3 (2 + 1 + 0 + 1 + 17) and placed
-  // before it in the pool
+  // offset difference): the median 2, the clusters' second candidate the 20 alone. Were a sample
+  // allowed to match itself, {2, 20} would charge 2 + 1 + 0 + 1 + 0 = 4 and win. Barred, the 20
+  // pays at least 17 whatever is chosen; with 1 as the second candidate the samples pay 1 (to
+  // it), 1 (to the median, itself barred), 0, 1, 18: 21; with 3, 2 + 1 + 0 + 1 + 17 = 21 too;
+  // with any other entry, 22: 1 wins the tie, placed before 3 in the pool.
   auto shifted = [](double x) {
     Pairs t{};
     for (int i = 0; i < 12; ++i) t[2 * i] = x + i;
