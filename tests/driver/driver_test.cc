@@ -551,7 +551,7 @@ TEST(Train, OverfitsFourExamplesAndPredictsTheirWaypoints) {
   }
   EXPECT_GT(same_text, 0);
   // The default selection is risk; --select clusters draws the same samples (per-row seeds), so
-  // candidate 0, their median, is the same; the other candidates come from the same pool.
+  // candidate 0, their median, is the same.
   EXPECT_EQ(p.select, Selection::kRisk);
   p.select = Selection::kClusters;
   p.out_path = (model / "pred_clusters.arrow").string();
