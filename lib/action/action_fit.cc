@@ -402,8 +402,7 @@ Status RunIntegrate(const IntegrateOptions& options) {
         while (static_cast<int>(controls.size()) < kNumFuture) controls.push_back(controls.back());
         controls.resize(kNumFuture);
         double xy[2 * kNumFuture];
-        const auto states = Integrate({0, 0, 0, speed[i]}, controls, kDtS);
-        for (int k = 0; k < kNumFuture; ++k) xy[2 * k] = states[k].x_m, xy[2 * k + 1] = states[k].y_m;
+        IntegrateXy({0, 0, 0, speed[i]}, controls, kDtS, xy);
         out_candidates.AppendValues(xy);
       }
       RETURN_IF_ERROR(writer->EndRows());

@@ -80,6 +80,14 @@ std::vector<State> Integrate(const State& initial, std::span<const Control> cont
   return states;
 }
 
+void IntegrateXy(const State& initial, std::span<const Control> controls, double dt_s, double* xy) {
+  State s = initial;
+  for (size_t k = 0; k < controls.size(); ++k) {
+    s = Step(s, controls[k], dt_s);
+    xy[2 * k] = s.x_m, xy[2 * k + 1] = s.y_m;
+  }
+}
+
 namespace {
 
 // Forward-mode sensitivities: column block j of `sens` is d(state_k)/d(control_j). Only columns

@@ -43,6 +43,10 @@ State Step(const State& state, const Control& control, double dt_s, StepJacobian
 // States after each control: result[k] is the state after controls[0..k].
 std::vector<State> Integrate(const State& initial, std::span<const Control> controls, double dt_s);
 
+// The positions of Integrate alone, as pairs: xy[2k], xy[2k + 1] = x, y after controls[0..k];
+// xy holds 2 * controls.size() values.
+void IntegrateXy(const State& initial, std::span<const Control> controls, double dt_s, double* xy);
+
 // Positions after each control and their Jacobian with respect to the controls:
 // positions is (2n) = (x_1, y_1, ..., x_n, y_n); d_positions is (2n × 2n) with columns
 // (a_0, κ_0, ..., a_{n-1}, κ_{n-1}). It is block lower-triangular (position k depends on

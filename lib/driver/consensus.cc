@@ -5,6 +5,8 @@
 #include <limits>
 #include <numeric>
 
+#include "eval/metrics.h"
+
 namespace navidrive::driver {
 
 double MeanPairDistance(const Pairs& a, const Pairs& b) {
@@ -86,7 +88,10 @@ Result<Selection> ParseSelection(std::string_view name) {
 
 double AtTimeError(const Pairs& truth, const Pairs& candidate) {
   double s = 0;
-  for (int i : {1, 3, 5}) s += std::hypot(truth[2 * i] - candidate[2 * i], truth[2 * i + 1] - candidate[2 * i + 1]);
+  for (int h = 0; h < 3; ++h) {  // eval-l2's 1, 2, 3 s
+    const int i = eval::kHorizonIndex[h];
+    s += std::hypot(truth[2 * i] - candidate[2 * i], truth[2 * i + 1] - candidate[2 * i + 1]);
+  }
   return s / 3;
 }
 
@@ -130,29 +135,37 @@ std::vector<Pairs> RiskCandidates(const std::vector<Pairs>& samples, int k,
   // means in place rather than a rounding-noise choice among the samples.
   constexpr double kTie = 1e-12;
   auto in = [](const std::vector<int>& set, int j) { return std::find(set.begin(), set.end(), j) != set.end(); };
+  // greedy: the last place tries every free entry (the median's charge is finite, so the first
+  // one tried is always taken until a lower one comes)
   std::vector<int> set = {0};
   while (static_cast<int>(set.size()) < total) {
-    int best_j = -1;
-    double best = inf;
+    const size_t last = set.size();
     set.push_back(-1);
+    double best = inf;
+    int best_j = -1;
     for (int j = 1; j < p; ++j) {
       if (in(set, j)) continue;
-      set.back() = j;
+      set[last] = j;
       const double c = cost(set);
-      if (best_j < 0 || c < best - kTie) best = c, best_j = j;
+      if (c < best - kTie) best = c, best_j = j;
     }
-    set.back() = best_j;
+    set[last] = best_j;
   }
+  // swaps, in place: a place keeps a new entry only when it lowers the charge
   for (int pass = 0; pass < passes; ++pass) {
     bool changed = false;
     for (int m = 1; m < total; ++m) {
       double current = cost(set);
       for (int j = 1; j < p; ++j) {
         if (in(set, j)) continue;
-        std::vector<int> trial = set;
-        trial[m] = j;
-        const double c = cost(trial);
-        if (c < current - kTie) set = std::move(trial), current = c, changed = true;
+        const int kept = set[m];
+        set[m] = j;
+        const double c = cost(set);
+        if (c < current - kTie) {
+          current = c, changed = true;
+        } else {
+          set[m] = kept;
+        }
       }
     }
     if (!changed) break;

@@ -719,11 +719,10 @@ struct Candidate {
 // The 12 (a, kappa) pairs of an action target as the waypoints they drive from rest at the
 // origin with the clip's current speed.
 Pairs ActionsToWaypoints(const Pairs& actions, double speed_mps) {
-  std::vector<action::Control> controls;
-  for (int i = 0; i < kNumFuture; ++i) controls.push_back({actions[2 * i], actions[2 * i + 1]});
-  const auto states = action::Integrate({0, 0, 0, speed_mps}, controls, action::kDtS);
+  std::array<action::Control, kNumFuture> controls;
+  for (int i = 0; i < kNumFuture; ++i) controls[i] = {actions[2 * i], actions[2 * i + 1]};
   Pairs xy{};
-  for (int i = 0; i < kNumFuture; ++i) xy[2 * i] = states[i].x_m, xy[2 * i + 1] = states[i].y_m;
+  action::IntegrateXy({0, 0, 0, speed_mps}, controls, action::kDtS, xy.data());
   return xy;
 }
 

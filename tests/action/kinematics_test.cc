@@ -20,6 +20,14 @@ TEST(Kinematics, StraightConstantAccelerationMatchesClosedForm) {
     EXPECT_NEAR(states[k].y_m, 0.0, 1e-12);
     EXPECT_NEAR(states[k].speed_mps, 4.0 + 1.5 * t, 1e-12);
   }
+  // IntegrateXy writes the same positions as pairs
+  double xy[24];
+  IntegrateXy({0, 0, 0, 4.0}, controls, kDtS, xy);
+  for (int k = 0; k < 12; ++k) {
+    const double t = kDtS * (k + 1);
+    EXPECT_NEAR(xy[2 * k], 4.0 * t + 0.5 * 1.5 * t * t, 1e-12) << k;
+    EXPECT_NEAR(xy[2 * k + 1], 0.0, 1e-12) << k;
+  }
 }
 
 // Constant speed and curvature: heading grows by v·κ·dt per step exactly, and the trapezoid
