@@ -10,6 +10,10 @@ int main(int argc, char** argv) {
   cli::Tool tool("eval-l2",
                  "Score prediction shards (and the built-in baselines cv, ca_yr) against a clips shard; write "
                  "REPORT_DIR/metrics.json, report.json, report.md, per_clip.arrow, PNG figures, a .glb and index.html.\n"
+                 "The ground truth is the future keyframes' poses, which nuScenes takes every 0.45-0.55 s. When the "
+                 "clips carry keyframe_time_s (nusc-slice writes it), report.md and report.json also score every entry "
+                 "against the truth re-timed to the nominal 0.5 s grid: the difference is the part of the error that "
+                 "is keyframe timing. metrics.json keeps the keyframe truth, as the paper scores it.\n"
                  "Examples:\n"
                  "  eval-l2 --clips clips.arrow --predictions predictions.arrow --out report/\n"
                  "  eval-l2 --clips clips.arrow --baseline cv --out report/          # baselines only\n"

@@ -71,6 +71,10 @@ shard::Schema ClipsSchema(const shard::DeclaredSchema& declared) {
   add("ego_pose_world", DataType::FixedSizeList(DataType::Float64(), 7, false), false,
       "current LIDAR_TOP ego pose, ego -> world: tx, ty, tz, qw, qx, qy, qz");
   add("lidar_path", DataType::Utf8(), false, "LIDAR_TOP keyframe file, relative to the dataroot");
+  add("keyframe_time_s", DataType::FixedSizeList(DataType::Float64(), kNumPast + kNumFuture, false), false,
+      "time of each wp_past then wp_future keyframe's LIDAR_TOP ego pose minus the current one's (s): nominally "
+      "-2.0 ... -0.5, 0.5 ... 6.0; nuScenes keyframes come every 0.45-0.55 s, so the waypoints are where the car was "
+      "at these times");
   add("image_paths", DataType::FixedSizeList(DataType::Utf8(), nusc::kNumCameras, true), false,
       "keyframe image of CAM_BACK, CAM_BACK_LEFT, CAM_FRONT_LEFT, CAM_FRONT, CAM_FRONT_RIGHT, CAM_BACK_RIGHT "
       "(relative to the dataroot); null items for absent cameras");
@@ -178,6 +182,7 @@ struct SceneInputs {
 struct Window {
   double wp_past[kNumPast * 3];
   double wp_future[kNumFuture * 3];
+  double keyframe_time_s[kNumPast + kNumFuture];
   nusc::EgoState ego;
   bool from_can = false;
 };
@@ -332,6 +337,7 @@ Status RunSlice(const SliceOptions& o, SliceStats* stats_out) {
   auto& col_location = writer->column<shard::StringBuilder>("location");
   auto& col_pose = writer->column<shard::FixedSizeListBuilder>("ego_pose_world");
   auto& col_lidar = writer->column<shard::StringBuilder>("lidar_path");
+  auto& col_keyframe_time = writer->column<shard::FixedSizeListBuilder>("keyframe_time_s");
   auto& col_images = writer->column<shard::FixedSizeListBuilder>("image_paths");
   auto& col_intrinsic = writer->column<shard::FixedSizeListBuilder>("cam_intrinsic");
   auto& col_extrinsic = writer->column<shard::FixedSizeListBuilder>("cam_extrinsic");
@@ -512,6 +518,10 @@ Status RunSlice(const SliceOptions& o, SliceStats* stats_out) {
         const auto r = nusc::Relative(cur, in.poses[c + 1 + j]);
         w.wp_future[3 * j] = r.x, w.wp_future[3 * j + 1] = r.y, w.wp_future[3 * j + 2] = r.yaw;
       }
+      for (int j = 0; j < kNumPast + kNumFuture; ++j) {
+        const int k = j < kNumPast ? c - kNumPast + j : c + 1 + (j - kNumPast);
+        w.keyframe_time_s[j] = static_cast<double>(in.pose_time_us[k] - in.pose_time_us[c]) * 1e-6;
+      }
       const nusc::Sample& sample = db->samples[in.keyframes[c]];
       if (!in.can.empty()) {
         const int64_t m = nusc::NearestMessage(in.can, in.pose_time_us[c]);
@@ -548,6 +558,7 @@ Status RunSlice(const SliceOptions& o, SliceStats* stats_out) {
       col_pose.AppendValues(pose7);
       const auto& slots = db->sample_slots[in.keyframes[c]];
       RETURN_IF_ERROR(col_lidar.Append(db->sample_data[slots[nusc::kLidarSlot]].filename));
+      col_keyframe_time.AppendValues(w.keyframe_time_s);
 
       image_paths.clear();
       double intrinsic[9 * nusc::kNumCameras];

@@ -4,6 +4,10 @@
 // consecutive keyframes is a clip (stride 1, n - 16 clips for a scene of n keyframes). Per clip:
 //  * wp_past / wp_future: (x, y, yaw) of each keyframe's LIDAR_TOP ego pose in the current one's
 //    frame (x forward, y left, yaw counter-clockwise), as the paper's loader computes them.
+//  * keyframe_time_s: when those poses were taken, relative to the current one. Keyframes are
+//    nominally 0.5 s apart but come every 0.45-0.55 s (0.4-0.75 s at the extremes), so "the
+//    waypoint at 1 s" is where the car was at the second future keyframe; eval-l2 uses these times
+//    to say how much of an error is that timing.
 //  * ego state at the current keyframe (ego_state_source says which):
 //      can_bus  - the CAN bus `pose` message nearest in time to the current LIDAR_TOP ego pose:
 //                 speed |vel[0:2]|, accel[0:2], yaw rate rotation_rate[2] (the paper's values);

@@ -79,11 +79,13 @@ Result<ClipTable> LoadClips(const std::string& path) {
   const int c_images = schema.FieldIndex("image_paths");
   const int c_intr = schema.FieldIndex("cam_intrinsic");
   const int c_extr = schema.FieldIndex("cam_extrinsic");
+  const int c_times = schema.FieldIndex("keyframe_time_s");
 
   ClipTable t;
   t.path = path;
   t.has_agents = c_agents >= 0;
   t.has_cameras = c_images >= 0 && c_intr >= 0 && c_extr >= 0;
+  t.has_keyframe_times = c_times >= 0;
   const int64_t n = reader->num_rows();
   t.num_rows = n;
   t.tokens.reserve(n);
@@ -95,6 +97,11 @@ Result<ClipTable> LoadClips(const std::string& path) {
   t.yaw_rate_rps.resize(n);
   t.ego_ok.resize(n);
   if (t.has_agents) t.agent_offsets.push_back(0);
+  if (t.has_keyframe_times) {
+    t.future_time_s.resize(n * kNumFuture);
+    t.nominal_gt_xy.resize(n * kValuesPerCandidate);
+    t.nominal_ok.resize(n);
+  }
   if (t.has_cameras) {
     t.cam_front_path.resize(n);
     t.cam_front_intrinsic.resize(n * 9);
@@ -155,6 +162,17 @@ Result<ClipTable> LoadClips(const std::string& path) {
       ASSIGN_OR_RETURN(intr, shard::AsFlatFixedSizeList<double>(batch.column(c_intr), 9 * kNumCameras));
       ASSIGN_OR_RETURN(extr, shard::AsFlatFixedSizeList<double>(batch.column(c_extr), 7 * kNumCameras));
     }
+    constexpr int kPast = 4;  // keyframe_time_s: the 4 past keyframes, then the 12 future ones
+    constexpr int kTimes = kPast + kNumFuture;
+    shard::NumericView<double> times;
+    if (t.has_keyframe_times) {
+      auto view = shard::AsFlatFixedSizeList<double>(batch.column(c_times), kTimes);
+      if (!view.ok()) {
+        return Status::InvalidData("{}: column 'keyframe_time_s' is {}, expected fixed_size_list<float64, {}>: {}",
+                                   path, schema.fields[c_times].type.ToString(), kTimes, view.status().message());
+      }
+      times = *view;
+    }
 
     for (int64_t i = 0; i < batch.num_rows; ++i, ++row) {
       std::string token(tokens[i]);
@@ -174,6 +192,11 @@ Result<ClipTable> LoadClips(const std::string& path) {
       t.accel_x_mps2[row] = accel[i * 2];
       t.yaw_rate_rps[row] = yaw_rate[i];
       t.ego_ok[row] = std::isfinite(speed[i]) && std::isfinite(accel[i * 2]) && std::isfinite(yaw_rate[i]);
+      if (t.has_keyframe_times) {
+        double* ft = t.future_time_s.data() + row * kNumFuture;
+        for (int w = 0; w < kNumFuture; ++w) ft[w] = times[i * kTimes + kPast + w];
+        t.nominal_ok[row] = t.gt_ok[row] && TruthAtNominalTimes(gt, ft, t.nominal_gt_xy.data() + row * kValuesPerCandidate);
+      }
       if (t.has_agents) {
         if (agents_list.IsValid(i)) {
           for (int64_t j = agents_list.begin(i); j < agents_list.end(i); ++j) {

@@ -36,9 +36,17 @@ struct ClipTable {
   std::vector<std::string> cam_front_path;  // empty when absent
   std::vector<double> cam_front_intrinsic;  // n x 9, row-major
   std::vector<double> cam_front_extrinsic;  // n x 7: sensor -> ego translation xyz, quaternion wxyz
+  // With the optional keyframe_time_s column (nusc-slice writes it): the 12 future keyframes'
+  // times, and the ground truth re-timed to the nominal 0.5 (i + 1) s (TruthAtNominalTimes);
+  // nominal_ok is 0 where the times are unusable or the ground truth is not finite.
+  bool has_keyframe_times = false;
+  std::vector<double> future_time_s;  // n x 12
+  std::vector<double> nominal_gt_xy;  // n x 24
+  std::vector<uint8_t> nominal_ok;
   std::unordered_map<std::string, int64_t> row_of_token;
 
   const double* gt(int64_t row) const { return gt_xy.data() + row * kValuesPerCandidate; }
+  const double* nominal_gt(int64_t row) const { return nominal_gt_xy.data() + row * kValuesPerCandidate; }
 };
 
 // Fails on an unreadable shard, a schema that is not the declared clips schema, or duplicate

@@ -50,6 +50,27 @@ void ScoreClips(const double* gt, const double* cand, int64_t n, int k, Selectio
   }
 }
 
+bool TruthAtNominalTimes(const double* gt, const double* t, double* out) {
+  double prev = 0;
+  for (int i = 0; i < kNumFuture; ++i) {
+    if (!std::isfinite(t[i]) || !(t[i] > prev)) return false;
+    prev = t[i];
+  }
+  // knots: (0 s, origin), then the keyframes
+  auto knot_t = [&](int j) { return j == 0 ? 0.0 : t[j - 1]; };
+  auto knot_p = [&](int j, int axis) { return j == 0 ? 0.0 : gt[2 * (j - 1) + axis]; };
+  int seg = 0;  // the segment [knot seg, knot seg + 1] in use; the last one also extrapolates
+  for (int i = 0; i < kNumFuture; ++i) {
+    const double nominal = kStepS * (i + 1);
+    while (seg + 1 < kNumFuture && knot_t(seg + 1) < nominal) ++seg;
+    const double t0 = knot_t(seg), t1 = knot_t(seg + 1), w = (nominal - t0) / (t1 - t0);
+    for (int axis = 0; axis < 2; ++axis) {
+      out[2 * i + axis] = knot_p(seg, axis) + w * (knot_p(seg + 1, axis) - knot_p(seg, axis));
+    }
+  }
+  return true;
+}
+
 const MetricInfo& GetMetricInfo(int metric) {
   static const MetricInfo kInfo[kNumMetrics] = {
       {"at_time.l2_1s", "L2 at 1 s (at-time, UniAD / paper convention)"},

@@ -46,6 +46,15 @@ ClipScore ScoreClip(const double* gt_xy, const double* candidates, int k, Select
 void ScoreClips(const double* gt_xy, const double* candidates, int64_t n, int k, Selection selection,
                 ClipScore* out);
 
+// nuScenes keyframes, whose poses the waypoints are, come every 0.45-0.55 s, not every 0.5 s, so
+// the truth "at 1 s" is where the car was at the second future keyframe, whenever that was.
+// TruthAtNominalTimes re-times a ground truth (24 values) to the nominal 0.5 (i + 1) s from its
+// 12 keyframes' times (s after the current keyframe): linear between the two keyframes around
+// each nominal time (the current pose, (0, 0) at 0 s, first), and on at the last segment's
+// velocity past the last keyframe. Returns false, `out_xy` untouched, unless the 12 times are
+// finite and strictly increasing from above 0.
+bool TruthAtNominalTimes(const double* gt_xy, const double* future_time_s, double* out_xy);
+
 // The per-clip quantities every summary averages, in a fixed order.
 enum Metric : int {
   kAtTime1s,

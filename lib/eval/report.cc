@@ -60,6 +60,13 @@ constexpr const char* kProtocol =
     "(an oracle choice); single: the first candidate (or a baseline's one trajectory). "
     "failure_rate: fraction of clips with L2 at 6 s above the threshold.";
 
+constexpr const char* kNominalTimeProtocol =
+    "Diagnostic, beside the headline figures: the same selection rule and errors, with the ground truth re-timed "
+    "from its keyframes' times (keyframe_time_s) to the nominal 0.5 (i + 1) s - linear between the keyframes "
+    "around each time, the last segment's velocity past the last one. nuScenes keyframes come every 0.45-0.55 s, "
+    "so the keyframe truth 'at 1 s' is where the car was at the second future keyframe; the difference between "
+    "the two is the part of the error that is keyframe timing, which no model can know from the past.";
+
 constexpr const char* kCollisionProtocol =
     "Ego box 1.85 m x 4.084 m centred on each future waypoint, oriented along the segment from the previous "
     "waypoint (origin before the first; a segment under 5 cm keeps the previous heading); agent boxes of the "
@@ -84,6 +91,9 @@ struct Entry {
   std::map<std::string, int64_t> excluded;  // baselines: reason -> clips
   Summary summary;
   std::vector<Interval> ci;
+  std::vector<MetricRow> nominal_metrics;  // against the truth at the nominal times, where the clips have them
+  Summary nominal_summary;
+  std::vector<Interval> nominal_ci;
   std::unordered_map<int64_t, int64_t> index_of_clip;
   const double* Trajectory(int64_t i, const std::vector<PredictionSet>& sets) const {
     if (pred_set < 0) return baseline_xy.data() + i * kValuesPerCandidate;
@@ -227,6 +237,11 @@ Status RunEval(const EvalOptions& o, EvalResult* result) {
         const ClipScore s = ScoreClip(clips.gt(set.clip_row[i]), set.candidates(i), set.num_candidates[i], rule);
         const double* traj = set.candidates(i) + static_cast<int64_t>(s.selected) * kValuesPerCandidate;
         ScoreEntryRow(e, set.clip_row[i], i, s, traj, clips, gt_collision, o.failure_threshold_m);
+        if (clips.has_keyframe_times && clips.nominal_ok[set.clip_row[i]]) {
+          const ClipScore sn =
+              ScoreClip(clips.nominal_gt(set.clip_row[i]), set.candidates(i), set.num_candidates[i], rule);
+          e.nominal_metrics.push_back(PerClipMetrics(sn, o.failure_threshold_m));
+        }
       }
       entries.push_back(std::move(e));
     }
@@ -258,6 +273,10 @@ Status RunEval(const EvalOptions& o, EvalResult* result) {
       e.baseline_xy.insert(e.baseline_xy.end(), traj, traj + kValuesPerCandidate);
       const ClipScore s = ScoreClip(clips.gt(r), traj, 1, Selection::kSingle);
       ScoreEntryRow(e, r, -1, s, traj, clips, gt_collision, o.failure_threshold_m);
+      if (clips.has_keyframe_times && clips.nominal_ok[r]) {
+        e.nominal_metrics.push_back(PerClipMetrics(ScoreClip(clips.nominal_gt(r), traj, 1, Selection::kSingle),
+                                                   o.failure_threshold_m));
+      }
     }
     for (const auto& [reason, n] : e.excluded) log::Warn("baseline {}: excluded {} clips: {}", e.name, n, reason);
     entries.push_back(std::move(e));
@@ -270,6 +289,40 @@ Status RunEval(const EvalOptions& o, EvalResult* result) {
     e.ci = BootstrapMeanCI(e.metrics.empty() ? nullptr : e.metrics[0].data(), static_cast<int64_t>(e.metrics.size()),
                            kNumMetrics, o.bootstrap_resamples, o.seed + i);
     if (e.summary.n == 0) log::Warn("{}: no clip scored; its numbers are null", e.name);
+    e.nominal_summary = Summarize(e.nominal_metrics);
+    e.nominal_ci = BootstrapMeanCI(e.nominal_metrics.empty() ? nullptr : e.nominal_metrics[0].data(),
+                                   static_cast<int64_t>(e.nominal_metrics.size()), kNumMetrics, o.bootstrap_resamples,
+                                   o.seed + 5000 + i);
+  }
+  // How far the keyframes are from their nominal times, at 1, 2 and 3 s.
+  ordered_json keyframe_timing;
+  if (clips.has_keyframe_times) {
+    int64_t usable = 0;
+    double abs_sum[3] = {0, 0, 0}, abs_max[3] = {0, 0, 0};
+    for (int64_t r = 0; r < clips.num_rows; ++r) {
+      if (!clips.nominal_ok[r]) continue;
+      ++usable;
+      for (int h = 0; h < 3; ++h) {
+        const int i = kHorizonIndex[h];
+        const double d = std::abs(clips.future_time_s[r * kNumFuture + i] - kStepS * (i + 1));
+        abs_sum[h] += d;
+        abs_max[h] = std::max(abs_max[h], d);
+      }
+    }
+    keyframe_timing["protocol"] = kNominalTimeProtocol;
+    keyframe_timing["clips"] = usable;
+    keyframe_timing["clips_unusable"] = clips.num_rows - usable;
+    for (int h = 0; h < 3; ++h) {
+      const std::string key = fmt::format("{}s", h + 1);
+      keyframe_timing["mean_abs_offset_s"][key] = usable ? Num(abs_sum[h] / usable) : ordered_json(nullptr);
+      keyframe_timing["max_abs_offset_s"][key] = usable ? Num(abs_max[h]) : ordered_json(nullptr);
+    }
+    if (usable < clips.num_rows) {
+      log::Warn("{} clips have keyframe times that are not finite and increasing (or no finite truth): left out of "
+                "the nominal-time diagnostic", clips.num_rows - usable);
+    }
+  } else {
+    keyframe_timing = "not computed: the clips shard has no keyframe_time_s column";
   }
 
   // ---- metrics.json (the DESIGN.md keys) ----
@@ -366,6 +419,7 @@ Status RunEval(const EvalOptions& o, EvalResult* result) {
   report["protocol"] = kProtocol;
   report["collision_protocol"] = clips.has_agents ? ordered_json(kCollisionProtocol)
                                                   : ordered_json("not computed: the clips shard has no agents column");
+  report["keyframe_timing"] = keyframe_timing;
   report["failure_threshold_m"] = o.failure_threshold_m;
   report["bootstrap"] = {{"resamples", o.bootstrap_resamples}, {"seed", o.seed}, {"interval", "percentile, 95 %"}};
   {
@@ -398,6 +452,8 @@ Status RunEval(const EvalOptions& o, EvalResult* result) {
     j["source"] = e.source;
     if (!e.excluded.empty()) j["excluded_by_reason"] = e.excluded;
     j["overall"] = SummaryJson(e.summary, &e.ci);
+    j["nominal_time_truth"] = clips.has_keyframe_times ? SummaryJson(e.nominal_summary, &e.nominal_ci)
+                                                       : ordered_json(nullptr);
     j["collision"] = clips.has_agents ? CollisionJson(e.collision_summary) : ordered_json(nullptr);
     if (!commands.empty()) j["per_command"] = group_json(e, breakdown(e, command_of), o.seed + 3000 + i);
     j["per_scene"] = group_json(e, breakdown(e, scene_of), o.seed + 4000 + i);
@@ -455,20 +511,31 @@ Status RunEval(const EvalOptions& o, EvalResult* result) {
                     "{} resamples, seed {}.\n\n",
                     o.clips_path, clips.num_rows, o.failure_threshold_m, o.bootstrap_resamples, o.seed);
   md += "Protocol: " + std::string(kProtocol) + "\n\n";
-  auto l2_table = [&](const char* title, int m1, int m2, int m3, int mavg) {
+  auto l2_table = [&](const char* title, int m1, int m2, int m3, int mavg, bool nominal = false) {
     std::string t = fmt::format("## {}\n\n| Method | Selection | L2 (m) 1s | 2s | 3s | Avg. | Avg. 95 % CI | n |\n"
                                 "|---|---|---|---|---|---|---|---|\n",
                                 title);
     for (const Entry& e : entries) {
-      const Summary& s = e.summary;
+      const Summary& s = nominal ? e.nominal_summary : e.summary;
+      const std::vector<Interval>& ci = nominal ? e.nominal_ci : e.ci;
       auto v = [&](int m) { return s.n ? Fmt(s.mean[m]) : std::string("—"); };
       t += fmt::format("| {} | {} | {} | {} | {} | {} | {} | {} |\n", e.name, e.selection, v(m1), v(m2), v(m3), v(mavg),
-                       s.n ? fmt::format("[{}, {}]", Fmt(e.ci[mavg].lo), Fmt(e.ci[mavg].hi)) : "—", s.n);
+                       s.n ? fmt::format("[{}, {}]", Fmt(ci[mavg].lo), Fmt(ci[mavg].hi)) : "—", s.n);
     }
     return t + "\n";
   };
   md += l2_table("L2 at time t (UniAD / NaviDriveVLM convention)", kAtTime1s, kAtTime2s, kAtTime3s, kAtTimeAvg);
   md += l2_table("L2 averaged up to t (ST-P3 / VAD convention)", kAveraged1s, kAveraged2s, kAveraged3s, kAveragedAvg);
+  if (clips.has_keyframe_times) {
+    md += l2_table("L2 at time t against the truth at the nominal times (diagnostic)", kAtTime1s, kAtTime2s, kAtTime3s,
+                   kAtTimeAvg, true);
+    md += std::string(kNominalTimeProtocol) + " Mean |keyframe time - nominal time|: ";
+    for (int h = 0; h < 3; ++h) {
+      const auto& v = keyframe_timing["mean_abs_offset_s"][fmt::format("{}s", h + 1)];
+      md += fmt::format("{}{} s at {} s", h ? ", " : "", v.is_null() ? std::string("—") : Fmt(v.get<double>()), h + 1);
+    }
+    md += ".\n\n";
+  }
   md += "## Long horizon\n\n| Method | Selection | L2 at 6 s (m) | ADE (m) | FDE (m) | Failure rate (6 s > " +
         Fmt(o.failure_threshold_m, 1) + " m) | n |\n|---|---|---|---|---|---|---|\n";
   for (const Entry& e : entries) {

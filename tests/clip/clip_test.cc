@@ -57,6 +57,34 @@ std::map<std::string, std::vector<std::string>> ReadStrings(const std::string& p
   return out;
 }
 
+// keyframe_time_s computed here from the tables: each sample's LIDAR_TOP keyframe ego pose
+// timestamp, the scene's samples in time order; per window (keyed by its current sample), the 4
+// past then 12 future times minus the current one, in seconds.
+std::map<std::string, std::vector<double>> IndependentKeyframeTimes(const std::string& dir) {
+  std::map<std::string, std::string> sensor_channel, cs_channel;
+  for (const auto& s : ReadJson(dir + "/sensor.json")) sensor_channel[s["token"]] = s["channel"];
+  for (const auto& c : ReadJson(dir + "/calibrated_sensor.json")) cs_channel[c["token"]] = sensor_channel[c["sensor_token"]];
+  std::map<std::string, int64_t> pose_time, sample_time;
+  for (const auto& e : ReadJson(dir + "/ego_pose.json")) pose_time[e["token"]] = e["timestamp"].get<int64_t>();
+  for (const auto& d : ReadJson(dir + "/sample_data.json"))
+    if (d["is_key_frame"].get<bool>() && cs_channel[d["calibrated_sensor_token"]] == "LIDAR_TOP")
+      sample_time[d["sample_token"]] = pose_time.at(d["ego_pose_token"]);
+  std::map<std::string, std::vector<std::pair<int64_t, std::string>>> scene_samples;
+  for (const auto& s : ReadJson(dir + "/sample.json"))
+    scene_samples[s["scene_token"]].emplace_back(s["timestamp"].get<int64_t>(), s["token"]);
+  std::map<std::string, std::vector<double>> out;
+  for (auto& [scene, list] : scene_samples) {
+    std::sort(list.begin(), list.end());
+    for (int c = 4; c + 12 < static_cast<int>(list.size()); ++c) {
+      std::vector<double>& t = out[list[c].second];
+      for (int k = c - 4; k <= c + 12; ++k) {
+        if (k != c) t.push_back(static_cast<double>(sample_time.at(list[k].second) - sample_time.at(list[c].second)) * 1e-6);
+      }
+    }
+  }
+  return out;
+}
+
 TEST(Slice, Scene0916MatchesReleasedRecords) {
   const std::string root = kData + "/nuscenes-scene-0916";
   const std::string records = kData + "/navidrive-reasons/nuscenes_reasons_mini_val_Qwen_8B.jsonl";
@@ -100,6 +128,28 @@ TEST(Slice, Scene0916MatchesReleasedRecords) {
     EXPECT_EQ(cols.at("scene_name")[i], "scene-0916");
     EXPECT_EQ(cols.at("ego_state_source")[i], "ego_pose");  // no can_bus/ in this dataroot
   }
+  // keyframe_time_s: the tables' own timestamps, and not all on the nominal 0.5 s grid.
+  const auto expected = IndependentKeyframeTimes(root + "/v1.0-mini");
+  int64_t rows = 0, off_grid = 0;
+  for (int b = 0; b < (*reader)->num_batches(); ++b) {
+    auto batch = (*reader)->ReadBatch(b);
+    ASSERT_TRUE(batch.ok());
+    auto tokens = shard::AsString(batch->column((*reader)->ColumnIndex("token").value())).value();
+    auto times = shard::AsFlatFixedSizeList<double>(batch->column((*reader)->ColumnIndex("keyframe_time_s").value()), 16);
+    ASSERT_TRUE(times.ok()) << times.status().ToString();
+    for (int64_t i = 0; i < batch->num_rows; ++i, ++rows) {
+      const std::string token(tokens[i]);
+      ASSERT_TRUE(expected.count(token)) << token;
+      const std::vector<double>& want = expected.at(token);
+      for (int k = 0; k < 16; ++k) {
+        EXPECT_NEAR((*times)[16 * i + k], want[k], 1e-9) << token << " keyframe " << k;
+        const double nominal = k < 4 ? -0.5 * (4 - k) : 0.5 * (k - 3);
+        if (std::abs(want[k] - nominal) > 0.02) ++off_grid;
+      }
+    }
+  }
+  EXPECT_EQ(rows, 25);
+  EXPECT_GT(off_grid, 0);
 }
 
 // An independent slicer (nlohmann + its own quaternion math) for the last future waypoint and

@@ -28,6 +28,10 @@ Result<shard::Schema> ClipsShardSchema(const ClipsShardColumns& columns) {
     };
     s.fields.push_back(Field{"agents", DataType::List(DataType::Struct(std::move(f)), false), false, {}});
   }
+  if (columns.keyframe_times) {
+    s.fields.push_back(Field{"keyframe_time_s", DataType::FixedSizeList(DataType::Float64(), columns.keyframe_time_width, false),
+                             false, {}});
+  }
   declared->BaseMetadata(columns.producer).StampOnto(&s);
   return s;
 }
@@ -78,6 +82,9 @@ Status AppendRow(shard::ShardWriter& w, const ClipsShardRow& c, const ClipsShard
       st.child_as<shard::NumericBuilder<double>>(9).Append(a.yaw);
       st.child_as<shard::NumericBuilder<int8_t>>(10).Append(static_cast<int8_t>(a.visibility));
     }
+  }
+  if (columns.keyframe_times) {
+    w.column<shard::FixedSizeListBuilder>("keyframe_time_s").AppendValues(c.keyframe_time_s.data());
   }
   return w.EndRows(1);
 }

@@ -39,6 +39,9 @@ struct ClipsShardRow {
   std::array<double, 54> cam_intrinsic{};
   std::array<double, 42> cam_extrinsic{};
   std::vector<ClipsShardAgent> agents;  // with ClipsShardColumns::agents
+  // With ClipsShardColumns::keyframe_times: the 4 past then 12 future keyframes' times (s).
+  std::array<double, 16> keyframe_time_s{-2.0, -1.5, -1.0, -0.5, 0.5, 1.0, 1.5, 2.0,
+                                         2.5,  3.0,  3.5,  4.0,  4.5, 5.0, 5.5, 6.0};
 };
 
 // Which optional columns to write, and the producer named in the schema metadata.
@@ -46,10 +49,13 @@ struct ClipsShardColumns {
   bool image_paths = false;
   bool calibration = false;  // cam_intrinsic, cam_extrinsic
   bool agents = true;
+  bool keyframe_times = false;  // keyframe_time_s
+  int keyframe_time_width = 16;  // its list size (16 as nusc-slice writes it; another to test a reader)
   std::string producer = "test";
 };
 
-// The declared clips columns, then image_paths, cam_intrinsic, cam_extrinsic, agents (those asked).
+// The declared clips columns, then image_paths, cam_intrinsic, cam_extrinsic, agents, keyframe_time_s
+// (those asked).
 Result<shard::Schema> ClipsShardSchema(const ClipsShardColumns& columns);
 // One row per entry of `rows`, in order; the error names the row and token that failed.
 Status WriteClipsShard(const std::string& path, const std::vector<ClipsShardRow>& rows,

@@ -114,6 +114,24 @@ TEST_F(InputsTest, CandidateCountMustMatchK) {
   EXPECT_EQ(q->bad.rows_scored, 3);
 }
 
+TEST_F(InputsTest, KeyframeTimesOfTheWrongWidthAreAnError) {
+  test_common::ClipsShardRow row;
+  row.token = "x";
+  test_common::ClipsShardColumns columns;
+  columns.keyframe_times = true;
+  columns.keyframe_time_width = 12;  // the future ones only
+  const std::string path = dir_ + "/bad_times.arrow";
+  ASSERT_TRUE(test_common::WriteClipsShard(path, {row}, columns).ok());
+  auto loaded = LoadClips(path);
+  ASSERT_FALSE(loaded.ok());
+  const std::string message = loaded.status().ToString();
+  EXPECT_NE(message.find(path), std::string::npos) << message;
+  EXPECT_NE(message.find("'keyframe_time_s' is fixed_size_list<float64, 12>"), std::string::npos) << message;
+  // Without the column the clips load, with no times.
+  EXPECT_FALSE(clips_.has_keyframe_times);
+  EXPECT_TRUE(clips_.nominal_gt_xy.empty());
+}
+
 TEST_F(InputsTest, ClipsWithDuplicateTokensAreAnError) {
   std::vector<TestClip> clips(2);
   clips[0].token = clips[1].token = "same";

@@ -1,4 +1,5 @@
 // Hand-made trajectories with known answers for every metric, each worked out in the comments.
+#include <algorithm>
 #include <cmath>
 
 #include <gtest/gtest.h>
@@ -116,6 +117,56 @@ TEST(Metrics, ThreeFourFiveTriangle) {
   const ClipScore s = ScoreClip(g.data(), p.data(), 1, Selection::kSingle);
   EXPECT_DOUBLE_EQ(s.l2_m[1], 5.0);
   EXPECT_DOUBLE_EQ(s.ade_m, 5.0 / 12);
+}
+
+// A car at a constant 10 m/s forward and -2 m/s sideways whose keyframes come early and late:
+// re-timed, the truth is where it was at 0.5, 1.0, ... s exactly (linear motion interpolates
+// exactly), the 6 s one extrapolated since the last keyframe comes at 5.95 s.
+TEST(NominalTimes, ConstantVelocityIsExactWhateverTheKeyframeTimes) {
+  const double t[12] = {0.55, 1.05, 1.5, 1.95, 2.5, 3.0, 3.55, 4.0, 4.45, 5.0, 5.5, 5.95};
+  double gt[24], out[24];
+  for (int i = 0; i < 12; ++i) gt[2 * i] = 10 * t[i], gt[2 * i + 1] = -2 * t[i];
+  ASSERT_TRUE(TruthAtNominalTimes(gt, t, out));
+  for (int i = 0; i < 12; ++i) {
+    EXPECT_NEAR(out[2 * i], 10 * 0.5 * (i + 1), 1e-12) << i;
+    EXPECT_NEAR(out[2 * i + 1], -2 * 0.5 * (i + 1), 1e-12) << i;
+  }
+}
+
+// By hand. Keyframes at 0.55 s (5.5, 1.1) and 1.05 s (10, 0): 0.5 s is 0.5 / 0.55 of the way from
+// the origin to the first, (5.0, 1.0); 1.0 s is 0.45 / 0.5 of the way from the first to the
+// second, (5.5 + 0.9 * 4.5, 1.1 - 0.9 * 1.1) = (9.55, 0.11). A keyframe on time (1.5 s) is
+// itself. The last keyframe at 5.8 s (53, 0) after one at 5.5 s (50, 0): 6 s carries on at
+// 3 m / 0.3 s, 53 + 2 = 55.
+TEST(NominalTimes, InterpolatesBetweenTheKeyframesAroundEachTime) {
+  const double t[12] = {0.55, 1.05, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0, 4.5, 5.0, 5.5, 5.8};
+  double gt[24] = {};
+  const double x[12] = {5.5, 10, 14, 18, 22, 26, 30, 34, 38, 42, 50, 53};
+  for (int i = 0; i < 12; ++i) gt[2 * i] = x[i];
+  gt[1] = 1.1;
+  double out[24];
+  ASSERT_TRUE(TruthAtNominalTimes(gt, t, out));
+  EXPECT_NEAR(out[0], 5.0, 1e-12);
+  EXPECT_NEAR(out[1], 1.0, 1e-12);
+  EXPECT_NEAR(out[2], 9.55, 1e-12);
+  EXPECT_NEAR(out[3], 0.11, 1e-12);
+  EXPECT_NEAR(out[4], 14.0, 1e-12);
+  EXPECT_NEAR(out[20], 50.0, 1e-12);  // 5.5 s: the keyframe itself, not a mean of its neighbours
+  EXPECT_NEAR(out[22], 55.0, 1e-12);
+}
+
+TEST(NominalTimes, RefusesTimesThatAreNotFiniteAndIncreasingFromZero) {
+  double gt[24] = {}, out[24];
+  std::fill(out, out + 24, -7.0);
+  double t[12];
+  for (int i = 0; i < 12; ++i) t[i] = 0.5 * (i + 1);
+  t[0] = 0;  // not after the current keyframe
+  EXPECT_FALSE(TruthAtNominalTimes(gt, t, out));
+  t[0] = 0.5, t[5] = t[4];  // a repeated time
+  EXPECT_FALSE(TruthAtNominalTimes(gt, t, out));
+  t[5] = 3.0, t[11] = std::nan("");
+  EXPECT_FALSE(TruthAtNominalTimes(gt, t, out));
+  for (double v : out) EXPECT_EQ(v, -7.0);  // untouched
 }
 
 TEST(Baselines, ConstantVelocity) {

@@ -168,6 +168,60 @@ TEST_F(ReportTest, ReportJsonLabelsExclusionsCollisionsAndBreakdowns) {
   EXPECT_EQ((*reader)->num_rows(), 4 * 2);
 }
 
+// Keyframe timing, by hand. Clip j is a car at 10 m/s whose keyframes all come 0.05 s late: its
+// keyframe truth at t is 10 (t + 0.05), so constant velocity (10 t) misses every waypoint by
+// 0.5 m, and against the truth re-timed to the nominal times by nothing. Clip n has the nominal
+// times (both errors 0). Clip u repeats a time: scored as usual, left out of the diagnostic.
+TEST_F(ReportTest, NominalTimeDiagnosticByHand) {
+  TestClip j, n, u;
+  j.token = "j";
+  j.speed = 10;
+  for (int i = 0; i < 12; ++i) {
+    j.future_time_s[i] = 0.5 * (i + 1) + 0.05;
+    j.gt[2 * i] = 10 * j.future_time_s[i];
+  }
+  n.token = "n";
+  n.speed = 10;
+  n.gt = Straight(10);
+  u = n;
+  u.token = "u";
+  u.future_time_s[3] = u.future_time_s[2];
+  ASSERT_TRUE(testing::WriteTestClips(dir_ + "/timed.arrow", {j, n, u}, false, false, true).ok());
+  EvalOptions o;
+  o.clips_path = dir_ + "/timed.arrow";
+  o.baselines = {"cv"};
+  o.out_dir = dir_ + "/timed";
+  o.bootstrap_resamples = 100;
+  o.figures = false;
+  ASSERT_TRUE(RunEval(o).ok());
+  const json m = ReadJson(o.out_dir + "/metrics.json");
+  EXPECT_EQ(m["cv"]["n"], 3);
+  EXPECT_NEAR(m["cv"]["at_time"]["l2_1s"].get<double>(), 0.5 / 3, 1e-6);  // the headline: keyframe truth (6 decimals)
+  const json r = ReadJson(o.out_dir + "/report.json");
+  const json& timing = r["keyframe_timing"];
+  EXPECT_EQ(timing["clips"], 2);
+  EXPECT_EQ(timing["clips_unusable"], 1);
+  EXPECT_NEAR(timing["mean_abs_offset_s"]["1s"].get<double>(), 0.025, 1e-9);
+  EXPECT_NEAR(timing["max_abs_offset_s"]["3s"].get<double>(), 0.05, 1e-9);
+  const json& nominal = r["models"]["cv"]["nominal_time_truth"];
+  EXPECT_EQ(nominal["n"], 2);
+  for (const char* k : {"at_time.l2_1s", "at_time.l2_2s", "at_time.l2_3s", "at_time.l2_6s", "ade"}) {
+    EXPECT_NEAR(nominal[k]["value"].get<double>(), 0.0, 1e-9) << k;
+  }
+  EXPECT_NEAR(r["models"]["cv"]["overall"]["ade"]["value"].get<double>(), 0.5 / 3, 1e-6);
+  auto md = ReadFileToString(o.out_dir + "/report.md");
+  ASSERT_TRUE(md.ok());
+  EXPECT_NE(md->find("## L2 at time t against the truth at the nominal times (diagnostic)"), std::string::npos);
+  EXPECT_NE(md->find("0.025 s at 1 s"), std::string::npos);
+
+  // Clips without the column: said so, and null per model.
+  ASSERT_TRUE(RunEval(Options()).ok());
+  const json plain = ReadJson(dir_ + "/report/report.json");
+  ASSERT_TRUE(plain["keyframe_timing"].is_string());
+  EXPECT_EQ(plain["keyframe_timing"].get<std::string>().rfind("not computed", 0), 0u);
+  EXPECT_TRUE(plain["models"]["model"]["nominal_time_truth"].is_null());
+}
+
 TEST_F(ReportTest, BaselinesOnlyAndFdeRule) {
   EvalOptions o = Options();
   o.predictions_paths.clear();

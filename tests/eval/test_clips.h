@@ -31,12 +31,14 @@ struct TestClip {
   double speed = 0, accel_x = 0, accel_y = 0, yaw_rate = 0;
   std::vector<TestAgent> agents;
   std::string cam_front;  // image path relative to the dataroot
+  // Written as keyframe_time_s (after the nominal past times) when WriteTestClips gets keyframe_times.
+  std::array<double, 12> future_time_s{0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0, 4.5, 5.0, 5.5, 6.0};
 };
 
 // The clips declared columns, plus agents (and the camera columns when `cameras`), through the
 // shared builder (tests/common/clips_shard.h).
 inline Status WriteTestClips(const std::string& path, const std::vector<TestClip>& clips, bool agents = true,
-                             bool cameras = false) {
+                             bool cameras = false, bool keyframe_times = false) {
   std::vector<test_common::ClipsShardRow> rows;
   for (const TestClip& c : clips) {
     test_common::ClipsShardRow r;
@@ -50,6 +52,7 @@ inline Status WriteTestClips(const std::string& path, const std::vector<TestClip
     r.accel_mps2 = {c.accel_x, c.accel_y};
     r.yaw_rate_rps = c.yaw_rate;
     r.image_paths[3] = c.cam_front;  // CAM_FRONT; the other cameras null
+    std::copy(c.future_time_s.begin(), c.future_time_s.end(), r.keyframe_time_s.begin() + 4);
     // CAM_FRONT-like calibration for every camera: 1266 px focal length, 1.5 m high, looking forward.
     for (int k = 0; k < 6; ++k) {
       const double k9[9] = {1266.4, 0, 816.3, 0, 1266.4, 491.5, 0, 0, 1};
@@ -70,6 +73,7 @@ inline Status WriteTestClips(const std::string& path, const std::vector<TestClip
   columns.image_paths = cameras;
   columns.calibration = cameras;
   columns.agents = agents;
+  columns.keyframe_times = keyframe_times;
   columns.producer = "eval-test";
   return test_common::WriteClipsShard(path, rows, columns);
 }
