@@ -81,7 +81,9 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"pieces", "digits"}));
   t->add_option("--ego-tokens", ego_tokens,
                 "Override the preset's ego-status encoder: numeric ego inputs -> N prefix embeddings (0: text only)");
-  t->add_option("--out", train.out_dir, "Model directory");
+  t->add_option("--out", train.out_dir,
+                "Model directory: config.json, tokenizer.json, model.pt, checkpoints/epoch-N.pt, metrics.csv and a "
+                "TensorBoard event file of the same rows (tensorboard --logdir DIR)");
   t->add_option("--epochs", train.epochs, "Epochs")->capture_default_str();
   t->add_option("--grad-accum", train.grad_accum, "Micro-batches per optimizer step")->capture_default_str();
   t->add_option("--batch-size", train.batch_size, "Sequences per micro-batch")->capture_default_str();

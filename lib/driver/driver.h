@@ -4,7 +4,8 @@
 //
 // A model directory holds: config.json (model + prompt options + tokenizer hash), tokenizer.json,
 // model.pt (final weights), checkpoints/epoch-N.pt (weights + optimizer, one per epoch),
-// metrics.csv (one row per optimizer step and per epoch's validation).
+// metrics.csv (one row per optimizer step and per epoch's validation) and the same rows as a
+// TensorBoard event file, events.out.tfevents.<start time>.driver-sft (tfevents.h).
 #pragma once
 
 #include <cstdint>

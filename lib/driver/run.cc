@@ -14,6 +14,7 @@
 #include "action/kinematics.h"
 #include "driver/consensus.h"
 #include "driver/grammar.h"
+#include "driver/tfevents.h"
 #include "driver/tokenizer.h"
 #include "shard/builder.h"
 #include "shard/declared.h"
@@ -349,6 +350,16 @@ std::string KeptMetrics(const std::string& path, int keep_through) {
 
 constexpr char kMetricsHeader[] = "epoch,step,kind,lr,loss,target_tokens,tokens_per_s\n";
 
+double UnixNow() { return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count(); }
+
+// metrics.csv, and beside it the same rows as a TensorBoard event file; row_times[i]: when data
+// row i was written.
+Status WriteMetrics(const std::string& out_dir, const std::string& csv, double start_time,
+                    const std::vector<double>& row_times) {
+  RETURN_IF_ERROR(WriteFileAtomic((fs::path(out_dir) / "metrics.csv").string(), csv));
+  return WriteEventFile(out_dir, start_time, csv, row_times);
+}
+
 Status CheckedLoss(double loss, int epoch, int64_t step, int64_t micro, const std::vector<const Encoded*>& rows,
                    const std::vector<Example>& examples) {
   if (std::isfinite(loss)) return Status::Ok();
@@ -401,6 +412,8 @@ Result<TrainSummary> TrainMlp(const TrainOptions& o, const std::vector<Example>&
   const int64_t n = x.size(0), bs = std::max(1, o.batch_size);
   const int64_t steps_per_epoch = (n + bs - 1) / bs, total = steps_per_epoch * o.epochs;
   std::string csv = kMetricsHeader;
+  const double start_time = UnixNow();
+  std::vector<double> row_times;
   std::mt19937_64 rng(o.seed);
   const auto t0 = std::chrono::steady_clock::now();
   int64_t step = 0;
@@ -427,6 +440,7 @@ Result<TrainSummary> TrainMlp(const TrainOptions& o, const std::vector<Example>&
       sum.step_losses.push_back(l);
       epoch_loss += l;
       csv += fmt::format("{},{},train,{:.6g},{:.6f},{},\n", epoch + 1, step, lr, l, bi.size(0));
+      row_times.push_back(UnixNow());
     }
     std::string val_text;
     if (!val.empty()) {
@@ -435,6 +449,7 @@ Result<TrainSummary> TrainMlp(const TrainOptions& o, const std::vector<Example>&
       const double vl = d.pow(2).sum(-1).sqrt().mean().item<double>();
       sum.val_losses.push_back(vl);
       csv += fmt::format("{},{},val,,{:.6f},,\n", epoch + 1, step, vl);
+      row_times.push_back(UnixNow());
       val_text = fmt::format(", val ADE {:.3f} m", vl);
     }
     if ((epoch + 1) % std::max(1, o.epochs / 10) == 0 || epoch + 1 == o.epochs) {
@@ -443,7 +458,7 @@ Result<TrainSummary> TrainMlp(const TrainOptions& o, const std::vector<Example>&
   }
   sum.steps = step;
   sum.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  RETURN_IF_ERROR(WriteFileAtomic((fs::path(o.out_dir) / "metrics.csv").string(), csv));
+  RETURN_IF_ERROR(WriteMetrics(o.out_dir, csv, start_time, row_times));
   RETURN_IF_ERROR(SaveCheckpoint((fs::path(o.out_dir) / "model.pt").string(), *model, Fingerprint(config_json), nullptr,
                                  o.epochs, step));
   return sum;
@@ -584,6 +599,8 @@ Result<TrainSummary> Train(const TrainOptions& o) {
   int start_epoch = 0;
   int64_t step = 0;
   std::string csv = kMetricsHeader;
+  const double start_time = UnixNow();
+  std::vector<double> row_times;  // rows kept from before a resume: start_time
   if (o.resume) {
     for (int e = o.epochs; e >= 1; --e) {
       const std::string p = (ckpt_dir / fmt::format("epoch-{}.pt", e)).string();
@@ -591,7 +608,9 @@ Result<TrainSummary> Train(const TrainOptions& o) {
       int ep = 0;
       RETURN_IF_ERROR(LoadCheckpoint(p, *model, fingerprint, opt.get(), &ep, &step));
       start_epoch = ep;
-      csv += KeptMetrics(metrics_path, ep);
+      const std::string kept = KeptMetrics(metrics_path, ep);
+      csv += kept;
+      row_times.assign(std::count(kept.begin(), kept.end(), '\n'), start_time);
       log::Info("resumed from {} (epoch {}, step {})", p, ep, step);
       break;
     }
@@ -668,6 +687,7 @@ Result<TrainSummary> Train(const TrainOptions& o) {
       sum.step_losses.push_back(loss);
       csv += fmt::format("{},{},train,{:.6g},{:.6f},{},{:.1f}\n", epoch + 1, step, lr, loss, step_targets,
                          step_tokens / std::max(1e-9, secs));
+      row_times.push_back(UnixNow());
       tokens += step_tokens;
       epoch_nll += step_nll;
       epoch_targets += step_targets;
@@ -683,11 +703,12 @@ Result<TrainSummary> Train(const TrainOptions& o) {
       const double vl = eval_loss(val_enc, val_in);
       sum.val_losses.push_back(vl);
       csv += fmt::format("{},{},val,,{:.6f},,\n", epoch + 1, step, vl);
+      row_times.push_back(UnixNow());
       val_text = fmt::format(", validation loss {:.4f}", vl);
     }
     log::Info("epoch {}/{}: train loss {:.4f}{}", epoch + 1, o.epochs, epoch_nll / std::max<int64_t>(1, epoch_targets),
               val_text);
-    RETURN_IF_ERROR(WriteFileAtomic(metrics_path, csv));
+    RETURN_IF_ERROR(WriteMetrics(o.out_dir, csv, start_time, row_times));
     if (!stop) {
       RETURN_IF_ERROR(SaveCheckpoint((ckpt_dir / fmt::format("epoch-{}.pt", epoch + 1)).string(), *model, fingerprint,
                                      opt.get(), epoch + 1, step));

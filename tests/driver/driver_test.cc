@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -15,6 +16,7 @@
 #include "driver/dataset.h"
 #include "driver/driver.h"
 #include "driver/grammar.h"
+#include "driver/tfevents.h"
 #include "driver/tokenizer.h"
 #include "shard/declared.h"
 #include "shard/reader.h"
@@ -140,6 +142,129 @@ TrainOptions TinyTrain(const fs::path& data, const fs::path& out) {
   o.batch_size = 2;
   o.threads = 1;
   return o;
+}
+
+// A TensorBoard event file read back here, apart from the writer: TFRecord framing (both masked
+// CRC-32C checked) and the Event / Summary / Value protobuf fields decoded by hand.
+struct ReadScalar {
+  std::string tag;
+  int64_t step = 0;
+  float value = 0;
+};
+std::vector<ReadScalar> ReadEventFile(const fs::path& path, std::string* file_version) {
+  std::ifstream in(path, std::ios::binary);
+  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  auto u32 = [&](size_t at) {
+    uint32_t v = 0;
+    for (int i = 0; i < 4; ++i) v |= static_cast<uint32_t>(static_cast<unsigned char>(bytes[at + i])) << (8 * i);
+    return v;
+  };
+  auto varint = [](std::string_view b, size_t* at) {
+    uint64_t v = 0;
+    for (int shift = 0;; shift += 7) {
+      const auto c = static_cast<unsigned char>(b[(*at)++]);
+      v |= static_cast<uint64_t>(c & 0x7f) << shift;
+      if (!(c & 0x80)) return v;
+    }
+  };
+  // fields of one message: number -> (wire type, payload or fixed bits / varint in `num`)
+  struct Field {
+    int number, wire;
+    std::string_view bytes;
+    uint64_t num = 0;
+  };
+  auto fields = [&](std::string_view m) {
+    std::vector<Field> out;
+    for (size_t at = 0; at < m.size();) {
+      const uint64_t key = varint(m, &at);
+      Field f{static_cast<int>(key >> 3), static_cast<int>(key & 7), {}};
+      if (f.wire == 0) {
+        f.num = varint(m, &at);
+      } else if (f.wire == 1 || f.wire == 5) {
+        const int n = f.wire == 1 ? 8 : 4;
+        for (int i = 0; i < n; ++i) f.num |= static_cast<uint64_t>(static_cast<unsigned char>(m[at + i])) << (8 * i);
+        at += n;
+      } else {
+        const uint64_t len = varint(m, &at);
+        f.bytes = m.substr(at, len);
+        at += len;
+      }
+      out.push_back(f);
+    }
+    return out;
+  };
+  std::vector<ReadScalar> out;
+  for (size_t at = 0; at < bytes.size();) {
+    EXPECT_LE(at + 12, bytes.size());
+    const std::string_view len_bytes(bytes.data() + at, 8);
+    uint64_t len = 0;
+    for (int i = 0; i < 8; ++i) len |= static_cast<uint64_t>(static_cast<unsigned char>(bytes[at + i])) << (8 * i);
+    EXPECT_EQ(u32(at + 8), MaskedCrc32c(len_bytes)) << "length CRC at byte " << at;
+    const std::string_view data(bytes.data() + at + 12, len);
+    EXPECT_EQ(u32(at + 12 + len), MaskedCrc32c(data)) << "data CRC at byte " << at;
+    at += 12 + len + 4;
+    ReadScalar r;
+    bool scalar = false;
+    for (const Field& f : fields(data)) {
+      if (f.number == 2 && f.wire == 0) r.step = static_cast<int64_t>(f.num);
+      if (f.number == 3 && f.wire == 2) *file_version = std::string(f.bytes);
+      if (f.number != 5 || f.wire != 2) continue;
+      for (const Field& v : fields(f.bytes)) {  // Summary.value
+        for (const Field& x : fields(v.bytes)) {
+          if (x.number == 1) r.tag = std::string(x.bytes);
+          if (x.number == 2 && x.wire == 5) {
+            const auto bits = static_cast<uint32_t>(x.num);
+            std::memcpy(&r.value, &bits, 4);
+            scalar = true;
+          }
+        }
+      }
+    }
+    if (scalar) out.push_back(r);
+  }
+  return out;
+}
+
+TEST(TfEvents, Crc32cCheckValueMaskAndWireFormat) {
+  EXPECT_EQ(Crc32c("123456789"), 0xE3069283u);  // the CRC-32C catalogue's check value
+  EXPECT_EQ(Crc32c(""), 0u);
+  EXPECT_EQ(MaskedCrc32c("123456789"), 0xc78ab0e5u);  // ((c >> 15) | (c << 17)) + 0xa282ead8, by hand
+  // Event{wall_time: 0 (field 1, fixed64), step: 3 (2, varint), summary (5): Summary{value (1):
+  // Value{tag (1): "a", simple_value (2, fixed32): 1.5f = 0x3fc00000}}}
+  const std::string value = std::string("\x0a\x01" "a" "\x15\x00\x00\xc0\x3f", 8);
+  const std::string summary = std::string("\x0a\x08", 2) + value;
+  const std::string event = std::string("\x09\0\0\0\0\0\0\0\0\x10\x03\x2a\x0a", 13) + summary;
+  EXPECT_EQ(ScalarEvent(0.0, 3, "a", 1.5f), event);
+  EXPECT_EQ(FileVersionEvent(0.0), std::string("\x09\0\0\0\0\0\0\0\0\x1a\x0d" "brain.Event:2", 24));
+  // TFRecord: length 13 as uint64, its masked CRC, the data, the data's masked CRC.
+  const std::string rec = TfRecord(event);
+  ASSERT_EQ(rec.size(), 8 + 4 + event.size() + 4);
+  EXPECT_EQ(rec.substr(0, 8), std::string("\x17\0\0\0\0\0\0\0", 8));  // 23 bytes
+  EXPECT_EQ(rec.substr(12, event.size()), event);
+}
+
+TEST(TfEvents, MetricsCsvRowsAndBadRows) {
+  auto s = ScalarsOfMetricsCsv("epoch,step,kind,lr,loss,target_tokens,tokens_per_s\n1,0,train,0.001,2.5,10,500.0\n"
+                               "1,1,train,0.002,2.25,10,\n1,2,val,,2.125,,\n");
+  ASSERT_TRUE(s.ok()) << s.status().ToString();
+  ASSERT_EQ(s->size(), 6u);
+  const std::vector<std::string> tags = {"train/loss", "train/lr", "train/tokens_per_s", "train/loss", "train/lr",
+                                         "val/loss"};
+  const std::vector<float> values = {2.5f, 0.001f, 500.0f, 2.25f, 0.002f, 2.125f};
+  const std::vector<int64_t> steps = {0, 0, 0, 1, 1, 2};
+  const std::vector<int> rows = {0, 0, 0, 1, 1, 2};
+  for (size_t i = 0; i < 6; ++i) {
+    EXPECT_EQ((*s)[i].tag, tags[i]);
+    EXPECT_EQ((*s)[i].value, values[i]);
+    EXPECT_EQ((*s)[i].step, steps[i]);
+    EXPECT_EQ((*s)[i].row, rows[i]);
+  }
+  auto bad = ScalarsOfMetricsCsv("epoch,step,kind,lr,loss,target_tokens,tokens_per_s\n1,0,train,0.1,nan-ish,1,\n");
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.status().ToString().find("line 2: train/loss is not a number"), std::string::npos)
+      << bad.status().ToString();
+  EXPECT_FALSE(ScalarsOfMetricsCsv("1,0,test,0.1,1,1,\n").ok());
+  EXPECT_FALSE(ScalarsOfMetricsCsv("1,0,train,0.1,1\n").ok());
 }
 
 // ---- tokenizer ----
@@ -475,6 +600,25 @@ TEST(Train, SameLossCurveTwiceAndResumeMatches) {
   std::string header;
   std::getline(csv, header);
   EXPECT_EQ(header, "epoch,step,kind,lr,loss,target_tokens,tokens_per_s");
+  // The TensorBoard file: one (the resumed run's replaces the first run's), holding both epochs'
+  // losses, the one kept from before the resume included.
+  std::vector<fs::path> events;
+  for (const auto& e : fs::directory_iterator(rdir)) {
+    if (e.path().filename().string().find("tfevents") != std::string::npos) events.push_back(e.path());
+  }
+  ASSERT_EQ(events.size(), 1u);
+  std::string version;
+  const auto scalars = ReadEventFile(events[0], &version);
+  EXPECT_EQ(version, "brain.Event:2");
+  std::vector<std::pair<int64_t, float>> losses;
+  for (const auto& r : scalars) {
+    if (r.tag == "train/loss") losses.emplace_back(r.step, r.value);
+  }
+  ASSERT_EQ(losses.size(), 2u);
+  EXPECT_EQ(losses[0].first, 0);
+  EXPECT_EQ(losses[1].first, 1);
+  EXPECT_NEAR(losses[0].second, a->step_losses[0], 1e-5);
+  EXPECT_NEAR(losses[1].second, r->step_losses[0], 1e-5);
 }
 
 TEST(Train, OverfitsFourExamplesAndPredictsTheirWaypoints) {
