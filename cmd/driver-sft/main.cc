@@ -127,7 +127,8 @@ int main(int argc, char** argv) {
   p->add_option("--select", select_name,
                 "With --samples: risk = the K-1 candidates (from the cluster means and the samples) that lower the "
                 "mean at-time L2 at 1/2/3 s the samples expect when each, as the truth, picks its nearest by ADE "
-                "(4-6 s are not charged and come out worse); clusters = the means of the other clusters of a "
+                "(4-6 s are not charged and come out worse), then (waypoint targets) each one's first 3 s the "
+                "geometric median of the samples that pick it; clusters = the means of the other clusters of a "
                 "k-means that holds the median as one center")
       ->capture_default_str();
   p->add_option("--temperature", pred.temperature, "Sampling temperature")->capture_default_str();

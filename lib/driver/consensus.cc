@@ -172,7 +172,52 @@ std::vector<Pairs> RiskCandidates(const std::vector<Pairs>& samples, int k,
   }
   std::vector<Pairs> out;
   for (int j : set) out.push_back(pool[j]);
+  if (!to_xy) RefineNearTerm(samples, &out);
   return out;
+}
+
+std::array<double, 2> GeometricMedian(const std::vector<std::array<double, 2>>& points) {
+  if (points.empty()) return {0, 0};
+  std::vector<Pairs> as_pairs(points.size(), Pairs{});
+  for (size_t i = 0; i < points.size(); ++i) as_pairs[i][0] = points[i][0], as_pairs[i][1] = points[i][1];
+  const Pairs start = MedianOf(as_pairs);
+  std::array<double, 2> y = {start[0], start[1]};
+  for (int it = 0; it < 50; ++it) {
+    double sw = 0, sx = 0, sy = 0;
+    for (const auto& p : points) {
+      const double w = 1 / std::max(std::hypot(p[0] - y[0], p[1] - y[1]), 1e-9);
+      sw += w, sx += w * p[0], sy += w * p[1];
+    }
+    const std::array<double, 2> next = {sx / sw, sy / sw};
+    const double step = std::hypot(next[0] - y[0], next[1] - y[1]);
+    y = next;
+    if (step < 1e-7) break;
+  }
+  return y;
+}
+
+void RefineNearTerm(const std::vector<Pairs>& samples, std::vector<Pairs>* candidates) {
+  const int k = static_cast<int>(candidates->size());
+  std::vector<std::vector<int>> group(k);
+  for (int i = 0; i < static_cast<int>(samples.size()); ++i) {
+    int best_c = 0;
+    double best = std::numeric_limits<double>::infinity();
+    for (int c = 0; c < k; ++c) {
+      const double d = MeanPairDistance(samples[i], (*candidates)[c]);
+      if (d < best) best = d, best_c = c;
+    }
+    group[best_c].push_back(i);
+  }
+  std::vector<std::array<double, 2>> points;
+  for (int c = 1; c < k; ++c) {
+    if (group[c].size() < 2) continue;
+    for (int w = 0; w < kRefinedWaypoints; ++w) {
+      points.clear();
+      for (int i : group[c]) points.push_back({samples[i][2 * w], samples[i][2 * w + 1]});
+      const auto m = GeometricMedian(points);
+      (*candidates)[c][2 * w] = m[0], (*candidates)[c][2 * w + 1] = m[1];
+    }
+  }
 }
 
 }  // namespace navidrive::driver

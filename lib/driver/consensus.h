@@ -13,7 +13,8 @@
 // each sample, taken as the ground truth, picks the candidate nearest to it by ADE (the paper's
 // min-of-K rule) and is charged that candidate's mean at-time error at 1, 2 and 3 s (the table's
 // Avg.). RiskCandidates keeps candidate 0 (the median) and chooses the K - 1 others from the
-// cluster means and the samples themselves to lower that expected charge.
+// cluster means and the samples themselves to lower that expected charge; then each of those
+// takes, for its first 3 s, the geometric median of the samples that pick it (RefineNearTerm).
 #pragma once
 
 #include <array>
@@ -57,9 +58,24 @@ double AtTimeError(const Pairs& truth, const Pairs& candidate);
 // member is replaced by any pool entry outside S that lowers the charge by more than 1e-12,
 // until a pass changes nothing or `passes` passes have run. Distances and charges are
 // taken between to_xy(pairs) — the identity for waypoints; actions integrate to waypoints first.
-// Returns min(k, pool size) candidates in the order chosen; empty when there are no samples or
-// k < 1. Deterministic.
+// Returns min(k, pool size) candidates in the order chosen, refined by RefineNearTerm when there
+// is no to_xy (waypoints; a median of actions is not the median of where they drive); empty when
+// there are no samples or k < 1. Deterministic.
 std::vector<Pairs> RiskCandidates(const std::vector<Pairs>& samples, int k,
                                   const std::function<Pairs(const Pairs&)>& to_xy = nullptr, int passes = 10);
+
+// The point with the least summed distance to `points` (Weiszfeld's iteration from their
+// coordinate-wise median, distances floored at 1e-9 m, until a step moves it less than 1e-7 m or
+// 50 steps); {0, 0} when there are none.
+std::array<double, 2> GeometricMedian(const std::vector<std::array<double, 2>>& points);
+
+// One pass over candidates 1..K-1 (candidate 0, the median, stays): the samples each go to the
+// candidate nearest by MeanPairDistance (ties: the lower index), and a candidate that at least
+// two of them picked takes, at each of its first kRefinedWaypoints waypoints, the geometric median
+// of their points there. For that assignment this is where the at-time charge they expect at 1,
+// 2 and 3 s is least (that point, and the ones in between, which keep the trajectory whole); the
+// later waypoints, which decide most of the ADE pick, stay.
+inline constexpr int kRefinedWaypoints = 6;  // 0.5 ... 3 s
+void RefineNearTerm(const std::vector<Pairs>& samples, std::vector<Pairs>* candidates);
 
 }  // namespace navidrive::driver

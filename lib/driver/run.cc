@@ -888,7 +888,8 @@ Result<PredictSummary> Predict(const PredictOptions& o) {
     if (o.samples > 0) {
       if (o.select == Selection::kRisk) {
         log::Info("{} samples per clip; candidate 0 is their median, 1..{} chosen from the cluster means and the "
-                  "samples to lower the at-time error the samples expect", S, K - 1);
+                  "samples to lower the at-time error the samples expect{}", S, K - 1,
+                  actions ? "" : ", their first 3 s the geometric median of the samples that pick them");
       } else {
         log::Info("{} samples per clip; candidate 0 is their median, 1..{} the means of {} clusters of them", S, K - 1, K - 1);
       }

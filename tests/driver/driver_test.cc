@@ -452,12 +452,15 @@ TEST(Consensus, RiskSelectionByHand) {
   const auto front_risk = RiskCandidates(s, 2, front);
   ASSERT_EQ(front_risk.size(), 2u);
   EXPECT_EQ(front_risk[1], p(6, 0));
+  // (Refined, {p(2, 10), p(6, 10)} stays: s3 and s4 pick p(6, 10), and their first 3 s agree.)
   // a lone wild sample serves nothing but itself. Offsets 0, 1, 2, 3, 20 (ADE = charge = the
   // offset difference): the median 2, the clusters' second candidate the 20 alone. Were a sample
   // allowed to match itself, {2, 20} would charge 2 + 1 + 0 + 1 + 0 = 4 and win. Barred, the 20
   // pays at least 17 whatever is chosen; with 1 as the second candidate the samples pay 1 (to
   // it), 1 (to the median, itself barred), 0, 1, 18: 21; with 3, 2 + 1 + 0 + 1 + 17 = 21 too;
-  // with any other entry, 22: 1 wins the tie, placed before 3 in the pool.
+  // with any other entry, 22: 1 wins the tie, placed before 3 in the pool. Refined: samples 0
+  // and 1 pick it, so its first 3 s move to their geometric median, offset 0.5 (any point between
+  // two is one; the iteration starts at their midpoint and stays).
   auto shifted = [](double x) {
     Pairs t{};
     for (int i = 0; i < 12; ++i) t[2 * i] = x + i;
@@ -468,12 +471,48 @@ TEST(Consensus, RiskSelectionByHand) {
   const auto barred = RiskCandidates(wild, 2);
   ASSERT_EQ(barred.size(), 2u);
   EXPECT_EQ(barred[0], shifted(2));
-  EXPECT_EQ(barred[1], shifted(1));
+  for (int i = 0; i < 12; ++i) {
+    EXPECT_NEAR(barred[1][2 * i], (i < kRefinedWaypoints ? 0.5 : 1.0) + i, 1e-9) << i;
+    EXPECT_EQ(barred[1][2 * i + 1], 0.0);
+  }
   EXPECT_EQ(RiskCandidates(s, 1).size(), 1u);
   EXPECT_TRUE(RiskCandidates({}, 6).empty());
   EXPECT_EQ(*ParseSelection("risk"), Selection::kRisk);
   EXPECT_EQ(*ParseSelection("clusters"), Selection::kClusters);
   EXPECT_FALSE(ParseSelection("kmeans").ok());
+}
+
+TEST(Consensus, GeometricMedianByHand) {
+  // An equilateral triangle: the Fermat point, its centre (1, sqrt(3) / 3); the iteration starts
+  // at the coordinate-wise median (1, 0) and has to walk there.
+  const auto c = GeometricMedian({{0, 0}, {2, 0}, {1, std::sqrt(3.0)}});
+  EXPECT_NEAR(c[0], 1.0, 1e-6);
+  EXPECT_NEAR(c[1], std::sqrt(3.0) / 3, 1e-6);
+  // Collinear points: the middle one, whatever the outlier's distance (a mean would follow it).
+  const auto m = GeometricMedian({{0, 0}, {0, 1}, {0, 50}});
+  EXPECT_NEAR(m[0], 0.0, 1e-6);
+  EXPECT_NEAR(m[1], 1.0, 1e-6);
+  EXPECT_EQ(GeometricMedian({}), (std::array<double, 2>{0, 0}));
+}
+
+TEST(Consensus, RefineNearTermByHand) {
+  // Candidates along x = 0 (candidate 0), 10 and 20 at every waypoint. Samples: three at x = 10
+  // whose first 3 s sit at y = 0, 1 and 5 (they pick candidate 1: ADE <= 2.5 against 10 to the
+  // others), one at x = 20 with y = 3 there (alone at candidate 2), one at x = 0.5 (candidate 0).
+  auto line = [](double x, double near_y) {
+    Pairs t{};
+    for (int i = 0; i < 12; ++i) t[2 * i] = x, t[2 * i + 1] = i < kRefinedWaypoints ? near_y : 0;
+    return t;
+  };
+  std::vector<Pairs> cands = {line(0, 0), line(10, 0), line(20, 0)};
+  const std::vector<Pairs> samples = {line(10, 0), line(10, 1), line(10, 5), line(20, 3), line(0.5, 0)};
+  RefineNearTerm(samples, &cands);
+  EXPECT_EQ(cands[0], line(0, 0));   // the median is never moved
+  EXPECT_EQ(cands[2], line(20, 0));  // one sample is no estimate of anything
+  for (int i = 0; i < 12; ++i) {     // the middle of 0, 1, 5 for the first 3 s, the rest kept
+    EXPECT_NEAR(cands[1][2 * i], 10.0, 1e-6) << i;
+    EXPECT_NEAR(cands[1][2 * i + 1], i < kRefinedWaypoints ? 1.0 : 0.0, 1e-6) << i;
+  }
 }
 
 // ---- dataset ----
