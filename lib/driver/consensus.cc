@@ -17,15 +17,20 @@ double MeanPairDistance(const Pairs& a, const Pairs& b) {
 
 namespace {
 
+// The median of v (for an even count the mean of the two middle values); reorders v.
+double MedianOfValues(std::vector<double>& v) {
+  const size_t mid = v.size() / 2;
+  std::nth_element(v.begin(), v.begin() + mid, v.end());
+  const double m = v[mid];
+  return v.size() % 2 ? m : 0.5 * (m + *std::max_element(v.begin(), v.begin() + mid));
+}
+
 Pairs MedianOf(const std::vector<Pairs>& samples) {
   Pairs m{};
-  const size_t n = samples.size(), mid = n / 2;
-  std::vector<double> v(n);
+  std::vector<double> v(samples.size());
   for (int j = 0; j < 24; ++j) {
-    for (size_t i = 0; i < n; ++i) v[i] = samples[i][j];
-    std::nth_element(v.begin(), v.begin() + mid, v.end());
-    m[j] = v[mid];
-    if (n % 2 == 0) m[j] = 0.5 * (m[j] + *std::max_element(v.begin(), v.begin() + mid));
+    for (size_t i = 0; i < samples.size(); ++i) v[i] = samples[i][j];
+    m[j] = MedianOfValues(v);
   }
   return m;
 }
@@ -178,10 +183,12 @@ std::vector<Pairs> RiskCandidates(const std::vector<Pairs>& samples, int k,
 
 std::array<double, 2> GeometricMedian(const std::vector<std::array<double, 2>>& points) {
   if (points.empty()) return {0, 0};
-  std::vector<Pairs> as_pairs(points.size(), Pairs{});
-  for (size_t i = 0; i < points.size(); ++i) as_pairs[i][0] = points[i][0], as_pairs[i][1] = points[i][1];
-  const Pairs start = MedianOf(as_pairs);
-  std::array<double, 2> y = {start[0], start[1]};
+  std::array<double, 2> y;
+  std::vector<double> v(points.size());
+  for (int axis = 0; axis < 2; ++axis) {
+    for (size_t i = 0; i < points.size(); ++i) v[i] = points[i][axis];
+    y[axis] = MedianOfValues(v);
+  }
   for (int it = 0; it < 50; ++it) {
     double sw = 0, sx = 0, sy = 0;
     for (const auto& p : points) {

@@ -151,10 +151,12 @@ Status WriteEventFile(const std::string& dir, double start_time, std::string_vie
   const std::string name = fmt::format("events.out.tfevents.{}.driver-sft", static_cast<int64_t>(start_time));
   RETURN_IF_ERROR(WriteFileAtomic((fs::path(dir) / name).string(), file));
   std::error_code ec;
+  std::vector<fs::path> older;
   for (const auto& entry : fs::directory_iterator(dir, ec)) {
     const std::string other = entry.path().filename().string();
-    if (other != name && other.find("tfevents") != std::string::npos) fs::remove(entry.path(), ec);
+    if (other != name && other.find("tfevents") != std::string::npos) older.push_back(entry.path());
   }
+  for (const fs::path& p : older) fs::remove(p, ec);
   return Status::Ok();
 }
 

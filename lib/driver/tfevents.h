@@ -42,8 +42,8 @@ Result<std::vector<CsvScalar>> ScalarsOfMetricsCsv(std::string_view csv);
 // Writes the whole event file for `csv` to DIR/events.out.tfevents.<start_time>.driver-sft
 // (atomically: a growing run rewrites it with the same records first), and removes other
 // *tfevents* files in DIR — a run's file holds every row of its metrics.csv, those kept from a
-// resumed run included, so older files would only repeat them. wall_times[i] is the time of the
-// i-th scalar row; missing ones (rows kept from before a resume) get `start_time`.
+// resumed run included, so older files would only repeat them. row_wall_times[i]: when the CSV's
+// data row i was written; rows past its end get `start_time`.
 Status WriteEventFile(const std::string& dir, double start_time, std::string_view csv,
                       const std::vector<double>& row_wall_times);
 

@@ -80,6 +80,8 @@ Result<ClipTable> LoadClips(const std::string& path) {
   const int c_intr = schema.FieldIndex("cam_intrinsic");
   const int c_extr = schema.FieldIndex("cam_extrinsic");
   const int c_times = schema.FieldIndex("keyframe_time_s");
+  constexpr int kPast = 4;  // keyframe_time_s: the 4 past keyframes, then the 12 future ones
+  constexpr int kTimes = kPast + kNumFuture;
 
   ClipTable t;
   t.path = path;
@@ -162,8 +164,6 @@ Result<ClipTable> LoadClips(const std::string& path) {
       ASSIGN_OR_RETURN(intr, shard::AsFlatFixedSizeList<double>(batch.column(c_intr), 9 * kNumCameras));
       ASSIGN_OR_RETURN(extr, shard::AsFlatFixedSizeList<double>(batch.column(c_extr), 7 * kNumCameras));
     }
-    constexpr int kPast = 4;  // keyframe_time_s: the 4 past keyframes, then the 12 future ones
-    constexpr int kTimes = kPast + kNumFuture;
     shard::NumericView<double> times;
     if (t.has_keyframe_times) {
       auto view = shard::AsFlatFixedSizeList<double>(batch.column(c_times), kTimes);

@@ -65,7 +65,7 @@ constexpr const char* kNominalTimeProtocol =
     "from its keyframes' times (keyframe_time_s) to the nominal 0.5 (i + 1) s - linear between the keyframes "
     "around each time, the last segment's velocity past the last one. nuScenes keyframes come every 0.45-0.55 s, "
     "so the keyframe truth 'at 1 s' is where the car was at the second future keyframe; the difference between "
-    "the two is the part of the error that is keyframe timing, which no model can know from the past.";
+    "the two is the part of the error that is keyframe timing, which the past keyframes' times do not foretell.";
 
 constexpr const char* kCollisionProtocol =
     "Ego box 1.85 m x 4.084 m centred on each future waypoint, oriented along the segment from the previous "
