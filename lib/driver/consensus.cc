@@ -25,6 +25,17 @@ double MedianOfValues(std::vector<double>& v) {
   return v.size() % 2 ? m : 0.5 * (m + *std::max_element(v.begin(), v.begin() + mid));
 }
 
+// The index of the center nearest to `sample` by MeanPairDistance (ties: the lower index).
+int NearestCenter(const Pairs& sample, const std::vector<Pairs>& centers) {
+  int best_c = 0;
+  double best = std::numeric_limits<double>::infinity();
+  for (int c = 0; c < static_cast<int>(centers.size()); ++c) {
+    const double d = MeanPairDistance(sample, centers[c]);
+    if (d < best) best = d, best_c = c;
+  }
+  return best_c;
+}
+
 Pairs MedianOf(const std::vector<Pairs>& samples) {
   Pairs m{};
   std::vector<double> v(samples.size());
@@ -54,12 +65,7 @@ std::vector<Pairs> ConsensusCandidates(const std::vector<Pairs>& samples, int k,
   for (int it = 0; it < iterations; ++it) {
     bool changed = false;
     for (int i = 0; i < n; ++i) {
-      int best_c = 0;
-      double best = std::numeric_limits<double>::infinity();
-      for (int c = 0; c < total; ++c) {
-        const double d = MeanPairDistance(samples[i], centers[c]);
-        if (d < best) best = d, best_c = c;
-      }
+      const int best_c = NearestCenter(samples[i], centers);
       if (assign[i] != best_c) assign[i] = best_c, changed = true;
     }
     if (!changed) break;
@@ -207,13 +213,7 @@ void RefineNearTerm(const std::vector<Pairs>& samples, std::vector<Pairs>* candi
   const int k = static_cast<int>(candidates->size());
   std::vector<std::vector<int>> group(k);
   for (int i = 0; i < static_cast<int>(samples.size()); ++i) {
-    int best_c = 0;
-    double best = std::numeric_limits<double>::infinity();
-    for (int c = 0; c < k; ++c) {
-      const double d = MeanPairDistance(samples[i], (*candidates)[c]);
-      if (d < best) best = d, best_c = c;
-    }
-    group[best_c].push_back(i);
+    group[NearestCenter(samples[i], *candidates)].push_back(i);
   }
   std::vector<std::array<double, 2>> points;
   for (int c = 1; c < k; ++c) {

@@ -145,7 +145,18 @@ TrainOptions TinyTrain(const fs::path& data, const fs::path& out) {
 }
 
 // A TensorBoard event file read back here, apart from the writer: TFRecord framing (both masked
-// CRC-32C checked) and the Event / Summary / Value protobuf fields decoded by hand.
+// CRC-32C checked with a bit-at-a-time CRC-32C of the test's own, reflected polynomial 0x82F63B78)
+// and the Event / Summary / Value protobuf fields decoded by hand.
+uint32_t TestMaskedCrc32c(std::string_view data) {
+  uint32_t crc = 0xFFFFFFFFu;
+  for (unsigned char c : data) {
+    crc ^= c;
+    for (int b = 0; b < 8; ++b) crc = (crc >> 1) ^ (0x82F63B78u & (0u - (crc & 1u)));
+  }
+  crc ^= 0xFFFFFFFFu;
+  return ((crc >> 15) | (crc << 17)) + 0xa282ead8u;
+}
+
 struct ReadScalar {
   std::string tag;
   int64_t step = 0;
@@ -199,9 +210,9 @@ std::vector<ReadScalar> ReadEventFile(const fs::path& path, std::string* file_ve
     const std::string_view len_bytes(bytes.data() + at, 8);
     uint64_t len = 0;
     for (int i = 0; i < 8; ++i) len |= static_cast<uint64_t>(static_cast<unsigned char>(bytes[at + i])) << (8 * i);
-    EXPECT_EQ(u32(at + 8), MaskedCrc32c(len_bytes)) << "length CRC at byte " << at;
+    EXPECT_EQ(u32(at + 8), TestMaskedCrc32c(len_bytes)) << "length CRC at byte " << at;
     const std::string_view data(bytes.data() + at + 12, len);
-    EXPECT_EQ(u32(at + 12 + len), MaskedCrc32c(data)) << "data CRC at byte " << at;
+    EXPECT_EQ(u32(at + 12 + len), TestMaskedCrc32c(data)) << "data CRC at byte " << at;
     at += 12 + len + 4;
     ReadScalar r;
     bool scalar = false;
@@ -229,6 +240,7 @@ TEST(TfEvents, Crc32cCheckValueMaskAndWireFormat) {
   EXPECT_EQ(Crc32c("123456789"), 0xE3069283u);  // the CRC-32C catalogue's check value
   EXPECT_EQ(Crc32c(""), 0u);
   EXPECT_EQ(MaskedCrc32c("123456789"), 0xc78ab0e5u);  // ((c >> 15) | (c << 17)) + 0xa282ead8, by hand
+  EXPECT_EQ(TestMaskedCrc32c("123456789"), 0xc78ab0e5u);  // the test's own CRC agrees
   // Event{wall_time: 0 (field 1, fixed64), step: 3 (2, varint), summary (5): Summary{value (1):
   // Value{tag (1): "a", simple_value (2, fixed32): 1.5f = 0x3fc00000}}}
   const std::string value = std::string("\x0a\x01" "a" "\x15\x00\x00\xc0\x3f", 8);
