@@ -17,5 +17,18 @@ FORCE:
 deps = $(filter-out FORCE,$^)
 
 # $(call run,NAME,MANIFEST,INPUTS,OUTPUTS,COMMAND...[,OPTIONAL_INPUTS])
-run = $(STAGE) --name $(1) --manifest $(2) $(foreach f,$(3),--in $(f)) $(foreach f,$(6),--optional-in $(f)) \
+stage_args = --name $(1) --manifest $(2) $(foreach f,$(3),--in $(f)) $(foreach f,$(6),--optional-in $(f)) \
   $(foreach f,$(4),--out $(f)) -- $(5)
+run = $(STAGE) $(stage_args)
+# The parts of a sharded per-sample stage (stage names ending in -<part>) and the stage merging
+# them: ordinary stages here; EXECUTOR=slurm makes the parts one array job.
+run_part = $(run)
+run_merge = $(run)
+
+# EXECUTOR: local (every stage runs here) | slurm (stages submitted to Slurm: pipelines/slurm.mk).
+EXECUTOR ?= local
+ifeq ($(EXECUTOR),slurm)
+include $(dir $(lastword $(MAKEFILE_LIST)))slurm.mk
+else ifneq ($(EXECUTOR),local)
+$(error unknown EXECUTOR '$(EXECUTOR)': use local or slurm)
+endif

@@ -11,8 +11,8 @@
 # hash of the inputs). A failed stage stops make (and leaves no manifest, so the next run retries).
 #
 # Per-sample stages (navi-gen, action-fit) can run as SHARDS independent parts (--shard I/N;
-# `make -j` runs them in parallel, a cluster runs them as array jobs) merged by `shard cat --out`
-# into exactly the file an unsharded run writes.
+# `make -j` runs them in parallel, EXECUTOR=slurm as one array job: pipelines/slurm.mk) merged by
+# `shard cat --out` into exactly the file an unsharded run writes.
 
 DATAROOT    ?= $(error set DATAROOT to a nuScenes dataroot)
 VERSION     ?= v1.0-mini
@@ -93,22 +93,22 @@ define part_rules
 .PRECIOUS: $$(OUT)/%/parts/reasons.$(1).arrow $$(OUT)/%/parts/actions.$(1).arrow
 $$(OUT)/%/parts/reasons.$(1).arrow: $$(OUT)/%/clips.arrow $$(OUT)/%/commands.arrow FORCE
 	@mkdir -p $$(@D)
-	$$(call run,navi-$$*-$(1),$$@.manifest.json,$$(deps) $$(call navi_inputs,$$*),$$@,\
+	$$(call run_part,navi-$$*-$(1),$$@.manifest.json,$$(deps) $$(call navi_inputs,$$*),$$@,\
 	  $$(BIN)/navi-gen -q --clips $$< --commands $$(word 2,$$^) --dataroot $$(DATAROOT) \
 	  $$(call navi_backend_flags,$$*) $$(NAVI_FLAGS) --shard $(1)/$$(SHARDS) --out $$@)
 
 $$(OUT)/%/parts/actions.$(1).arrow: $$(OUT)/%/clips.arrow FORCE
 	@mkdir -p $$(@D)
-	$$(call run,actions-$$*-$(1),$$@.manifest.json,$$<,$$@,\
+	$$(call run_part,actions-$$*-$(1),$$@.manifest.json,$$<,$$@,\
 	  $$(BIN)/action-fit -q --clips $$< --mode $$(ACTION_MODE) --shard $(1)/$$(SHARDS) --out $$@)
 endef
 $(foreach i,$(PARTS),$(eval $(call part_rules,$(i))))
 
 .SECONDEXPANSION:
 $(OUT)/%/reasons.arrow: $$(foreach i,$$(PARTS),$(OUT)/%/parts/reasons.$$(i).arrow) FORCE
-	$(call run,merge-reasons-$*,$@.manifest.json,$(deps),$@,$(BIN)/shard -q cat --out $@ $(deps))
+	$(call run_merge,merge-reasons-$*,$@.manifest.json,$(deps),$@,$(BIN)/shard -q cat --out $@ $(deps))
 $(OUT)/%/actions.arrow: $$(foreach i,$$(PARTS),$(OUT)/%/parts/actions.$$(i).arrow) FORCE
-	$(call run,merge-actions-$*,$@.manifest.json,$(deps),$@,$(BIN)/shard -q cat --out $@ $(deps))
+	$(call run_merge,merge-actions-$*,$@.manifest.json,$(deps),$@,$(BIN)/shard -q cat --out $@ $(deps))
 endif
 
 clips: $(foreach s,$(SPLITS),$(OUT)/$(s)/clips.arrow)

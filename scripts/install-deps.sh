@@ -19,6 +19,7 @@ packages=(
   python3-numpy
   libclang-rt-14-dev
   chromium fonts-dejavu-core
+  slurm-wlm munge
 )
 
 missing=()

@@ -1,4 +1,6 @@
 // navi-stage: run one pipeline stage unless its manifest says it is up to date.
+#include <cstdio>
+
 #include "pipeline/stage.h"
 #include "util/cli.h"
 
@@ -22,18 +24,33 @@ int main(int argc, char** argv) {
   app.add_option("--optional-in", spec.optional_inputs, "An input that may be absent, e.g. DATAROOT/can_bus (repeat)");
   app.add_option("--out", spec.outputs, "An output file or directory (repeat)")->required();
   app.add_flag("--force", spec.force, "Run even when up to date");
+  // The Slurm executor (pipelines/slurm.mk) asks this on the submit host, so that a stage which is
+  // up to date is never submitted.
+  bool check_only = false;
+  app.add_flag("--check", check_only,
+               "Run nothing: print why the stage would run (or \"up to date\") on stdout and exit 0 when it is up to "
+               "date, 3 when it would run");
   app.add_option("command", spec.command, "The command to run, after --")->required();
   app.positionals_at_end();
   int exit_code = 0;
+  constexpr int kWouldRun = 3;
   tool.SetMainBody([&]() -> Status {
     if (spec.name.empty() && !spec.command.empty()) spec.name = spec.command[0];
     RETURN_IF_ERROR(cli::CheckOptions(spec));
+    if (check_only) {
+      std::string reason;
+      ASSIGN_OR_RETURN(const bool fresh, pipeline::IsUpToDate(spec, &reason));
+      std::printf("%s\n", spec.force ? "forced" : reason.c_str());
+      if (spec.force || !fresh) exit_code = kWouldRun;
+      return Status::Ok();
+    }
     pipeline::StageResult result;
     Status st = pipeline::RunStage(spec, &result);
     exit_code = result.exit_code;
     return st;
   });
   const int rc = tool.Run(argc, argv);
+  if (rc == 0 && check_only) return exit_code;
   // The failing command's own exit code is more useful to make than a generic 1.
   return rc != 0 && exit_code != 0 ? exit_code : rc;
 }
