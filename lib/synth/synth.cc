@@ -196,164 +196,206 @@ struct Writer {
                        log % 4 == 0 ? "-0400" : "+0800");
   }
 
+  // One scene being written: its simulated motion, keyframe times and tokens. `rng` is the scene's
+  // own stream: the scenario, the keyframe jitter and the annotations draw from it in that order.
+  struct SceneParts {
+    Rng rng;
+    Scenario sc;
+    int log = 0;
+    std::string logfile;
+    int64_t t0_us = 0;
+    std::vector<int64_t> key_us;
+    std::vector<std::string> sample_tokens;
+
+    double TimeS(int64_t t_us) const { return static_cast<double>(t_us - t0_us) * 1e-6; }
+    EgoState EgoAtUs(int64_t t_us) const { return EgoAt(sc, TimeS(t_us)); }
+    // Boxes of all agents at a time, for rendering.
+    std::vector<Box> BoxesAt(int64_t t_us) const {
+      std::vector<Box> boxes;
+      for (const Agent& a : sc.agents) {
+        const AgentState s = AgentAt(sc, a, TimeS(t_us));
+        boxes.push_back({s.x, s.y, s.yaw, a.width_m, a.length_m, a.height_m, CategoryClass(a.category)});
+      }
+      return boxes;
+    }
+  };
+
   Status WriteScene(int index, const std::string& name, int log, const std::string& logfile, int64_t t0_us) {
-    Rng rng(Mix(o.seed * 1000003ull + static_cast<uint64_t>(index) + 17));
+    SceneParts p{Rng(Mix(o.seed * 1000003ull + static_cast<uint64_t>(index) + 17)), {}, log, logfile, t0_us, {}, {}};
     const auto kind = static_cast<ScenarioKind>((index + o.seed) % kNumScenarioKinds);
     const int n = o.samples_per_scene;
     ScenarioOptions so;
     so.duration_s = 2 * kLeadIn_s + 0.5 * (n - 1);
     so.num_agents = o.agents_per_scene;
-    so.world_x = rng.Uniform(300, 2500);
-    so.world_y = rng.Uniform(300, 2500);
-    so.world_yaw = rng.Uniform(-kPi, kPi);
-    const Scenario sc = SimulateScenario(kind, so, rng);
-    auto state_at = [&](int64_t t_us) { return EgoAt(sc, static_cast<double>(t_us - t0_us) * 1e-6); };
-
+    so.world_x = p.rng.Uniform(300, 2500);
+    so.world_y = p.rng.Uniform(300, 2500);
+    so.world_yaw = p.rng.Uniform(-kPi, kPi);
+    p.sc = SimulateScenario(kind, so, p.rng);
     // Keyframes (LIDAR_TOP sweeps that start a sample), 2 Hz with a little jitter.
-    std::vector<int64_t> key_us(n);
+    p.key_us.resize(n);
     for (int k = 0; k < n; ++k) {
-      key_us[k] = t0_us + static_cast<int64_t>((kLeadIn_s + 0.5 * k) * 1e6) + rng.Int(-3000, 3000);
+      p.key_us[k] = t0_us + static_cast<int64_t>((kLeadIn_s + 0.5 * k) * 1e6) + p.rng.Int(-3000, 3000);
     }
-    std::vector<std::string> sample_tokens(n);
-    for (int k = 0; k < n; ++k) sample_tokens[k] = Token(kTSample, static_cast<uint64_t>(stats.samples + k));
-    const std::string scene_token = Token(kTScene, static_cast<uint64_t>(index));
+    p.sample_tokens.resize(n);
+    for (int k = 0; k < n; ++k) p.sample_tokens[k] = Token(kTSample, static_cast<uint64_t>(stats.samples + k));
 
+    RETURN_IF_ERROR(WriteSceneAndSamples(index, name, p));
+    for (int si = 0; si < kNumSensors; ++si) RETURN_IF_ERROR(WriteSensor(si, p));
+    RETURN_IF_ERROR(WriteAnnotations(p));
+    if (o.can_bus) RETURN_IF_ERROR(WriteCanBus(name, p.sc, t0_us));
+    stats.samples += n;
+    ++stats.scenes;
+    return Status::Ok();
+  }
+
+  Status WriteSceneAndSamples(int index, const std::string& name, const SceneParts& p) {
+    const int n = static_cast<int>(p.sample_tokens.size());
+    const std::string scene_token = Token(kTScene, static_cast<uint64_t>(index));
     fmt::format_to(std::back_inserter(scene->Row()),
                    "{{\"token\": \"{}\", \"log_token\": \"{}\", \"nbr_samples\": {}, \"first_sample_token\": \"{}\", "
                    "\"last_sample_token\": \"{}\", \"name\": \"{}\", \"description\": \"{}\"}}",
-                   scene_token, Token(kTLog, static_cast<uint64_t>(log)), n, sample_tokens.front(),
-                   sample_tokens.back(), name, "synthetic: " + sc.description);
+                   scene_token, Token(kTLog, static_cast<uint64_t>(p.log)), n, p.sample_tokens.front(),
+                   p.sample_tokens.back(), name, "synthetic: " + p.sc.description);
     for (int k = 0; k < n; ++k) {
       fmt::format_to(std::back_inserter(sample->Row()),
                      "{{\"token\": \"{}\", \"timestamp\": {}, \"prev\": \"{}\", \"next\": \"{}\", \"scene_token\": \"{}\"}}",
-                     sample_tokens[k], key_us[k], k > 0 ? sample_tokens[k - 1] : "", k + 1 < n ? sample_tokens[k + 1] : "",
-                     scene_token);
+                     p.sample_tokens[k], p.key_us[k], k > 0 ? p.sample_tokens[k - 1] : "",
+                     k + 1 < n ? p.sample_tokens[k + 1] : "", scene_token);
     }
-    RETURN_IF_ERROR(sample->MaybeFlush());
+    return sample->MaybeFlush();
+  }
 
-    // Boxes of all agents at a time, for rendering and annotation.
-    auto boxes_at = [&](int64_t t_us) {
-      std::vector<Box> boxes;
-      for (const Agent& a : sc.agents) {
-        const AgentState s = AgentAt(sc, a, static_cast<double>(t_us - t0_us) * 1e-6);
-        boxes.push_back({s.x, s.y, s.yaw, a.width_m, a.length_m, a.height_m, CategoryClass(a.category)});
-      }
-      return boxes;
-    };
+  struct SensorRow {
+    int64_t t_us;
+    int sample;  // index into this scene's samples
+    bool key;
+  };
 
-    // sample_data (+ one ego_pose each): per sensor, keyframes at the sample times (plus the
-    // sensor's capture offset) and sweeps in between at the sensor's rate.
-    for (int si = 0; si < kNumSensors; ++si) {
-      const SensorSpec& sensor = kSensors[si];
-      const bool camera = std::string_view(sensor.modality) == "camera";
-      struct Row {
-        int64_t t_us;
-        int sample;  // index into this scene's samples
-        bool key;
-      };
-      std::vector<Row> rows;
-      const int64_t period_us = static_cast<int64_t>(1e6 / sensor.rate_hz);
-      for (int k = 0; k < n; ++k) {
-        const int64_t tk = key_us[k] + sensor.offset_us;
-        rows.push_back({tk, k, true});
-        if (!o.sweeps || k + 1 == n) continue;
-        const int64_t next = key_us[k + 1] + sensor.offset_us;
-        for (int64_t t = tk + period_us; t < next - period_us / 2; t += period_us) rows.push_back({t, k + 1, false});
-      }
-      std::vector<std::string> tokens(rows.size());
-      for (size_t r = 0; r < rows.size(); ++r) tokens[r] = Token(kTSampleData, static_cast<uint64_t>(sample_data_counter + r));
-      sample_data_counter += static_cast<int64_t>(rows.size());
-      const Camera cam = camera ? MakeCamera(sensor, o.image_width, o.image_height) : Camera{};
-      for (size_t r = 0; r < rows.size(); ++r) {
-        const Row& row = rows[r];
-        const EgoState e = state_at(row.t_us);
-        const std::string pose_token = Token(kTEgoPose, static_cast<uint64_t>(stats.ego_poses++));
-        fmt::format_to(std::back_inserter(ego_pose->Row()),
-                       "{{\"token\": \"{}\", \"timestamp\": {}, \"rotation\": {}, \"translation\": {}}}", pose_token,
-                       row.t_us, Quat(YawQuat(e.yaw)), Vec({e.x, e.y, 0.0}));
-        const char* ext = camera ? "jpg" : std::string_view(sensor.modality) == "lidar" ? "pcd.bin" : "pcd";
-        const std::string filename = fmt::format("{}/{}/{}__{}__{}.{}", row.key ? "samples" : "sweeps", sensor.channel,
-                                                 logfile, sensor.channel, row.t_us, ext);
-        fmt::format_to(std::back_inserter(sample_data->Row()),
-                       "{{\"token\": \"{}\", \"sample_token\": \"{}\", \"ego_pose_token\": \"{}\", "
-                       "\"calibrated_sensor_token\": \"{}\", \"timestamp\": {}, \"fileformat\": \"{}\", "
-                       "\"is_key_frame\": {}, \"height\": {}, \"width\": {}, \"filename\": \"{}\", \"prev\": \"{}\", "
-                       "\"next\": \"{}\"}}",
-                       tokens[r], sample_tokens[row.sample], pose_token, CalibToken(log, si), row.t_us,
-                       camera ? "jpg" : "pcd", row.key ? "true" : "false", camera ? o.image_height : 0,
-                       camera ? o.image_width : 0, filename, r > 0 ? tokens[r - 1] : "",
-                       r + 1 < rows.size() ? tokens[r + 1] : "");
-        RETURN_IF_ERROR(sample_data->MaybeFlush());
-        RETURN_IF_ERROR(ego_pose->MaybeFlush());
-        if (camera && row.key && images) {
-          const cv::Mat img = RenderCamera(sc, e, cam, boxes_at(row.t_us), o.image_width, o.image_height);
-          std::vector<uchar> jpg;
-          cv::imencode(".jpg", img, jpg, {cv::IMWRITE_JPEG_QUALITY, o.jpeg_quality});
-          RETURN_IF_ERROR(WriteFileAtomic(root + "/" + filename,
-                                          std::string_view(reinterpret_cast<const char*>(jpg.data()), jpg.size())));
-          ++stats.images;
-        }
-      }
-      stats.sample_data += static_cast<int64_t>(rows.size());
-    }
-
-    // Annotations: agents near the ego at each keyframe, linked per instance.
-    struct Ann {
-      int agent, sample;
-      double distance;
-    };
-    std::vector<std::vector<Ann>> per_agent(sc.agents.size());
+  // A sensor's keyframes at the sample times (plus its capture offset) and, with sweeps, the
+  // sweeps in between at its rate.
+  std::vector<SensorRow> SensorRows(const SensorSpec& sensor, const std::vector<int64_t>& key_us) const {
+    std::vector<SensorRow> rows;
+    const int n = static_cast<int>(key_us.size());
+    const int64_t period_us = static_cast<int64_t>(1e6 / sensor.rate_hz);
     for (int k = 0; k < n; ++k) {
-      const EgoState e = state_at(key_us[k]);
-      for (size_t a = 0; a < sc.agents.size(); ++a) {
-        const AgentState s = AgentAt(sc, sc.agents[a], static_cast<double>(key_us[k] - t0_us) * 1e-6);
-        const double d = std::hypot(s.x - e.x, s.y - e.y);
-        const int cls = CategoryClass(sc.agents[a].category);
-        const double range = cls == 0 ? 55.0 : cls == 3 ? 35.0 : 45.0;
-        if (d <= range) per_agent[a].push_back({static_cast<int>(a), k, d});
-      }
+      const int64_t tk = key_us[k] + sensor.offset_us;
+      rows.push_back({tk, k, true});
+      if (!o.sweeps || k + 1 == n) continue;
+      const int64_t next = key_us[k + 1] + sensor.offset_us;
+      for (int64_t t = tk + period_us; t < next - period_us / 2; t += period_us) rows.push_back({t, k + 1, false});
     }
-    for (size_t a = 0; a < sc.agents.size(); ++a) {
-      const auto& anns = per_agent[a];
-      if (anns.empty()) continue;
-      const Agent& agent = sc.agents[a];
-      const std::string inst_token = Token(kTInstance, static_cast<uint64_t>(instance_counter++));
-      std::vector<std::string> ann_tokens(anns.size());
-      for (size_t j = 0; j < anns.size(); ++j) ann_tokens[j] = Token(kTAnnotation, static_cast<uint64_t>(annotation_counter++));
-      const int cat = IndexOf(kCategories, std::size(kCategories), agent.category);
-      fmt::format_to(std::back_inserter(instance->Row()),
-                     "{{\"token\": \"{}\", \"category_token\": \"{}\", \"nbr_annotations\": {}, "
-                     "\"first_annotation_token\": \"{}\", \"last_annotation_token\": \"{}\"}}",
-                     inst_token, Token(kTCategory, static_cast<uint64_t>(cat)), anns.size(), ann_tokens.front(),
-                     ann_tokens.back());
-      const int attr = agent.attribute.empty() ? -1 : IndexOf(kAttributes, std::size(kAttributes), agent.attribute);
-      for (size_t j = 0; j < anns.size(); ++j) {
-        const AgentState s = AgentAt(sc, agent, static_cast<double>(key_us[anns[j].sample] - t0_us) * 1e-6);
-        const double d = anns[j].distance;
-        // Far and small objects are seen less well.
-        const int visibility = d < 20 ? (rng.Chance(0.85) ? 4 : 3) : d < 35 ? rng.Int(2, 4) : rng.Int(1, 3);
-        const int lidar_pts = std::max(0, static_cast<int>(3000.0 * agent.width_m * agent.height_m / std::max(1.0, d * d)) -
-                                              rng.Int(0, 2));
-        fmt::format_to(std::back_inserter(annotation->Row()),
-                       "{{\"token\": \"{}\", \"sample_token\": \"{}\", \"instance_token\": \"{}\", "
-                       "\"visibility_token\": \"{}\", \"attribute_tokens\": [{}], \"translation\": {}, \"size\": {}, "
-                       "\"rotation\": {}, \"prev\": \"{}\", \"next\": \"{}\", \"num_lidar_pts\": {}, "
-                       "\"num_radar_pts\": {}}}",
-                       ann_tokens[j], sample_tokens[anns[j].sample], inst_token, visibility,
-                       attr < 0 ? "" : "\"" + Token(kTAttribute, static_cast<uint64_t>(attr)) + "\"",
-                       Vec({s.x, s.y, agent.height_m / 2}), Vec({agent.width_m, agent.length_m, agent.height_m}),
-                       Quat(YawQuat(s.yaw)), j > 0 ? ann_tokens[j - 1] : "", j + 1 < anns.size() ? ann_tokens[j + 1] : "",
-                       lidar_pts, CategoryClass(agent.category) == 0 ? rng.Int(0, 6) : 0);
-        RETURN_IF_ERROR(annotation->MaybeFlush());
-      }
-      stats.annotations += static_cast<int64_t>(anns.size());
-      ++stats.instances;
-    }
-    RETURN_IF_ERROR(instance->MaybeFlush());
+    return rows;
+  }
 
-    if (o.can_bus) RETURN_IF_ERROR(WriteCanBus(name, sc, t0_us));
-    stats.samples += n;
-    ++stats.scenes;
+  // sample_data rows of one sensor, one ego_pose each, and the camera keyframes' images.
+  Status WriteSensor(int si, const SceneParts& p) {
+    const SensorSpec& sensor = kSensors[si];
+    const bool camera = std::string_view(sensor.modality) == "camera";
+    const std::vector<SensorRow> rows = SensorRows(sensor, p.key_us);
+    std::vector<std::string> tokens(rows.size());
+    for (size_t r = 0; r < rows.size(); ++r) tokens[r] = Token(kTSampleData, static_cast<uint64_t>(sample_data_counter + r));
+    sample_data_counter += static_cast<int64_t>(rows.size());
+    const Camera cam = camera ? MakeCamera(sensor, o.image_width, o.image_height) : Camera{};
+    for (size_t r = 0; r < rows.size(); ++r) {
+      const SensorRow& row = rows[r];
+      const EgoState e = p.EgoAtUs(row.t_us);
+      const std::string pose_token = Token(kTEgoPose, static_cast<uint64_t>(stats.ego_poses++));
+      fmt::format_to(std::back_inserter(ego_pose->Row()),
+                     "{{\"token\": \"{}\", \"timestamp\": {}, \"rotation\": {}, \"translation\": {}}}", pose_token,
+                     row.t_us, Quat(YawQuat(e.yaw)), Vec({e.x, e.y, 0.0}));
+      const char* ext = camera ? "jpg" : std::string_view(sensor.modality) == "lidar" ? "pcd.bin" : "pcd";
+      const std::string filename = fmt::format("{}/{}/{}__{}__{}.{}", row.key ? "samples" : "sweeps", sensor.channel,
+                                               p.logfile, sensor.channel, row.t_us, ext);
+      fmt::format_to(std::back_inserter(sample_data->Row()),
+                     "{{\"token\": \"{}\", \"sample_token\": \"{}\", \"ego_pose_token\": \"{}\", "
+                     "\"calibrated_sensor_token\": \"{}\", \"timestamp\": {}, \"fileformat\": \"{}\", "
+                     "\"is_key_frame\": {}, \"height\": {}, \"width\": {}, \"filename\": \"{}\", \"prev\": \"{}\", "
+                     "\"next\": \"{}\"}}",
+                     tokens[r], p.sample_tokens[row.sample], pose_token, CalibToken(p.log, si), row.t_us,
+                     camera ? "jpg" : "pcd", row.key ? "true" : "false", camera ? o.image_height : 0,
+                     camera ? o.image_width : 0, filename, r > 0 ? tokens[r - 1] : "",
+                     r + 1 < rows.size() ? tokens[r + 1] : "");
+      RETURN_IF_ERROR(sample_data->MaybeFlush());
+      RETURN_IF_ERROR(ego_pose->MaybeFlush());
+      if (camera && row.key && images) RETURN_IF_ERROR(WriteImage(p, e, cam, row.t_us, filename));
+    }
+    stats.sample_data += static_cast<int64_t>(rows.size());
+    return Status::Ok();
+  }
+
+  Status WriteImage(const SceneParts& p, const EgoState& e, const Camera& cam, int64_t t_us, const std::string& filename) {
+    const cv::Mat img = RenderCamera(p.sc, e, cam, p.BoxesAt(t_us), o.image_width, o.image_height);
+    std::vector<uchar> jpg;
+    cv::imencode(".jpg", img, jpg, {cv::IMWRITE_JPEG_QUALITY, o.jpeg_quality});
+    RETURN_IF_ERROR(WriteFileAtomic(root + "/" + filename,
+                                    std::string_view(reinterpret_cast<const char*>(jpg.data()), jpg.size())));
+    ++stats.images;
+    return Status::Ok();
+  }
+
+  struct Sighting {
+    int sample;
+    double distance;
+  };
+
+  // Per agent, the keyframes where it is near enough to the ego to be annotated.
+  std::vector<std::vector<Sighting>> Sightings(const SceneParts& p) const {
+    std::vector<std::vector<Sighting>> per_agent(p.sc.agents.size());
+    for (size_t k = 0; k < p.key_us.size(); ++k) {
+      const EgoState e = p.EgoAtUs(p.key_us[k]);
+      for (size_t a = 0; a < p.sc.agents.size(); ++a) {
+        const AgentState s = AgentAt(p.sc, p.sc.agents[a], p.TimeS(p.key_us[k]));
+        const double d = std::hypot(s.x - e.x, s.y - e.y);
+        const int cls = CategoryClass(p.sc.agents[a].category);
+        const double range = cls == 0 ? 55.0 : cls == 3 ? 35.0 : 45.0;
+        if (d <= range) per_agent[a].push_back({static_cast<int>(k), d});
+      }
+    }
+    return per_agent;
+  }
+
+  // Annotations: agents near the ego at each keyframe, linked per instance.
+  Status WriteAnnotations(SceneParts& p) {
+    const std::vector<std::vector<Sighting>> per_agent = Sightings(p);
+    for (size_t a = 0; a < p.sc.agents.size(); ++a) {
+      if (per_agent[a].empty()) continue;
+      RETURN_IF_ERROR(WriteInstance(p, p.sc.agents[a], per_agent[a]));
+    }
+    return instance->MaybeFlush();
+  }
+
+  Status WriteInstance(SceneParts& p, const Agent& agent, const std::vector<Sighting>& anns) {
+    const std::string inst_token = Token(kTInstance, static_cast<uint64_t>(instance_counter++));
+    std::vector<std::string> ann_tokens(anns.size());
+    for (size_t j = 0; j < anns.size(); ++j) ann_tokens[j] = Token(kTAnnotation, static_cast<uint64_t>(annotation_counter++));
+    const int cat = IndexOf(kCategories, std::size(kCategories), agent.category);
+    fmt::format_to(std::back_inserter(instance->Row()),
+                   "{{\"token\": \"{}\", \"category_token\": \"{}\", \"nbr_annotations\": {}, "
+                   "\"first_annotation_token\": \"{}\", \"last_annotation_token\": \"{}\"}}",
+                   inst_token, Token(kTCategory, static_cast<uint64_t>(cat)), anns.size(), ann_tokens.front(),
+                   ann_tokens.back());
+    const int attr = agent.attribute.empty() ? -1 : IndexOf(kAttributes, std::size(kAttributes), agent.attribute);
+    for (size_t j = 0; j < anns.size(); ++j) {
+      const AgentState s = AgentAt(p.sc, agent, p.TimeS(p.key_us[anns[j].sample]));
+      const double d = anns[j].distance;
+      // Far and small objects are seen less well.
+      const int visibility = d < 20 ? (p.rng.Chance(0.85) ? 4 : 3) : d < 35 ? p.rng.Int(2, 4) : p.rng.Int(1, 3);
+      const int lidar_pts = std::max(0, static_cast<int>(3000.0 * agent.width_m * agent.height_m / std::max(1.0, d * d)) -
+                                            p.rng.Int(0, 2));
+      fmt::format_to(std::back_inserter(annotation->Row()),
+                     "{{\"token\": \"{}\", \"sample_token\": \"{}\", \"instance_token\": \"{}\", "
+                     "\"visibility_token\": \"{}\", \"attribute_tokens\": [{}], \"translation\": {}, \"size\": {}, "
+                     "\"rotation\": {}, \"prev\": \"{}\", \"next\": \"{}\", \"num_lidar_pts\": {}, "
+                     "\"num_radar_pts\": {}}}",
+                     ann_tokens[j], p.sample_tokens[anns[j].sample], inst_token, visibility,
+                     attr < 0 ? "" : "\"" + Token(kTAttribute, static_cast<uint64_t>(attr)) + "\"",
+                     Vec({s.x, s.y, agent.height_m / 2}), Vec({agent.width_m, agent.length_m, agent.height_m}),
+                     Quat(YawQuat(s.yaw)), j > 0 ? ann_tokens[j - 1] : "", j + 1 < anns.size() ? ann_tokens[j + 1] : "",
+                     lidar_pts, CategoryClass(agent.category) == 0 ? p.rng.Int(0, 6) : 0);
+      RETURN_IF_ERROR(annotation->MaybeFlush());
+    }
+    stats.annotations += static_cast<int64_t>(anns.size());
+    ++stats.instances;
     return Status::Ok();
   }
 
