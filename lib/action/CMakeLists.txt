@@ -13,6 +13,6 @@ add_library(navidrive_action STATIC
   ${CMAKE_CURRENT_SOURCE_DIR}/action_fit.cc)
 target_include_directories(navidrive_action PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..
   PRIVATE ${CHOLMOD_INCLUDE_DIR})
-target_link_libraries(navidrive_action PUBLIC navidrive_shard Eigen3::Eigen
+target_link_libraries(navidrive_action PUBLIC navidrive_clips_shard navidrive_shard Eigen3::Eigen
   PRIVATE ${CHOLMOD_LIBRARY} ${SUITESPARSECONFIG_LIBRARY} nlohmann_json::nlohmann_json)
 

@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "action/metrics.h"
+#include "clip/clips_shard.h"
 #include "shard/declared.h"
 #include "shard/reader.h"
 #include "shard/writer.h"
@@ -110,13 +111,7 @@ double PastRoundTripAde(std::span<const Control> controls, std::span<const doubl
 
 Status RunActionFit(const ActionFitOptions& options) {
   RETURN_IF_ERROR(cli::CheckOptions(options));
-  ASSIGN_OR_RETURN(auto reader, ShardReader::Open(options.clips_path));
-  RETURN_IF_ERROR(CheckDeclared(reader->schema(), options.clips_path, "clips"));
-  ASSIGN_OR_RETURN(const int col_token, reader->ColumnIndex("token"));
-  ASSIGN_OR_RETURN(const int col_wp, reader->ColumnIndex("wp_future"));
-  ASSIGN_OR_RETURN(const int col_wp_past, reader->ColumnIndex("wp_past"));
-  ASSIGN_OR_RETURN(const int col_speed, reader->ColumnIndex("speed_mps"));
-  ASSIGN_OR_RETURN(const int col_accel, reader->ColumnIndex("accel_mps2"));
+  ASSIGN_OR_RETURN(auto reader, clip::ClipsReader::Open(options.clips_path));
   ASSIGN_OR_RETURN(const std::string clips_hash, HashFile(options.clips_path));
 
   ASSIGN_OR_RETURN(auto writer, ShardWriter::Open(options.out_path, ActionsSchema(options, clips_hash)));
@@ -146,26 +141,20 @@ Status RunActionFit(const ActionFitOptions& options) {
       batch_base += batch_rows;
       continue;
     }
-    ASSIGN_OR_RETURN(RecordBatch batch, reader->ReadBatch(b));
-    ASSIGN_OR_RETURN(StringView token, AsString(batch.column(col_token)));
-    ASSIGN_OR_RETURN(NumericView<double> wp, AsFlatFixedSizeList<double>(batch.column(col_wp), 3 * kNumFuture));
-    ASSIGN_OR_RETURN(NumericView<double> wp_past,
-                     AsFlatFixedSizeList<double>(batch.column(col_wp_past), 3 * kNumPast));
-    ASSIGN_OR_RETURN(NumericView<double> speed, AsNumeric<double>(batch.column(col_speed)));
-    ASSIGN_OR_RETURN(NumericView<double> accel, AsFlatFixedSizeList<double>(batch.column(col_accel), 2));
+    ASSIGN_OR_RETURN(clip::ClipsBatch batch, reader->ReadBatch(b));
+    const StringView& token = batch.token;
     for (int64_t row = lo; row < hi; ++row) {
       const int64_t i = row - batch_base;
       FitInput input;
-      input.wp_future = {wp.values + i * 3 * kNumFuture, static_cast<size_t>(3 * kNumFuture)};
+      input.wp_future = {batch.wp_future.row(i), static_cast<size_t>(clip::kFutureWidth)};
       // A null waypoint row or ego state reads as placeholder zeros; make it fail validation.
-      const bool has_nulls = !batch.column(col_wp).IsValid(i) || !speed.IsValid(i) ||
-                             !batch.column(col_accel).IsValid(i);
-      input.speed_mps = has_nulls ? std::nan("") : speed[i];
-      input.accel_mps2 = accel[i * 2];
+      const bool has_nulls = !batch.wp_future.IsValid(i) || !batch.speed_mps.IsValid(i) || !batch.accel_mps2.IsValid(i);
+      input.speed_mps = has_nulls ? std::nan("") : batch.speed_mps[i];
+      input.accel_mps2 = batch.accel_mps2.at(i, 0);
       const FitResult fit = options.mode == FitMode::kPaper ? FitPaper(input, paper) : FitConsistent(input, consistent);
       PastFitInput past_input;
-      past_input.wp_past = {wp_past.values + i * 3 * kNumPast, static_cast<size_t>(3 * kNumPast)};
-      const bool past_nulls = !batch.column(col_wp_past).IsValid(i) || has_nulls;
+      past_input.wp_past = {batch.wp_past.row(i), static_cast<size_t>(clip::kPastWidth)};
+      const bool past_nulls = !batch.wp_past.IsValid(i) || has_nulls;
       past_input.speed_mps = past_nulls ? std::nan("") : input.speed_mps;
       past_input.accel_mps2 = input.accel_mps2;
       const FitResult past =
@@ -239,24 +228,16 @@ bool TimeOptions::Check(std::string* why) const {
 
 Result<std::string> RunTime(const TimeOptions& options) {
   RETURN_IF_ERROR(cli::CheckOptions(options));
-  ASSIGN_OR_RETURN(auto reader, ShardReader::Open(options.clips_path));
-  RETURN_IF_ERROR(CheckDeclared(reader->schema(), options.clips_path, "clips"));
-  ASSIGN_OR_RETURN(const int col_wp, reader->ColumnIndex("wp_future"));
-  ASSIGN_OR_RETURN(const int col_wp_past, reader->ColumnIndex("wp_past"));
-  ASSIGN_OR_RETURN(const int col_speed, reader->ColumnIndex("speed_mps"));
-  ASSIGN_OR_RETURN(const int col_accel, reader->ColumnIndex("accel_mps2"));
+  ASSIGN_OR_RETURN(auto reader, clip::ClipsReader::Open(options.clips_path));
   std::vector<double> wp_future, wp_past, speed, accel;
   for (int b = 0; b < reader->num_batches(); ++b) {
-    ASSIGN_OR_RETURN(RecordBatch batch, reader->ReadBatch(b));
-    ASSIGN_OR_RETURN(NumericView<double> wp, AsFlatFixedSizeList<double>(batch.column(col_wp), 3 * kNumFuture));
-    ASSIGN_OR_RETURN(NumericView<double> past, AsFlatFixedSizeList<double>(batch.column(col_wp_past), 3 * kNumPast));
-    ASSIGN_OR_RETURN(NumericView<double> v, AsNumeric<double>(batch.column(col_speed)));
-    ASSIGN_OR_RETURN(NumericView<double> a, AsFlatFixedSizeList<double>(batch.column(col_accel), 2));
-    wp_future.insert(wp_future.end(), wp.values, wp.values + batch.num_rows * 3 * kNumFuture);
-    wp_past.insert(wp_past.end(), past.values, past.values + batch.num_rows * 3 * kNumPast);
-    for (int64_t i = 0; i < batch.num_rows; ++i) {
-      speed.push_back(v.IsValid(i) ? v[i] : std::nan(""));
-      accel.push_back(a[2 * i]);
+    ASSIGN_OR_RETURN(clip::ClipsBatch batch, reader->ReadBatch(b));
+    const int64_t n = batch.num_rows;
+    wp_future.insert(wp_future.end(), batch.wp_future.values, batch.wp_future.values + n * clip::kFutureWidth);
+    wp_past.insert(wp_past.end(), batch.wp_past.values, batch.wp_past.values + n * clip::kPastWidth);
+    for (int64_t i = 0; i < n; ++i) {
+      speed.push_back(batch.speed_mps.IsValid(i) ? batch.speed_mps[i] : std::nan(""));
+      accel.push_back(batch.accel_mps2.at(i, 0));
     }
   }
   const size_t n = speed.size();
@@ -364,10 +345,7 @@ Result<ActionsTable> ReadActionsTable(const std::string& path) {
 Status RunIntegrate(const IntegrateOptions& options) {
   RETURN_IF_ERROR(cli::CheckOptions(options));
   ASSIGN_OR_RETURN(ActionsTable actions, ReadActionsTable(options.actions_path));
-  ASSIGN_OR_RETURN(auto clips, ShardReader::Open(options.clips_path));
-  RETURN_IF_ERROR(CheckDeclared(clips->schema(), options.clips_path, "clips"));
-  ASSIGN_OR_RETURN(const int col_token, clips->ColumnIndex("token"));
-  ASSIGN_OR_RETURN(const int col_speed, clips->ColumnIndex("speed_mps"));
+  ASSIGN_OR_RETURN(auto clips, clip::ClipsReader::Open(options.clips_path));
   if (clips->num_rows() != static_cast<int64_t>(actions.tokens.size())) {
     return Status::InvalidData("{} has {} rows but {} has {}: shards of one run must be row-aligned",
                                options.actions_path, actions.tokens.size(), options.clips_path, clips->num_rows());
@@ -386,9 +364,9 @@ Status RunIntegrate(const IntegrateOptions& options) {
   auto& out_candidates = out_wp.child_as<FixedSizeListBuilder>();
   int64_t row = 0, extended = 0;
   for (int b = 0; b < clips->num_batches(); ++b) {
-    ASSIGN_OR_RETURN(RecordBatch batch, clips->ReadBatch(b));
-    ASSIGN_OR_RETURN(StringView token, AsString(batch.column(col_token)));
-    ASSIGN_OR_RETURN(NumericView<double> speed, AsNumeric<double>(batch.column(col_speed)));
+    ASSIGN_OR_RETURN(clip::ClipsBatch batch, clips->ReadBatch(b));
+    const StringView& token = batch.token;
+    const NumericView<double>& speed = batch.speed_mps;
     for (int64_t i = 0; i < batch.num_rows; ++i, ++row) {
       if (token[i] != actions.tokens[row]) {
         return Status::InvalidData("row {}: token {} in {} but {} in {}: shards are not row-aligned", row,

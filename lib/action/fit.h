@@ -21,10 +21,11 @@
 #include <Eigen/Core>
 
 #include "action/kinematics.h"
+#include "clip/clips_layout.h"
 
 namespace navidrive::action {
 
-inline constexpr int kNumFuture = 12;
+inline constexpr int kNumFuture = clip::kNumFuture;
 inline constexpr int kNumPaperActions = kNumFuture - 1;
 
 // What a fit says about one clip. Every status but kInvalidInput comes with finite controls.
@@ -103,7 +104,7 @@ FitResult FitConsistent(const FitInput& input, const ConsistentFitOptions& optio
 //
 // The clips shard's wp_past holds kNumPast × (x, y, yaw), oldest first (t = −2 s … −0.5 s), in the
 // current ego frame; the current pose is the origin with heading 0.
-inline constexpr int kNumPast = 4;
+inline constexpr int kNumPast = clip::kNumPast;
 
 struct PastFitInput {
   std::span<const double> wp_past;  // kNumPast × (x, y, yaw), oldest first

@@ -9,6 +9,8 @@
 #include <fmt/core.h>
 #include <simdjson.h>
 
+#include "clip/clips_shard.h"
+#include "clip/row_shards.h"
 #include "command/command.h"
 #include "shard/declared.h"
 #include "shard/reader.h"
@@ -145,95 +147,79 @@ bool ExportOptions::Check(std::string* why) const {
 
 namespace {
 
-Status CheckTokens(const std::vector<std::optional<std::string>>& clips, const shard::ShardReader& other,
-                   const std::string& clips_path) {
-  ASSIGN_OR_RETURN(auto tokens, shard::ReadStringColumn(other, "token"));
-  if (tokens.size() != clips.size()) {
-    return Status::InvalidData("{} has {} rows, {} has {}: shards of one run must be row-aligned", other.path(),
-                               tokens.size(), clips_path, clips.size());
-  }
-  for (size_t i = 0; i < tokens.size(); ++i) {
-    if (tokens[i] != clips[i]) {
-      return Status::InvalidData("row {}: token {} in {} but {} in {}: shards are not row-aligned", i,
-                                 tokens[i].value_or("null"), other.path(), clips[i].value_or("null"), clips_path);
+// actions_future of every row, row-aligned with the clips.
+Result<std::vector<std::vector<std::array<double, 2>>>> ReadActionLists(const std::string& path,
+                                                                         const std::vector<std::string>& clip_tokens,
+                                                                         const std::string& clips_path) {
+  ASSIGN_OR_RETURN(auto r, shard::ShardReader::Open(path));
+  RETURN_IF_ERROR(shard::CheckDeclared(r->schema(), path, "actions"));
+  ASSIGN_OR_RETURN(auto tokens, shard::ReadStringColumn(*r, "token"));
+  RETURN_IF_ERROR(CheckRowAligned(clip_tokens, clips_path, tokens, path));
+  ASSIGN_OR_RETURN(const int c, r->ColumnIndex("actions_future"));
+  std::vector<std::vector<std::array<double, 2>>> actions;
+  for (int b = 0; b < r->num_batches(); ++b) {
+    ASSIGN_OR_RETURN(shard::RecordBatch batch, r->ReadBatch(b));
+    ASSIGN_OR_RETURN(shard::ListView list, shard::AsList(batch.column(c)));
+    ASSIGN_OR_RETURN(auto values, shard::AsFlatFixedSizeList<double>(*list.child, 2));
+    for (int64_t i = 0; i < list.length; ++i) {
+      std::vector<std::array<double, 2>> row;
+      for (int64_t k = list.begin(i); k < list.end(i); ++k) row.push_back({values[2 * k], values[2 * k + 1]});
+      actions.push_back(std::move(row));
     }
   }
-  return Status::Ok();
+  return actions;
+}
+
+// The string column of a row-aligned shard, or nothing when no path is given.
+Result<std::vector<std::optional<std::string>>> ReadAligned(const std::string& path, std::string_view kind,
+                                                            std::string_view column,
+                                                            const std::vector<std::string>& clip_tokens,
+                                                            const std::string& clips_path) {
+  if (path.empty()) return std::vector<std::optional<std::string>>{};
+  ASSIGN_OR_RETURN(TokenStrings t, ReadTokenStrings(path, kind, column));
+  RETURN_IF_ERROR(CheckRowAligned(clip_tokens, clips_path, t.tokens, path));
+  return std::move(t.values);
+}
+
+ExportRecord ClipRecord(const ClipsBatch& batch, int64_t i) {
+  ExportRecord rec;
+  rec.token = std::string(batch.token[i]);
+  rec.wp_past = batch.wp_past.row(i);
+  rec.wp_future = batch.wp_future.row(i);
+  rec.speed_mps = batch.speed_mps[i];
+  rec.accel_mps2[0] = batch.accel_mps2.at(i, 0);
+  rec.accel_mps2[1] = batch.accel_mps2.at(i, 1);
+  rec.yaw_rate_rps = batch.yaw_rate_rps[i];
+  if (batch.image_paths) {
+    for (int64_t k = 0; k < batch.image_paths->size(i); ++k) rec.image_paths.emplace_back(batch.image_paths->entry(i, k));
+  }
+  return rec;
 }
 
 }  // namespace
 
 Status ExportNavidrive(const ExportOptions& o) {
-  std::string why;
-  if (!o.Check(&why)) return Status::InvalidArgument("{}", why);
-  ASSIGN_OR_RETURN(auto clips, shard::ShardReader::Open(o.clips_path));
-  RETURN_IF_ERROR(shard::CheckDeclared(clips->schema(), o.clips_path, "clips"));
-  ASSIGN_OR_RETURN(auto tokens, shard::ReadStringColumn(*clips, "token"));
-
-  std::vector<std::optional<std::string>> commands, reasons;
-  if (!o.commands_path.empty()) {
-    ASSIGN_OR_RETURN(auto r, shard::ShardReader::Open(o.commands_path));
-    RETURN_IF_ERROR(shard::CheckDeclared(r->schema(), o.commands_path, "commands"));
-    RETURN_IF_ERROR(CheckTokens(tokens, *r, o.clips_path));
-    ASSIGN_OR_RETURN(commands, shard::ReadStringColumn(*r, "command"));
-  }
-  if (!o.reasons_path.empty()) {
-    ASSIGN_OR_RETURN(auto r, shard::ShardReader::Open(o.reasons_path));
-    RETURN_IF_ERROR(shard::CheckDeclared(r->schema(), o.reasons_path, "reasons"));
-    RETURN_IF_ERROR(CheckTokens(tokens, *r, o.clips_path));
-    ASSIGN_OR_RETURN(reasons, shard::ReadStringColumn(*r, "text"));
-  }
+  RETURN_IF_ERROR(cli::CheckOptions(o));
+  ASSIGN_OR_RETURN(auto clips, ClipsReader::Open(o.clips_path));
+  ASSIGN_OR_RETURN(const std::vector<std::string> tokens, clips->ReadTokens());
+  ASSIGN_OR_RETURN(auto commands, ReadAligned(o.commands_path, "commands", "command", tokens, o.clips_path));
+  ASSIGN_OR_RETURN(auto reasons, ReadAligned(o.reasons_path, "reasons", "text", tokens, o.clips_path));
   std::vector<std::vector<std::array<double, 2>>> actions;
   if (!o.actions_path.empty()) {
-    ASSIGN_OR_RETURN(auto r, shard::ShardReader::Open(o.actions_path));
-    RETURN_IF_ERROR(shard::CheckDeclared(r->schema(), o.actions_path, "actions"));
-    RETURN_IF_ERROR(CheckTokens(tokens, *r, o.clips_path));
-    ASSIGN_OR_RETURN(const int c, r->ColumnIndex("actions_future"));
-    for (int b = 0; b < r->num_batches(); ++b) {
-      ASSIGN_OR_RETURN(shard::RecordBatch batch, r->ReadBatch(b));
-      ASSIGN_OR_RETURN(shard::ListView list, shard::AsList(batch.column(c)));
-      ASSIGN_OR_RETURN(auto values, shard::AsFlatFixedSizeList<double>(*list.child, 2));
-      for (int64_t i = 0; i < list.length; ++i) {
-        std::vector<std::array<double, 2>> row;
-        for (int64_t k = list.begin(i); k < list.end(i); ++k) row.push_back({values[2 * k], values[2 * k + 1]});
-        actions.push_back(std::move(row));
-      }
-    }
+    ASSIGN_OR_RETURN(actions, ReadActionLists(o.actions_path, tokens, o.clips_path));
   }
 
-  ASSIGN_OR_RETURN(const int c_past, clips->ColumnIndex("wp_past"));
-  ASSIGN_OR_RETURN(const int c_future, clips->ColumnIndex("wp_future"));
-  ASSIGN_OR_RETURN(const int c_speed, clips->ColumnIndex("speed_mps"));
-  ASSIGN_OR_RETURN(const int c_accel, clips->ColumnIndex("accel_mps2"));
-  ASSIGN_OR_RETURN(const int c_yaw_rate, clips->ColumnIndex("yaw_rate_rps"));
-  const int c_images = clips->schema().FieldIndex("image_paths");
   ASSIGN_OR_RETURN(auto file, AtomicFile::Create(o.out_path));
   int64_t row = 0;
   for (int b = 0; b < clips->num_batches(); ++b) {
-    ASSIGN_OR_RETURN(shard::RecordBatch batch, clips->ReadBatch(b));
-    ASSIGN_OR_RETURN(auto past, shard::AsFlatFixedSizeList<double>(batch.column(c_past), 12));
-    ASSIGN_OR_RETURN(auto future, shard::AsFlatFixedSizeList<double>(batch.column(c_future), 36));
-    ASSIGN_OR_RETURN(auto speed, shard::AsNumeric<double>(batch.column(c_speed)));
-    ASSIGN_OR_RETURN(auto accel, shard::AsFlatFixedSizeList<double>(batch.column(c_accel), 2));
-    ASSIGN_OR_RETURN(auto yaw_rate, shard::AsNumeric<double>(batch.column(c_yaw_rate)));
+    ASSIGN_OR_RETURN(ClipsBatch batch, clips->ReadBatch(b));
     for (int64_t i = 0; i < batch.num_rows; ++i, ++row) {
-      ExportRecord rec;
-      rec.token = tokens[row].value_or("");
-      rec.wp_past = past.values + 12 * i;
-      rec.wp_future = future.values + 36 * i;
-      rec.speed_mps = speed[i];
-      rec.accel_mps2[0] = accel[2 * i];
-      rec.accel_mps2[1] = accel[2 * i + 1];
-      rec.yaw_rate_rps = yaw_rate[i];
+      ExportRecord rec = ClipRecord(batch, i);
       if (!commands.empty()) {
         rec.command = commands[row].value_or("");
       } else {
-        rec.command = command::CommandName(command::ClassifyEndpoint(rec.wp_future[33], rec.wp_future[34], {}));
-      }
-      if (c_images >= 0) {
-        ASSIGN_OR_RETURN(auto images, shard::AsFixedSizeList(batch.column(c_images)));
-        ASSIGN_OR_RETURN(auto paths, shard::AsString(*images.child));
-        for (int k = 0; k < images.list_size; ++k) rec.image_paths.emplace_back(paths[i * images.list_size + k]);
+        rec.command = command::CommandName(
+            command::ClassifyEndpoint(rec.wp_future[kEndpointX], rec.wp_future[kEndpointY], {}));
       }
       if (!actions.empty()) rec.action_future = actions[row];
       if (!reasons.empty()) rec.reason = reasons[row];
@@ -396,15 +382,10 @@ int64_t TimestampFromImagePaths(const std::vector<std::string>& paths) {
 
 }  // namespace
 
-Status ImportNavidrive(const ImportOptions& o, ImportStats* stats_out) {
-  RETURN_IF_ERROR(cli::CheckOptions(o));
-  ASSIGN_OR_RETURN(std::string text, ReadFileToString(o.jsonl_path));
-  ASSIGN_OR_RETURN(std::string input_hash, HashFile(o.jsonl_path));
-  std::error_code ec;
-  std::filesystem::create_directories(o.out_dir, ec);
-  if (ec) return Status::IOError("{}: cannot create directory: {}", o.out_dir, ec.message());
+namespace {
 
-  ImportStats stats;
+// The usable records of the file, in order; the unusable ones counted in `stats` by reason.
+Result<std::vector<NavidriveRecord>> ReadRecords(const std::string& path, const std::string& text, ImportStats* stats) {
   std::vector<NavidriveRecord> records;
   std::unordered_set<std::string> seen;
   size_t pos = 0;
@@ -417,7 +398,7 @@ Status ImportNavidrive(const ImportOptions& o, ImportStats* stats_out) {
     pos = end + 1;
     ++line_no;
     if (line.find_first_not_of(" \t\r") == std::string_view::npos) continue;
-    ++stats.lines;
+    ++stats->lines;
     NavidriveRecord rec;
     std::string why;
     Status st = ParseNavidriveLine(line, &rec, &why);
@@ -426,83 +407,132 @@ Status ImportNavidrive(const ImportOptions& o, ImportStats* stats_out) {
       st = Status::InvalidData("token {} appeared before", rec.token);
     }
     if (!st.ok()) {
-      ++stats.unusable[why];
-      if (logged++ < 5) log::Warn("{}:{}: unusable row ({}): {}", o.jsonl_path, line_no, why, st.message());
+      ++stats->unusable[why];
+      if (logged++ < 5) log::Warn("{}:{}: unusable row ({}): {}", path, line_no, why, st.message());
       continue;
     }
     records.push_back(std::move(rec));
   }
-  stats.rows = static_cast<int64_t>(records.size());
-  int64_t unusable = 0;
+  stats->rows = static_cast<int64_t>(records.size());
+  return records;
+}
+
+// "reason: n, ..." of the unusable rows, and their total.
+std::string UnusableSummary(const ImportStats& stats, int64_t* total) {
+  *total = 0;
   std::string reasons;
   for (const auto& [why, n] : stats.unusable) {
-    unusable += n;
+    *total += n;
     reasons += fmt::format("{}{}: {}", reasons.empty() ? "" : ", ", why, n);
   }
+  return reasons;
+}
+
+// The four shards import-navidrive writes, all with the same provenance.
+struct ImportWriters {
+  std::unique_ptr<ClipsWriter> clips;
+  std::unique_ptr<shard::ShardWriter> commands, reasons, actions;
+
+  Status Open(const std::string& out_dir, const std::string& input_hash);
+  Status Append(const NavidriveRecord& r);
+  Status Finish();
+};
+
+constexpr char kImportParams[] = "{\"source\": \"navidrive-jsonl\"}";
+
+Status ImportWriters::Open(const std::string& out_dir, const std::string& input_hash) {
+  auto stamp = [&](shard::ShardMetadata* meta) {
+    meta->params_json = kImportParams;
+    meta->input_hashes = {{"navidrive_jsonl", input_hash}};
+  };
+  auto open = [&](const char* kind) -> Result<std::unique_ptr<shard::ShardWriter>> {
+    ASSIGN_OR_RETURN(const shard::DeclaredSchema* d, shard::FindDeclaredSchema(kind));
+    shard::Schema schema = d->ToSchema();
+    shard::ShardMetadata meta = d->BaseMetadata("nusc-slice");
+    stamp(&meta);
+    meta.StampOnto(&schema);
+    return shard::ShardWriter::Open(out_dir + "/" + kind + ".arrow", std::move(schema));
+  };
+  ClipsWriterOptions options;
+  options.columns = {ClipsColumn::kImagePaths};
+  options.image_paths_layout = ImagePathsLayout::kAsListed;
+  ASSIGN_OR_RETURN(shard::ShardMetadata meta, ClipsWriter::Metadata("nusc-slice"));
+  stamp(&meta);
+  ASSIGN_OR_RETURN(clips, ClipsWriter::Open(out_dir + "/clips.arrow", options, std::move(meta)));
+  ASSIGN_OR_RETURN(commands, open("commands"));
+  ASSIGN_OR_RETURN(reasons, open("reasons"));
+  ASSIGN_OR_RETURN(actions, open("actions"));
+  return Status::Ok();
+}
+
+Status ImportWriters::Append(const NavidriveRecord& r) {
+  const std::vector<std::optional<std::string_view>> paths(r.image_paths.begin(), r.image_paths.end());
+  ClipsRow row;
+  row.token = r.token;
+  row.scene_name = "";  // the records carry no scene name
+  row.timestamp_us = TimestampFromImagePaths(r.image_paths);
+  row.wp_past = r.wp_past.data();
+  row.wp_future = r.wp_future.data();
+  row.speed_mps = r.vel_val;
+  row.accel_mps2 = r.acc_val.data();
+  row.yaw_rate_rps = r.yr_val;
+  row.ego_state_source = "can_bus";
+  row.image_paths = paths;
+  RETURN_IF_ERROR(clips->Append(row));
+
+  RETURN_IF_ERROR(commands->column<shard::StringBuilder>("token").Append(r.token));
+  RETURN_IF_ERROR(commands->column<shard::StringBuilder>("command").Append(r.command));
+  RETURN_IF_ERROR(commands->EndRows(1));
+
+  RETURN_IF_ERROR(reasons->column<shard::StringBuilder>("token").Append(r.token));
+  if (r.reason) {
+    RETURN_IF_ERROR(reasons->column<shard::StringBuilder>("text").Append(*r.reason));
+  } else {
+    reasons->column<shard::StringBuilder>("text").AppendNull();
+  }
+  RETURN_IF_ERROR(reasons->EndRows(1));
+
+  RETURN_IF_ERROR(actions->column<shard::StringBuilder>("token").Append(r.token));
+  auto& act = actions->column<shard::ListBuilder>("actions_future");
+  act.Append();
+  for (const auto& a : r.action_future) act.child_as<shard::FixedSizeListBuilder>().AppendValues(a.data());
+  return actions->EndRows(1);
+}
+
+Status ImportWriters::Finish() {
+  RETURN_IF_ERROR(clips->Finish());
+  RETURN_IF_ERROR(commands->Finish());
+  RETURN_IF_ERROR(reasons->Finish());
+  return actions->Finish();
+}
+
+}  // namespace
+
+Status ImportNavidrive(const ImportOptions& o, ImportStats* stats_out) {
+  RETURN_IF_ERROR(cli::CheckOptions(o));
+  ASSIGN_OR_RETURN(std::string text, ReadFileToString(o.jsonl_path));
+  ASSIGN_OR_RETURN(std::string input_hash, HashFile(o.jsonl_path));
+  std::error_code ec;
+  std::filesystem::create_directories(o.out_dir, ec);
+  if (ec) return Status::IOError("{}: cannot create directory: {}", o.out_dir, ec.message());
+
+  ImportStats stats;
+  ASSIGN_OR_RETURN(const std::vector<NavidriveRecord> records, ReadRecords(o.jsonl_path, text, &stats));
+  int64_t unusable = 0;
+  const std::string reasons = UnusableSummary(stats, &unusable);
   if (records.empty()) {
     return Status::InvalidData("{}: no usable rows out of {} ({})", o.jsonl_path, stats.lines,
                                reasons.empty() ? "empty file" : reasons);
   }
 
-  const std::string params = "{\"source\": \"navidrive-jsonl\"}";
-  auto open = [&](const char* kind, std::vector<shard::Field> extra) -> Result<std::unique_ptr<shard::ShardWriter>> {
-    ASSIGN_OR_RETURN(const shard::DeclaredSchema* d, shard::FindDeclaredSchema(kind));
-    shard::Schema schema = d->ToSchema();
-    for (auto& f : extra) schema.fields.push_back(std::move(f));
-    shard::ShardMetadata meta = d->BaseMetadata("nusc-slice");
-    meta.params_json = params;
-    meta.input_hashes = {{"navidrive_jsonl", input_hash}};
-    meta.StampOnto(&schema);
-    return shard::ShardWriter::Open(o.out_dir + "/" + kind + ".arrow", std::move(schema));
-  };
-  using shard::DataType;
-  ASSIGN_OR_RETURN(auto clips,
-                   open("clips", {shard::Field{"image_paths", DataType::List(DataType::Utf8(), false), false,
-                                               {{"description", "image paths as the record lists them"}}}}));
-  ASSIGN_OR_RETURN(auto commands, open("commands", {}));
-  ASSIGN_OR_RETURN(auto reasons_w, open("reasons", {}));
-  ASSIGN_OR_RETURN(auto actions, open("actions", {}));
-
+  ImportWriters writers;
+  RETURN_IF_ERROR(writers.Open(o.out_dir, input_hash));
   Progress progress("importing records", stats.rows, "records");
   for (const NavidriveRecord& r : records) {
-    RETURN_IF_ERROR(clips->column<shard::StringBuilder>("token").Append(r.token));
-    // The records carry no scene name.
-    RETURN_IF_ERROR(clips->column<shard::StringBuilder>("scene_name").Append(""));
-    clips->column<shard::NumericBuilder<int64_t>>("timestamp_us").Append(TimestampFromImagePaths(r.image_paths));
-    clips->column<shard::FixedSizeListBuilder>("wp_past").AppendValues(r.wp_past.data());
-    clips->column<shard::FixedSizeListBuilder>("wp_future").AppendValues(r.wp_future.data());
-    clips->column<shard::NumericBuilder<double>>("speed_mps").Append(r.vel_val);
-    clips->column<shard::FixedSizeListBuilder>("accel_mps2").AppendValues(r.acc_val.data());
-    clips->column<shard::NumericBuilder<double>>("yaw_rate_rps").Append(r.yr_val);
-    RETURN_IF_ERROR(clips->column<shard::StringBuilder>("ego_state_source").Append("can_bus"));
-    auto& images = clips->column<shard::ListBuilder>("image_paths");
-    images.Append();
-    for (const std::string& p : r.image_paths) RETURN_IF_ERROR(images.child_as<shard::StringBuilder>().Append(p));
-    RETURN_IF_ERROR(clips->EndRows(1));
-
-    RETURN_IF_ERROR(commands->column<shard::StringBuilder>("token").Append(r.token));
-    RETURN_IF_ERROR(commands->column<shard::StringBuilder>("command").Append(r.command));
-    RETURN_IF_ERROR(commands->EndRows(1));
-
-    RETURN_IF_ERROR(reasons_w->column<shard::StringBuilder>("token").Append(r.token));
-    if (r.reason) {
-      RETURN_IF_ERROR(reasons_w->column<shard::StringBuilder>("text").Append(*r.reason));
-    } else {
-      reasons_w->column<shard::StringBuilder>("text").AppendNull();
-    }
-    RETURN_IF_ERROR(reasons_w->EndRows(1));
-
-    RETURN_IF_ERROR(actions->column<shard::StringBuilder>("token").Append(r.token));
-    auto& act = actions->column<shard::ListBuilder>("actions_future");
-    act.Append();
-    for (const auto& a : r.action_future) act.child_as<shard::FixedSizeListBuilder>().AppendValues(a.data());
-    RETURN_IF_ERROR(actions->EndRows(1));
+    RETURN_IF_ERROR(writers.Append(r));
     progress.Add(1);
   }
-  RETURN_IF_ERROR(clips->Finish());
-  RETURN_IF_ERROR(commands->Finish());
-  RETURN_IF_ERROR(reasons_w->Finish());
-  RETURN_IF_ERROR(actions->Finish());
+  RETURN_IF_ERROR(writers.Finish());
   progress.Finish();
   log::Info("imported {} of {} records from {} into {}/{{clips,commands,reasons,actions}}.arrow; {} unusable{}{}{}",
             stats.rows, stats.lines, o.jsonl_path, o.out_dir, unusable, unusable ? " (" : "", reasons,

@@ -40,13 +40,10 @@
 #include <string>
 #include <vector>
 
+#include "clip/clips_layout.h"  // kNumPast, kNumFuture, kWindow
 #include "util/status.h"
 
 namespace navidrive::clip {
-
-inline constexpr int kNumPast = 4;
-inline constexpr int kNumFuture = 12;
-inline constexpr int kWindow = kNumPast + 1 + kNumFuture;
 
 enum class EgoStateMode { kAuto, kCanBus, kEgoPose };
 

@@ -2,8 +2,8 @@
 
 #include <fmt/core.h>
 
+#include "clip/clips_shard.h"
 #include "shard/declared.h"
-#include "shard/reader.h"
 #include "shard/writer.h"
 #include "util/cli.h"
 #include "util/hash.h"
@@ -42,14 +42,9 @@ std::string FormatHistogram(const std::array<int64_t, kNumCommands>& h) {
   return out;
 }
 
-Status RunLabeler(const LabelerOptions& o, LabelerStats* stats_out) {
-  RETURN_IF_ERROR(cli::CheckOptions(o));
-  ASSIGN_OR_RETURN(auto reader, shard::ShardReader::Open(o.clips_path));
-  RETURN_IF_ERROR(shard::CheckDeclared(reader->schema(), o.clips_path, "clips"));
-  ASSIGN_OR_RETURN(const int token_col, reader->ColumnIndex("token"));
-  ASSIGN_OR_RETURN(const int past_col, reader->ColumnIndex("wp_past"));
-  ASSIGN_OR_RETURN(const int future_col, reader->ColumnIndex("wp_future"));
+namespace {
 
+Result<std::unique_ptr<shard::ShardWriter>> OpenCommandsWriter(const LabelerOptions& o) {
   ASSIGN_OR_RETURN(const shard::DeclaredSchema* declared, shard::FindDeclaredSchema("commands"));
   shard::Schema schema = declared->ToSchema();
   shard::ShardMetadata meta = declared->BaseMetadata("command-labeler");
@@ -60,21 +55,32 @@ Status RunLabeler(const LabelerOptions& o, LabelerStats* stats_out) {
   ASSIGN_OR_RETURN(std::string clips_hash, HashFile(o.clips_path));
   meta.input_hashes = {{"clips", clips_hash}};
   meta.StampOnto(&schema);
-  ASSIGN_OR_RETURN(auto writer, shard::ShardWriter::Open(o.out_path, schema));
+  return shard::ShardWriter::Open(o.out_path, schema);
+}
+
+Command Classify(const LabelerOptions& o, const clip::ClipsBatch& batch, int64_t i) {
+  if (o.source == Source::kPastHeading) return ClassifyPastHeading(batch.wp_past.row(i), o.thresholds);
+  const double* future = batch.wp_future.row(i);
+  return ClassifyEndpoint(future[clip::kEndpointX], future[clip::kEndpointY], o.thresholds);
+}
+
+}  // namespace
+
+Status RunLabeler(const LabelerOptions& o, LabelerStats* stats_out) {
+  RETURN_IF_ERROR(cli::CheckOptions(o));
+  ASSIGN_OR_RETURN(auto reader, clip::ClipsReader::Open(o.clips_path));
+  ASSIGN_OR_RETURN(auto writer, OpenCommandsWriter(o));
+  auto& out_token = writer->column<shard::StringBuilder>("token");
+  auto& out_command = writer->column<shard::StringBuilder>("command");
 
   LabelerStats stats;
   Progress progress("labeling clips", reader->num_rows(), "clips");
   for (int b = 0; b < reader->num_batches(); ++b) {
-    ASSIGN_OR_RETURN(shard::RecordBatch batch, reader->ReadBatch(b));
-    ASSIGN_OR_RETURN(auto tokens, shard::AsString(batch.column(token_col)));
-    ASSIGN_OR_RETURN(auto past, shard::AsFlatFixedSizeList<double>(batch.column(past_col), 12));
-    ASSIGN_OR_RETURN(auto future, shard::AsFlatFixedSizeList<double>(batch.column(future_col), 36));
+    ASSIGN_OR_RETURN(clip::ClipsBatch batch, reader->ReadBatch(b));
     for (int64_t i = 0; i < batch.num_rows; ++i) {
-      const Command c = o.source == Source::kEndpoint
-                            ? ClassifyEndpoint(future[i * 36 + 33], future[i * 36 + 34], o.thresholds)
-                            : ClassifyPastHeading(past.values + i * 12, o.thresholds);
-      RETURN_IF_ERROR(writer->column<shard::StringBuilder>("token").Append(tokens[i]));
-      RETURN_IF_ERROR(writer->column<shard::StringBuilder>("command").Append(CommandName(c)));
+      const Command c = Classify(o, batch, i);
+      RETURN_IF_ERROR(out_token.Append(batch.token[i]));
+      RETURN_IF_ERROR(out_command.Append(CommandName(c)));
       RETURN_IF_ERROR(writer->EndRows(1));
       ++stats.histogram[static_cast<int>(c)];
       ++stats.rows;

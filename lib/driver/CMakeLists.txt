@@ -13,7 +13,7 @@ add_library(navidrive_driver_data STATIC
   ${CMAKE_CURRENT_SOURCE_DIR}/consensus.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/tfevents.cc)
 target_include_directories(navidrive_driver_data PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
-target_link_libraries(navidrive_driver_data PUBLIC navidrive_shard navidrive_action navidrive_command
+target_link_libraries(navidrive_driver_data PUBLIC navidrive_clips_shard navidrive_shard navidrive_action navidrive_command
   PRIVATE nlohmann_json::nlohmann_json PkgConfig::ISAL)
 
 # The two torch translation units (each costs ~30 s to compile): model + checkpoint, and the

@@ -9,6 +9,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "clip/clips_shard.h"
+#include "clip/row_shards.h"
 #include "command/command.h"
 #include "shard/builder.h"
 #include "shard/declared.h"
@@ -84,9 +86,14 @@ Status CheckAligned(const std::vector<std::string>& clip_tokens, const std::vect
   return Status::Ok();
 }
 
-Result<std::unique_ptr<ShardReader>> OpenDeclared(const std::string& path, std::string_view kind) {
+Status CheckShardPath(const std::string& path, std::string_view kind) {
   if (path.empty()) return Status::InvalidArgument("the {} shard is required for these options", kind);
   if (!std::filesystem::exists(path)) return Status::NotFound("{} shard {} does not exist", kind, path);
+  return Status::Ok();
+}
+
+Result<std::unique_ptr<ShardReader>> OpenDeclared(const std::string& path, std::string_view kind) {
+  RETURN_IF_ERROR(CheckShardPath(path, kind));
   ASSIGN_OR_RETURN(auto r, ShardReader::Open(path));
   RETURN_IF_ERROR(CheckDeclared(r->schema(), path, kind));
   RETURN_IF_ERROR(CheckNonEmpty(*r, std::string(kind)));
@@ -118,154 +125,182 @@ std::string FormatActionTarget(const double* a) {
   return s;
 }
 
+namespace {
+
+Status CheckUniqueTokens(const std::vector<std::string>& tokens, const std::string& path) {
+  std::set<std::string> seen;
+  for (size_t i = 0; i < tokens.size(); ++i) {
+    if (!seen.insert(tokens[i]).second) {
+      return Status::InvalidData("{}: token {} appears twice (row {}): a clips shard is keyed by token", path, tokens[i],
+                                 i);
+    }
+  }
+  return Status::Ok();
+}
+
+std::string EgoStatusLine(const double* past, double v, double ax, double ay, double w) {
+  std::string u = fmt::format("Ego status: speed {} m/s, yaw rate {} rad/s, acceleration ({}, {}) m/s^2.\n", Fixed(v, 2),
+                              Fixed(w, 2), Fixed(ax, 2), Fixed(ay, 2));
+  u += "Past trajectory (x, y, yaw) at 2 Hz: ";
+  for (int k = 0; k < kNumPast; ++k) {
+    if (k) u += ", ";
+    u += "(" + Fixed(past[3 * k], 2) + ", " + Fixed(past[3 * k + 1], 2) + ", " + Fixed(past[3 * k + 2], 2) + ")";
+  }
+  return u + ".\n";
+}
+
+// The example of clip i of the batch: ego inputs, the prompt's ego lines and the waypoint target.
+Status ClipExample(const clip::ClipsBatch& b, int64_t i, const std::string& path, const PromptOptions& options,
+                   Example* e) {
+  e->token = std::string(b.token[i]);
+  e->scene_name = std::string(b.scene_name[i]);
+  const double* p = b.wp_past.row(i);
+  const double* f = b.wp_future.row(i);
+  const double v = b.speed_mps[i], ax = b.accel_mps2.at(i, 0), ay = b.accel_mps2.at(i, 1), w = b.yaw_rate_rps[i];
+  for (double x : {v, ax, ay, w}) {
+    if (!std::isfinite(x)) {
+      return Status::InvalidData("{}: row {} (token {}) has a non-finite ego state", path, b.first_row + i, e->token);
+    }
+  }
+  std::copy(f, f + clip::kFutureWidth, e->wp_future.begin());
+  e->speed_mps = v;
+  std::copy(p, p + clip::kPastWidth, e->ego.begin());
+  e->ego[12] = v, e->ego[13] = ax, e->ego[14] = ay, e->ego[15] = w;
+  e->system = kSystemPrompt;
+  e->user = EgoStatusLine(p, v, ax, ay, w);
+  if (options.target == Target::kWaypoints) e->target = FormatWaypointTarget(f);
+  return Status::Ok();
+}
+
+// The CAM_FRONT image of every row of the batch (checked first, as a missing one fails the run).
+Status FrontImages(const clip::ClipsBatch& b, const ShardPaths& paths, const std::vector<std::string>& tokens,
+                   std::vector<Example>* out) {
+  for (int64_t i = 0; i < b.num_rows; ++i) {
+    const int64_t row = b.first_row + i;
+    const auto cam = b.image_paths->camera(i, clip::kCamFront);
+    if (!cam || cam->empty()) {
+      return Status::InvalidData("{}: row {} (token {}) has no CAM_FRONT image path, but --image is on", paths.clips,
+                                 row, tokens[row]);
+    }
+    (*out)[row].image_path = (std::filesystem::path(paths.dataroot) / std::string(*cam)).string();
+  }
+  return Status::Ok();
+}
+
+Result<std::vector<Example>> ClipExamples(const ShardPaths& paths, const PromptOptions& options) {
+  RETURN_IF_ERROR(CheckShardPath(paths.clips, "clips"));
+  ASSIGN_OR_RETURN(auto clips, clip::ClipsReader::Open(paths.clips));
+  if (clips->num_rows() == 0) return Status::InvalidData("clips shard {} has no rows", paths.clips);
+  ASSIGN_OR_RETURN(const std::vector<std::string> tokens, clips->ReadTokens());
+  RETURN_IF_ERROR(CheckUniqueTokens(tokens, paths.clips));
+  if (options.image && !clips->has(clip::ClipsColumn::kImagePaths)) {
+    return Status::InvalidData("{} has no image_paths column, but --image is on", paths.clips);
+  }
+  std::vector<Example> out(tokens.size());
+  for (int b = 0; b < clips->num_batches(); ++b) {
+    ASSIGN_OR_RETURN(clip::ClipsBatch batch, clips->ReadBatch(b));
+    if (options.image) RETURN_IF_ERROR(FrontImages(batch, paths, tokens, &out));
+    for (int64_t i = 0; i < batch.num_rows; ++i) {
+      RETURN_IF_ERROR(ClipExample(batch, i, paths.clips, options, &out[batch.first_row + i]));
+    }
+  }
+  return out;
+}
+
+// A row-aligned string column of the declared `kind`.
+Result<clip::TokenStrings> ReadAligned(const std::string& path, std::string_view kind, std::string_view column,
+                                       const std::vector<Example>& examples, const std::string& clips_path) {
+  RETURN_IF_ERROR(CheckShardPath(path, kind));
+  ASSIGN_OR_RETURN(clip::TokenStrings t, clip::ReadTokenStrings(path, kind, column));
+  if (t.tokens.empty()) return Status::InvalidData("{} shard {} has no rows", kind, path);
+  std::vector<std::string> clip_tokens;
+  for (const Example& e : examples) clip_tokens.push_back(e.token);
+  RETURN_IF_ERROR(clip::CheckRowAligned(clip_tokens, clips_path, t.tokens, path));
+  return t;
+}
+
+// The prompt's command line and the MLP's one-hot.
+Status AddCommands(const ShardPaths& paths, const PromptOptions& options, std::vector<Example>* out) {
+  ASSIGN_OR_RETURN(clip::TokenStrings t, ReadAligned(paths.commands, "commands", "command", *out, paths.clips));
+  for (size_t i = 0; i < out->size(); ++i) {
+    Example& e = (*out)[i];
+    auto c = command::ParseCommand(t.values[i].value_or(""));
+    if (!c.ok()) return c.status().WithContext(fmt::format("{}: row {} (token {})", paths.commands, i, e.token));
+    e.ego[kCommandFeatureBegin + static_cast<int>(*c)] = 1.0;
+    if (options.command) e.user += "Command: " + std::string(command::CommandName(*c)) + ".\n";
+  }
+  return Status::Ok();
+}
+
+Status AddReasons(const ShardPaths& paths, std::vector<Example>* out, AssembleStats* st) {
+  ASSIGN_OR_RETURN(clip::TokenStrings t, ReadAligned(paths.reasons, "reasons", "text", *out, paths.clips));
+  for (size_t i = 0; i < out->size(); ++i) {
+    if (!t.values[i] || t.values[i]->empty()) ++st->without_reason;
+    (*out)[i].reasoning = t.values[i].value_or("");
+  }
+  if (st->without_reason > 0) {
+    log::Warn("{}: {} of {} rows have no reasoning text; their prompts carry none", paths.reasons, st->without_reason,
+              out->size());
+  }
+  return Status::Ok();
+}
+
+// Paper-mode fits have 11 pairs: the last one is held, as `action-fit integrate` does.
+std::string HeldActionTarget(const ListView& list, const NumericView<double>& pairs, int64_t i) {
+  double a[2 * kNumFuture];
+  for (int k = 0; k < kNumFuture; ++k) {
+    const int64_t src = list.begin(i) + std::min<int64_t>(k, list.size(i) - 1);
+    a[2 * k] = pairs[2 * src];
+    a[2 * k + 1] = pairs[2 * src + 1];
+  }
+  return FormatActionTarget(a);
+}
+
+// The action targets; rows without actions are left out.
+Status AddActionTargets(const ShardPaths& paths, std::vector<Example>* out, AssembleStats* st) {
+  ASSIGN_OR_RETURN(auto ac, OpenDeclared(paths.actions, "actions"));
+  ASSIGN_OR_RETURN(std::vector<std::string> atok, ReadStrings(*ac, "token"));
+  std::vector<std::string> clip_tokens;
+  for (const Example& e : *out) clip_tokens.push_back(e.token);
+  RETURN_IF_ERROR(CheckAligned(clip_tokens, atok, paths.clips, paths.actions));
+  ASSIGN_OR_RETURN(const int col, ac->ColumnIndex("actions_future"));
+  int64_t r = 0;
+  for (int b = 0; b < ac->num_batches(); ++b) {
+    ASSIGN_OR_RETURN(RecordBatch batch, ac->ReadBatch(b));
+    ASSIGN_OR_RETURN(ListView list, AsList(batch.column(col)));
+    ASSIGN_OR_RETURN(NumericView<double> pairs, AsFlatFixedSizeList<double>(*list.child, 2));
+    for (int64_t i = 0; i < batch.num_rows; ++i, ++r) {
+      if (list.IsValid(i) && list.size(i) > 0) (*out)[r].target = HeldActionTarget(list, pairs, i);
+    }
+  }
+  std::vector<Example> kept;
+  for (Example& e : *out) {
+    if (e.target.empty()) {
+      ++st->without_actions;
+    } else {
+      kept.push_back(std::move(e));
+    }
+  }
+  if (st->without_actions > 0) {
+    log::Warn("{}: {} rows have no actions and are left out of training", paths.actions, st->without_actions);
+  }
+  if (kept.empty()) return Status::InvalidData("{}: no row has actions", paths.actions);
+  *out = std::move(kept);
+  return Status::Ok();
+}
+
+}  // namespace
+
 Result<std::vector<Example>> AssembleExamples(const ShardPaths& paths, const PromptOptions& options,
                                               bool need_target, AssembleStats* stats) {
   AssembleStats local;
   AssembleStats& st = stats ? *stats : local;
-  ASSIGN_OR_RETURN(auto clips, OpenDeclared(paths.clips, "clips"));
-  ASSIGN_OR_RETURN(std::vector<std::string> tokens, ReadStrings(*clips, "token"));
-  ASSIGN_OR_RETURN(std::vector<std::string> scenes, ReadStrings(*clips, "scene_name"));
-  {
-    std::set<std::string> seen;
-    for (size_t i = 0; i < tokens.size(); ++i) {
-      if (!seen.insert(tokens[i]).second) {
-        return Status::InvalidData("{}: token {} appears twice (row {}): a clips shard is keyed by token",
-                                   paths.clips, tokens[i], i);
-      }
-    }
-  }
-  const int64_t n = static_cast<int64_t>(tokens.size());
-  std::vector<Example> out(n);
-
-  // Numeric columns.
-  ASSIGN_OR_RETURN(const int col_past, clips->ColumnIndex("wp_past"));
-  ASSIGN_OR_RETURN(const int col_future, clips->ColumnIndex("wp_future"));
-  ASSIGN_OR_RETURN(const int col_speed, clips->ColumnIndex("speed_mps"));
-  ASSIGN_OR_RETURN(const int col_accel, clips->ColumnIndex("accel_mps2"));
-  ASSIGN_OR_RETURN(const int col_yr, clips->ColumnIndex("yaw_rate_rps"));
-  const int col_images = clips->schema().FieldIndex("image_paths");
-  if (options.image && col_images < 0) {
-    return Status::InvalidData("{} has no image_paths column, but --image is on", paths.clips);
-  }
-  int64_t row = 0;
-  for (int b = 0; b < clips->num_batches(); ++b) {
-    ASSIGN_OR_RETURN(RecordBatch batch, clips->ReadBatch(b));
-    ASSIGN_OR_RETURN(NumericView<double> past, AsFlatFixedSizeList<double>(batch.column(col_past), 3 * kNumPast));
-    ASSIGN_OR_RETURN(NumericView<double> fut, AsFlatFixedSizeList<double>(batch.column(col_future), 3 * kNumFuture));
-    ASSIGN_OR_RETURN(NumericView<double> speed, AsNumeric<double>(batch.column(col_speed)));
-    ASSIGN_OR_RETURN(NumericView<double> accel, AsFlatFixedSizeList<double>(batch.column(col_accel), 2));
-    ASSIGN_OR_RETURN(NumericView<double> yr, AsNumeric<double>(batch.column(col_yr)));
-    StringView cam;
-    if (options.image) {
-      ASSIGN_OR_RETURN(FixedSizeListView images, AsFixedSizeList(batch.column(col_images)));
-      ASSIGN_OR_RETURN(cam, AsString(*images.child));
-      CHECK(images.list_size == 6);
-      for (int64_t i = 0; i < batch.num_rows; ++i) {
-        const int64_t k = i * 6 + 3;  // CAM_FRONT
-        if (!images.IsValid(i) || !cam.IsValid(k) || cam[k].empty()) {
-          return Status::InvalidData("{}: row {} (token {}) has no CAM_FRONT image path, but --image is on",
-                                     paths.clips, row + i, tokens[row + i]);
-        }
-        out[row + i].image_path = (std::filesystem::path(paths.dataroot) / std::string(cam[k])).string();
-      }
-    }
-    for (int64_t i = 0; i < batch.num_rows; ++i, ++row) {
-      Example& e = out[row];
-      e.token = tokens[row];
-      e.scene_name = scenes[row];
-      const double* p = past.values + i * 3 * kNumPast;
-      const double* f = fut.values + i * 3 * kNumFuture;
-      const double v = speed[i], ax = accel[2 * i], ay = accel[2 * i + 1], w = yr[i];
-      for (double x : {v, ax, ay, w}) {
-        if (!std::isfinite(x)) {
-          return Status::InvalidData("{}: row {} (token {}) has a non-finite ego state", paths.clips, row, e.token);
-        }
-      }
-      std::copy(f, f + 3 * kNumFuture, e.wp_future.begin());
-      e.speed_mps = v;
-      std::copy(p, p + 12, e.ego.begin());
-      e.ego[12] = v, e.ego[13] = ax, e.ego[14] = ay, e.ego[15] = w;
-      e.system = kSystemPrompt;
-      std::string u = fmt::format("Ego status: speed {} m/s, yaw rate {} rad/s, acceleration ({}, {}) m/s^2.\n",
-                                  Fixed(v, 2), Fixed(w, 2), Fixed(ax, 2), Fixed(ay, 2));
-      u += "Past trajectory (x, y, yaw) at 2 Hz: ";
-      for (int k = 0; k < kNumPast; ++k) {
-        if (k) u += ", ";
-        u += "(" + Fixed(p[3 * k], 2) + ", " + Fixed(p[3 * k + 1], 2) + ", " + Fixed(p[3 * k + 2], 2) + ")";
-      }
-      u += ".\n";
-      e.user = std::move(u);
-      if (options.target == Target::kWaypoints) e.target = FormatWaypointTarget(f);
-    }
-  }
-  st.rows = n;
-
-  // Commands: the prompt's command line and the MLP's one-hot.
-  if (options.command || !paths.commands.empty()) {
-    ASSIGN_OR_RETURN(auto cmd, OpenDeclared(paths.commands, "commands"));
-    ASSIGN_OR_RETURN(std::vector<std::string> ctok, ReadStrings(*cmd, "token"));
-    RETURN_IF_ERROR(CheckAligned(tokens, ctok, paths.clips, paths.commands));
-    ASSIGN_OR_RETURN(std::vector<std::string> names, ReadStrings(*cmd, "command"));
-    for (int64_t i = 0; i < n; ++i) {
-      auto c = command::ParseCommand(names[i]);
-      if (!c.ok()) return c.status().WithContext(fmt::format("{}: row {} (token {})", paths.commands, i, tokens[i]));
-      out[i].ego[kCommandFeatureBegin + static_cast<int>(*c)] = 1.0;
-      if (options.command) out[i].user += "Command: " + std::string(command::CommandName(*c)) + ".\n";
-    }
-  }
-  if (options.reason) {
-    ASSIGN_OR_RETURN(auto rs, OpenDeclared(paths.reasons, "reasons"));
-    ASSIGN_OR_RETURN(std::vector<std::string> rtok, ReadStrings(*rs, "token"));
-    RETURN_IF_ERROR(CheckAligned(tokens, rtok, paths.clips, paths.reasons));
-    std::vector<uint8_t> valid;
-    ASSIGN_OR_RETURN(std::vector<std::string> texts, ReadStrings(*rs, "text", &valid));
-    for (int64_t i = 0; i < n; ++i) {
-      if (!valid[i] || texts[i].empty()) ++st.without_reason;
-      out[i].reasoning = texts[i];
-    }
-    if (st.without_reason > 0) {
-      log::Warn("{}: {} of {} rows have no reasoning text; their prompts carry none", paths.reasons,
-                st.without_reason, n);
-    }
-  }
+  ASSIGN_OR_RETURN(std::vector<Example> out, ClipExamples(paths, options));
+  st.rows = static_cast<int64_t>(out.size());
+  if (options.command || !paths.commands.empty()) RETURN_IF_ERROR(AddCommands(paths, options, &out));
+  if (options.reason) RETURN_IF_ERROR(AddReasons(paths, &out, &st));
   for (Example& e : out) e.user += UserPrompt(options.target);
-
-  if (options.target == Target::kActions && need_target) {
-    ASSIGN_OR_RETURN(auto ac, OpenDeclared(paths.actions, "actions"));
-    ASSIGN_OR_RETURN(std::vector<std::string> atok, ReadStrings(*ac, "token"));
-    RETURN_IF_ERROR(CheckAligned(tokens, atok, paths.clips, paths.actions));
-    ASSIGN_OR_RETURN(const int col, ac->ColumnIndex("actions_future"));
-    int64_t r = 0;
-    for (int b = 0; b < ac->num_batches(); ++b) {
-      ASSIGN_OR_RETURN(RecordBatch batch, ac->ReadBatch(b));
-      ASSIGN_OR_RETURN(ListView list, AsList(batch.column(col)));
-      ASSIGN_OR_RETURN(NumericView<double> pairs, AsFlatFixedSizeList<double>(*list.child, 2));
-      for (int64_t i = 0; i < batch.num_rows; ++i, ++r) {
-        if (!list.IsValid(i) || list.size(i) == 0) continue;
-        // Paper-mode fits have 11 pairs: hold the last one, as `action-fit integrate` does.
-        double a[2 * kNumFuture];
-        for (int k = 0; k < kNumFuture; ++k) {
-          const int64_t src = list.begin(i) + std::min<int64_t>(k, list.size(i) - 1);
-          a[2 * k] = pairs[2 * src];
-          a[2 * k + 1] = pairs[2 * src + 1];
-        }
-        out[r].target = FormatActionTarget(a);
-      }
-    }
-    std::vector<Example> kept;
-    for (Example& e : out) {
-      if (e.target.empty()) {
-        ++st.without_actions;
-      } else {
-        kept.push_back(std::move(e));
-      }
-    }
-    if (st.without_actions > 0) {
-      log::Warn("{}: {} rows have no actions and are left out of training", paths.actions, st.without_actions);
-    }
-    if (kept.empty()) return Status::InvalidData("{}: no row has actions", paths.actions);
-    out = std::move(kept);
-  }
+  if (options.target == Target::kActions && need_target) RETURN_IF_ERROR(AddActionTargets(paths, &out, &st));
   return out;
 }
 
@@ -284,6 +319,25 @@ Status WriteChatJsonl(const std::vector<Example>& examples, const std::string& p
   return WriteFileAtomic(path, text);
 }
 
+namespace {
+
+// Every row's token and scene name.
+Status ReadClipKeys(const std::string& path, std::vector<std::string>* tokens, std::vector<std::string>* scenes) {
+  RETURN_IF_ERROR(CheckShardPath(path, "clips"));
+  ASSIGN_OR_RETURN(auto clips, clip::ClipsReader::Open(path));
+  if (clips->num_rows() == 0) return Status::InvalidData("clips shard {} has no rows", path);
+  for (int b = 0; b < clips->num_batches(); ++b) {
+    ASSIGN_OR_RETURN(clip::ClipsBatch batch, clips->ReadBatch(b));
+    for (int64_t i = 0; i < batch.num_rows; ++i) {
+      tokens->emplace_back(batch.token[i]);
+      scenes->emplace_back(batch.scene_name[i]);
+    }
+  }
+  return Status::Ok();
+}
+
+}  // namespace
+
 bool SplitOptions::Check(std::string* why) const {
   if (shards.empty()) return *why = "at least the clips shard is required", false;
   if (out_dir.empty()) return *why = "--out-dir is required", false;
@@ -294,9 +348,8 @@ bool SplitOptions::Check(std::string* why) const {
 Status SplitByScene(const SplitOptions& options) {
   std::string why;
   if (!options.Check(&why)) return Status::InvalidArgument("{}", why);
-  ASSIGN_OR_RETURN(auto clips, OpenDeclared(options.shards[0], "clips"));
-  ASSIGN_OR_RETURN(std::vector<std::string> tokens, ReadStrings(*clips, "token"));
-  ASSIGN_OR_RETURN(std::vector<std::string> scenes, ReadStrings(*clips, "scene_name"));
+  std::vector<std::string> tokens, scenes;
+  RETURN_IF_ERROR(ReadClipKeys(options.shards[0], &tokens, &scenes));
   const std::set<std::string> scene_set(scenes.begin(), scenes.end());
   std::vector<std::string> names(scene_set.begin(), scene_set.end());
   if (static_cast<int>(names.size()) <= options.num_val_scenes) {

@@ -9,12 +9,13 @@
 #include <string>
 #include <vector>
 
+#include "clip/clips_layout.h"
 #include "util/status.h"
 
 namespace navidrive::driver {
 
-inline constexpr int kNumFuture = 12;
-inline constexpr int kNumPast = 4;
+inline constexpr int kNumFuture = clip::kNumFuture;
+inline constexpr int kNumPast = clip::kNumPast;
 // Numeric ego inputs of the MLP baseline: wp_past (12), speed, accel (2), yaw rate, command
 // one-hot (6).
 inline constexpr int kNumEgoFeatures = 12 + 1 + 2 + 1 + 6;

@@ -2,4 +2,4 @@
 # bootstrap intervals, baselines, the paper-layout importer and the report directory.
 add_library(navidrive_eval STATIC metrics.cc baselines.cc collision.cc bootstrap.cc inputs.cc paper_import.cc report.cc)
 target_include_directories(navidrive_eval PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
-target_link_libraries(navidrive_eval PUBLIC navidrive_shard PRIVATE navidrive_viz nlohmann_json::nlohmann_json)
+target_link_libraries(navidrive_eval PUBLIC navidrive_clips_shard navidrive_shard PRIVATE navidrive_viz nlohmann_json::nlohmann_json)

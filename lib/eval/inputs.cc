@@ -5,7 +5,8 @@
 
 #include <fmt/core.h>
 
-#include "shard/declared.h"
+#include "clip/clips_shard.h"
+#include "clip/row_shards.h"
 #include "shard/reader.h"
 #include "util/logging.h"
 
@@ -23,14 +24,6 @@ int64_t BadInputCounts::total_excluded() const {
 namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-
-int ChildIndex(const ArrayData& struct_array, std::string_view name) {
-  const auto& fields = struct_array.type().children;
-  for (size_t i = 0; i < fields.size(); ++i) {
-    if (fields[i].name == name) return static_cast<int>(i);
-  }
-  return -1;
-}
 
 // A float32 / float64 value of a numeric array as double.
 struct FloatColumn {
@@ -63,32 +56,17 @@ bool AllFinite(const double* v, int n) {
   return true;
 }
 
-}  // namespace
+double ValueOrNaN(const shard::NumericView<double>& v, int64_t i) { return v.IsValid(i) ? v[i] : kNaN; }
 
-Result<ClipTable> LoadClips(const std::string& path) {
-  ASSIGN_OR_RETURN(auto reader, shard::ShardReader::Open(path));
-  RETURN_IF_ERROR(shard::CheckDeclared(reader->schema(), path, "clips"));
-  const shard::Schema& schema = reader->schema();
-  ASSIGN_OR_RETURN(const int c_token, reader->ColumnIndex("token"));
-  ASSIGN_OR_RETURN(const int c_scene, reader->ColumnIndex("scene_name"));
-  ASSIGN_OR_RETURN(const int c_future, reader->ColumnIndex("wp_future"));
-  ASSIGN_OR_RETURN(const int c_speed, reader->ColumnIndex("speed_mps"));
-  ASSIGN_OR_RETURN(const int c_accel, reader->ColumnIndex("accel_mps2"));
-  ASSIGN_OR_RETURN(const int c_yaw_rate, reader->ColumnIndex("yaw_rate_rps"));
-  const int c_agents = schema.FieldIndex("agents");
-  const int c_images = schema.FieldIndex("image_paths");
-  const int c_intr = schema.FieldIndex("cam_intrinsic");
-  const int c_extr = schema.FieldIndex("cam_extrinsic");
-  const int c_times = schema.FieldIndex("keyframe_time_s");
-  constexpr int kPast = 4;  // keyframe_time_s: the 4 past keyframes, then the 12 future ones
-  constexpr int kTimes = kPast + kNumFuture;
-
+ClipTable EmptyClipTable(const clip::ClipsReader& reader) {
+  using clip::ClipsColumn;
   ClipTable t;
-  t.path = path;
-  t.has_agents = c_agents >= 0;
-  t.has_cameras = c_images >= 0 && c_intr >= 0 && c_extr >= 0;
-  t.has_keyframe_times = c_times >= 0;
-  const int64_t n = reader->num_rows();
+  t.path = reader.path();
+  t.has_agents = reader.has(ClipsColumn::kAgents);
+  t.has_cameras = reader.has(ClipsColumn::kImagePaths) && reader.has(ClipsColumn::kCamIntrinsic) &&
+                  reader.has(ClipsColumn::kCamExtrinsic);
+  t.has_keyframe_times = reader.has(ClipsColumn::kKeyframeTimeS);
+  const int64_t n = reader.num_rows();
   t.num_rows = n;
   t.tokens.reserve(n);
   t.scene_names.reserve(n);
@@ -106,128 +84,122 @@ Result<ClipTable> LoadClips(const std::string& path) {
   }
   if (t.has_cameras) {
     t.cam_front_path.resize(n);
-    t.cam_front_intrinsic.resize(n * 9);
-    t.cam_front_extrinsic.resize(n * 7);
+    t.cam_front_intrinsic.resize(n * clip::kIntrinsicValues);
+    t.cam_front_extrinsic.resize(n * clip::kExtrinsicValues);
   }
+  return t;
+}
 
-  int64_t row = 0;
+// Token, ground truth (x, y of each future waypoint) and ego state of clip `row`.
+Status AddTruthAndEgo(const clip::ClipsBatch& b, int64_t i, int64_t row, ClipTable* t) {
+  std::string token(b.token[i]);
+  if (!t->row_of_token.emplace(token, row).second) {
+    return Status::InvalidData("{}: duplicate clip token {} (rows {} and {})", t->path, token, t->row_of_token[token],
+                               row);
+  }
+  t->tokens.push_back(std::move(token));
+  t->scene_names.emplace_back(b.scene_name[i]);
+  double* gt = t->gt_xy.data() + row * kValuesPerCandidate;
+  const double* future = b.wp_future.row(i);
+  for (int w = 0; w < kNumFuture; ++w) {
+    gt[2 * w] = future[clip::kValuesPerWaypoint * w];
+    gt[2 * w + 1] = future[clip::kValuesPerWaypoint * w + 1];
+  }
+  t->gt_ok[row] = AllFinite(gt, kValuesPerCandidate);
+  const double speed = b.speed_mps[i], accel_x = b.accel_mps2.at(i, 0), yaw_rate = b.yaw_rate_rps[i];
+  t->speed_mps[row] = speed;
+  t->accel_x_mps2[row] = accel_x;
+  t->yaw_rate_rps[row] = yaw_rate;
+  t->ego_ok[row] = std::isfinite(speed) && std::isfinite(accel_x) && std::isfinite(yaw_rate);
+  return Status::Ok();
+}
+
+void AddKeyframeTimes(const clip::Float64Rows& times, int64_t i, int64_t row, ClipTable* t) {
+  double* ft = t->future_time_s.data() + row * kNumFuture;
+  for (int w = 0; w < kNumFuture; ++w) ft[w] = times.at(i, clip::kNumPast + w);
+  t->nominal_ok[row] = t->gt_ok[row] && TruthAtNominalTimes(t->gt(row), ft, t->nominal_gt_xy.data() + row * kValuesPerCandidate);
+}
+
+// The boxes of clip i with a finite centre and heading.
+void AddAgents(const clip::AgentsView& a, int64_t i, ClipTable* t) {
+  if (a.list.IsValid(i)) {
+    for (int64_t j = a.list.begin(i); j < a.list.end(i); ++j) {
+      AgentBox box;
+      box.frame = a.frame[j];
+      box.box = {ValueOrNaN(a.x, j), ValueOrNaN(a.y, j), ValueOrNaN(a.length, j), ValueOrNaN(a.width, j),
+                 ValueOrNaN(a.yaw, j)};
+      if (!std::isfinite(box.box.cx) || !std::isfinite(box.box.cy) || !std::isfinite(box.box.yaw)) continue;
+      box.z = ValueOrNaN(a.z, j);
+      box.height = ValueOrNaN(a.height, j);
+      t->agents.push_back(box);
+    }
+  }
+  t->agent_offsets.push_back(static_cast<int64_t>(t->agents.size()));
+}
+
+void AddFrontCamera(const clip::ClipsBatch& b, int64_t i, int64_t row, ClipTable* t) {
+  using clip::kCamFront, clip::kIntrinsicValues, clip::kExtrinsicValues;
+  if (auto path = b.image_paths->camera(i, kCamFront)) t->cam_front_path[row] = std::string(*path);
+  for (int k = 0; k < kIntrinsicValues; ++k) {
+    t->cam_front_intrinsic[row * kIntrinsicValues + k] = b.cam_intrinsic->at(i, kCamFront * kIntrinsicValues + k);
+  }
+  for (int k = 0; k < kExtrinsicValues; ++k) {
+    t->cam_front_extrinsic[row * kExtrinsicValues + k] = b.cam_extrinsic->at(i, kCamFront * kExtrinsicValues + k);
+  }
+}
+
+}  // namespace
+
+Result<ClipTable> LoadClips(const std::string& path) {
+  ASSIGN_OR_RETURN(auto reader, clip::ClipsReader::Open(path));
+  ClipTable t = EmptyClipTable(*reader);
   for (int b = 0; b < reader->num_batches(); ++b) {
-    ASSIGN_OR_RETURN(shard::RecordBatch batch, reader->ReadBatch(b));
-    ASSIGN_OR_RETURN(auto tokens, shard::AsString(batch.column(c_token)));
-    ASSIGN_OR_RETURN(auto scenes, shard::AsString(batch.column(c_scene)));
-    ASSIGN_OR_RETURN(auto future, shard::AsFlatFixedSizeList<double>(batch.column(c_future), 36));
-    ASSIGN_OR_RETURN(auto speed, shard::AsNumeric<double>(batch.column(c_speed)));
-    ASSIGN_OR_RETURN(auto accel, shard::AsFlatFixedSizeList<double>(batch.column(c_accel), 2));
-    ASSIGN_OR_RETURN(auto yaw_rate, shard::AsNumeric<double>(batch.column(c_yaw_rate)));
-
-    shard::ListView agents_list;
-    const ArrayData* agent_struct = nullptr;
-    int ai[6] = {-1, -1, -1, -1, -1, -1};  // frame, x, y, width, length, yaw
-    if (t.has_agents) {
-      ASSIGN_OR_RETURN(agents_list, shard::AsList(batch.column(c_agents)));
-      agent_struct = agents_list.child;
-      if (agent_struct->type().id != TypeId::kStruct) {
-        return Status::InvalidData("{}: column 'agents' items are {}, expected a struct", path,
-                                   agent_struct->type().ToString());
-      }
-      const char* names[6] = {"frame", "x", "y", "width", "length", "yaw"};
-      for (int k = 0; k < 6; ++k) {
-        ai[k] = ChildIndex(*agent_struct, names[k]);
-        if (ai[k] < 0) return Status::InvalidData("{}: column 'agents' has no field '{}'", path, names[k]);
-      }
-    }
-    shard::NumericView<int8_t> a_frame;
-    FloatColumn a_val[5];
-    FloatColumn z_col, h_col;
-    if (t.has_agents) {
-      ASSIGN_OR_RETURN(a_frame, shard::AsNumeric<int8_t>(agent_struct->children[ai[0]]));
-      for (int k = 0; k < 5; ++k) {
-        ASSIGN_OR_RETURN(a_val[k], AsFloat(agent_struct->children[ai[k + 1]], path + ": agents"));
-      }
-      if (const int zi = ChildIndex(*agent_struct, "z"); zi >= 0) {
-        ASSIGN_OR_RETURN(z_col, AsFloat(agent_struct->children[zi], path + ": agents"));
-      }
-      if (const int hi = ChildIndex(*agent_struct, "height"); hi >= 0) {
-        ASSIGN_OR_RETURN(h_col, AsFloat(agent_struct->children[hi], path + ": agents"));
-      }
-    }
-    shard::StringView images;
-    shard::FixedSizeListView images_list;
-    shard::NumericView<double> intr, extr;
-    if (t.has_cameras) {
-      ASSIGN_OR_RETURN(images_list, shard::AsFixedSizeList(batch.column(c_images)));
-      if (images_list.list_size != kNumCameras) {
-        return Status::InvalidData("{}: image_paths has {} items per row, expected {}", path, images_list.list_size,
-                                   kNumCameras);
-      }
-      ASSIGN_OR_RETURN(images, shard::AsString(*images_list.child));
-      ASSIGN_OR_RETURN(intr, shard::AsFlatFixedSizeList<double>(batch.column(c_intr), 9 * kNumCameras));
-      ASSIGN_OR_RETURN(extr, shard::AsFlatFixedSizeList<double>(batch.column(c_extr), 7 * kNumCameras));
-    }
-    shard::NumericView<double> times;
-    if (t.has_keyframe_times) {
-      auto view = shard::AsFlatFixedSizeList<double>(batch.column(c_times), kTimes);
-      if (!view.ok()) {
-        return Status::InvalidData("{}: column 'keyframe_time_s' is {}, expected fixed_size_list<float64, {}>: {}",
-                                   path, schema.fields[c_times].type.ToString(), kTimes, view.status().message());
-      }
-      times = *view;
-    }
-
-    for (int64_t i = 0; i < batch.num_rows; ++i, ++row) {
-      std::string token(tokens[i]);
-      if (!t.row_of_token.emplace(token, row).second) {
-        return Status::InvalidData("{}: duplicate clip token {} (rows {} and {})", path, token,
-                                   t.row_of_token[token], row);
-      }
-      t.tokens.push_back(std::move(token));
-      t.scene_names.emplace_back(scenes[i]);
-      double* gt = t.gt_xy.data() + row * kValuesPerCandidate;
-      for (int w = 0; w < kNumFuture; ++w) {
-        gt[2 * w] = future[i * 36 + 3 * w];
-        gt[2 * w + 1] = future[i * 36 + 3 * w + 1];
-      }
-      t.gt_ok[row] = AllFinite(gt, kValuesPerCandidate);
-      t.speed_mps[row] = speed[i];
-      t.accel_x_mps2[row] = accel[i * 2];
-      t.yaw_rate_rps[row] = yaw_rate[i];
-      t.ego_ok[row] = std::isfinite(speed[i]) && std::isfinite(accel[i * 2]) && std::isfinite(yaw_rate[i]);
-      if (t.has_keyframe_times) {
-        double* ft = t.future_time_s.data() + row * kNumFuture;
-        for (int w = 0; w < kNumFuture; ++w) ft[w] = times[i * kTimes + kPast + w];
-        t.nominal_ok[row] = t.gt_ok[row] && TruthAtNominalTimes(gt, ft, t.nominal_gt_xy.data() + row * kValuesPerCandidate);
-      }
-      if (t.has_agents) {
-        if (agents_list.IsValid(i)) {
-          for (int64_t j = agents_list.begin(i); j < agents_list.end(i); ++j) {
-            AgentBox a;
-            a.frame = a_frame[j];
-            a.box = {a_val[0][j], a_val[1][j], a_val[3][j], a_val[2][j], a_val[4][j]};
-            if (!std::isfinite(a.box.cx) || !std::isfinite(a.box.cy) || !std::isfinite(a.box.yaw)) continue;
-            if (z_col.array) a.z = z_col[j];
-            if (h_col.array) a.height = h_col[j];
-            t.agents.push_back(a);
-          }
-        }
-        t.agent_offsets.push_back(static_cast<int64_t>(t.agents.size()));
-      }
-      if (t.has_cameras) {
-        const int64_t item = i * kNumCameras + kCamFront;
-        if (images_list.IsValid(i) && images.IsValid(item)) t.cam_front_path[row] = std::string(images[item]);
-        for (int k = 0; k < 9; ++k) t.cam_front_intrinsic[row * 9 + k] = intr[i * 54 + kCamFront * 9 + k];
-        for (int k = 0; k < 7; ++k) t.cam_front_extrinsic[row * 7 + k] = extr[i * 42 + kCamFront * 7 + k];
-      }
+    ASSIGN_OR_RETURN(clip::ClipsBatch batch, reader->ReadBatch(b));
+    for (int64_t i = 0; i < batch.num_rows; ++i) {
+      const int64_t row = batch.first_row + i;
+      RETURN_IF_ERROR(AddTruthAndEgo(batch, i, row, &t));
+      if (t.has_keyframe_times) AddKeyframeTimes(*batch.keyframe_time_s, i, row, &t);
+      if (t.has_agents) AddAgents(*batch.agents, i, &t);
+      if (t.has_cameras) AddFrontCamera(batch, i, row, &t);
     }
   }
   return t;
 }
 
-Result<PredictionSet> LoadPredictions(const std::string& path, const std::string& name, const ClipTable& clips,
-                                      const LoadPredictionOptions& o) {
-  ASSIGN_OR_RETURN(auto reader, shard::ShardReader::Open(path));
-  ASSIGN_OR_RETURN(const int c_token, reader->ColumnIndex("token"));
-  ASSIGN_OR_RETURN(const int c_wp, reader->ColumnIndex("waypoints"));
-  const shard::Schema& schema = reader->schema();
+namespace {
+
+// The waypoints column of one batch: per row a list of candidates, each a fixed_size_list or a
+// list of float32 / float64 values.
+struct CandidateLists {
+  shard::ListView outer;
+  const ArrayData* candidates = nullptr;
+  int32_t fixed_size = 0;                 // fixed_size_list candidates
+  const int32_t* inner_offsets = nullptr;  // list candidates
+  FloatColumn values;
+
+  int64_t begin(int64_t c) const { return inner_offsets ? inner_offsets[c] : c * fixed_size; }
+  int64_t size(int64_t c) const { return inner_offsets ? inner_offsets[c + 1] - inner_offsets[c] : fixed_size; }
+};
+
+Result<CandidateLists> AsCandidateLists(const ArrayData& column, const std::string& path) {
+  CandidateLists l;
+  ASSIGN_OR_RETURN(l.outer, shard::AsList(column));
+  l.candidates = l.outer.child;
+  const ArrayData* values = nullptr;
+  if (l.candidates->type().id == TypeId::kFixedSizeList) {
+    ASSIGN_OR_RETURN(auto v, shard::AsFixedSizeList(*l.candidates));
+    l.fixed_size = v.list_size;
+    values = v.child;
+  } else {
+    ASSIGN_OR_RETURN(auto v, shard::AsList(*l.candidates));
+    l.inner_offsets = v.offsets;
+    values = v.child;
+  }
+  ASSIGN_OR_RETURN(l.values, AsFloat(*values, path + ": waypoints"));
+  return l;
+}
+
+Status CheckPredictionSchema(const shard::Schema& schema, const std::string& path, int c_token, int c_wp) {
   if (auto kind = schema.GetMetadata("navidrive.schema"); kind && *kind != "predictions") {
     log::Warn("{}: schema metadata says '{}', reading it as predictions", path, *kind);
   }
@@ -240,140 +212,140 @@ Result<PredictionSet> LoadPredictions(const std::string& path, const std::string
     return Status::InvalidData("{}: column 'waypoints' is {}, expected list<fixed_size_list<float64, 24>>", path,
                                wp_type.ToString());
   }
+  return Status::Ok();
+}
 
+// Scores rows into a PredictionSet, excluding each bad one under its first reason.
+class PredictionLoader {
+ public:
+  PredictionLoader(const ClipTable& clips, const LoadPredictionOptions& o, PredictionSet* p)
+      : clips_(clips), o_(o), p_(*p), cand_(kValuesPerCandidate) {}
+
+  // Every row of a duplicated token is excluded: which one is right cannot be told.
+  void CountTokens(const std::vector<std::optional<std::string>>& tokens) {
+    for (const auto& t : tokens) {
+      if (t) ++token_count_[*t];
+    }
+  }
+  void AddRow(const shard::StringView& tokens, const CandidateLists& lists, int64_t i);
+
+ private:
+  void Exclude(const std::string& reason, std::string_view token, const std::string& detail) {
+    ++p_.bad.excluded[reason];
+    if (p_.bad.examples.size() < 20) {
+      p_.bad.examples.push_back(fmt::format("{}: {}{}", token, reason, detail.empty() ? "" : " (" + detail + ")"));
+    }
+  }
+  // The clips row of row i, or -1 when the row is excluded before its candidates are looked at.
+  int64_t ClipRow(const shard::StringView& tokens, const CandidateLists& lists, int64_t i);
+  // Why candidate c of row i is unusable ("" when it is usable: then it is in cand_).
+  std::string CheckCandidate(const CandidateLists& lists, int64_t i, int c, std::string* detail);
+
+  const ClipTable& clips_;
+  const LoadPredictionOptions& o_;
+  PredictionSet& p_;
+  std::unordered_map<std::string, int> token_count_;
+  std::vector<double> cand_;
+};
+
+int64_t PredictionLoader::ClipRow(const shard::StringView& tokens, const CandidateLists& lists, int64_t i) {
+  const std::string_view token = tokens.IsValid(i) ? tokens[i] : std::string_view("<null>");
+  if (!tokens.IsValid(i)) return Exclude("null_row", token, "null token"), -1;
+  const std::string token_s(token);
+  if (token_count_[token_s] > 1) {
+    return Exclude("duplicate_token", token, fmt::format("{} rows", token_count_[token_s])), -1;
+  }
+  auto it = clips_.row_of_token.find(token_s);
+  if (it == clips_.row_of_token.end()) return Exclude("token_not_in_clips", token, ""), -1;
+  if (!lists.outer.IsValid(i)) return Exclude("null_row", token, "null waypoints"), -1;
+  const int64_t count = lists.outer.size(i);
+  if (count == 0) return Exclude("no_candidates", token, ""), -1;
+  if (p_.k == 0) p_.k = static_cast<int>(count);  // the first usable row sets K
+  if (count < p_.k) {
+    Exclude(o_.k > 0 ? "fewer_than_k" : "candidate_count_mismatch", token,
+            fmt::format("{} candidates, K = {}", count, p_.k));
+    return -1;
+  }
+  if (o_.k == 0 && count != p_.k) {
+    return Exclude("candidate_count_mismatch", token, fmt::format("{} candidates, K = {}", count, p_.k)), -1;
+  }
+  return it->second;
+}
+
+std::string PredictionLoader::CheckCandidate(const CandidateLists& lists, int64_t i, int c, std::string* detail) {
+  const int64_t ci = lists.outer.begin(i) + c;
+  const int64_t begin = lists.begin(ci), size = lists.size(ci);
+  if (!lists.candidates->IsValid(ci)) return "null_candidate";
+  if (size != kValuesPerCandidate) {
+    *detail = fmt::format("candidate {}: {} values = {} points, expected {} (12 x 2)", c, size, size / 2.0,
+                          kValuesPerCandidate);
+    return "wrong_waypoint_count";
+  }
+  for (int v = 0; v < kValuesPerCandidate; ++v) cand_[v] = lists.values[begin + v];
+  if (!AllFinite(cand_.data(), kValuesPerCandidate)) {
+    *detail = fmt::format("candidate {}", c);
+    return "non_finite";
+  }
+  return "";
+}
+
+void PredictionLoader::AddRow(const shard::StringView& tokens, const CandidateLists& lists, int64_t i) {
+  ++p_.bad.rows_total;
+  const int64_t clip_row = ClipRow(tokens, lists, i);
+  if (clip_row < 0) return;
+  const std::string_view token = tokens[i];
+  const int64_t row_offset = static_cast<int64_t>(p_.xy.size()) / kValuesPerCandidate;
+  int32_t kept = 0;
+  std::string first_bad, first_detail;
+  for (int c = 0; c < p_.k; ++c) {
+    std::string detail;
+    const std::string why = CheckCandidate(lists, i, c, &detail);
+    if (!why.empty()) {
+      if (first_bad.empty()) first_bad = why, first_detail = detail;
+      if (!o_.drop_invalid_candidates) break;
+      ++p_.bad.candidates_dropped;
+      continue;
+    }
+    p_.xy.insert(p_.xy.end(), cand_.begin(), cand_.end());
+    ++kept;
+  }
+  const bool row_ok = o_.drop_invalid_candidates ? kept > 0 : first_bad.empty();
+  if (!row_ok || !clips_.gt_ok[clip_row]) {
+    p_.xy.resize(row_offset * kValuesPerCandidate);
+    if (!row_ok) {
+      Exclude(first_bad, token, first_detail);
+    } else {
+      Exclude("gt_non_finite", token, "the clip's ground truth has NaN / inf");
+    }
+    return;
+  }
+  if (kept != p_.k) ++p_.bad.rows_partial_k;
+  p_.clip_row.push_back(clip_row);
+  p_.num_candidates.push_back(kept);
+  p_.offsets.push_back(row_offset);
+  ++p_.bad.rows_scored;
+}
+
+}  // namespace
+
+Result<PredictionSet> LoadPredictions(const std::string& path, const std::string& name, const ClipTable& clips,
+                                      const LoadPredictionOptions& o) {
+  ASSIGN_OR_RETURN(auto reader, shard::ShardReader::Open(path));
+  ASSIGN_OR_RETURN(const int c_token, reader->ColumnIndex("token"));
+  ASSIGN_OR_RETURN(const int c_wp, reader->ColumnIndex("waypoints"));
+  RETURN_IF_ERROR(CheckPredictionSchema(reader->schema(), path, c_token, c_wp));
   PredictionSet p;
   p.name = name;
   p.path = path;
   p.k = o.k;
-  BadInputCounts& bad = p.bad;
-  auto exclude = [&](const std::string& reason, std::string_view token, const std::string& detail) {
-    ++bad.excluded[reason];
-    if (bad.examples.size() < 20) {
-      bad.examples.push_back(fmt::format("{}: {}{}", token, reason, detail.empty() ? "" : " (" + detail + ")"));
-    }
-  };
-
-  // First pass: tokens, to find duplicates (every row of a duplicated token is excluded: which
-  // one is right cannot be told).
-  std::unordered_map<std::string, int> token_count;
+  PredictionLoader loader(clips, o, &p);
   ASSIGN_OR_RETURN(const auto all_tokens, shard::ReadStringColumn(*reader, "token"));
-  for (const auto& t : all_tokens) {
-    if (t) ++token_count[*t];
-  }
-
-  std::vector<double> cand(kValuesPerCandidate);
+  loader.CountTokens(all_tokens);
   for (int b = 0; b < reader->num_batches(); ++b) {
     ASSIGN_OR_RETURN(shard::RecordBatch batch, reader->ReadBatch(b));
     ASSIGN_OR_RETURN(auto tokens, shard::AsString(batch.column(c_token)));
-    ASSIGN_OR_RETURN(auto outer, shard::AsList(batch.column(c_wp)));
-    const ArrayData& cand_array = *outer.child;
-    const bool fixed = cand_array.type().id == TypeId::kFixedSizeList;
-    int32_t fixed_size = 0;
-    const int32_t* inner_offsets = nullptr;
-    const ArrayData* values_array = nullptr;
-    if (fixed) {
-      ASSIGN_OR_RETURN(auto v, shard::AsFixedSizeList(cand_array));
-      fixed_size = v.list_size;
-      values_array = v.child;
-    } else {
-      ASSIGN_OR_RETURN(auto v, shard::AsList(cand_array));
-      inner_offsets = v.offsets;
-      values_array = v.child;
-    }
-    ASSIGN_OR_RETURN(FloatColumn values, AsFloat(*values_array, path + ": waypoints"));
-
-    for (int64_t i = 0; i < batch.num_rows; ++i) {
-      ++bad.rows_total;
-      const std::string_view token = tokens.IsValid(i) ? tokens[i] : std::string_view("<null>");
-      if (!tokens.IsValid(i)) {
-        exclude("null_row", token, "null token");
-        continue;
-      }
-      const std::string token_s(token);
-      if (token_count[token_s] > 1) {
-        exclude("duplicate_token", token, fmt::format("{} rows", token_count[token_s]));
-        continue;
-      }
-      auto it = clips.row_of_token.find(token_s);
-      if (it == clips.row_of_token.end()) {
-        exclude("token_not_in_clips", token, "");
-        continue;
-      }
-      if (!outer.IsValid(i)) {
-        exclude("null_row", token, "null waypoints");
-        continue;
-      }
-      const int64_t count = outer.size(i);
-      if (count == 0) {
-        exclude("no_candidates", token, "");
-        continue;
-      }
-      if (p.k == 0) p.k = static_cast<int>(count);  // the first usable row sets K
-      if (count < p.k) {
-        exclude(o.k > 0 ? "fewer_than_k" : "candidate_count_mismatch", token,
-                fmt::format("{} candidates, K = {}", count, p.k));
-        continue;
-      }
-      if (o.k == 0 && count != p.k) {
-        exclude("candidate_count_mismatch", token, fmt::format("{} candidates, K = {}", count, p.k));
-        continue;
-      }
-      const int64_t row_offset = static_cast<int64_t>(p.xy.size()) / kValuesPerCandidate;
-      int32_t kept = 0;
-      std::string first_bad, first_detail;
-      for (int c = 0; c < p.k; ++c) {
-        const int64_t ci = outer.begin(i) + c;
-        std::string why, detail;
-        int64_t begin = 0, size = 0;
-        if (fixed) {
-          begin = ci * fixed_size;
-          size = fixed_size;
-        } else {
-          begin = inner_offsets[ci];
-          size = inner_offsets[ci + 1] - inner_offsets[ci];
-        }
-        if (!cand_array.IsValid(ci)) {
-          why = "null_candidate";
-        } else if (size != kValuesPerCandidate) {
-          why = "wrong_waypoint_count";
-          detail = fmt::format("candidate {}: {} values = {} points, expected {} (12 x 2)", c, size, size / 2.0,
-                               kValuesPerCandidate);
-        } else {
-          for (int v = 0; v < kValuesPerCandidate; ++v) cand[v] = values[begin + v];
-          if (!AllFinite(cand.data(), kValuesPerCandidate)) {
-            why = "non_finite";
-            detail = fmt::format("candidate {}", c);
-          }
-        }
-        if (!why.empty()) {
-          if (first_bad.empty()) {
-            first_bad = why;
-            first_detail = detail;
-          }
-          if (!o.drop_invalid_candidates) break;
-          ++bad.candidates_dropped;
-          continue;
-        }
-        p.xy.insert(p.xy.end(), cand.begin(), cand.end());
-        ++kept;
-      }
-      const bool row_ok = o.drop_invalid_candidates ? kept > 0 : first_bad.empty();
-      if (!row_ok) {
-        p.xy.resize(row_offset * kValuesPerCandidate);
-        exclude(first_bad, token, first_detail);
-        continue;
-      }
-      if (!clips.gt_ok[it->second]) {
-        p.xy.resize(row_offset * kValuesPerCandidate);
-        exclude("gt_non_finite", token, "the clip's ground truth has NaN / inf");
-        continue;
-      }
-      if (kept != p.k) ++bad.rows_partial_k;
-      p.clip_row.push_back(it->second);
-      p.num_candidates.push_back(kept);
-      p.offsets.push_back(row_offset);
-      ++bad.rows_scored;
-    }
+    ASSIGN_OR_RETURN(CandidateLists lists, AsCandidateLists(batch.column(c_wp), path));
+    for (int64_t i = 0; i < batch.num_rows; ++i) loader.AddRow(tokens, lists, i);
   }
   if (p.k == 0) p.k = o.k;
   return p;
@@ -382,15 +354,10 @@ Result<PredictionSet> LoadPredictions(const std::string& path, const std::string
 Result<std::unordered_map<std::string, std::string>> LoadTokenStrings(const std::string& path,
                                                                       const std::string& kind,
                                                                       const std::string& column) {
-  ASSIGN_OR_RETURN(auto reader, shard::ShardReader::Open(path));
-  if (auto declared = reader->schema().GetMetadata("navidrive.schema"); declared && *declared != kind) {
-    log::Warn("{}: schema metadata says '{}', reading it as {}", path, *declared, kind);
-  }
-  ASSIGN_OR_RETURN(auto tokens, shard::ReadStringColumn(*reader, "token"));
-  ASSIGN_OR_RETURN(auto values, shard::ReadStringColumn(*reader, column));
+  ASSIGN_OR_RETURN(clip::TokenStrings t, clip::ReadTokenStrings(path, kind, column, clip::KindCheck::kWarn));
   std::unordered_map<std::string, std::string> out;
-  for (size_t i = 0; i < tokens.size(); ++i) {
-    if (tokens[i] && values[i]) out.emplace(std::move(*tokens[i]), std::move(*values[i]));
+  for (size_t i = 0; i < t.tokens.size(); ++i) {
+    if (t.tokens[i] && t.values[i]) out.emplace(std::move(*t.tokens[i]), std::move(*t.values[i]));
   }
   return out;
 }

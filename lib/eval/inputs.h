@@ -15,9 +15,6 @@
 
 namespace navidrive::eval {
 
-inline constexpr int kNumCameras = 6;
-inline constexpr int kCamFront = 3;  // image_paths order: BACK, BACK_LEFT, FRONT_LEFT, FRONT, FRONT_RIGHT, BACK_RIGHT
-
 struct ClipTable {
   std::string path;
   int64_t num_rows = 0;

@@ -14,11 +14,12 @@
 #include <string_view>
 #include <vector>
 
+#include "clip/clips_layout.h"
 #include "util/status.h"
 
 namespace navidrive::eval {
 
-inline constexpr int kNumFuture = 12;
+inline constexpr int kNumFuture = clip::kNumFuture;
 inline constexpr int kValuesPerCandidate = 2 * kNumFuture;  // (x, y) per waypoint
 inline constexpr double kStepS = 0.5;                      // waypoint i at t = 0.5 (i + 1) s
 inline constexpr int kNumHorizons = 4;

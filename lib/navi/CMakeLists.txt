@@ -32,6 +32,6 @@ add_library(navidrive_navi STATIC
   ${CMAKE_CURRENT_SOURCE_DIR}/score.cc
   ${CMAKE_CURRENT_BINARY_DIR}/embedded_prompts.cc)
 target_include_directories(navidrive_navi PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
-target_link_libraries(navidrive_navi PUBLIC navidrive_command navidrive_shard
+target_link_libraries(navidrive_navi PUBLIC navidrive_clips_shard navidrive_command navidrive_shard
   PRIVATE opencv_core opencv_imgcodecs opencv_imgproc CURL::libcurl nlohmann_json::nlohmann_json Threads::Threads)
 target_include_directories(navidrive_navi PRIVATE ${OpenCV_INCLUDE_DIRS})

@@ -8,14 +8,14 @@
 #include <string>
 #include <vector>
 
+#include "clip/clips_layout.h"
 #include "util/status.h"
 
 namespace navidrive::navi {
 
 // image_paths order of the clips shard (the released records' order).
-inline constexpr int kNumCameras = 6;
-inline constexpr std::array<const char*, kNumCameras> kClipCameraOrder = {
-    "CAM_BACK", "CAM_BACK_LEFT", "CAM_FRONT_LEFT", "CAM_FRONT", "CAM_FRONT_RIGHT", "CAM_BACK_RIGHT"};
+inline constexpr int kNumCameras = clip::kNumCameras;
+inline constexpr const std::array<const char*, kNumCameras>& kClipCameraOrder = clip::kCameraNames;
 // The order the Navigator sees them in (a clockwise sweep from the front-left), as indices into
 // kClipCameraOrder: FRONT_LEFT, FRONT, FRONT_RIGHT, BACK_RIGHT, BACK, BACK_LEFT.
 inline constexpr std::array<int, kNumCameras> kPromptCameraOrder = {2, 3, 4, 5, 0, 1};

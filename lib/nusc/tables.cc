@@ -32,6 +32,10 @@ double ThreadCpuSeconds() {
   return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
 }
 
+}  // namespace
+
+namespace internal {
+
 // Reads `table` if present; `required` tables that are absent are an error.
 class TableReader {
  public:
@@ -81,6 +85,12 @@ class TableReader {
   simdjson::ondemand::parser parser_;
   std::map<std::string, std::string> hashes_;
 };
+
+}  // namespace internal
+
+namespace {
+
+using internal::TableReader;
 
 using RawKey = simdjson::ondemand::raw_json_string;
 
@@ -269,89 +279,72 @@ int32_t TokenIndex::Find(std::string_view key) const {
   }
 }
 
-Result<std::unique_ptr<Database>> Database::Load(const std::string& dataroot, const std::string& version,
-                                                 const LoadOptions& options) {
-  auto db = std::unique_ptr<Database>(new Database());
-  db->dataroot_ = dataroot;
-  db->version_ = version;
-  db->options_ = options;
-  const std::string dir = dataroot + "/" + version;
-  std::error_code ec;
-  if (!std::filesystem::is_directory(dir, ec)) {
-    return Status::NotFound("{}: no such directory (is --dataroot / --version right?)", dir);
-  }
-  log::Debug("simdjson kernel: {} ({})", simdjson::get_active_implementation()->name(),
-             simdjson::get_active_implementation()->description());
-  TableReader reader(dir);
-  // The annotation tables do not depend on the others: a second thread reads them meanwhile
-  // (joined before Resolve, and on every early return by the jthread's destructor).
-  TableReader areader(dir);
-  Status annotations_status;
-  std::jthread annotations_thread;
-  if (options.annotations) {
-    annotations_thread = std::jthread([&] {
-      annotations_status = [&]() -> Status {
-        StringArena& strings = db->annotation_strings_;
-        // Rows are ~500 bytes in nuScenes (and nusc-synth).
-        db->annotations.reserve(areader.FileBytes("sample_annotation") / 384);
-        RETURN_IF_ERROR(areader.Read("sample_annotation", false, &db->has_annotations_,
-                                     [&](int64_t row, json::Object& o, const std::string& path) {
-          SampleAnnotation a;
-          Where where{&path, row, {}, {}};
-          RETURN_IF_ERROR(ForEachField(o, where, [&](const RawKey& k, json::Value& v, Where& w) -> Status {
-            if (Is(k, "token", w)) return StrView(v, w, &a.token);
-            if (Is(k, "sample_token", w)) return StrView(v, w, &a.sample_token);
-            if (Is(k, "instance_token", w)) return StrView(v, w, &a.instance_token);
-            if (Is(k, "visibility_token", w)) {
-              std::string_view s;
-              RETURN_IF_ERROR(StrView(v, w, &s));
-              a.visibility = ParseVisibility(s);
-              return Status::Ok();
-            }
-            if (Is(k, "translation", w)) return json::GetDoubles(v, w, a.translation.data(), 3);
-            if (Is(k, "size", w)) return json::GetDoubles(v, w, a.size.data(), 3);
-            if (Is(k, "rotation", w)) return json::GetDoubles(v, w, a.rotation.data(), 4);
-            return Status::Ok();
-          }));
-          if (a.token.empty()) return Missing(path, row, "", "token");
-          a.token = strings.Add(a.token);
-          a.sample_token = strings.Add(a.sample_token);
-          a.instance_token = strings.Add(a.instance_token);
-          db->annotations.push_back(a);
-          return Status::Ok();
-        }));
-        db->instances.reserve(areader.FileBytes("instance") / 128);
-        RETURN_IF_ERROR(areader.Read("instance", false, nullptr, [&](int64_t row, json::Object& o, const std::string& path) {
-          Instance i;
-          Where where{&path, row, {}, {}};
-          RETURN_IF_ERROR(ForEachField(o, where, [&](const RawKey& k, json::Value& v, Where& w) -> Status {
-            if (Is(k, "token", w)) return StrView(v, w, &i.token);
-            if (Is(k, "category_token", w)) return StrView(v, w, &i.category_token);
-            return Status::Ok();
-          }));
-          i.token = strings.Add(i.token);
-          i.category_token = strings.Add(i.category_token);
-          db->instances.push_back(i);
-          return Status::Ok();
-        }));
-        RETURN_IF_ERROR(areader.Read("category", false, nullptr, [&](int64_t row, json::Object& o, const std::string& path) {
-          Category c;
-          Where where{&path, row, {}, {}};
-          RETURN_IF_ERROR(ForEachField(o, where, [&](const RawKey& k, json::Value& v, Where& w) -> Status {
-            if (Is(k, "token", w)) return Str(v, w, &c.token);
-            if (Is(k, "name", w)) return Str(v, w, &c.name);
-            return Status::Ok();
-          }));
-          db->categories.push_back(std::move(c));
-          return Status::Ok();
-        }));
-        return Status::Ok();
-      }();
-    });
-  }
+namespace {
 
-  StringArena& strings = db->strings_;
-  RETURN_IF_ERROR(reader.Read("scene", true, nullptr, [&](int64_t row, json::Object& o, const std::string& path) {
+Status ReadSampleAnnotations(TableReader& reader, StringArena& strings, std::vector<SampleAnnotation>* out,
+                             bool* present) {
+  // Rows are ~500 bytes in nuScenes (and nusc-synth).
+  out->reserve(reader.FileBytes("sample_annotation") / 384);
+  return reader.Read("sample_annotation", false, present, [&](int64_t row, json::Object& o, const std::string& path) {
+    SampleAnnotation a;
+    Where where{&path, row, {}, {}};
+    RETURN_IF_ERROR(ForEachField(o, where, [&](const RawKey& k, json::Value& v, Where& w) -> Status {
+      if (Is(k, "token", w)) return StrView(v, w, &a.token);
+      if (Is(k, "sample_token", w)) return StrView(v, w, &a.sample_token);
+      if (Is(k, "instance_token", w)) return StrView(v, w, &a.instance_token);
+      if (Is(k, "visibility_token", w)) {
+        std::string_view s;
+        RETURN_IF_ERROR(StrView(v, w, &s));
+        a.visibility = ParseVisibility(s);
+        return Status::Ok();
+      }
+      if (Is(k, "translation", w)) return json::GetDoubles(v, w, a.translation.data(), 3);
+      if (Is(k, "size", w)) return json::GetDoubles(v, w, a.size.data(), 3);
+      if (Is(k, "rotation", w)) return json::GetDoubles(v, w, a.rotation.data(), 4);
+      return Status::Ok();
+    }));
+    if (a.token.empty()) return Missing(path, row, "", "token");
+    a.token = strings.Add(a.token);
+    a.sample_token = strings.Add(a.sample_token);
+    a.instance_token = strings.Add(a.instance_token);
+    out->push_back(a);
+    return Status::Ok();
+  });
+}
+
+Status ReadInstances(TableReader& reader, StringArena& strings, std::vector<Instance>* out) {
+  out->reserve(reader.FileBytes("instance") / 128);
+  return reader.Read("instance", false, nullptr, [&](int64_t row, json::Object& o, const std::string& path) {
+    Instance i;
+    Where where{&path, row, {}, {}};
+    RETURN_IF_ERROR(ForEachField(o, where, [&](const RawKey& k, json::Value& v, Where& w) -> Status {
+      if (Is(k, "token", w)) return StrView(v, w, &i.token);
+      if (Is(k, "category_token", w)) return StrView(v, w, &i.category_token);
+      return Status::Ok();
+    }));
+    i.token = strings.Add(i.token);
+    i.category_token = strings.Add(i.category_token);
+    out->push_back(i);
+    return Status::Ok();
+  });
+}
+
+Status ReadCategories(TableReader& reader, std::vector<Category>* out) {
+  return reader.Read("category", false, nullptr, [&](int64_t row, json::Object& o, const std::string& path) {
+    Category c;
+    Where where{&path, row, {}, {}};
+    RETURN_IF_ERROR(ForEachField(o, where, [&](const RawKey& k, json::Value& v, Where& w) -> Status {
+      if (Is(k, "token", w)) return Str(v, w, &c.token);
+      if (Is(k, "name", w)) return Str(v, w, &c.name);
+      return Status::Ok();
+    }));
+    out->push_back(std::move(c));
+    return Status::Ok();
+  });
+}
+
+Status ReadScenes(TableReader& reader, std::vector<Scene>* out) {
+  return reader.Read("scene", true, nullptr, [&](int64_t row, json::Object& o, const std::string& path) {
     Scene s;
     Where where{&path, row, {}, {}};
     RETURN_IF_ERROR(ForEachField(o, where, [&](const RawKey& k, json::Value& v, Where& w) -> Status {
@@ -370,12 +363,14 @@ Result<std::unique_ptr<Database>> Database::Load(const std::string& dataroot, co
     }));
     if (s.token.empty()) return Missing(path, row, "", "token");
     if (s.name.empty()) return Missing(path, row, s.token, "name");
-    db->scenes.push_back(std::move(s));
+    out->push_back(std::move(s));
     return Status::Ok();
-  }));
+  });
+}
 
-  db->samples.reserve(reader.FileBytes("sample") / 128);
-  RETURN_IF_ERROR(reader.Read("sample", true, nullptr, [&](int64_t row, json::Object& o, const std::string& path) {
+Status ReadSamples(TableReader& reader, StringArena& strings, std::vector<Sample>* out) {
+  out->reserve(reader.FileBytes("sample") / 128);
+  return reader.Read("sample", true, nullptr, [&](int64_t row, json::Object& o, const std::string& path) {
     Sample s;
     bool has_ts = false;
     Where where{&path, row, {}, {}};
@@ -397,11 +392,13 @@ Result<std::unique_ptr<Database>> Database::Load(const std::string& dataroot, co
     s.scene_token = strings.Add(s.scene_token);
     s.prev = strings.Add(s.prev);
     s.next = strings.Add(s.next);
-    db->samples.push_back(s);
+    out->push_back(s);
     return Status::Ok();
-  }));
+  });
+}
 
-  RETURN_IF_ERROR(reader.Read("sensor", true, nullptr, [&](int64_t row, json::Object& o, const std::string& path) {
+Status ReadSensors(TableReader& reader, std::vector<Sensor>* out) {
+  return reader.Read("sensor", true, nullptr, [&](int64_t row, json::Object& o, const std::string& path) {
     Sensor s;
     Where where{&path, row, {}, {}};
     RETURN_IF_ERROR(ForEachField(o, where, [&](const RawKey& k, json::Value& v, Where& w) -> Status {
@@ -411,45 +408,51 @@ Result<std::unique_ptr<Database>> Database::Load(const std::string& dataroot, co
       return Status::Ok();
     }));
     if (s.token.empty()) return Missing(path, row, "", "token");
-    db->sensors.push_back(std::move(s));
+    out->push_back(std::move(s));
     return Status::Ok();
-  }));
+  });
+}
 
-  RETURN_IF_ERROR(
-      reader.Read("calibrated_sensor", true, nullptr, [&](int64_t row, json::Object& o, const std::string& path) {
-        CalibratedSensor c;
-        Where where{&path, row, {}, {}};
-        RETURN_IF_ERROR(ForEachField(o, where, [&](const RawKey& k, json::Value& v, Where& w) -> Status {
-          bool handled;
-          RETURN_IF_ERROR(ReadPose(k, v, w, &c.pose, &handled));
-          if (handled) return Status::Ok();
-          if (Is(k, "token", w)) return Str(v, w, &c.token);
-          if (Is(k, "sensor_token", w)) return Str(v, w, &c.sensor_token);
-          if (Is(k, "camera_intrinsic", w)) {
-            // [] for non-cameras, else 3 rows of 3.
-            simdjson::ondemand::array rows;
-            if (auto e = v.get_array().get(rows)) return json::ErrorAt(w, e);
-            int r = 0;
-            for (auto row_value : rows) {
-              json::Value rv;
-              if (auto e = std::move(row_value).get(rv)) return json::ErrorAt(w, e);
-              if (r >= 3) return json::ErrorAt(w, "expected a 3x3 matrix");
-              RETURN_IF_ERROR(json::GetDoubles(rv, w, c.intrinsic.data() + 3 * r, 3));
-              ++r;
-            }
-            if (r != 0 && r != 3) return json::ErrorAt(w, "expected a 3x3 matrix");
-            c.has_intrinsic = r == 3;
-          }
-          return Status::Ok();
-        }));
-        if (c.token.empty()) return Missing(path, row, "", "token");
-        db->calibrated_sensors.push_back(std::move(c));
-        return Status::Ok();
-      }));
+// camera_intrinsic: [] for non-cameras, else 3 rows of 3.
+Status ReadIntrinsic(json::Value& v, Where& w, CalibratedSensor* c) {
+  simdjson::ondemand::array rows;
+  if (auto e = v.get_array().get(rows)) return json::ErrorAt(w, e);
+  int r = 0;
+  for (auto row_value : rows) {
+    json::Value rv;
+    if (auto e = std::move(row_value).get(rv)) return json::ErrorAt(w, e);
+    if (r >= 3) return json::ErrorAt(w, "expected a 3x3 matrix");
+    RETURN_IF_ERROR(json::GetDoubles(rv, w, c->intrinsic.data() + 3 * r, 3));
+    ++r;
+  }
+  if (r != 0 && r != 3) return json::ErrorAt(w, "expected a 3x3 matrix");
+  c->has_intrinsic = r == 3;
+  return Status::Ok();
+}
 
+Status ReadCalibratedSensors(TableReader& reader, std::vector<CalibratedSensor>* out) {
+  return reader.Read("calibrated_sensor", true, nullptr, [&](int64_t row, json::Object& o, const std::string& path) {
+    CalibratedSensor c;
+    Where where{&path, row, {}, {}};
+    RETURN_IF_ERROR(ForEachField(o, where, [&](const RawKey& k, json::Value& v, Where& w) -> Status {
+      bool handled;
+      RETURN_IF_ERROR(ReadPose(k, v, w, &c.pose, &handled));
+      if (handled) return Status::Ok();
+      if (Is(k, "token", w)) return Str(v, w, &c.token);
+      if (Is(k, "sensor_token", w)) return Str(v, w, &c.sensor_token);
+      if (Is(k, "camera_intrinsic", w)) return ReadIntrinsic(v, w, &c);
+      return Status::Ok();
+    }));
+    if (c.token.empty()) return Missing(path, row, "", "token");
+    out->push_back(std::move(c));
+    return Status::Ok();
+  });
+}
+
+Status ReadSampleData(TableReader& reader, StringArena& strings, bool keyframes_only, std::vector<SampleData>* out) {
   // Keyframes are ~1/6 of the rows, which are ~500 bytes.
-  if (options.keyframes_only) db->sample_data.reserve(reader.FileBytes("sample_data") / 2048);
-  RETURN_IF_ERROR(reader.Read("sample_data", true, nullptr, [&](int64_t row, json::Object& o, const std::string& path) {
+  if (keyframes_only) out->reserve(reader.FileBytes("sample_data") / 2048);
+  return reader.Read("sample_data", true, nullptr, [&](int64_t row, json::Object& o, const std::string& path) {
     // Fields as views first: sweeps are dropped without copying their strings, and once a row is
     // known to be a sweep its remaining strings are not even looked at.
     SampleData d;
@@ -461,7 +464,7 @@ Result<std::unique_ptr<Database>> Database::Load(const std::string& dataroot, co
         seen_key = true;
         return json::GetBool(v, w, &d.is_key_frame);
       }
-      if (options.keyframes_only && seen_key && !d.is_key_frame) return Status::Ok();
+      if (keyframes_only && seen_key && !d.is_key_frame) return Status::Ok();
       if (Is(k, "sample_token", w)) return StrView(v, w, &d.sample_token);
       if (Is(k, "ego_pose_token", w)) return StrView(v, w, &d.ego_pose_token);
       if (Is(k, "calibrated_sensor_token", w)) return StrView(v, w, &d.calibrated_sensor_token);
@@ -470,22 +473,25 @@ Result<std::unique_ptr<Database>> Database::Load(const std::string& dataroot, co
       return Status::Ok();
     }));
     if (d.token.empty()) return Missing(path, row, "", "token");
-    if (options.keyframes_only && !d.is_key_frame) return Status::Ok();
+    if (keyframes_only && !d.is_key_frame) return Status::Ok();
     d.token = strings.Add(d.token);
     d.sample_token = strings.Add(d.sample_token);
     d.ego_pose_token = strings.Add(d.ego_pose_token);
     d.calibrated_sensor_token = strings.Add(d.calibrated_sensor_token);
     d.filename = strings.Add(d.filename);
-    db->sample_data.push_back(d);
+    out->push_back(d);
     return Status::Ok();
-  }));
+  });
+}
 
-  // The poses the kept sample_data rows use. A false positive only keeps an extra pose (Resolve
-  // matches tokens exactly).
-  HashFilter needed_poses(db->sample_data.size());
-  for (const SampleData& d : db->sample_data) needed_poses.Insert(d.ego_pose_token);
-  db->ego_poses.reserve(db->sample_data.size());
-  RETURN_IF_ERROR(reader.Read("ego_pose", true, nullptr, [&](int64_t row, json::Object& o, const std::string& path) {
+// The poses the kept sample_data rows use. A false positive only keeps an extra pose (Resolve
+// matches tokens exactly).
+Status ReadEgoPoses(TableReader& reader, StringArena& strings, const std::vector<SampleData>& sample_data,
+                    std::vector<EgoPose>* out) {
+  HashFilter needed_poses(sample_data.size());
+  for (const SampleData& d : sample_data) needed_poses.Insert(d.ego_pose_token);
+  out->reserve(sample_data.size());
+  return reader.Read("ego_pose", true, nullptr, [&](int64_t row, json::Object& o, const std::string& path) {
     EgoPose p;
     bool checked = false, unneeded = false;  // the token came first; no kept sample_data row uses it
     Where where{&path, row, {}, {}};
@@ -506,11 +512,13 @@ Result<std::unique_ptr<Database>> Database::Load(const std::string& dataroot, co
     if (p.token.empty()) return Missing(path, row, "", "token");
     if (checked ? unneeded : !needed_poses.MayContain(p.token)) return Status::Ok();
     p.token = strings.Add(p.token);
-    db->ego_poses.push_back(p);
+    out->push_back(p);
     return Status::Ok();
-  }));
+  });
+}
 
-  RETURN_IF_ERROR(reader.Read("log", false, nullptr, [&](int64_t row, json::Object& o, const std::string& path) {
+Status ReadLogs(TableReader& reader, std::vector<Log>* out) {
+  return reader.Read("log", false, nullptr, [&](int64_t row, json::Object& o, const std::string& path) {
     Log l;
     Where where{&path, row, {}, {}};
     RETURN_IF_ERROR(ForEachField(o, where, [&](const RawKey& k, json::Value& v, Where& w) -> Status {
@@ -519,10 +527,52 @@ Result<std::unique_ptr<Database>> Database::Load(const std::string& dataroot, co
       if (Is(k, "location", w)) return Str(v, w, &l.location);
       return Status::Ok();
     }));
-    db->logs.push_back(std::move(l));
+    out->push_back(std::move(l));
     return Status::Ok();
-  }));
+  });
+}
 
+}  // namespace
+
+Status Database::LoadAnnotationTables(internal::TableReader& reader) {
+  RETURN_IF_ERROR(ReadSampleAnnotations(reader, annotation_strings_, &annotations, &has_annotations_));
+  RETURN_IF_ERROR(ReadInstances(reader, annotation_strings_, &instances));
+  return ReadCategories(reader, &categories);
+}
+
+Status Database::LoadTables(internal::TableReader& reader) {
+  RETURN_IF_ERROR(ReadScenes(reader, &scenes));
+  RETURN_IF_ERROR(ReadSamples(reader, strings_, &samples));
+  RETURN_IF_ERROR(ReadSensors(reader, &sensors));
+  RETURN_IF_ERROR(ReadCalibratedSensors(reader, &calibrated_sensors));
+  RETURN_IF_ERROR(ReadSampleData(reader, strings_, options_.keyframes_only, &sample_data));
+  RETURN_IF_ERROR(ReadEgoPoses(reader, strings_, sample_data, &ego_poses));
+  return ReadLogs(reader, &logs);
+}
+
+Result<std::unique_ptr<Database>> Database::Load(const std::string& dataroot, const std::string& version,
+                                                 const LoadOptions& options) {
+  auto db = std::unique_ptr<Database>(new Database());
+  db->dataroot_ = dataroot;
+  db->version_ = version;
+  db->options_ = options;
+  const std::string dir = dataroot + "/" + version;
+  std::error_code ec;
+  if (!std::filesystem::is_directory(dir, ec)) {
+    return Status::NotFound("{}: no such directory (is --dataroot / --version right?)", dir);
+  }
+  log::Debug("simdjson kernel: {} ({})", simdjson::get_active_implementation()->name(),
+             simdjson::get_active_implementation()->description());
+  TableReader reader(dir);
+  // The annotation tables do not depend on the others: a second thread reads them meanwhile
+  // (joined before Resolve, and on every early return by the jthread's destructor).
+  TableReader areader(dir);
+  Status annotations_status;
+  std::jthread annotations_thread;
+  if (options.annotations) {
+    annotations_thread = std::jthread([&] { annotations_status = db->LoadAnnotationTables(areader); });
+  }
+  RETURN_IF_ERROR(db->LoadTables(reader));
   if (annotations_thread.joinable()) annotations_thread.join();
   RETURN_IF_ERROR(annotations_status);
   db->table_hashes_ = reader.TakeHashes();

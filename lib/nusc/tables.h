@@ -21,6 +21,10 @@
 
 namespace navidrive::nusc {
 
+namespace internal {
+class TableReader;  // tables.cc
+}  // namespace internal
+
 // The sensors a clip uses. Cameras are in the order of the paper's released records
 // (image_paths): CAM_BACK, CAM_BACK_LEFT, CAM_FRONT_LEFT, CAM_FRONT, CAM_FRONT_RIGHT, CAM_BACK_RIGHT.
 inline constexpr int kNumCameras = 6;
@@ -172,6 +176,10 @@ class Database {
  private:
   using Index = TokenIndex;
   static int32_t Find(const Index& index, std::string_view key) { return index.Find(key); }
+  // The tables in order (scene, sample, sensor, calibrated_sensor, sample_data, ego_pose, log),
+  // and the annotation tables (sample_annotation, instance, category), which a second thread reads.
+  Status LoadTables(internal::TableReader& reader);
+  Status LoadAnnotationTables(internal::TableReader& reader);
   Status Resolve();
 
   std::string dataroot_, version_;

@@ -30,6 +30,7 @@ DeclaredSchema ParseDeclared(const EmbeddedSchemaFile& f) {
     CHECK_MSG(type.ok(), std::string(f.file) + ": " + type.status().ToString());
     col.type = std::move(type).value();
     col.nullable = c.value("nullable", true);
+    col.optional = c.value("optional", false);
     col.unit = c.value("unit", "");
     col.frame = c.value("frame", "");
     col.description = c.value("description", "");
@@ -61,6 +62,7 @@ Result<const DeclaredSchema*> FindDeclaredSchema(std::string_view name) {
 Schema DeclaredSchema::ToSchema() const {
   Schema schema;
   for (const DeclaredColumn& c : columns) {
+    if (c.optional) continue;
     Field f{c.name, c.type, c.nullable, {}};
     if (!c.unit.empty()) f.metadata.emplace_back("unit", c.unit);
     if (!c.frame.empty()) f.metadata.emplace_back("frame", c.frame);
@@ -69,6 +71,13 @@ Schema DeclaredSchema::ToSchema() const {
   schema.SetMetadata(kMetaSchema, name);
   schema.SetMetadata(kMetaSchemaVersion, std::to_string(version));
   return schema;
+}
+
+const DeclaredColumn* DeclaredSchema::FindColumn(std::string_view column) const {
+  for (const DeclaredColumn& c : columns) {
+    if (c.name == column) return &c;
+  }
+  return nullptr;
 }
 
 ShardMetadata DeclaredSchema::BaseMetadata(const std::string& producer) const {
@@ -93,6 +102,7 @@ Status CheckDeclared(const Schema& schema, const std::string& path, std::string_
                                    declared->version));
   }
   for (const DeclaredColumn& c : declared->columns) {
+    if (c.optional) continue;
     const int i = schema.FieldIndex(c.name);
     if (i < 0) {
       problems.push_back(fmt::format("column '{}' ({}) is missing", c.name, c.type.ToString()));

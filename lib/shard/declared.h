@@ -1,5 +1,7 @@
 // The shard kinds declared under schemas/<kind>.json (compiled into the binary): column names,
 // types, units and frames. Writers start from ToSchema(); readers call CheckDeclared().
+// A column declared "optional" is one some writers add (nusc-slice's cameras, agents, ...): it is
+// left out of ToSchema() and CheckDeclared(); the kind's typed reader checks it when present.
 #pragma once
 
 #include <string>
@@ -16,6 +18,7 @@ struct DeclaredColumn {
   std::string name;
   DataType type;
   bool nullable = true;
+  bool optional = false;
   std::string unit;
   std::string frame;
   std::string description;
@@ -27,9 +30,10 @@ struct DeclaredSchema {
   std::string description;
   std::vector<DeclaredColumn> columns;
 
-  // The declared columns as an Arrow schema (units and frames in field metadata), with
+  // The declared required columns as an Arrow schema (units and frames in field metadata), with
   // navidrive.schema / navidrive.schema_version stamped. Stages may append more columns.
   Schema ToSchema() const;
+  const DeclaredColumn* FindColumn(std::string_view column) const;  // nullptr when not declared
   ShardMetadata BaseMetadata(const std::string& producer) const;
 };
 
@@ -37,8 +41,8 @@ const std::vector<DeclaredSchema>& DeclaredSchemas();
 Result<const DeclaredSchema*> FindDeclaredSchema(std::string_view name);
 
 // Checks a shard's schema (read from `path`) against the declared kind: metadata names the same
-// schema and version, every declared column is present with the declared type. The error lists
-// every mismatch.
+// schema and version, every declared required column is present with the declared type. The
+// error lists every mismatch.
 Status CheckDeclared(const Schema& schema, const std::string& path, std::string_view kind);
 
 }  // namespace navidrive::shard

@@ -1,0 +1,426 @@
+#include "clip/clips_shard.h"
+
+#include <algorithm>
+
+#include "shard/builder.h"
+#include "shard/declared.h"
+
+namespace navidrive::clip {
+namespace {
+
+constexpr char kKind[] = "clips";
+
+enum Required { kToken, kSceneName, kTimestamp, kWpPast, kWpFuture, kSpeed, kAccel, kYawRate, kEgoStateSource };
+constexpr const char* kRequiredNames[kNumRequiredColumns] = {
+    "token", "scene_name", "timestamp_us", "wp_past", "wp_future", "speed_mps", "accel_mps2", "yaw_rate_rps",
+    "ego_state_source"};
+constexpr const char* kOptionalNames[kNumOptionalColumns] = {
+    "scene_token", "location", "ego_pose_world", "lidar_path", "keyframe_time_s", "image_paths", "cam_intrinsic",
+    "cam_extrinsic", "agents"};
+
+// The agents struct's fields, in declared order.
+enum AgentField { kFrame, kInstance, kCategory, kX, kY, kZ, kWidth, kLength, kHeight, kYaw, kVisibility };
+
+// import-navidrive's image_paths: what the released records list, as they list it.
+constexpr char kAsListedDescription[] = "image paths as the record lists them";
+
+shard::DataType AsListedImagePaths() { return shard::DataType::List(shard::DataType::Utf8(), false); }
+
+int Index(ClipsColumn c) { return static_cast<int>(c); }
+
+Result<const shard::DeclaredSchema*> Declared() { return shard::FindDeclaredSchema(kKind); }
+
+Result<Float64Rows> AsRows(const shard::ArrayData& column, int width, const std::string& path) {
+  auto values = shard::AsFlatFixedSizeList<double>(column, width);
+  if (!values.ok()) return values.status().WithContext(path);
+  return Float64Rows{&column, values->values, width};
+}
+
+Result<shard::StringView> AsStrings(const shard::ArrayData& column, const std::string& path) {
+  auto view = shard::AsString(column);
+  if (!view.ok()) return view.status().WithContext(path);
+  return *view;
+}
+
+Result<ImagePathsView> AsImagePaths(const shard::ArrayData& column, const std::string& path) {
+  ImagePathsView v;
+  v.array = &column;
+  if (column.type().id == shard::TypeId::kFixedSizeList) {
+    v.list_size = column.type().list_size;
+  } else {
+    v.offsets = reinterpret_cast<const int32_t*>(column.values.data);
+  }
+  ASSIGN_OR_RETURN(v.paths, AsStrings(column.children.at(0), path));
+  return v;
+}
+
+Result<AgentsView> AsAgents(const shard::ArrayData& column, const std::string& path) {
+  auto list = shard::AsList(column);
+  if (!list.ok()) return list.status().WithContext(path);
+  AgentsView a;
+  a.list = *list;
+  const std::vector<shard::ArrayData>& f = a.list.child->children;
+  auto doubles = [&](AgentField k) { return shard::AsNumeric<double>(f.at(k)); };
+  auto status = [&]() -> Status {
+    ASSIGN_OR_RETURN(a.frame, shard::AsNumeric<int8_t>(f.at(kFrame)));
+    ASSIGN_OR_RETURN(a.instance_token, shard::AsString(f.at(kInstance)));
+    ASSIGN_OR_RETURN(a.category, shard::AsString(f.at(kCategory)));
+    ASSIGN_OR_RETURN(a.x, doubles(kX));
+    ASSIGN_OR_RETURN(a.y, doubles(kY));
+    ASSIGN_OR_RETURN(a.z, doubles(kZ));
+    ASSIGN_OR_RETURN(a.width, doubles(kWidth));
+    ASSIGN_OR_RETURN(a.length, doubles(kLength));
+    ASSIGN_OR_RETURN(a.height, doubles(kHeight));
+    ASSIGN_OR_RETURN(a.yaw, doubles(kYaw));
+    ASSIGN_OR_RETURN(a.visibility, shard::AsNumeric<int8_t>(f.at(kVisibility)));
+    return Status::Ok();
+  }();
+  if (!status.ok()) return status.WithContext(path);
+  return a;
+}
+
+// nusc-slice writes every nested item as not null except image_paths' (absent cameras); the
+// declaration's type grammar has no nullability, so it is set here.
+void MarkItemsNotNull(shard::DataType* type) {
+  for (shard::Field& child : type->children) {
+    child.nullable = false;
+    MarkItemsNotNull(&child.type);
+  }
+}
+
+shard::Field OptionalField(const shard::DeclaredColumn& c, ClipsColumn column, ImagePathsLayout layout) {
+  shard::Field f{c.name, c.type, c.nullable, {}};
+  if (column == ClipsColumn::kImagePaths && layout == ImagePathsLayout::kAsListed) {
+    f.type = AsListedImagePaths();
+    f.metadata.emplace_back("description", kAsListedDescription);
+    return f;
+  }
+  if (column != ClipsColumn::kImagePaths) MarkItemsNotNull(&f.type);
+  f.metadata.emplace_back("description", c.description);
+  if (!c.unit.empty()) f.metadata.emplace_back("unit", c.unit);
+  if (!c.frame.empty()) f.metadata.emplace_back("frame", c.frame);
+  return f;
+}
+
+}  // namespace
+
+const char* ClipsColumnName(ClipsColumn column) { return kOptionalNames[Index(column)]; }
+
+// ---- reading ----
+
+int64_t ImagePathsView::size(int64_t i) const {
+  if (!array->IsValid(i)) return 0;
+  return offsets ? offsets[i + 1] - offsets[i] : list_size;
+}
+
+std::string_view ImagePathsView::entry(int64_t i, int64_t k) const { return paths[begin(i) + k]; }
+
+std::optional<std::string_view> ImagePathsView::camera(int64_t i, int k) const {
+  if (size(i) != kNumCameras) return std::nullopt;
+  const int64_t item = begin(i) + k;
+  if (!paths.IsValid(item)) return std::nullopt;
+  return paths[item];
+}
+
+Result<std::unique_ptr<ClipsReader>> ClipsReader::Open(const std::string& path, shard::ReaderOptions options) {
+  std::unique_ptr<ClipsReader> r(new ClipsReader());
+  ASSIGN_OR_RETURN(r->shard_, shard::ShardReader::Open(path, options));
+  RETURN_IF_ERROR(shard::CheckDeclared(r->shard_->schema(), path, kKind));
+  RETURN_IF_ERROR(r->ResolveColumns());
+  int64_t first = 0;
+  for (int b = 0; b < r->num_batches(); ++b) {
+    r->first_rows_.push_back(first);
+    first += r->batch_rows(b);
+  }
+  return r;
+}
+
+Status ClipsReader::ResolveColumns() {
+  for (int c = 0; c < kNumRequiredColumns; ++c) {
+    ASSIGN_OR_RETURN(required_index_[c], shard_->ColumnIndex(kRequiredNames[c]));
+  }
+  ASSIGN_OR_RETURN(const shard::DeclaredSchema* declared, Declared());
+  const shard::Schema& schema = shard_->schema();
+  for (int c = 0; c < kNumOptionalColumns; ++c) {
+    const int i = schema.FieldIndex(kOptionalNames[c]);
+    optional_index_[c] = i;
+    if (i < 0) continue;
+    const shard::DeclaredColumn* want = declared->FindColumn(kOptionalNames[c]);
+    CHECK_MSG(want != nullptr, std::string("schemas/clips.json does not declare ") + kOptionalNames[c]);
+    const shard::DataType& type = schema.fields[i].type;
+    if (type.Equals(want->type)) continue;
+    const bool image_paths = static_cast<ClipsColumn>(c) == ClipsColumn::kImagePaths;
+    if (image_paths && type.Equals(AsListedImagePaths())) continue;
+    return Status::InvalidData("{}: column '{}' is {}, expected {}{}", path(), kOptionalNames[c], type.ToString(),
+                               want->type.ToString(), image_paths ? " or list<utf8>" : "");
+  }
+  return Status::Ok();
+}
+
+Result<ClipsBatch> ClipsReader::ReadBatch(int b) const {
+  ClipsBatch out;
+  ASSIGN_OR_RETURN(out.batch, shard_->ReadBatch(b));
+  out.first_row = first_rows_.at(b);
+  out.num_rows = out.batch.num_rows;
+  RETURN_IF_ERROR(ReadRequired(&out));
+  RETURN_IF_ERROR(ReadOptional(&out));
+  return out;
+}
+
+Status ClipsReader::ReadRequired(ClipsBatch* out) const {
+  const std::string& p = path();
+  auto column = [&](Required c) -> const shard::ArrayData& { return out->batch.column(required_index_[c]); };
+  auto numeric = [&](Required c) -> Result<shard::NumericView<double>> {
+    auto v = shard::AsNumeric<double>(column(c));
+    if (!v.ok()) return v.status().WithContext(p);
+    return v;
+  };
+  ASSIGN_OR_RETURN(out->token, AsStrings(column(kToken), p));
+  ASSIGN_OR_RETURN(out->scene_name, AsStrings(column(kSceneName), p));
+  auto ts = shard::AsNumeric<int64_t>(column(kTimestamp));
+  if (!ts.ok()) return ts.status().WithContext(p);
+  out->timestamp_us = *ts;
+  ASSIGN_OR_RETURN(out->wp_past, AsRows(column(kWpPast), kPastWidth, p));
+  ASSIGN_OR_RETURN(out->wp_future, AsRows(column(kWpFuture), kFutureWidth, p));
+  ASSIGN_OR_RETURN(out->speed_mps, numeric(kSpeed));
+  ASSIGN_OR_RETURN(out->accel_mps2, AsRows(column(kAccel), kAccelWidth, p));
+  ASSIGN_OR_RETURN(out->yaw_rate_rps, numeric(kYawRate));
+  ASSIGN_OR_RETURN(out->ego_state_source, AsStrings(column(kEgoStateSource), p));
+  return Status::Ok();
+}
+
+Status ClipsReader::ReadOptional(ClipsBatch* out) const {
+  const std::string& p = path();
+  auto column = [&](ClipsColumn c) -> const shard::ArrayData* {
+    const int i = optional_index_[Index(c)];
+    return i < 0 ? nullptr : &out->batch.column(i);
+  };
+  auto strings = [&](ClipsColumn c, std::optional<shard::StringView>* view) -> Status {
+    const shard::ArrayData* a = column(c);
+    if (a == nullptr) return Status::Ok();
+    ASSIGN_OR_RETURN(*view, AsStrings(*a, p));
+    return Status::Ok();
+  };
+  auto rows = [&](ClipsColumn c, int width, std::optional<Float64Rows>* view) -> Status {
+    const shard::ArrayData* a = column(c);
+    if (a == nullptr) return Status::Ok();
+    ASSIGN_OR_RETURN(*view, AsRows(*a, width, p));
+    return Status::Ok();
+  };
+  RETURN_IF_ERROR(strings(ClipsColumn::kSceneToken, &out->scene_token));
+  RETURN_IF_ERROR(strings(ClipsColumn::kLocation, &out->location));
+  RETURN_IF_ERROR(rows(ClipsColumn::kEgoPoseWorld, kPoseWidth, &out->ego_pose_world));
+  RETURN_IF_ERROR(strings(ClipsColumn::kLidarPath, &out->lidar_path));
+  RETURN_IF_ERROR(rows(ClipsColumn::kKeyframeTimeS, kKeyframeTimeWidth, &out->keyframe_time_s));
+  if (const shard::ArrayData* a = column(ClipsColumn::kImagePaths)) {
+    ASSIGN_OR_RETURN(out->image_paths, AsImagePaths(*a, p));
+  }
+  RETURN_IF_ERROR(rows(ClipsColumn::kCamIntrinsic, kIntrinsicWidth, &out->cam_intrinsic));
+  RETURN_IF_ERROR(rows(ClipsColumn::kCamExtrinsic, kExtrinsicWidth, &out->cam_extrinsic));
+  if (const shard::ArrayData* a = column(ClipsColumn::kAgents)) {
+    ASSIGN_OR_RETURN(out->agents, AsAgents(*a, p));
+  }
+  return Status::Ok();
+}
+
+Result<std::vector<std::string>> ClipsReader::ReadTokens() const {
+  std::vector<std::string> out;
+  out.reserve(static_cast<size_t>(num_rows()));
+  for (int b = 0; b < num_batches(); ++b) {
+    ASSIGN_OR_RETURN(ClipsBatch batch, ReadBatch(b));
+    for (int64_t i = 0; i < batch.num_rows; ++i) out.emplace_back(batch.token[i]);
+  }
+  return out;
+}
+
+// ---- writing ----
+
+Result<shard::ShardMetadata> ClipsWriter::Metadata(const std::string& producer) {
+  ASSIGN_OR_RETURN(const shard::DeclaredSchema* declared, Declared());
+  return declared->BaseMetadata(producer);
+}
+
+Result<shard::Schema> ClipsWriter::MakeSchema(const ClipsWriterOptions& options, const shard::ShardMetadata& metadata) {
+  ASSIGN_OR_RETURN(const shard::DeclaredSchema* declared, Declared());
+  shard::Schema schema = declared->ToSchema();
+  for (int c = 0; c < kNumOptionalColumns; ++c) {
+    const auto column = static_cast<ClipsColumn>(c);
+    if (std::find(options.columns.begin(), options.columns.end(), column) == options.columns.end()) continue;
+    const shard::DeclaredColumn* declared_column = declared->FindColumn(kOptionalNames[c]);
+    CHECK_MSG(declared_column != nullptr, std::string("schemas/clips.json does not declare ") + kOptionalNames[c]);
+    schema.fields.push_back(OptionalField(*declared_column, column, options.image_paths_layout));
+  }
+  metadata.StampOnto(&schema);
+  return schema;
+}
+
+Result<std::unique_ptr<ClipsWriter>> ClipsWriter::Open(const std::string& path, const ClipsWriterOptions& options,
+                                                       shard::ShardMetadata metadata) {
+  ASSIGN_OR_RETURN(shard::Schema schema, MakeSchema(options, metadata));
+  ASSIGN_OR_RETURN(auto writer, shard::ShardWriter::Open(path, std::move(schema), options.writer));
+  return std::unique_ptr<ClipsWriter>(new ClipsWriter(std::move(writer)));
+}
+
+ClipsWriter::ClipsWriter(std::unique_ptr<shard::ShardWriter> writer) : writer_(std::move(writer)) {
+  const shard::Schema& schema = writer_->schema();
+  for (int c = 0; c < kNumRequiredColumns; ++c) {
+    required_[c] = &writer_->builder().column(schema.FieldIndex(kRequiredNames[c]));
+  }
+  for (int c = 0; c < kNumOptionalColumns; ++c) {
+    const int i = schema.FieldIndex(kOptionalNames[c]);
+    optional_[c] = i < 0 ? nullptr : &writer_->builder().column(i);
+  }
+}
+
+Status ClipsWriter::Append(const ClipsRow& row) {
+  RETURN_IF_ERROR(AppendRequired(row));
+  RETURN_IF_ERROR(AppendOptional(row));
+  return writer_->EndRows(1);
+}
+
+Status ClipsWriter::AppendRequired(const ClipsRow& row) {
+  CHECK(row.wp_past != nullptr && row.wp_future != nullptr && row.accel_mps2 != nullptr);
+  auto strings = [&](Required c) -> shard::StringBuilder& { return Column<shard::StringBuilder>(required_[c]); };
+  auto doubles = [&](Required c) -> shard::NumericBuilder<double>& {
+    return Column<shard::NumericBuilder<double>>(required_[c]);
+  };
+  auto lists = [&](Required c) -> shard::FixedSizeListBuilder& {
+    return Column<shard::FixedSizeListBuilder>(required_[c]);
+  };
+  RETURN_IF_ERROR(strings(kToken).Append(row.token));
+  RETURN_IF_ERROR(strings(kSceneName).Append(row.scene_name));
+  Column<shard::NumericBuilder<int64_t>>(required_[kTimestamp]).Append(row.timestamp_us);
+  lists(kWpPast).AppendValues(row.wp_past);
+  lists(kWpFuture).AppendValues(row.wp_future);
+  doubles(kSpeed).Append(row.speed_mps);
+  lists(kAccel).AppendValues(row.accel_mps2);
+  doubles(kYawRate).Append(row.yaw_rate_rps);
+  return strings(kEgoStateSource).Append(row.ego_state_source);
+}
+
+Status ClipsWriter::AppendOptional(const ClipsRow& row) {
+  auto has = [&](ClipsColumn c) { return optional_[Index(c)] != nullptr; };
+  auto values = [&](ClipsColumn c, const double* v) {
+    if (!has(c)) return;
+    CHECK_MSG(v != nullptr, std::string("ClipsRow has no ") + ClipsColumnName(c));
+    Column<shard::FixedSizeListBuilder>(optional_[Index(c)]).AppendValues(v);
+  };
+  auto string = [&](ClipsColumn c, std::optional<std::string_view> v) -> Status {
+    if (!has(c)) return Status::Ok();
+    auto& s = Column<shard::StringBuilder>(optional_[Index(c)]);
+    if (!v) {
+      s.AppendNull();
+      return Status::Ok();
+    }
+    return s.Append(*v);
+  };
+  RETURN_IF_ERROR(string(ClipsColumn::kSceneToken, row.scene_token));
+  RETURN_IF_ERROR(string(ClipsColumn::kLocation, row.location));
+  values(ClipsColumn::kEgoPoseWorld, row.ego_pose_world);
+  RETURN_IF_ERROR(string(ClipsColumn::kLidarPath, row.lidar_path));
+  values(ClipsColumn::kKeyframeTimeS, row.keyframe_time_s);
+  if (has(ClipsColumn::kImagePaths)) RETURN_IF_ERROR(AppendImagePaths(row.image_paths));
+  values(ClipsColumn::kCamIntrinsic, row.cam_intrinsic);
+  values(ClipsColumn::kCamExtrinsic, row.cam_extrinsic);
+  if (has(ClipsColumn::kAgents)) RETURN_IF_ERROR(AppendAgents(row.agents));
+  return Status::Ok();
+}
+
+Status ClipsWriter::AppendImagePaths(std::span<const std::optional<std::string_view>> paths) {
+  shard::ArrayBuilder& column = *optional_[Index(ClipsColumn::kImagePaths)];
+  shard::StringBuilder* items = nullptr;
+  if (auto* fixed = dynamic_cast<shard::FixedSizeListBuilder*>(&column)) {
+    CHECK_MSG(paths.size() == static_cast<size_t>(kNumCameras), "image_paths: one entry per camera expected");
+    fixed->Append();
+    items = &fixed->child_as<shard::StringBuilder>();
+  } else {
+    auto& list = dynamic_cast<shard::ListBuilder&>(column);
+    list.Append();
+    items = &list.child_as<shard::StringBuilder>();
+  }
+  for (const std::optional<std::string_view>& p : paths) {
+    if (!p) {
+      items->AppendNull();
+      continue;
+    }
+    RETURN_IF_ERROR(items->Append(*p));
+  }
+  return Status::Ok();
+}
+
+namespace {
+
+struct AgentBuilders {
+  explicit AgentBuilders(shard::ListBuilder& list)
+      : list(list),
+        box(list.child_as<shard::StructBuilder>()),
+        frame(box.child_as<shard::NumericBuilder<int8_t>>(kFrame)),
+        instance(box.child_as<shard::StringBuilder>(kInstance)),
+        category(box.child_as<shard::StringBuilder>(kCategory)),
+        x(box.child_as<shard::NumericBuilder<double>>(kX)),
+        y(box.child_as<shard::NumericBuilder<double>>(kY)),
+        z(box.child_as<shard::NumericBuilder<double>>(kZ)),
+        width(box.child_as<shard::NumericBuilder<double>>(kWidth)),
+        length(box.child_as<shard::NumericBuilder<double>>(kLength)),
+        height(box.child_as<shard::NumericBuilder<double>>(kHeight)),
+        yaw(box.child_as<shard::NumericBuilder<double>>(kYaw)),
+        visibility(box.child_as<shard::NumericBuilder<int8_t>>(kVisibility)) {}
+  shard::ListBuilder& list;
+  shard::StructBuilder& box;
+  shard::NumericBuilder<int8_t>& frame;
+  shard::StringBuilder& instance;
+  shard::StringBuilder& category;
+  shard::NumericBuilder<double>& x;
+  shard::NumericBuilder<double>& y;
+  shard::NumericBuilder<double>& z;
+  shard::NumericBuilder<double>& width;
+  shard::NumericBuilder<double>& length;
+  shard::NumericBuilder<double>& height;
+  shard::NumericBuilder<double>& yaw;
+  shard::NumericBuilder<int8_t>& visibility;
+};
+
+}  // namespace
+
+Status ClipsWriter::AppendAgents(std::span<const ClipsAgent> agents) {
+  AgentBuilders b(Column<shard::ListBuilder>(optional_[Index(ClipsColumn::kAgents)]));
+  b.list.Append();
+  for (const ClipsAgent& a : agents) {
+    b.box.Append();
+    b.frame.Append(a.frame);
+    RETURN_IF_ERROR(b.instance.Append(a.instance_token));
+    RETURN_IF_ERROR(b.category.Append(a.category));
+    b.x.Append(a.x);
+    b.y.Append(a.y);
+    b.z.Append(a.z);
+    b.width.Append(a.width);
+    b.length.Append(a.length);
+    b.height.Append(a.height);
+    b.yaw.Append(a.yaw);
+    b.visibility.Append(a.visibility);
+  }
+  return Status::Ok();
+}
+
+Status ClipsWriter::ReserveAgents(int64_t boxes, int64_t instance_bytes, int64_t category_bytes) {
+  if (optional_[Index(ClipsColumn::kAgents)] == nullptr) return Status::Ok();
+  // Strings stay under the 2 GiB a batch can hold, or the appends would fail.
+  constexpr int64_t kMaxBytes = int64_t{1} << 31;
+  if (boxes <= 0 || instance_bytes >= kMaxBytes || category_bytes >= kMaxBytes) return Status::Ok();
+  AgentBuilders b(Column<shard::ListBuilder>(optional_[Index(ClipsColumn::kAgents)]));
+  // One bulk append of zeros gives each buffer its capacity; Reset() empties them and keeps it.
+  const std::vector<char> zeros(static_cast<size_t>(std::max({boxes * 8, instance_bytes, category_bytes})));
+  b.frame.AppendValues(reinterpret_cast<const int8_t*>(zeros.data()), boxes);
+  b.visibility.AppendValues(reinterpret_cast<const int8_t*>(zeros.data()), boxes);
+  for (auto* d : {&b.x, &b.y, &b.z, &b.width, &b.length, &b.height, &b.yaw}) {
+    d->AppendValues(reinterpret_cast<const double*>(zeros.data()), boxes);
+  }
+  for (auto [s, bytes] : {std::pair{&b.instance, instance_bytes}, std::pair{&b.category, category_bytes}}) {
+    RETURN_IF_ERROR(s->Append(std::string_view(zeros.data(), static_cast<size_t>(bytes))));
+    for (int64_t i = 1; i < boxes; ++i) RETURN_IF_ERROR(s->Append({}));
+  }
+  b.list.Reset();
+  return Status::Ok();
+}
+
+}  // namespace navidrive::clip

@@ -1,0 +1,36 @@
+// The shards of one run beside the clips shard (commands, reasons, actions, predictions) share its
+// rows, keyed by token. What they have in common is read here once: a token column plus one
+// string column, and the row-alignment check against the clips.
+#pragma once
+
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "util/status.h"
+
+namespace navidrive::clip {
+
+struct TokenStrings {
+  std::string path;
+  std::vector<std::optional<std::string>> tokens;  // nullopt for a null
+  std::vector<std::optional<std::string>> values;
+};
+
+enum class KindCheck {
+  kDeclared,  // the shard must match the declared schema of its kind (CheckDeclared)
+  kWarn,      // any shard with the columns is read; a schema name of another kind is logged
+};
+
+// token and `column` of every row of the shard at `path`, of the declared `kind` ("commands":
+// "command", "reasons": "text").
+Result<TokenStrings> ReadTokenStrings(const std::string& path, std::string_view kind, std::string_view column,
+                                      KindCheck check = KindCheck::kDeclared);
+
+// `tokens` (of the shard at `path`) are the clips' tokens, row for row; the error names the first
+// row that differs, or both row counts.
+Status CheckRowAligned(const std::vector<std::string>& clip_tokens, const std::string& clips_path,
+                       const std::vector<std::optional<std::string>>& tokens, const std::string& path);
+
+}  // namespace navidrive::clip
