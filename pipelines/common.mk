@@ -32,3 +32,9 @@ include $(dir $(lastword $(MAKEFILE_LIST)))slurm.mk
 else ifneq ($(EXECUTOR),local)
 $(error unknown EXECUTOR '$(EXECUTOR)': use local or slurm)
 endif
+
+# $(call check_choice,VARIABLE,ALLOWED...): stops make, before any stage runs, when a choice
+# variable holds anything but exactly one of the allowed words, instead of letting a recipe fall
+# through to some default.
+check_choice = $(if $(and $(filter 1,$(words $($(1)))),$(filter $(2),$($(1)))),,\
+  $(error $(1)=$($(1)) is not a known choice; expected one of: $(2)))

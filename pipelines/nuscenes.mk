@@ -50,8 +50,21 @@ split_flags = $(if $(call split_scenes,$(1)),--scenes $(call split_scenes,$(1)),
   --split $(if $(filter train,$(1)),$(TRAIN_SPLIT),$(VAL_SPLIT)))
 TABLES := $(DATAROOT)/$(VERSION)
 
-# STAGE, FORCE, deps and the run macro.
+# STAGE, FORCE, deps, the run macro and check_choice.
 include $(dir $(lastword $(MAKEFILE_LIST)))common.mk
+
+# The choices above, checked before anything runs. NAVIGATORS: navi-gen's --backend names
+# (lib/navi/registry.cc) and none.
+NAVIGATORS := grounded replay openai none
+EGO_STATES := auto can_bus ego_pose
+ACTION_MODES := consistent paper
+DRIVERS := tiny small mlp none
+$(call check_choice,NAVIGATOR,$(NAVIGATORS))
+$(call check_choice,EGO_STATE,$(EGO_STATES))
+$(call check_choice,ACTION_MODE,$(ACTION_MODES))
+ifndef NUSCENES_UPSTREAM_ONLY
+$(call check_choice,DRIVER,$(DRIVERS))
+endif
 
 .PHONY: clips commands reasons actions
 
@@ -76,9 +89,15 @@ $(OUT)/%/commands.arrow: $(OUT)/%/clips.arrow FORCE
 # --- per-sample stages, optionally in SHARDS parts --------------------------------------------
 PARTS := $(shell seq 0 $$(($(SHARDS) - 1)))
 
-navi_backend_flags = $(if $(filter replay,$(NAVIGATOR)),--backend replay --replay $(if $(filter train,$(1)),$(REPLAY_TRAIN),$(REPLAY_VAL)),\
-  $(if $(filter openai,$(NAVIGATOR)),--backend openai --endpoint $(ENDPOINT) --model $(MODEL),--backend grounded))
-navi_inputs = $(if $(filter replay,$(NAVIGATOR)),$(if $(filter train,$(1)),$(REPLAY_TRAIN),$(REPLAY_VAL)))
+# navi-gen flags per NAVIGATOR ($(1): the split). NAVIGATOR=none trains and scores without
+# reasoning; its reasons shards are built only when asked for (`make reasons`), by grounded.
+replay_jsonl = $(if $(filter train,$(1)),$(REPLAY_TRAIN),$(REPLAY_VAL))
+navi_flags_grounded = --backend grounded
+navi_flags_none = --backend grounded
+navi_flags_replay = --backend replay --replay $(call replay_jsonl,$(1))
+navi_flags_openai = --backend openai --endpoint $(ENDPOINT) --model $(MODEL)
+navi_backend_flags = $(call navi_flags_$(NAVIGATOR),$(1))
+navi_inputs = $(if $(filter replay,$(NAVIGATOR)),$(call replay_jsonl,$(1)))
 
 ifeq ($(SHARDS),1)
 $(OUT)/%/reasons.arrow: $(OUT)/%/clips.arrow $(OUT)/%/commands.arrow FORCE

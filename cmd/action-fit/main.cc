@@ -3,8 +3,30 @@
 #include "util/cli.h"
 
 #include <cstdio>
+#include <string>
+#include <vector>
 
 using namespace navidrive;
+
+namespace {
+
+// --mode NAME, turned into the enum as it is parsed.
+void AddModeFlag(CLI::App* app, action::FitMode* mode) {
+  std::vector<std::string> names;
+  for (const auto& [name, m] : action::kFitModes) names.emplace_back(name);
+  app->add_option_function<std::string>(
+         "--mode",
+         [mode](const std::string& name) {
+           auto parsed = action::ParseFitMode(name);
+           if (!parsed.ok()) throw CLI::ValidationError("--mode", parsed.status().message());
+           *mode = *parsed;
+         },
+         "paper or consistent")
+      ->default_str(action::FitModeName(*mode))
+      ->check(CLI::IsMember(names));
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   cli::Tool tool("action-fit",
@@ -14,11 +36,10 @@ int main(int argc, char** argv) {
                  "Example:\n"
                  "  action-fit --clips clips.arrow --mode consistent --out actions.arrow");
   action::ActionFitOptions options;
-  std::string mode = action::FitModeName(options.mode);
   CLI::App& app = tool.app();
   app.add_option("--clips", options.clips_path, "Clips shard")->check(CLI::ExistingFile);
   app.add_option("--out", options.out_path, "Actions shard to write");
-  app.add_option("--mode", mode, "paper or consistent")->capture_default_str()->check(CLI::IsMember({"paper", "consistent"}));
+  AddModeFlag(&app, &options.mode);
   app.add_option("--lambda-jerk", options.lambda_jerk, "Penalty on squared differences of consecutive accelerations")
       ->capture_default_str();
   app.add_option("--lambda-curvature-rate", options.lambda_curvature_rate,
@@ -26,22 +47,17 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_flag("--strict", options.strict, "Fail on the first row that cannot be fitted instead of marking it");
   cli::Tool::AddShardFlag(&app, &options.shard);
-  tool.SetMainBody([&]() -> Status {
-    ASSIGN_OR_RETURN(options.mode, action::ParseFitMode(mode));
-    return action::RunActionFit(options);
-  });
+  tool.SetMainBody([&]() { return action::RunActionFit(options); });
 
   action::TimeOptions time_options;
-  std::string time_mode = "paper";
   CLI::App* time_cmd = tool.AddSubcommand(
       "time", "Windows/s of the fit alone (all rows in memory first, nothing written)", [&]() -> Status {
-        ASSIGN_OR_RETURN(time_options.mode, action::ParseFitMode(time_mode));
         ASSIGN_OR_RETURN(const std::string text, action::RunTime(time_options));
         std::fputs(text.c_str(), stdout);
         return Status::Ok();
       });
   time_cmd->add_option("--clips", time_options.clips_path, "Clips shard")->required()->check(CLI::ExistingFile);
-  time_cmd->add_option("--mode", time_mode, "paper or consistent")->capture_default_str()->check(CLI::IsMember({"paper", "consistent"}));
+  AddModeFlag(time_cmd, &time_options.mode);
   time_cmd->add_option("--repeat", time_options.repeat, "Timed passes over all windows")->capture_default_str();
   time_cmd->add_flag("--past", time_options.past, "Fit the past actions too");
 

@@ -36,7 +36,7 @@ int main(int argc, char** argv) {
   constexpr int kWouldRun = 3;
   tool.SetMainBody([&]() -> Status {
     if (spec.name.empty() && !spec.command.empty()) spec.name = spec.command[0];
-    RETURN_IF_ERROR(cli::CheckOptions(spec));
+    RETURN_IF_ERROR(spec.Check());
     if (check_only) {
       std::string reason;
       ASSIGN_OR_RETURN(const bool fresh, pipeline::IsUpToDate(spec, &reason));

@@ -17,11 +17,17 @@
 
 namespace navidrive::action {
 
-const char* FitModeName(FitMode mode) { return mode == FitMode::kPaper ? "paper" : "consistent"; }
+const char* FitModeName(FitMode mode) {
+  for (const auto& [name, m] : kFitModes) {
+    if (m == mode) return name;
+  }
+  return "?";
+}
 
 Result<FitMode> ParseFitMode(std::string_view name) {
-  if (name == "paper") return FitMode::kPaper;
-  if (name == "consistent") return FitMode::kConsistent;
+  for (const auto& [n, mode] : kFitModes) {
+    if (name == n) return mode;
+  }
   return Status::InvalidArgument("--mode '{}': expected paper or consistent", name);
 }
 
@@ -39,16 +45,11 @@ ConsistentFitOptions ActionFitOptions::consistent() const {
   return o;
 }
 
-bool ActionFitOptions::Check(std::string* why) const {
-  if (clips_path.empty()) return *why = "--clips is required", false;
-  if (out_path.empty()) return *why = "--out is required", false;
-  if (out_path == clips_path) return *why = "--out must differ from --clips", false;
-  if (mode == FitMode::kPaper) {
-    if (!paper().Check(why)) return false;
-  } else if (!consistent().Check(why)) {
-    return false;
-  }
-  return true;
+Status ActionFitOptions::Check() const {
+  if (clips_path.empty()) return Status::InvalidArgument("--clips is required");
+  if (out_path.empty()) return Status::InvalidArgument("--out is required");
+  if (out_path == clips_path) return Status::InvalidArgument("--out must differ from --clips");
+  return mode == FitMode::kPaper ? paper().Check() : consistent().Check();
 }
 
 std::string ActionFitOptions::ParamsJson() const {
@@ -110,7 +111,7 @@ double PastRoundTripAde(std::span<const Control> controls, std::span<const doubl
 }  // namespace
 
 Status RunActionFit(const ActionFitOptions& options) {
-  RETURN_IF_ERROR(cli::CheckOptions(options));
+  RETURN_IF_ERROR(options.Check());
   ASSIGN_OR_RETURN(auto reader, clip::ClipsReader::Open(options.clips_path));
   ASSIGN_OR_RETURN(const std::string clips_hash, HashFile(options.clips_path));
 
@@ -220,14 +221,14 @@ Status RunActionFit(const ActionFitOptions& options) {
   return Status::Ok();
 }
 
-bool TimeOptions::Check(std::string* why) const {
-  if (clips_path.empty()) return *why = "--clips is required", false;
-  if (repeat < 1) return *why = "--repeat must be >= 1", false;
-  return true;
+Status TimeOptions::Check() const {
+  if (clips_path.empty()) return Status::InvalidArgument("--clips is required");
+  if (repeat < 1) return Status::InvalidArgument("--repeat must be >= 1");
+  return Status::Ok();
 }
 
 Result<std::string> RunTime(const TimeOptions& options) {
-  RETURN_IF_ERROR(cli::CheckOptions(options));
+  RETURN_IF_ERROR(options.Check());
   ASSIGN_OR_RETURN(auto reader, clip::ClipsReader::Open(options.clips_path));
   std::vector<double> wp_future, wp_past, speed, accel;
   for (int b = 0; b < reader->num_batches(); ++b) {
@@ -276,16 +277,16 @@ Result<std::string> RunTime(const TimeOptions& options) {
       static_cast<double>(n) / best, median, static_cast<double>(n) / median, invalid / options.repeat, checksum);
 }
 
-bool IntegrateOptions::Check(std::string* why) const {
-  if (actions_path.empty()) return *why = "--actions is required", false;
-  if (clips_path.empty()) return *why = "--clips is required", false;
-  if (out_path.empty()) return *why = "--out is required", false;
-  return true;
+Status IntegrateOptions::Check() const {
+  if (actions_path.empty()) return Status::InvalidArgument("--actions is required");
+  if (clips_path.empty()) return Status::InvalidArgument("--clips is required");
+  if (out_path.empty()) return Status::InvalidArgument("--out is required");
+  return Status::Ok();
 }
 
-bool ReportOptions::Check(std::string* why) const {
-  if (actions_path.empty()) return *why = "--actions is required", false;
-  return true;
+Status ReportOptions::Check() const {
+  if (actions_path.empty()) return Status::InvalidArgument("--actions is required");
+  return Status::Ok();
 }
 
 namespace {
@@ -343,7 +344,7 @@ Result<ActionsTable> ReadActionsTable(const std::string& path) {
 }  // namespace
 
 Status RunIntegrate(const IntegrateOptions& options) {
-  RETURN_IF_ERROR(cli::CheckOptions(options));
+  RETURN_IF_ERROR(options.Check());
   ASSIGN_OR_RETURN(ActionsTable actions, ReadActionsTable(options.actions_path));
   ASSIGN_OR_RETURN(auto clips, clip::ClipsReader::Open(options.clips_path));
   if (clips->num_rows() != static_cast<int64_t>(actions.tokens.size())) {
@@ -353,7 +354,7 @@ Status RunIntegrate(const IntegrateOptions& options) {
   ASSIGN_OR_RETURN(const DeclaredSchema* declared, FindDeclaredSchema("predictions"));
   Schema schema = declared->ToSchema();
   ShardMetadata meta = declared->BaseMetadata("action-fit");
-  meta.params_json = R"({"subcommand":"integrate","dt_s":0.5})";
+  meta.params_json = nlohmann::ordered_json{{"subcommand", "integrate"}, {"dt_s", kDtS}}.dump();
   ASSIGN_OR_RETURN(const std::string actions_hash, HashFile(options.actions_path));
   ASSIGN_OR_RETURN(const std::string clips_hash, HashFile(options.clips_path));
   meta.input_hashes = {{"actions", actions_hash}, {"clips", clips_hash}};
@@ -393,7 +394,7 @@ Status RunIntegrate(const IntegrateOptions& options) {
 }
 
 Result<std::string> RunReport(const ReportOptions& options) {
-  RETURN_IF_ERROR(cli::CheckOptions(options));
+  RETURN_IF_ERROR(options.Check());
   ASSIGN_OR_RETURN(ActionsTable t, ReadActionsTable(options.actions_path));
   std::vector<double> jerk, curvature_rate;
   for (const auto& row : t.actions) {

@@ -2,6 +2,8 @@
 #pragma once
 
 #include <string>
+#include <string_view>
+#include <utility>
 
 #include "action/fit.h"
 #include "util/cli.h"
@@ -10,6 +12,9 @@
 namespace navidrive::action {
 
 enum class FitMode { kPaper, kConsistent };
+// --mode's choices, in --help order.
+inline constexpr std::pair<const char*, FitMode> kFitModes[] = {{"paper", FitMode::kPaper},
+                                                                {"consistent", FitMode::kConsistent}};
 const char* FitModeName(FitMode mode);
 Result<FitMode> ParseFitMode(std::string_view name);
 
@@ -22,7 +27,7 @@ struct ActionFitOptions {
   cli::ShardSpec shard;
   // Fail on the first row that cannot be fitted instead of writing it with status invalid_input.
   bool strict = false;
-  bool Check(std::string* why) const;
+  Status Check() const;
 
   PaperFitOptions paper() const;
   ConsistentFitOptions consistent() const;
@@ -59,7 +64,7 @@ struct TimeOptions {
   FitMode mode = FitMode::kPaper;
   int repeat = 5;
   bool past = false;
-  bool Check(std::string* why) const;
+  Status Check() const;
 };
 Result<std::string> RunTime(const TimeOptions& options);
 
@@ -69,7 +74,7 @@ struct IntegrateOptions {
   std::string actions_path;
   std::string clips_path;  // for the current speed; rows must match the actions row for row
   std::string out_path;
-  bool Check(std::string* why) const;
+  Status Check() const;
 };
 // Each clip's actions are integrated from the origin, heading 0, v0 = speed_mps. Fewer than 12
 // actions (paper mode's 11) are extended by holding the last one, so every candidate has 12
@@ -79,7 +84,7 @@ Status RunIntegrate(const IntegrateOptions& options);
 // `action-fit report`: the round-trip error distribution and smoothness of an actions shard.
 struct ReportOptions {
   std::string actions_path;
-  bool Check(std::string* why) const;
+  Status Check() const;
 };
 Result<std::string> RunReport(const ReportOptions& options);
 

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <utility>
 
 #include <Eigen/Cholesky>
 #include <fmt/core.h>
@@ -20,34 +21,44 @@ const char* FitStatusName(FitStatus status) {
   return "unknown";
 }
 
-bool PaperFitOptions::Check(std::string* why) const {
-  if (!(dt_s > 0) || !std::isfinite(dt_s)) return *why = fmt::format("dt_s must be > 0, got {}", dt_s), false;
-  if (!(lambda_jerk >= 0) || !std::isfinite(lambda_jerk)) {
-    return *why = fmt::format("lambda_jerk must be >= 0, got {}", lambda_jerk), false;
-  }
-  if (!(lambda_curvature_rate >= 0) || !std::isfinite(lambda_curvature_rate)) {
-    return *why = fmt::format("lambda_curvature_rate must be >= 0, got {}", lambda_curvature_rate), false;
-  }
-  return true;
+namespace {
+
+Status CheckPositiveDt(double dt_s) {
+  if (!(dt_s > 0) || !std::isfinite(dt_s)) return Status::InvalidArgument("dt_s must be > 0, got {}", dt_s);
+  return Status::Ok();
 }
 
-bool ConsistentFitOptions::Check(std::string* why) const {
-  auto nonneg = [&](double v, const char* name) {
-    if (v >= 0 && std::isfinite(v)) return true;
-    *why = fmt::format("{} must be a finite number >= 0, got {}", name, v);
-    return false;
-  };
-  if (!(dt_s > 0) || !std::isfinite(dt_s)) return *why = fmt::format("dt_s must be > 0, got {}", dt_s), false;
-  if (!nonneg(heading_weight_m_per_rad, "heading_weight_m_per_rad") || !nonneg(lambda_jerk, "lambda_jerk") || !nonneg(lambda_curvature_rate, "lambda_curvature_rate") ||
-      !nonneg(lambda_initial_accel, "lambda_initial_accel") || !nonneg(lambda_curvature, "lambda_curvature")) {
-    return false;
+}  // namespace
+
+Status PaperFitOptions::Check() const {
+  RETURN_IF_ERROR(CheckPositiveDt(dt_s));
+  if (!(lambda_jerk >= 0) || !std::isfinite(lambda_jerk)) {
+    return Status::InvalidArgument("lambda_jerk must be >= 0, got {}", lambda_jerk);
   }
-  if (!(max_abs_accel_mps2 > 0)) return *why = "max_abs_accel_mps2 must be > 0", false;
-  if (!(max_abs_curvature_per_m > 0)) return *why = "max_abs_curvature_per_m must be > 0", false;
-  if (max_iterations < 1) return *why = "max_iterations must be >= 1", false;
-  if (!(step_tolerance > 0)) return *why = "step_tolerance must be > 0", false;
-  if (!(cost_tolerance >= 0)) return *why = "cost_tolerance must be >= 0", false;
-  return true;
+  if (!(lambda_curvature_rate >= 0) || !std::isfinite(lambda_curvature_rate)) {
+    return Status::InvalidArgument("lambda_curvature_rate must be >= 0, got {}", lambda_curvature_rate);
+  }
+  return Status::Ok();
+}
+
+Status ConsistentFitOptions::Check() const {
+  RETURN_IF_ERROR(CheckPositiveDt(dt_s));
+  const std::pair<double, const char*> weights[] = {{heading_weight_m_per_rad, "heading_weight_m_per_rad"},
+                                                    {lambda_jerk, "lambda_jerk"},
+                                                    {lambda_curvature_rate, "lambda_curvature_rate"},
+                                                    {lambda_initial_accel, "lambda_initial_accel"},
+                                                    {lambda_curvature, "lambda_curvature"}};
+  for (const auto& [value, name] : weights) {
+    if (!(value >= 0 && std::isfinite(value))) {
+      return Status::InvalidArgument("{} must be a finite number >= 0, got {}", name, value);
+    }
+  }
+  if (!(max_abs_accel_mps2 > 0)) return Status::InvalidArgument("max_abs_accel_mps2 must be > 0");
+  if (!(max_abs_curvature_per_m > 0)) return Status::InvalidArgument("max_abs_curvature_per_m must be > 0");
+  if (max_iterations < 1) return Status::InvalidArgument("max_iterations must be >= 1");
+  if (!(step_tolerance > 0)) return Status::InvalidArgument("step_tolerance must be > 0");
+  if (!(cost_tolerance >= 0)) return Status::InvalidArgument("cost_tolerance must be >= 0");
+  return Status::Ok();
 }
 
 std::string ValidateFitInput(const FitInput& input) {
@@ -255,132 +266,180 @@ std::vector<State> IntegrateBackward(std::span<const Control> controls, double s
   return out;
 }
 
+namespace {
+
 // Consistent past fit: a small LM on the time-reversed problem (8 unknowns, fixed-size dense, as
 // for the future windows). Reversed control j is chronological control kNumPast − 1 − j; reversed
 // target j is wp_past[kNumPast − 1 − j]. Same residual weights, penalties, bounds and stopping
 // rules as ConsistentProblem.
-FitResult FitConsistentPast(const PastFitInput& input, const ConsistentFitOptions& options) {
-  if (std::string why = ValidatePastFitInput(input); !why.empty()) return Invalid(std::move(why));
-  constexpr int kN = kNumPast, kM = 2 * kNumPast, kR = 3 * kNumPast;
+class PastProblem {
+ public:
+  static constexpr int kN = kNumPast, kM = 2 * kNumPast, kR = 3 * kNumPast;
   using Vec = Eigen::Matrix<double, kM, 1>;
   using Mat = Eigen::Matrix<double, kM, kM>;
-  const double dt = options.dt_s;
-  const State initial{0, 0, 0, -input.speed_mps};
-  Eigen::Matrix<double, kR, 1> target, weight;
-  double path_length_m = 0, prev_x = 0, prev_y = 0;
-  for (int j = 0; j < kN; ++j) {
-    const double* wp = &input.wp_past[3 * (kN - 1 - j)];
-    path_length_m += std::hypot(wp[0] - prev_x, wp[1] - prev_y);
-    prev_x = wp[0], prev_y = wp[1];
-    target.segment<3>(3 * j) << wp[0], wp[1], wp[2];
-    weight(3 * j) = weight(3 * j + 1) = 1.0 / dt;
-    weight(3 * j + 2) = options.heading_weight_m_per_rad *
-                        std::min(1.0, path_length_m / kHeadingObservableDistanceM) / dt;
+
+  PastProblem(const PastFitInput& input, const ConsistentFitOptions& options)
+      : options_(options), initial_{0, 0, 0, -input.speed_mps} {
+    SetTargets(input.wp_past);
+    SetPenalties(input.accel_mps2);
+    u_.setZero();
+    for (int k = 0; k < kN; ++k) u_(2 * k) = std::clamp(input.accel_mps2, -Bound(0), Bound(0));
+    current_ = Cost(u_);
   }
-  Mat q = Mat::Zero();
-  Vec b = Vec::Zero();
-  for (int k = 0; k + 1 < kN; ++k) {
-    for (int c = 0; c < 2; ++c) {
-      const double lambda = c == 0 ? options.lambda_jerk : options.lambda_curvature_rate;
-      const int i = 2 * k + c, j = 2 * (k + 1) + c;
-      q(i, i) += lambda, q(j, j) += lambda, q(i, j) -= lambda, q(j, i) -= lambda;
+
+  bool converged() const { return converged_; }
+  int iterations() const { return iterations_; }
+  // Chronological (oldest first).
+  std::vector<Control> Controls() const {
+    std::vector<Control> controls(kN);
+    for (int k = 0; k < kN; ++k) controls[k] = {u_(2 * (kN - 1 - k)), u_(2 * (kN - 1 - k) + 1)};
+    return controls;
+  }
+
+  // One Levenberg–Marquardt step with the bound handling of ConsistentProblem.
+  void Iterate() {
+    Mat h;
+    Vec g;
+    Linearize(&h, &g);
+    Vec trial = u_ - h.ldlt().solve(g);
+    for (int i = 0; i < kM; ++i) trial(i) = std::clamp(trial(i), -Bound(i), Bound(i));
+    ++iterations_;
+    const double change = (trial - u_).cwiseAbs().maxCoeff();
+    const double trial_cost = Cost(trial);
+    if (std::isfinite(trial_cost) && trial_cost <= current_) {
+      const double decrease = current_ - trial_cost;
+      u_ = trial;
+      current_ = trial_cost;
+      mu_ = std::max(mu_ / 10, 1e-12);
+      if (change < options_.step_tolerance || decrease <= options_.cost_tolerance * std::max(current_, 1e-12)) {
+        converged_ = true;
+      }
+    } else {
+      mu_ *= 10;
+      if (mu_ > 1e12 || change < options_.step_tolerance) converged_ = true;
     }
   }
-  q(0, 0) += options.lambda_initial_accel;
-  b(0) = options.lambda_initial_accel * input.accel_mps2;
-  for (int k = 0; k < kN; ++k) q(2 * k + 1, 2 * k + 1) += options.lambda_curvature;
-  const double prior_constant = 0.5 * options.lambda_initial_accel * input.accel_mps2 * input.accel_mps2;
-  auto bound = [&](int i) { return i % 2 == 0 ? options.max_abs_accel_mps2 : options.max_abs_curvature_per_m; };
-  auto to_controls = [](const Vec& u) {
+
+ private:
+  double Bound(int i) const { return i % 2 == 0 ? options_.max_abs_accel_mps2 : options_.max_abs_curvature_per_m; }
+
+  static std::array<Control, kN> ToControls(const Vec& u) {
     std::array<Control, kN> c;
     for (int k = 0; k < kN; ++k) c[k] = {u(2 * k), u(2 * k + 1)};
     return c;
-  };
-  auto cost = [&](const Vec& u) {
-    const auto c = to_controls(u);
-    State s = initial;
-    double sum = 0;
-    for (int j = 0; j < kN; ++j) {
-      s = Step(s, c[j], dt);
-      const double ex = weight(3 * j) * (s.x_m - target(3 * j));
-      const double ey = weight(3 * j + 1) * (s.y_m - target(3 * j + 1));
-      const double eh = weight(3 * j + 2) * WrapAngle(s.heading_rad - target(3 * j + 2));
-      sum += ex * ex + ey * ey + eh * eh;
-    }
-    return 0.5 * sum + 0.5 * u.dot(q * u) - b.dot(u) + prior_constant;
-  };
+  }
 
-  Vec u = Vec::Zero();
-  for (int k = 0; k < kN; ++k) u(2 * k) = std::clamp(input.accel_mps2, -bound(0), bound(0));
-  double current = cost(u), mu = 1e-3;
-  bool converged = false;
-  int iterations = 0;
-  Eigen::Matrix<double, kR, 1> poses;
-  Eigen::Matrix<double, kR, kM> jac;
-  while (!converged && iterations < options.max_iterations) {
-    const auto c = to_controls(u);
-    IntegratePoses(initial, c, dt, poses, jac);
-    Eigen::Matrix<double, kR, 1> residual = poses - target;
-    for (int j = 0; j < kN; ++j) residual(3 * j + 2) = WrapAngle(residual(3 * j + 2));
-    residual.array() *= weight.array();
-    jac = weight.asDiagonal() * jac;
-    Mat h = jac.transpose() * jac + q;
-    Vec g = jac.transpose() * residual + q * u - b;
-    for (int i = 0; i < kM; ++i) h(i, i) += mu * std::max(h(i, i), 1e-12);
-    for (int i = 0; i < kM; ++i) {
-      if ((u(i) >= bound(i) && g(i) < 0) || (u(i) <= -bound(i) && g(i) > 0)) {
-        h.row(i).setZero();
-        h.col(i).setZero();
-        h(i, i) = 1;
-        g(i) = 0;
-      }
-    }
-    Vec trial = u - h.ldlt().solve(g);
-    for (int i = 0; i < kM; ++i) trial(i) = std::clamp(trial(i), -bound(i), bound(i));
-    ++iterations;
-    const double change = (trial - u).cwiseAbs().maxCoeff();
-    const double trial_cost = cost(trial);
-    if (std::isfinite(trial_cost) && trial_cost <= current) {
-      const double decrease = current - trial_cost;
-      u = trial;
-      current = trial_cost;
-      mu = std::max(mu / 10, 1e-12);
-      if (change < options.step_tolerance || decrease <= options.cost_tolerance * std::max(current, 1e-12)) {
-        converged = true;
-      }
-    } else {
-      mu *= 10;
-      if (mu > 1e12 || change < options.step_tolerance) converged = true;
+  void SetTargets(std::span<const double> wp_past) {
+    const double dt = options_.dt_s;
+    double path_length_m = 0, prev_x = 0, prev_y = 0;
+    for (int j = 0; j < kN; ++j) {
+      const double* wp = &wp_past[3 * (kN - 1 - j)];
+      path_length_m += std::hypot(wp[0] - prev_x, wp[1] - prev_y);
+      prev_x = wp[0], prev_y = wp[1];
+      target_.segment<3>(3 * j) << wp[0], wp[1], wp[2];
+      weight_(3 * j) = weight_(3 * j + 1) = 1.0 / dt;
+      weight_(3 * j + 2) = options_.heading_weight_m_per_rad *
+                           std::min(1.0, path_length_m / kHeadingObservableDistanceM) / dt;
     }
   }
 
-  FitResult r;
-  r.iterations = iterations;
-  r.controls.resize(kN);
-  for (int k = 0; k < kN; ++k) r.controls[k] = {u(2 * (kN - 1 - k)), u(2 * (kN - 1 - k) + 1)};
-  if (!AllFinite(r.controls)) return Invalid("the consistent fit produced non-finite past controls");
-  // Classify on forward speeds along the segment.
-  const std::vector<State> states = IntegrateBackward(r.controls, input.speed_mps, dt);
-  double max_speed = std::abs(input.speed_mps), min_speed = input.speed_mps;
+  void SetPenalties(double accel_mps2) {
+    q_ = Mat::Zero();
+    b_ = Vec::Zero();
+    for (int k = 0; k + 1 < kN; ++k) {
+      for (int c = 0; c < 2; ++c) {
+        const double lambda = c == 0 ? options_.lambda_jerk : options_.lambda_curvature_rate;
+        const int i = 2 * k + c, j = 2 * (k + 1) + c;
+        q_(i, i) += lambda, q_(j, j) += lambda, q_(i, j) -= lambda, q_(j, i) -= lambda;
+      }
+    }
+    q_(0, 0) += options_.lambda_initial_accel;
+    b_(0) = options_.lambda_initial_accel * accel_mps2;
+    for (int k = 0; k < kN; ++k) q_(2 * k + 1, 2 * k + 1) += options_.lambda_curvature;
+    prior_constant_ = 0.5 * options_.lambda_initial_accel * accel_mps2 * accel_mps2;
+  }
+
+  double Cost(const Vec& u) const {
+    const auto c = ToControls(u);
+    State s = initial_;
+    double sum = 0;
+    for (int j = 0; j < kN; ++j) {
+      s = Step(s, c[j], options_.dt_s);
+      const double ex = weight_(3 * j) * (s.x_m - target_(3 * j));
+      const double ey = weight_(3 * j + 1) * (s.y_m - target_(3 * j + 1));
+      const double eh = weight_(3 * j + 2) * WrapAngle(s.heading_rad - target_(3 * j + 2));
+      sum += ex * ex + ey * ey + eh * eh;
+    }
+    return 0.5 * sum + 0.5 * u.dot(q_ * u) - b_.dot(u) + prior_constant_;
+  }
+
+  void Linearize(Mat* h, Vec* g) const {
+    const auto c = ToControls(u_);
+    Eigen::Matrix<double, kR, 1> poses;
+    Eigen::Matrix<double, kR, kM> jac;
+    IntegratePoses(initial_, c, options_.dt_s, poses, jac);
+    Eigen::Matrix<double, kR, 1> residual = poses - target_;
+    for (int j = 0; j < kN; ++j) residual(3 * j + 2) = WrapAngle(residual(3 * j + 2));
+    residual.array() *= weight_.array();
+    jac = weight_.asDiagonal() * jac;
+    *h = jac.transpose() * jac + q_;
+    *g = jac.transpose() * residual + q_ * u_ - b_;
+    for (int i = 0; i < kM; ++i) (*h)(i, i) += mu_ * std::max((*h)(i, i), 1e-12);
+    for (int i = 0; i < kM; ++i) {
+      if ((u_(i) >= Bound(i) && (*g)(i) < 0) || (u_(i) <= -Bound(i) && (*g)(i) > 0)) {
+        h->row(i).setZero();
+        h->col(i).setZero();
+        (*h)(i, i) = 1;
+        (*g)(i) = 0;
+      }
+    }
+  }
+
+  const ConsistentFitOptions& options_;
+  const State initial_;
+  Eigen::Matrix<double, kR, 1> target_, weight_;
+  Mat q_;
+  Vec b_;
+  double prior_constant_ = 0;
+  Vec u_;
+  double current_ = 0, mu_ = 1e-3;
+  bool converged_ = false;
+  int iterations_ = 0;
+};
+
+// Status of finite past controls, on the forward speeds along the segment.
+FitStatus ClassifyPast(const std::vector<Control>& controls, double speed_mps, const ConsistentFitOptions& options) {
+  const std::vector<State> states = IntegrateBackward(controls, speed_mps, options.dt_s);
+  double max_speed = std::abs(speed_mps), min_speed = speed_mps;
   for (const State& s : states) {
     max_speed = std::max(max_speed, std::abs(s.speed_mps));
     min_speed = std::min(min_speed, s.speed_mps);
   }
-  if (max_speed < kStationarySpeedMps) {
-    r.status = FitStatus::kStationary;
-  } else if (min_speed < -kStationarySpeedMps) {
-    r.status = FitStatus::kReversing;
-  } else {
-    for (const Control& c : r.controls) {
-      if (std::abs(c.accel_mps2) >= options.max_abs_accel_mps2 * (1 - 1e-9) ||
-          std::abs(c.curvature_per_m) >= options.max_abs_curvature_per_m * (1 - 1e-9)) {
-        r.status = FitStatus::kAtBound;
-      }
+  if (max_speed < kStationarySpeedMps) return FitStatus::kStationary;
+  if (min_speed < -kStationarySpeedMps) return FitStatus::kReversing;
+  for (const Control& c : controls) {
+    if (std::abs(c.accel_mps2) >= options.max_abs_accel_mps2 * (1 - 1e-9) ||
+        std::abs(c.curvature_per_m) >= options.max_abs_curvature_per_m * (1 - 1e-9)) {
+      return FitStatus::kAtBound;
     }
   }
-  if (!converged && r.status == FitStatus::kOk) {
+  return FitStatus::kOk;
+}
+
+}  // namespace
+
+FitResult FitConsistentPast(const PastFitInput& input, const ConsistentFitOptions& options) {
+  if (std::string why = ValidatePastFitInput(input); !why.empty()) return Invalid(std::move(why));
+  PastProblem problem(input, options);
+  while (!problem.converged() && problem.iterations() < options.max_iterations) problem.Iterate();
+  FitResult r;
+  r.iterations = problem.iterations();
+  r.controls = problem.Controls();
+  if (!AllFinite(r.controls)) return Invalid("the consistent fit produced non-finite past controls");
+  r.status = ClassifyPast(r.controls, input.speed_mps, options);
+  if (!problem.converged() && r.status == FitStatus::kOk) {
     r.status = FitStatus::kNotConverged;
-    r.detail = fmt::format("no convergence in {} iterations", iterations);
+    r.detail = fmt::format("no convergence in {} iterations", r.iterations);
   }
   return r;
 }

@@ -22,6 +22,7 @@
 
 #include "action/kinematics.h"
 #include "clip/clips_layout.h"
+#include "util/status.h"
 
 namespace navidrive::action {
 
@@ -58,7 +59,7 @@ struct PaperFitOptions {
   double dt_s = kDtS;
   double lambda_jerk = 0.1;
   double lambda_curvature_rate = 0.1;
-  bool Check(std::string* why) const;
+  Status Check() const;
 };
 
 struct ConsistentFitOptions {
@@ -85,7 +86,7 @@ struct ConsistentFitOptions {
   double step_tolerance = 1e-9;
   // ... or when an accepted step lowers the cost by less than this fraction.
   double cost_tolerance = 1e-10;
-  bool Check(std::string* why) const;
+  Status Check() const;
 };
 
 // The heading error of a waypoint counts fully once the path to it is this long (less before).

@@ -1,5 +1,6 @@
-# navi: the Navigator stage — prompts, the grounded / replay / OpenAI-compatible backends, the
-# reply cache, and the action-vs-command score.
+# navi: the Navigator stage — prompts, the Navigator interface and its registry, the grounded /
+# replay / OpenAI-compatible backends (one *_navigator.cc each), the reply cache, and the
+# action-vs-command score.
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgcodecs imgproc)
 find_package(CURL REQUIRED)
 find_package(Threads REQUIRED)
@@ -28,6 +29,11 @@ add_library(navidrive_navi STATIC
   ${CMAKE_CURRENT_SOURCE_DIR}/image.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/openai.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/cache.cc
+  ${CMAKE_CURRENT_SOURCE_DIR}/navigator.cc
+  ${CMAKE_CURRENT_SOURCE_DIR}/grounded_navigator.cc
+  ${CMAKE_CURRENT_SOURCE_DIR}/replay_navigator.cc
+  ${CMAKE_CURRENT_SOURCE_DIR}/openai_navigator.cc
+  ${CMAKE_CURRENT_SOURCE_DIR}/registry.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/generate.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/score.cc
   ${CMAKE_CURRENT_BINARY_DIR}/embedded_prompts.cc)

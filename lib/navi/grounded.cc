@@ -73,61 +73,74 @@ std::string DirectionName(double x, double y) {
   return fmt::format("rear-{}", side);
 }
 
-GroundedReply RunGrounded(const ClipInput& clip, const GroundedOptions& o) {
-  GroundedReply r;
+namespace {
+
+// What the ego's path is at `a`: the arc the ego is on now (constant speed and yaw rate: past
+// information only), a straight corridor when it is not turning.
+bool InPath(const Agent& a, const AgentObservation& ob, const ClipInput& clip, const GroundedOptions& o) {
+  const double half = ob.is_pedestrian ? o.pedestrian_path_half_width_m : o.lane_half_width_m;
+  const bool turning_now = clip.speed_mps >= 1.0 && std::fabs(clip.yaw_rate_rps) > o.yaw_rate_threshold_rps;
+  double lateral = a.y;
+  if (turning_now) {
+    const double radius = clip.speed_mps / clip.yaw_rate_rps;  // centre at (0, radius)
+    lateral = std::hypot(a.x, a.y - radius) - std::fabs(radius);
+  }
+  return a.x > 0 && std::fabs(lateral) < half && !ob.is_obstacle;
+}
+
+// Speed and heading from the agent's box half a second later.
+void SetMotion(const Agent& a, const Agent& next, const GroundedOptions& o, AgentObservation* ob) {
+  const double vx = (next.x - a.x) / kFrameDtS, vy = (next.y - a.y) / kFrameDtS;
+  ob->motion_known = true;
+  ob->speed_mps = std::hypot(vx, vy);
+  ob->moving = ob->speed_mps > o.moving_speed_mps;
+  if (!ob->moving) return;
+  const double h = std::fabs(std::atan2(vy, vx)) * 180.0 / kPi;
+  ob->heading = h < 45.0   ? "travelling the same way"
+                : h > 135.0 ? (a.x > 0 ? "oncoming" : "travelling the opposite way")
+                : vy < 0    ? "crossing from left to right"
+                            : "crossing from right to left";
+}
+
+AgentObservation Observe(const Agent& a, const Agent* next, const ClipInput& clip, const GroundedOptions& o) {
+  AgentObservation ob;
+  ob.kind = AgentKind(a.category);
+  ob.x = a.x, ob.y = a.y;
+  ob.distance_m = std::hypot(a.x, a.y);
+  ob.direction = DirectionName(a.x, a.y);
+  ob.is_pedestrian = StartsWith(a.category, "human.pedestrian");
+  ob.is_cyclist = a.category == "vehicle.bicycle" || a.category == "vehicle.motorcycle";
+  ob.is_vehicle = StartsWith(a.category, "vehicle.");
+  ob.is_obstacle = StartsWith(a.category, "movable_object") || StartsWith(a.category, "static_object");
+  if (next) SetMotion(a, *next, o, &ob);
+  ob.in_path = InPath(a, ob, clip, o);
+  return ob;
+}
+
+// Every frame-0 agent, nearest first.
+std::vector<AgentObservation> ObserveAgents(const ClipInput& clip, const GroundedOptions& o) {
   std::map<std::string, const Agent*> next;  // frame-1 boxes by instance
   for (const Agent& a : clip.agents) {
     if (a.frame == 1) next.emplace(a.instance_token, &a);
   }
+  std::vector<AgentObservation> observed;
   for (const Agent& a : clip.agents) {
     if (a.frame != 0) continue;
-    AgentObservation ob;
-    ob.kind = AgentKind(a.category);
-    ob.x = a.x, ob.y = a.y;
-    ob.distance_m = std::hypot(a.x, a.y);
-    ob.direction = DirectionName(a.x, a.y);
-    ob.is_pedestrian = StartsWith(a.category, "human.pedestrian");
-    ob.is_cyclist = a.category == "vehicle.bicycle" || a.category == "vehicle.motorcycle";
-    ob.is_vehicle = StartsWith(a.category, "vehicle.");
-    ob.is_obstacle = StartsWith(a.category, "movable_object") || StartsWith(a.category, "static_object");
     auto it = next.find(a.instance_token);
-    if (it != next.end()) {
-      const double vx = (it->second->x - a.x) / kFrameDtS, vy = (it->second->y - a.y) / kFrameDtS;
-      ob.motion_known = true;
-      ob.speed_mps = std::hypot(vx, vy);
-      ob.moving = ob.speed_mps > o.moving_speed_mps;
-      if (ob.moving) {
-        const double h = std::fabs(std::atan2(vy, vx)) * 180.0 / kPi;
-        ob.heading = h < 45.0 ? "travelling the same way"
-                     : h > 135.0 ? (a.x > 0 ? "oncoming" : "travelling the opposite way")
-                     : vy < 0   ? "crossing from left to right"
-                                : "crossing from right to left";
-      }
-    }
-    const double half = ob.is_pedestrian ? o.pedestrian_path_half_width_m : o.lane_half_width_m;
-    // The path ahead is the arc the ego is on now (constant speed and yaw rate: past information
-    // only), a straight corridor when it is not turning.
-    const bool turning_now = clip.speed_mps >= 1.0 && std::fabs(clip.yaw_rate_rps) > o.yaw_rate_threshold_rps;
-    double lateral = a.y;
-    if (turning_now) {
-      const double radius = clip.speed_mps / clip.yaw_rate_rps;  // centre at (0, radius)
-      lateral = std::hypot(a.x, a.y - radius) - std::fabs(radius);
-    }
-    ob.in_path = a.x > 0 && std::fabs(lateral) < half && !ob.is_obstacle;
-    r.observed.push_back(std::move(ob));
+    observed.push_back(Observe(a, it == next.end() ? nullptr : it->second, clip, o));
   }
-  std::stable_sort(r.observed.begin(), r.observed.end(),
+  std::stable_sort(observed.begin(), observed.end(),
                    [](const AgentObservation& a, const AgentObservation& b) { return a.distance_m < b.distance_m; });
+  return observed;
+}
 
-  // ---- Perception ----
-  std::string ego;
+bool EgoStopped(const ClipInput& clip, const GroundedOptions& o) { return clip.speed_mps < o.ego_stopped_mps; }
+
+std::string DescribeEgo(const ClipInput& clip, const GroundedOptions& o) {
   const double v = clip.speed_mps, ax = clip.accel_mps2[0], w = clip.yaw_rate_rps;
-  const bool ego_stopped = v < o.ego_stopped_mps;
-  if (ego_stopped) {
-    ego = "The ego vehicle is stationary";
-  } else {
-    ego = fmt::format("The ego vehicle is driving at {:.1f} m/s ({:.0f} km/h)", v, v * 3.6);
-  }
+  const bool ego_stopped = EgoStopped(clip, o);
+  std::string ego = ego_stopped ? std::string("The ego vehicle is stationary")
+                                : fmt::format("The ego vehicle is driving at {:.1f} m/s ({:.0f} km/h)", v, v * 3.6);
   if (ax > o.accel_threshold_mps2) {
     ego += fmt::format(", accelerating at {:.1f} m/s^2", ax);
   } else if (ax < -o.accel_threshold_mps2) {
@@ -140,28 +153,32 @@ GroundedReply RunGrounded(const ClipInput& clip, const GroundedOptions& o) {
   } else if (!ego_stopped) {
     ego += ", heading straight";
   }
-  ego += ".";
+  return ego + ".";
+}
 
-  // The nearest road users, always including the nearest two in the path (what the action
-  // depends on), in distance order.
-  std::vector<std::string> described;
-  int obstacles = 0;
-  {
-    std::vector<bool> pick(r.observed.size(), false);
-    int picked = 0, in_path = 0;
-    for (size_t i = 0; i < r.observed.size(); ++i) {
-      if (r.observed[i].in_path && in_path < 2 && picked < o.max_agents) pick[i] = true, ++in_path, ++picked;
-    }
-    for (size_t i = 0; i < r.observed.size() && picked < o.max_agents; ++i) {
-      if (!pick[i] && !r.observed[i].is_obstacle) pick[i] = true, ++picked;
-    }
-    for (size_t i = 0; i < r.observed.size(); ++i) {
-      if (r.observed[i].is_obstacle) ++obstacles;
-      if (pick[i]) described.push_back(DescribeAgent(r.observed[i]));
-    }
+// The nearest road users, always including the nearest two in the path (what the action
+// depends on), in distance order.
+std::vector<std::string> DescribeNearest(const std::vector<AgentObservation>& observed, int max_agents) {
+  std::vector<bool> pick(observed.size(), false);
+  int picked = 0, in_path = 0;
+  for (size_t i = 0; i < observed.size(); ++i) {
+    if (observed[i].in_path && in_path < 2 && picked < max_agents) pick[i] = true, ++in_path, ++picked;
   }
-  int road_users = 0;
-  for (const AgentObservation& a : r.observed) road_users += a.is_obstacle ? 0 : 1;
+  for (size_t i = 0; i < observed.size() && picked < max_agents; ++i) {
+    if (!pick[i] && !observed[i].is_obstacle) pick[i] = true, ++picked;
+  }
+  std::vector<std::string> described;
+  for (size_t i = 0; i < observed.size(); ++i) {
+    if (pick[i]) described.push_back(DescribeAgent(observed[i]));
+  }
+  return described;
+}
+
+std::string DescribeScene(const ClipInput& clip, const std::vector<AgentObservation>& observed,
+                          const GroundedOptions& o) {
+  const std::vector<std::string> described = DescribeNearest(observed, o.max_agents);
+  int obstacles = 0, road_users = 0;
+  for (const AgentObservation& a : observed) (a.is_obstacle ? obstacles : road_users) += 1;
   std::string scene;
   if (!clip.has_agents) {
     scene = " No annotations are available for this clip.";
@@ -176,77 +193,123 @@ GroundedReply RunGrounded(const ClipInput& clip, const GroundedOptions& o) {
     }
   }
   if (obstacles > 0) scene += fmt::format(" {} static obstacle{} (barriers, cones) nearby.", obstacles, obstacles == 1 ? "" : "s");
-  r.perception = ego + scene;
+  return scene;
+}
 
-  // ---- Action and Reasoning ----
-  const AgentObservation* pedestrian = nullptr;
-  const AgentObservation* lead = nullptr;
-  for (const AgentObservation& a : r.observed) {
-    if (!pedestrian && a.is_pedestrian && a.in_path && a.distance_m < o.pedestrian_range_m) pedestrian = &a;
-    if (!lead && a.is_vehicle && a.in_path && a.distance_m < o.lead_range_m) lead = &a;
+// What the Action and Reasoning sections are written from.
+struct Situation {
+  const ClipInput& clip;
+  const GroundedOptions& o;
+  const AgentObservation* pedestrian = nullptr;  // in the path within pedestrian_range_m
+  const AgentObservation* lead = nullptr;        // vehicle in the path within lead_range_m
+  std::string route{};                           // CommandPhrase of the command
+  bool turning = false;                          // the command is a left or right one
+  std::string then_route{};                      // ", then <route> as the route requires" when turning
+};
+
+struct Decision {
+  std::string action, reasoning;
+};
+
+Decision YieldToPedestrian(const Situation& s) {
+  const AgentObservation& p = *s.pedestrian;
+  if (p.distance_m < s.o.pedestrian_stop_m) {
+    return {fmt::format("Stop and yield to the pedestrian ahead at {:.0f} m; proceed only once the path is clear{}.",
+                        p.distance_m, s.then_route),
+            fmt::format("A pedestrian is in the ego's path {:.0f} m ahead, closer than the {:.0f} m needed to pass "
+                        "safely at {:.1f} m/s, so the ego must stop; vulnerable road users take priority over the "
+                        "route command ({}).",
+                        p.distance_m, s.o.pedestrian_stop_m, s.clip.speed_mps, s.clip.command)};
   }
-  const std::string& cmd = clip.command;
-  const std::string route = CommandPhrase(cmd);
-  const bool turning = cmd != "Keep_Straight" && cmd != "Decelerate_Stop";
-  std::string then_route = turning ? fmt::format(", then {} as the route requires", route) : "";
-  if (pedestrian && pedestrian->distance_m < o.pedestrian_stop_m) {
-    r.action = fmt::format("Stop and yield to the pedestrian ahead at {:.0f} m; proceed only once the path is clear{}.",
-                           pedestrian->distance_m, then_route);
-    r.reasoning = fmt::format(
-        "A pedestrian is in the ego's path {:.0f} m ahead, closer than the {:.0f} m needed to pass safely at {:.1f} m/s, "
-        "so the ego must stop; vulnerable road users take priority over the route command ({}).",
-        pedestrian->distance_m, o.pedestrian_stop_m, v, cmd);
-  } else if (pedestrian) {
-    r.action = fmt::format("Slow down and yield to the pedestrian ahead at {:.0f} m, ready to stop{}.",
-                           pedestrian->distance_m, then_route);
-    r.reasoning = fmt::format(
-        "A pedestrian is in or near the ego's path {:.0f} m ahead; slowing keeps the option to stop before reaching "
-        "them, while the route command is to {}.",
-        pedestrian->distance_m, route);
-  } else if (lead && lead->motion_known && !lead->moving && lead->distance_m < o.stop_gap_m) {
-    r.action = fmt::format("Slow down and stop behind the stopped {} ahead at {:.0f} m, keeping a safe gap{}.",
-                           lead->kind, lead->distance_m, then_route);
-    r.reasoning = fmt::format(
-        "The {} ahead in the ego's lane is stationary {:.0f} m away, so the ego cannot continue at {:.1f} m/s and must "
-        "come to a stop behind it{}.",
-        lead->kind, lead->distance_m, v,
-        cmd == "Decelerate_Stop" ? ", which matches the command to decelerate and stop"
-                                 : fmt::format("; the route command ({}) resumes once it moves", cmd));
-  } else if (cmd == "Decelerate_Stop") {
-    r.action = ego_stopped ? "Remain stopped and wait until it is appropriate to move."
-                           : "Decelerate smoothly and come to a stop.";
-    r.reasoning = fmt::format("The command is to decelerate and stop{}; {}.",
-                              ax < -o.accel_threshold_mps2 ? ", and the ego is already braking" : "",
-                              lead ? fmt::format("the {} ahead at {:.0f} m leaves room to stop smoothly", lead->kind,
-                                                 lead->distance_m)
-                                   : "no road user blocks the path, so the stop can be gentle");
-  } else if (turning) {
-    const bool hard = cmd == "Hard_Left" || cmd == "Hard_Right";
-    const std::string side = (cmd == "Hard_Left" || cmd == "Slight_Left") ? "left" : "right";
-    if (hard) {
-      r.action = fmt::format("Turn {} at a moderate speed", side);
-    } else {
-      r.action = fmt::format("Bear slightly {}, following the road", side);
-    }
-    if (lead) r.action += fmt::format(", following the {} ahead at {:.0f} m at a safe distance", lead->kind, lead->distance_m);
-    r.action += ".";
-    const bool already = (side == "left" && w > o.yaw_rate_threshold_rps) || (side == "right" && w < -o.yaw_rate_threshold_rps);
-    r.reasoning = fmt::format("The route command is to {}{}; {}.", route,
-                              already ? fmt::format(" and the ego is already turning {}", side) : "",
-                              lead ? fmt::format("the {} ahead is {}, so keeping a gap to it is enough", lead->kind,
-                                                 lead->moving ? "moving" : "not blocking the turn")
+  return {fmt::format("Slow down and yield to the pedestrian ahead at {:.0f} m, ready to stop{}.", p.distance_m,
+                      s.then_route),
+          fmt::format("A pedestrian is in or near the ego's path {:.0f} m ahead; slowing keeps the option to stop "
+                      "before reaching them, while the route command is to {}.",
+                      p.distance_m, s.route)};
+}
+
+Decision StopBehindLead(const Situation& s) {
+  const AgentObservation& lead = *s.lead;
+  const std::string& cmd = s.clip.command;
+  return {fmt::format("Slow down and stop behind the stopped {} ahead at {:.0f} m, keeping a safe gap{}.", lead.kind,
+                      lead.distance_m, s.then_route),
+          fmt::format("The {} ahead in the ego's lane is stationary {:.0f} m away, so the ego cannot continue at "
+                      "{:.1f} m/s and must come to a stop behind it{}.",
+                      lead.kind, lead.distance_m, s.clip.speed_mps,
+                      cmd == "Decelerate_Stop" ? ", which matches the command to decelerate and stop"
+                                               : fmt::format("; the route command ({}) resumes once it moves", cmd))};
+}
+
+Decision DecelerateAndStop(const Situation& s) {
+  const bool braking = s.clip.accel_mps2[0] < -s.o.accel_threshold_mps2;
+  return {EgoStopped(s.clip, s.o) ? "Remain stopped and wait until it is appropriate to move."
+                                  : "Decelerate smoothly and come to a stop.",
+          fmt::format("The command is to decelerate and stop{}; {}.", braking ? ", and the ego is already braking" : "",
+                      s.lead ? fmt::format("the {} ahead at {:.0f} m leaves room to stop smoothly", s.lead->kind,
+                                           s.lead->distance_m)
+                             : "no road user blocks the path, so the stop can be gentle")};
+}
+
+Decision Turn(const Situation& s) {
+  const std::string& cmd = s.clip.command;
+  const double w = s.clip.yaw_rate_rps, threshold = s.o.yaw_rate_threshold_rps;
+  const bool hard = cmd == "Hard_Left" || cmd == "Hard_Right";
+  const std::string side = (cmd == "Hard_Left" || cmd == "Slight_Left") ? "left" : "right";
+  Decision d;
+  d.action = hard ? fmt::format("Turn {} at a moderate speed", side)
+                  : fmt::format("Bear slightly {}, following the road", side);
+  if (s.lead) {
+    d.action += fmt::format(", following the {} ahead at {:.0f} m at a safe distance", s.lead->kind, s.lead->distance_m);
+  }
+  d.action += ".";
+  const bool already = (side == "left" && w > threshold) || (side == "right" && w < -threshold);
+  d.reasoning = fmt::format("The route command is to {}{}; {}.", s.route,
+                            already ? fmt::format(" and the ego is already turning {}", side) : "",
+                            s.lead ? fmt::format("the {} ahead is {}, so keeping a gap to it is enough", s.lead->kind,
+                                                 s.lead->moving ? "moving" : "not blocking the turn")
                                    : "no road user blocks the path");
-  } else if (lead) {
-    r.action = fmt::format("Keep straight and follow the {} ahead at {:.0f} m at a safe distance, matching its speed.",
-                           lead->kind, lead->distance_m);
-    r.reasoning = fmt::format("The route goes straight and the {} ahead {}; following it keeps a safe gap without "
-                              "unnecessary braking.",
-                              lead->kind, lead->moving ? "is moving" : "is far enough away not to require a stop");
-  } else {
-    r.action = ego_stopped ? "Pull away and keep straight, accelerating gently."
-                           : "Keep straight and maintain a steady speed.";
-    r.reasoning = "The route goes straight and no road user is in the ego's path, so there is no reason to brake.";
+  return d;
+}
+
+Decision KeepStraight(const Situation& s) {
+  if (s.lead) {
+    return {fmt::format("Keep straight and follow the {} ahead at {:.0f} m at a safe distance, matching its speed.",
+                        s.lead->kind, s.lead->distance_m),
+            fmt::format("The route goes straight and the {} ahead {}; following it keeps a safe gap without "
+                        "unnecessary braking.",
+                        s.lead->kind, s.lead->moving ? "is moving" : "is far enough away not to require a stop")};
   }
+  return {EgoStopped(s.clip, s.o) ? "Pull away and keep straight, accelerating gently."
+                                  : "Keep straight and maintain a steady speed.",
+          "The route goes straight and no road user is in the ego's path, so there is no reason to brake."};
+}
+
+// Safety first (a pedestrian, then a stopped lead vehicle), then the route command.
+Decision Decide(const ClipInput& clip, const std::vector<AgentObservation>& observed, const GroundedOptions& o) {
+  Situation s{clip, o};
+  for (const AgentObservation& a : observed) {
+    if (!s.pedestrian && a.is_pedestrian && a.in_path && a.distance_m < o.pedestrian_range_m) s.pedestrian = &a;
+    if (!s.lead && a.is_vehicle && a.in_path && a.distance_m < o.lead_range_m) s.lead = &a;
+  }
+  s.route = CommandPhrase(clip.command);
+  s.turning = clip.command != "Keep_Straight" && clip.command != "Decelerate_Stop";
+  s.then_route = s.turning ? fmt::format(", then {} as the route requires", s.route) : "";
+  if (s.pedestrian) return YieldToPedestrian(s);
+  if (s.lead && s.lead->motion_known && !s.lead->moving && s.lead->distance_m < o.stop_gap_m) return StopBehindLead(s);
+  if (clip.command == "Decelerate_Stop") return DecelerateAndStop(s);
+  if (s.turning) return Turn(s);
+  return KeepStraight(s);
+}
+
+}  // namespace
+
+GroundedReply RunGrounded(const ClipInput& clip, const GroundedOptions& o) {
+  GroundedReply r;
+  r.observed = ObserveAgents(clip, o);
+  r.perception = DescribeEgo(clip, o) + DescribeScene(clip, r.observed, o);
+  Decision d = Decide(clip, r.observed, o);
+  r.action = std::move(d.action);
+  r.reasoning = std::move(d.reasoning);
   r.text = FormatSections(r.perception, r.action, r.reasoning);
   return r;
 }

@@ -15,16 +15,12 @@
 
 namespace navidrive::navi {
 
-bool ImageEncodeOptions::Check(std::string* why) const {
-  if (max_side < 16 || max_side > 8192) {
-    *why = fmt::format("--image-max-side {}: expected 16..8192", max_side);
-    return false;
-  }
+Status ImageEncodeOptions::Check() const {
+  if (max_side < 16 || max_side > 8192) return Status::InvalidArgument("--image-max-side {}: expected 16..8192", max_side);
   if (jpeg_quality < 1 || jpeg_quality > 100) {
-    *why = fmt::format("--jpeg-quality {}: expected 1..100", jpeg_quality);
-    return false;
+    return Status::InvalidArgument("--jpeg-quality {}: expected 1..100", jpeg_quality);
   }
-  return true;
+  return Status::Ok();
 }
 
 std::string ImageEncoderId() { return "opencv-" CV_VERSION "-jpeg"; }

@@ -13,7 +13,7 @@ struct ImageEncodeOptions {
   int max_side = 768;
   int jpeg_quality = 85;
   int64_t max_file_bytes = 64ll << 20;  // refuse larger source files (a corrupt or wrong file)
-  bool Check(std::string* why) const;
+  Status Check() const;
 };
 
 struct EncodedImage {

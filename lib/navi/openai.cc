@@ -15,36 +15,45 @@
 
 namespace navidrive::navi {
 
-bool SamplingParams::Check(std::string* why) const {
+Status SamplingParams::Check() const {
   if (!(temperature >= 0 && temperature <= 2)) {
-    *why = fmt::format("--temperature {}: expected 0..2", temperature);
-    return false;
+    return Status::InvalidArgument("--temperature {}: expected 0..2", temperature);
   }
-  if (!(top_p > 0 && top_p <= 1)) {
-    *why = fmt::format("--top-p {}: expected (0, 1]", top_p);
-    return false;
-  }
-  if (max_tokens < 1) {
-    *why = fmt::format("--max-tokens {}: expected >= 1", max_tokens);
-    return false;
-  }
-  return true;
+  if (!(top_p > 0 && top_p <= 1)) return Status::InvalidArgument("--top-p {}: expected (0, 1]", top_p);
+  if (max_tokens < 1) return Status::InvalidArgument("--max-tokens {}: expected >= 1", max_tokens);
+  return Status::Ok();
 }
 
-bool RetryPolicy::Check(std::string* why) const {
+Status RetryPolicy::Check() const {
   if (max_retries < 0 || max_retries > 100) {
-    *why = fmt::format("--max-retries {}: expected 0..100", max_retries);
-    return false;
+    return Status::InvalidArgument("--max-retries {}: expected 0..100", max_retries);
   }
   if (!(backoff_base_s >= 0) || !(backoff_max_s >= backoff_base_s)) {
-    *why = "--backoff-base-s must be >= 0 and <= --backoff-max-s";
-    return false;
+    return Status::InvalidArgument("--backoff-base-s must be >= 0 and <= --backoff-max-s");
   }
   if (!(request_timeout_s > 0) || !(connect_timeout_s > 0)) {
-    *why = "--timeout-s and --connect-timeout-s must be > 0";
-    return false;
+    return Status::InvalidArgument("--timeout-s and --connect-timeout-s must be > 0");
   }
-  return true;
+  return Status::Ok();
+}
+
+LatencySummary SummarizeLatencies(std::vector<double> v) {
+  LatencySummary s;
+  s.n = static_cast<int64_t>(v.size());
+  if (v.empty()) return s;
+  std::sort(v.begin(), v.end());
+  auto q = [&](double p) {
+    const size_t i = static_cast<size_t>(std::min<double>(v.size() - 1, std::ceil(p * v.size()) - 1));
+    return v[i];
+  };
+  s.p50_s = q(0.50);
+  s.p90_s = q(0.90);
+  s.p99_s = q(0.99);
+  s.max_s = v.back();
+  double sum = 0;
+  for (double x : v) sum += x;
+  s.mean_s = sum / v.size();
+  return s;
 }
 
 std::string BuildChatRequestJson(const std::string& model, const std::string& system,

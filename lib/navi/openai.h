@@ -23,7 +23,7 @@ struct SamplingParams {
   double top_p = 1.0;
   int max_tokens = 512;
   int64_t seed = -1;  // -1: not sent
-  bool Check(std::string* why) const;
+  Status Check() const;
 };
 
 struct RetryPolicy {
@@ -33,7 +33,7 @@ struct RetryPolicy {
   double request_timeout_s = 120.0;
   double connect_timeout_s = 10.0;
   double max_retry_after_s = 120.0;  // a longer Retry-After (either form) is capped (and logged)
-  bool Check(std::string* why) const;
+  Status Check() const;
 };
 
 // One part of the user message: text, or an image (a data URI).
@@ -93,6 +93,13 @@ struct CallStats {
   int transport_errors = 0;  // timeouts, refused or dropped connections
   std::vector<double> latencies_s;  // of every attempt that got a reply
 };
+
+// Nearest-rank quantiles of request latencies, for the run's summary.
+struct LatencySummary {
+  int64_t n = 0;
+  double p50_s = 0, p90_s = 0, p99_s = 0, max_s = 0, mean_s = 0;
+};
+LatencySummary SummarizeLatencies(std::vector<double> seconds);
 
 class ChatClient {
  public:

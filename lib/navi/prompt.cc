@@ -19,6 +19,10 @@ namespace {
 
 const char* const kPlaceholders[] = {"speed_mps", "speed_kmh",   "accel_x_mps2", "accel_y_mps2", "yaw_rate_rps",
                                      "wp_past",   "command",     "command_text", "camera_order", "images"};
+// The placeholder marks, named so that no message spells them out with doubled fmt braces.
+constexpr std::string_view kOpen = "{{";
+constexpr std::string_view kClose = "}}";
+constexpr std::string_view kImages = "images";
 
 bool IsKnown(std::string_view name) {
   for (const char* p : kPlaceholders) {
@@ -27,30 +31,34 @@ bool IsKnown(std::string_view name) {
   return false;
 }
 
+std::string KnownList() {
+  std::string out;
+  for (const char* p : kPlaceholders) out += (out.empty() ? "" : ", ") + std::string(p);
+  return out;
+}
+
 // Replaces every {{name}} with values[name]; {{images}} is left in place.
 Result<std::string> Substitute(std::string_view tmpl, const std::map<std::string, std::string>& values,
                                const char* which) {
   std::string out;
   size_t pos = 0;
   while (true) {
-    const size_t open = tmpl.find("{{", pos);
+    const size_t open = tmpl.find(kOpen, pos);
     if (open == std::string_view::npos) break;
-    const size_t close = tmpl.find("}}", open + 2);
+    const size_t close = tmpl.find(kClose, open + 2);
     if (close == std::string_view::npos) {
-      return Status::InvalidData("{} prompt template: '{{{{' at offset {} is never closed", which, open);
+      return Status::InvalidData("{} prompt template: '{}' at offset {} is never closed", which, kOpen, open);
     }
     const std::string name(tmpl.substr(open + 2, close - open - 2));
     out.append(tmpl.substr(pos, open - pos));
     auto it = values.find(name);
     if (it != values.end()) {
       out += it->second;
-    } else if (name == "images") {
-      out += "{{images}}";
+    } else if (name == kImages) {
+      out += fmt::format("{}{}{}", kOpen, kImages, kClose);
     } else {
-      return Status::InvalidData("{} prompt template: unknown placeholder {{{{{}}}}} (known: speed_mps, speed_kmh, "
-                                 "accel_x_mps2, accel_y_mps2, yaw_rate_rps, wp_past, command, command_text, "
-                                 "camera_order, images)",
-                                 which, name);
+      return Status::InvalidData("{} prompt template: unknown placeholder {}{}{} (known: {})", which, kOpen, name,
+                                 kClose, KnownList());
     }
     pos = close + 2;
   }
@@ -85,21 +93,29 @@ Result<PromptTemplates> PromptTemplates::FromDir(const std::string& dir) {
   return t;
 }
 
+Result<PromptTemplates> PromptTemplates::Load(const std::string& dir) {
+  if (!dir.empty()) return FromDir(dir);
+  PromptTemplates t = Embedded();
+  RETURN_IF_ERROR(t.Validate());
+  return t;
+}
+
 Status PromptTemplates::Validate() const {
   using Entry = std::pair<const std::string*, const char*>;
   for (const auto& [text, which] : {Entry{&system, "system"}, Entry{&user, "user"}}) {
     size_t pos = 0;
-    while ((pos = text->find("{{", pos)) != std::string::npos) {
-      const size_t close = text->find("}}", pos + 2);
+    while ((pos = text->find(kOpen, pos)) != std::string::npos) {
+      const size_t close = text->find(kClose, pos + 2);
       if (close == std::string::npos) {
-        return Status::InvalidData("{} prompt ({}): '{{{{' at offset {} is never closed", which, source, pos);
+        return Status::InvalidData("{} prompt ({}): '{}' at offset {} is never closed", which, source, kOpen, pos);
       }
       const std::string name = text->substr(pos + 2, close - pos - 2);
       if (!IsKnown(name)) {
-        return Status::InvalidData("{} prompt ({}): unknown placeholder {{{{{}}}}}", which, source, name);
+        return Status::InvalidData("{} prompt ({}): unknown placeholder {}{}{}", which, source, kOpen, name, kClose);
       }
-      if (name == "images" && text == &system) {
-        return Status::InvalidData("system prompt ({}): {{{{images}}}} belongs in the user prompt", source);
+      if (name == kImages && text == &system) {
+        return Status::InvalidData("system prompt ({}): {}{}{} belongs in the user prompt", source, kOpen, kImages,
+                                   kClose);
       }
       pos = close + 2;
     }
@@ -137,12 +153,12 @@ Result<RenderedPrompt> RenderPrompt(const PromptTemplates& t, const ClipInput& c
   RenderedPrompt r;
   ASSIGN_OR_RETURN(r.system, Substitute(t.system, values, "system"));
   ASSIGN_OR_RETURN(std::string user, Substitute(t.user, values, "user"));
-  const size_t at = user.find("{{images}}");
+  const size_t at = user.find(fmt::format("{}{}{}", kOpen, kImages, kClose));
   if (at == std::string::npos) {
     r.user_after_images = std::move(user);
   } else {
     r.user_before_images = user.substr(0, at);
-    r.user_after_images = user.substr(at + 10);
+    r.user_after_images = user.substr(at + kOpen.size() + kImages.size() + kClose.size());
   }
   for (int i = 0; i < kNumCameras; ++i) {
     r.camera_names.push_back(CameraName(i));

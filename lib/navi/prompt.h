@@ -23,6 +23,8 @@ struct PromptTemplates {
 
   static PromptTemplates Embedded();
   static Result<PromptTemplates> FromDir(const std::string& dir);
+  // FromDir(dir), or the embedded templates (validated) when dir is empty: what a run loads once.
+  static Result<PromptTemplates> Load(const std::string& dir);
   Status Validate() const;
   std::string Hash() const;
 };

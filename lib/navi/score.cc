@@ -111,12 +111,11 @@ Intent IntentOfCommand(std::string_view command) {
   }
 }
 
-bool ScoreOptions::Check(std::string* why) const {
+Status ScoreOptions::Check() const {
   if (reasons_path.empty() || commands_path.empty()) {
-    *why = "score needs --reasons and --commands";
-    return false;
+    return Status::InvalidArgument("score needs --reasons and --commands");
   }
-  return true;
+  return Status::Ok();
 }
 
 std::string ScoreReport::ToText() const {
@@ -188,8 +187,7 @@ std::string ScoreReport::ToJson() const {
 }
 
 Result<ScoreReport> RunScore(const ScoreOptions& o) {
-  std::string why;
-  if (!o.Check(&why)) return Status::InvalidArgument("{}", why);
+  RETURN_IF_ERROR(o.Check());
   ASSIGN_OR_RETURN(CommandRows commands, LoadCommands(o.commands_path));
   std::map<std::string, int> command_of;
   for (size_t i = 0; i < commands.tokens.size(); ++i) command_of[commands.tokens[i]] = CommandIndex(commands.commands[i]);

@@ -26,7 +26,7 @@ struct ScoreOptions {
   std::string reasons_path;
   std::string commands_path;
   std::string json_out;  // optional: the report as JSON
-  bool Check(std::string* why) const;
+  Status Check() const;
 };
 
 struct ScoreReport {

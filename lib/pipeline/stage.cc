@@ -18,11 +18,11 @@ namespace navidrive::pipeline {
 namespace fs = std::filesystem;
 using json = nlohmann::ordered_json;
 
-bool StageSpec::Check(std::string* why) const {
-  if (manifest_path.empty()) return *why = "--manifest is required", false;
-  if (command.empty()) return *why = "no command given (put it after --)", false;
-  if (outputs.empty()) return *why = "at least one --out is required", false;
-  return true;
+Status StageSpec::Check() const {
+  if (manifest_path.empty()) return Status::InvalidArgument("--manifest is required");
+  if (command.empty()) return Status::InvalidArgument("no command given (put it after --)");
+  if (outputs.empty()) return Status::InvalidArgument("at least one --out is required");
+  return Status::Ok();
 }
 
 Result<std::string> HashPath(const std::string& path) {
@@ -134,33 +134,21 @@ Result<bool> IsUpToDate(const StageSpec& spec, std::string* reason) {
   return true;
 }
 
-Status RunStage(const StageSpec& spec, StageResult* result) {
-  std::string why;
-  if (!spec.Check(&why)) return Status::InvalidArgument("{}", why);
-  *result = StageResult{};
-  if (!spec.force) {
-    ASSIGN_OR_RETURN(const bool fresh, IsUpToDate(spec, &result->reason));
-    if (fresh) {
-      // Bring make's view in line: the outputs are current, so give them a current mtime and
-      // the next make run finds nothing to do (their content is untouched).
-      for (const std::string& out : spec.outputs) {
-        std::error_code ignored;
-        fs::last_write_time(out, fs::file_time_type::clock::now(), ignored);
-      }
-      std::error_code ignored;
-      fs::last_write_time(spec.manifest_path, fs::file_time_type::clock::now(), ignored);
-      log::Info("{}: up to date ({})", spec.name, spec.manifest_path);
-      return Status::Ok();
-    }
-  } else {
-    result->reason = "forced";
-  }
-  ASSIGN_OR_RETURN(const json key, Key(spec));
-  log::Info("{}: running ({})", spec.name, result->reason);
-  // A stale manifest must not survive a failed run.
-  std::error_code ec;
-  fs::remove(spec.manifest_path, ec);
+namespace {
 
+// Brings make's view in line with an up-to-date stage: the outputs are current, so they get a
+// current mtime and the next make run finds nothing to do (their content is untouched).
+void TouchOutputs(const StageSpec& spec) {
+  for (const std::string& out : spec.outputs) {
+    std::error_code ignored;
+    fs::last_write_time(out, fs::file_time_type::clock::now(), ignored);
+  }
+  std::error_code ignored;
+  fs::last_write_time(spec.manifest_path, fs::file_time_type::clock::now(), ignored);
+}
+
+// Runs spec.command (no shell) and waits for it; its exit code, or 128 + the signal.
+Result<int> RunCommand(const StageSpec& spec) {
   std::vector<char*> argv;
   for (const std::string& a : spec.command) argv.push_back(const_cast<char*>(a.c_str()));
   argv.push_back(nullptr);
@@ -175,13 +163,11 @@ Status RunStage(const StageSpec& spec, StageResult* result) {
   while (::waitpid(pid, &status, 0) < 0) {
     if (errno != EINTR) return Status::IOError("stage {}: waitpid failed: {}", spec.name, std::strerror(errno));
   }
-  result->ran = true;
-  result->exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-  if (result->exit_code != 0) {
-    return Status(StatusCode::kAborted,
-                  fmt::format("stage {}: `{}` exited with code {}", spec.name, spec.command[0], result->exit_code));
-  }
-  json manifest = key;
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+}
+
+// The run's key plus the stage name and the outputs' hashes.
+Status WriteManifest(const StageSpec& spec, json manifest) {
   manifest["stage"] = spec.name;
   manifest["outputs"] = json::object();
   for (const std::string& out : spec.outputs) {
@@ -190,6 +176,35 @@ Status RunStage(const StageSpec& spec, StageResult* result) {
     manifest["outputs"][out] = *h;
   }
   return WriteFileAtomic(spec.manifest_path, manifest.dump(2) + "\n");
+}
+
+}  // namespace
+
+Status RunStage(const StageSpec& spec, StageResult* result) {
+  RETURN_IF_ERROR(spec.Check());
+  *result = StageResult{};
+  if (spec.force) {
+    result->reason = "forced";
+  } else {
+    ASSIGN_OR_RETURN(const bool fresh, IsUpToDate(spec, &result->reason));
+    if (fresh) {
+      TouchOutputs(spec);
+      log::Info("{}: up to date ({})", spec.name, spec.manifest_path);
+      return Status::Ok();
+    }
+  }
+  ASSIGN_OR_RETURN(json key, Key(spec));
+  log::Info("{}: running ({})", spec.name, result->reason);
+  // A stale manifest must not survive a failed run.
+  std::error_code ec;
+  fs::remove(spec.manifest_path, ec);
+  ASSIGN_OR_RETURN(result->exit_code, RunCommand(spec));
+  result->ran = true;
+  if (result->exit_code != 0) {
+    return Status(StatusCode::kAborted,
+                  fmt::format("stage {}: `{}` exited with code {}", spec.name, spec.command[0], result->exit_code));
+  }
+  return WriteManifest(spec, std::move(key));
 }
 
 }  // namespace navidrive::pipeline

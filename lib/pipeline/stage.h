@@ -23,7 +23,7 @@ struct StageSpec {
   std::vector<std::string> outputs;  // files or directories the command writes
   std::vector<std::string> command;  // argv; command[0] is resolved on PATH
   bool force = false;
-  bool Check(std::string* why) const;
+  Status Check() const;
 };
 
 struct StageResult {

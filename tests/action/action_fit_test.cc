@@ -2,6 +2,7 @@
 #include <unistd.h>
 
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -252,7 +253,12 @@ TEST_F(ActionFitEndToEnd, RejectsAShardThatIsNotClips) {
   wrong.out_path = TempPath("never.arrow");
   const Status st = RunActionFit(wrong);
   ASSERT_FALSE(st.ok());
+  EXPECT_EQ(st.code(), StatusCode::kInvalidData) << st.ToString();
   EXPECT_NE(st.message().find(o.out_path), std::string::npos) << st.message();
+  // The reason: what the shard is, what was expected, and a clips column it lacks.
+  EXPECT_NE(st.message().find("declared 'clips' schema"), std::string::npos) << st.message();
+  EXPECT_NE(st.message().find("it is a 'actions' shard"), std::string::npos) << st.message();
+  EXPECT_NE(st.message().find("column 'wp_future'"), std::string::npos) << st.message();
   EXPECT_FALSE(std::filesystem::exists(wrong.out_path));
 }
 
@@ -289,21 +295,109 @@ TEST_F(ActionFitEndToEnd, IntegrateReproducesWaypointsAndReportSummarizes) {
   ASSERT_TRUE(text.ok()) << text.status().ToString();
   EXPECT_NE(text->find("3 rows"), std::string::npos) << *text;
   EXPECT_NE(text->find("invalid_input  1"), std::string::npos) << *text;
-  EXPECT_NE(text->find("round-trip ADE"), std::string::npos) << *text;
+  // The ADE line's count and mean are those of the shard's own fit_ade_m column (the NaN row has none).
+  const auto rows = ReadActions(*ShardReader::Open(o.out_path).value());
+  const size_t at = text->find("round-trip ADE ");
+  ASSERT_NE(at, std::string::npos) << *text;
+  int n = 0;
+  double mean = -1;
+  ASSERT_EQ(std::sscanf(text->c_str() + at, "round-trip ADE n %d mean %lf", &n, &mean), 2) << *text;
+  EXPECT_EQ(n, 2);
+  EXPECT_NEAR(mean, (rows[0].ade_m + rows[1].ade_m) / 2, 5e-5) << *text;
+}
+
+// Writes an actions shard by hand: the declared columns plus fit_status, fit_ade_m and fit_final_m
+// (a negative ade_m is a null, as for an invalid row).
+struct HandActions {
+  std::string token;
+  std::vector<Control> actions;
+  std::string status;
+  double ade_m, final_m;
+};
+
+Status WriteActions(const std::string& path, const std::vector<HandActions>& rows) {
+  ASSIGN_OR_RETURN(const DeclaredSchema* declared, FindDeclaredSchema("actions"));
+  Schema schema = declared->ToSchema();
+  schema.fields.push_back({kColFitStatus, DataType::Utf8(), false, {}});
+  schema.fields.push_back({kColFitAde, DataType::Float64(), true, {}});
+  schema.fields.push_back({kColFitFinal, DataType::Float64(), true, {}});
+  declared->BaseMetadata("action_test").StampOnto(&schema);
+  ASSIGN_OR_RETURN(auto w, ShardWriter::Open(path, schema));
+  for (const HandActions& r : rows) {
+    RETURN_IF_ERROR(w->column<StringBuilder>("token").Append(r.token));
+    auto& list = w->column<ListBuilder>("actions_future");
+    list.Append();
+    for (const Control& c : r.actions) {
+      const double pair[2] = {c.accel_mps2, c.curvature_per_m};
+      list.child_as<FixedSizeListBuilder>().AppendValues(pair);
+    }
+    RETURN_IF_ERROR(w->column<StringBuilder>(kColFitStatus).Append(r.status));
+    for (auto [name, v] : {std::pair{kColFitAde, r.ade_m}, std::pair{kColFitFinal, r.final_m}}) {
+      auto& col = w->column<NumericBuilder<double>>(name);
+      if (v < 0) {
+        col.AppendNull();
+      } else {
+        col.Append(v);
+      }
+    }
+    RETURN_IF_ERROR(w->EndRows());
+  }
+  return w->Finish();
+}
+
+// Every number of the report, worked out by hand from three rows (dt = 0.5 s):
+//   a: a = 0, 1, 3; κ = 0, 0.01, 0.03  -> mean |jerk| (1 + 2) / 0.5 / 2 = 3, mean |κ rate| 0.03 / 0.5 / 2 = 0.03
+//   b: a = 2, 2;    κ = 0, -0.02       -> mean |jerk| 0,                     mean |κ rate| 0.02 / 0.5 / 1 = 0.04
+//   c: no actions (invalid_input): no ADE, no smoothness
+// ADE {0.1, 0.3}: mean 0.2, nearest-rank p50 0.1, p90 0.3; final {0.4, 0.2}: mean 0.3, p50 0.2, p90 0.4;
+// jerk {3, 0}: mean 1.5, p50 0, p90 3; κ rate {0.03, 0.04}: mean 0.035, p50 0.03, p90 0.04.
+TEST(ActionFitReport, EveryLineHasItsHandComputedValues) {
+  const std::string path = TempPath("hand_actions.arrow");
+  ASSERT_TRUE(WriteActions(path, {{"a", {{0, 0}, {1, 0.01}, {3, 0.03}}, "ok", 0.1, 0.4},
+                                  {"b", {{2, 0}, {2, -0.02}}, "ok", 0.3, 0.2},
+                                  {"c", {}, "invalid_input", -1, -1}})
+                  .ok());
+  ReportOptions ro;
+  ro.actions_path = path;
+  const auto text = RunReport(ro);
+  ASSERT_TRUE(text.ok()) << text.status().ToString();
+  const std::string expected = path + ": 3 rows\n"
+      "  status ok             2\n"
+      "  status invalid_input  1\n"
+      "  round-trip ADE                 n      2  mean 0.2000  p50 0.1000  p90 0.3000  max 0.3000 m\n"
+      "  round-trip error at last point n      2  mean 0.3000  p50 0.2000  p90 0.4000  max 0.4000 m\n"
+      "  mean |jerk|                    n      2  mean 1.5000  p50 0.0000  p90 3.0000  max 3.0000 m/s^3\n"
+      "  mean |curvature rate|          n      2  mean 0.0350  p50 0.0300  p90 0.0400  max 0.0400 1/(m s)\n";
+  EXPECT_EQ(*text, expected);
 }
 
 TEST(ActionFitOptions, CheckRejectsMissingPathsAndNegativeLambdas) {
   ActionFitOptions o;
-  std::string why;
-  EXPECT_FALSE(o.Check(&why));
-  EXPECT_NE(why.find("--clips"), std::string::npos);
+  Status st = o.Check();
+  EXPECT_FALSE(st.ok());
+  EXPECT_EQ(st.code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(st.message().find("--clips"), std::string::npos) << st.message();
   o.clips_path = "c.arrow";
   o.out_path = "a.arrow";
-  EXPECT_TRUE(o.Check(&why)) << why;
+  st = o.Check();
+  EXPECT_TRUE(st.ok()) << st.ToString();
   o.lambda_jerk = -1;
-  EXPECT_FALSE(o.Check(&why));
-  EXPECT_NE(why.find("lambda_jerk"), std::string::npos);
+  st = o.Check();
+  EXPECT_FALSE(st.ok());
+  EXPECT_NE(st.message().find("lambda_jerk"), std::string::npos) << st.message();
   EXPECT_EQ(cli::ExitCodeFor(RunActionFit(o)), cli::kExitUsageError);
+  o.mode = FitMode::kPaper;
+  EXPECT_NE(o.Check().message().find("lambda_jerk"), std::string::npos);
+}
+
+TEST(ActionFitOptions, ModesByName) {
+  EXPECT_EQ(ParseFitMode("paper").value(), FitMode::kPaper);
+  EXPECT_EQ(ParseFitMode("consistent").value(), FitMode::kConsistent);
+  EXPECT_STREQ(FitModeName(FitMode::kPaper), "paper");
+  EXPECT_STREQ(FitModeName(FitMode::kConsistent), "consistent");
+  const auto bad = ParseFitMode("exact");
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.status().message().find("'exact'"), std::string::npos) << bad.status().message();
 }
 
 }  // namespace
