@@ -13,8 +13,9 @@
 #include <cstdlib>
 #include <random>
 
+#include "driver/bench.h"
 #include "driver/consensus.h"
-#include "driver/driver.h"
+#include "driver/dataset.h"
 #include "driver/grammar.h"
 #include "driver/tokenizer.h"
 
@@ -49,7 +50,7 @@ BENCHMARK(BM_MatmulPeak)->Arg(512)->Arg(1024)->Arg(2048)->Unit(benchmark::kMilli
 // real-scale run's mean sequence).
 void BM_TrainStep(benchmark::State& state) {
   ModelConfig c;
-  c.numbers = "digits";  // the real-scale run's tokenizer: 416 tokens, numbers digit by digit
+  c.numbers = NumberTokens::kDigits;  // the real-scale run's tokenizer: 416 tokens, numbers digit by digit
   c.vocab_size = 416;
   c.d_model = static_cast<int>(state.range(0));
   c.n_layers = static_cast<int>(state.range(1));

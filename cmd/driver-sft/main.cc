@@ -4,6 +4,7 @@
 
 #include "driver/driver.h"
 #include "driver/score.h"
+#include "driver/tokenizer.h"
 #include "util/cli.h"
 #include "util/logging.h"
 
@@ -38,13 +39,14 @@ int main(int argc, char** argv) {
 
   // train
   driver::TrainOptions train;
-  std::string train_target = "waypoints", preset = "small", model_kind = "lm", numbers = "pieces";
+  std::string train_target = "waypoints", preset = "small", model_kind = "lm", numbers = "pieces", train_device = "cpu";
   int vocab = 0, layers = 0, width = 0, heads = 0, context = 0, ego_tokens = -1;
   CLI::App* t = tool.AddSubcommand("train", "Train a Driver model into --out", [&]() -> Status {
-    ASSIGN_OR_RETURN(train.model, driver::PresetConfig(preset));
-    train.model.kind = model_kind;
+    ASSIGN_OR_RETURN(const driver::Preset preset_choice, driver::ParsePreset(preset));
+    train.model = driver::PresetConfig(preset_choice);
+    ASSIGN_OR_RETURN(train.model.kind, driver::ParseModelKind(model_kind));
     if (vocab > 0) train.model.vocab_size = vocab;
-    train.model.numbers = numbers;
+    ASSIGN_OR_RETURN(train.model.numbers, driver::ParseNumberTokens(numbers));
     if (layers > 0) train.model.n_layers = layers;
     if (width > 0) train.model.d_model = width, train.model.d_ff = 4 * width;
     if (heads > 0) train.model.n_heads = heads;
@@ -52,6 +54,8 @@ int main(int argc, char** argv) {
     if (ego_tokens >= 0) train.model.ego_tokens = ego_tokens;
     train.model.image = train.prompt.image;
     ASSIGN_OR_RETURN(train.prompt.target, driver::ParseTarget(train_target));
+    ASSIGN_OR_RETURN(train.device, driver::ParseDevice(train_device));
+    RETURN_IF_ERROR(train.Check());
     ASSIGN_OR_RETURN(driver::TrainSummary s, driver::Train(train));
     std::printf("{\"steps\": %lld, \"tokens\": %lld, \"seconds\": %.2f, \"tokens_per_s\": %.1f, \"parameters\": %lld, "
                 "\"final_loss\": %.6f, \"val_loss\": %.6f, \"truncated_prompts\": %lld}\n",
@@ -98,15 +102,17 @@ int main(int argc, char** argv) {
                 "Fine-tune a trained Driver LM directory: its architecture, tokenizer and weights (model flags "
                 "ignored), fresh optimizer and schedule");
   t->add_option("--threads", train.threads, "Torch intra-op threads (0: default)");
-  t->add_option("--device", train.device, "cpu or cuda")->capture_default_str();
+  t->add_option("--device", train_device, "cpu or cuda")->capture_default_str();
   t->add_option("--max-steps", train.max_steps, "Stop after this many optimizer steps");
   t->add_option("--export-jsonl", train.export_jsonl, "Also write the training examples as chat JSONL");
 
   // predict
   driver::PredictOptions pred;
-  std::string select_name = "risk";
+  std::string select_name = "risk", pred_device = "cpu";
   CLI::App* p = tool.AddSubcommand("predict", "Sample K trajectories per clip into a predictions shard", [&]() -> Status {
     ASSIGN_OR_RETURN(pred.select, driver::ParseSelection(select_name));
+    ASSIGN_OR_RETURN(pred.device, driver::ParseDevice(pred_device));
+    RETURN_IF_ERROR(pred.Check());
     ASSIGN_OR_RETURN(driver::PredictSummary s, driver::Predict(pred));
     std::printf("{\"rows\": %lld, \"candidates\": %lld, \"parse_failures\": %lld, \"seconds\": %.2f, "
                 "\"trajectories_per_s\": %.2f, \"generated_tokens_per_s\": %.1f, \"truncated_prompts\": %lld}\n",
@@ -138,7 +144,7 @@ int main(int argc, char** argv) {
   p->add_option("--stride", pred.stride, "Predict every n-th clip")->capture_default_str();
   p->add_option("--seed", pred.seed, "Sampling seed")->capture_default_str();
   p->add_option("--threads", pred.threads, "Torch intra-op threads (0: torch's default; decoding is fastest on 1)")->capture_default_str();
-  p->add_option("--device", pred.device, "cpu or cuda")->capture_default_str();
+  p->add_option("--device", pred_device, "cpu or cuda")->capture_default_str();
 
   // export
   driver::ShardPaths ex_paths;

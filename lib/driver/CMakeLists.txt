@@ -11,16 +11,38 @@ add_library(navidrive_driver_data STATIC
   ${CMAKE_CURRENT_SOURCE_DIR}/grammar.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/score.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/consensus.cc
-  ${CMAKE_CURRENT_SOURCE_DIR}/tfevents.cc)
+  ${CMAKE_CURRENT_SOURCE_DIR}/tfevents.cc
+  ${CMAKE_CURRENT_SOURCE_DIR}/model_config.cc
+  ${CMAKE_CURRENT_SOURCE_DIR}/options.cc
+  ${CMAKE_CURRENT_SOURCE_DIR}/model_dir.cc
+  ${CMAKE_CURRENT_SOURCE_DIR}/encode.cc
+  ${CMAKE_CURRENT_SOURCE_DIR}/metrics_log.cc
+  ${CMAKE_CURRENT_SOURCE_DIR}/token_pick.cc
+  ${CMAKE_CURRENT_SOURCE_DIR}/candidates.cc
+  ${CMAKE_CURRENT_SOURCE_DIR}/predictions_writer.cc)
 target_include_directories(navidrive_driver_data PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
-target_link_libraries(navidrive_driver_data PUBLIC navidrive_clips_shard navidrive_shard navidrive_action navidrive_command
+target_link_libraries(navidrive_driver_data PUBLIC navidrive_clips_shard navidrive_shard navidrive_action navidrive_command navidrive_eval
   PRIVATE nlohmann_json::nlohmann_json PkgConfig::ISAL)
 
-# The two torch translation units (each costs ~30 s to compile): model + checkpoint, and the
-# train / predict loops.
+# The torch part (each torch translation unit costs ~30 s to compile): the modules, checkpoints,
+# batches, the trainers, the sampler and the benchmarks. train.cc, predict.cc, lm.cc and
+# driver_model.cc are torch-free: what every model kind shares, and the kind registry.
 add_library(navidrive_driver STATIC
   ${CMAKE_CURRENT_SOURCE_DIR}/model.cc
-  ${CMAKE_CURRENT_SOURCE_DIR}/run.cc)
+  ${CMAKE_CURRENT_SOURCE_DIR}/checkpoint.cc
+  ${CMAKE_CURRENT_SOURCE_DIR}/runtime.cc
+  ${CMAKE_CURRENT_SOURCE_DIR}/batch.cc
+  ${CMAKE_CURRENT_SOURCE_DIR}/lm_loss.cc
+  ${CMAKE_CURRENT_SOURCE_DIR}/schedule.cc
+  ${CMAKE_CURRENT_SOURCE_DIR}/lm_train.cc
+  ${CMAKE_CURRENT_SOURCE_DIR}/sampler.cc
+  ${CMAKE_CURRENT_SOURCE_DIR}/lm_predict.cc
+  ${CMAKE_CURRENT_SOURCE_DIR}/mlp.cc
+  ${CMAKE_CURRENT_SOURCE_DIR}/bench.cc
+  ${CMAKE_CURRENT_SOURCE_DIR}/lm.cc
+  ${CMAKE_CURRENT_SOURCE_DIR}/driver_model.cc
+  ${CMAKE_CURRENT_SOURCE_DIR}/train.cc
+  ${CMAKE_CURRENT_SOURCE_DIR}/predict.cc)
 target_include_directories(navidrive_driver PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_include_directories(navidrive_driver SYSTEM PRIVATE ${TORCH_INCLUDE_DIRS} ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(navidrive_driver PUBLIC navidrive_driver_data

@@ -106,30 +106,18 @@ double AtTimeError(const Pairs& truth, const Pairs& candidate) {
   return s / 3;
 }
 
-std::vector<Pairs> RiskCandidates(const std::vector<Pairs>& samples, int k,
-                                  const std::function<Pairs(const Pairs&)>& to_xy, int passes) {
-  const int n = static_cast<int>(samples.size());
-  if (n == 0 || k < 1) return {};
-  std::vector<Pairs> pool = ConsensusCandidates(samples, k);
-  const int clusters = static_cast<int>(pool.size());  // the median, then the cluster means
-  pool.insert(pool.end(), samples.begin(), samples.end());
-  const int p = static_cast<int>(pool.size()), total = std::min(k, p);
-  auto xy = [&](const Pairs& a) { return to_xy ? to_xy(a) : a; };
-  std::vector<Pairs> sample_xy(n), pool_xy(p);
-  for (int i = 0; i < n; ++i) sample_xy[i] = xy(samples[i]);
-  for (int j = 0; j < p; ++j) pool_xy[j] = xy(pool[j]);
-  // near[i * p + j]: how close sample i finds pool entry j (infinite when j is sample i itself,
-  // or a cluster mean equal to it); charge[i * p + j]: what it costs when j is the one it picks
-  const double inf = std::numeric_limits<double>::infinity();
-  std::vector<double> near(static_cast<size_t>(n) * p), charge(near.size());
-  for (int i = 0; i < n; ++i) {
-    for (int j = 0; j < p; ++j) {
-      const bool itself = j >= clusters ? j - clusters == i : j > 0 && samples[i] == pool[j];
-      near[i * p + j] = itself ? inf : MeanPairDistance(sample_xy[i], pool_xy[j]);
-      charge[i * p + j] = AtTimeError(sample_xy[i], pool_xy[j]);
-    }
-  }
-  auto cost = [&](const std::vector<int>& set) {
+namespace {
+
+// Risk selection's pool (the median, the cluster means, then the samples) and, for sample i and
+// pool entry j, near[i * p + j]: how close i finds j (infinite when j is sample i itself, or a
+// cluster mean equal to it); charge[i * p + j]: what it costs when j is the one it picks.
+struct RiskPool {
+  std::vector<Pairs> entries;
+  int n = 0, p = 0;
+  std::vector<double> near, charge;
+
+  // The mean charge of the samples when each picks its nearest member of `set`.
+  double Cost(const std::vector<int>& set) const {
     double s = 0;
     for (int i = 0; i < n; ++i) {
       int pick = set[0];
@@ -140,49 +128,92 @@ std::vector<Pairs> RiskCandidates(const std::vector<Pairs>& samples, int k,
       s += charge[i * p + pick];
     }
     return s / n;
-  };
-  // Charges that differ by less than this are equal (sums of the same terms in another order):
-  // the lower pool entry keeps its place, so an entry no sample would pick leaves the cluster
-  // means in place rather than a rounding-noise choice among the samples.
-  constexpr double kTie = 1e-12;
-  auto in = [](const std::vector<int>& set, int j) { return std::find(set.begin(), set.end(), j) != set.end(); };
-  // greedy: the last place tries every free entry (the median's charge is finite, so the first
-  // one tried is always taken until a lower one comes)
+  }
+};
+
+RiskPool MakeRiskPool(const std::vector<Pairs>& samples, int k, const std::function<Pairs(const Pairs&)>& to_xy) {
+  RiskPool pool;
+  pool.entries = ConsensusCandidates(samples, k);
+  const int clusters = static_cast<int>(pool.entries.size());  // the median, then the cluster means
+  pool.entries.insert(pool.entries.end(), samples.begin(), samples.end());
+  const int n = pool.n = static_cast<int>(samples.size()), p = pool.p = static_cast<int>(pool.entries.size());
+  auto xy = [&](const Pairs& a) { return to_xy ? to_xy(a) : a; };
+  std::vector<Pairs> sample_xy(n), pool_xy(p);
+  for (int i = 0; i < n; ++i) sample_xy[i] = xy(samples[i]);
+  for (int j = 0; j < p; ++j) pool_xy[j] = xy(pool.entries[j]);
+  const double inf = std::numeric_limits<double>::infinity();
+  pool.near.resize(static_cast<size_t>(n) * p);
+  pool.charge.resize(pool.near.size());
+  for (int i = 0; i < n; ++i) {
+    for (int j = 0; j < p; ++j) {
+      const bool itself = j >= clusters ? j - clusters == i : j > 0 && samples[i] == pool.entries[j];
+      pool.near[i * p + j] = itself ? inf : MeanPairDistance(sample_xy[i], pool_xy[j]);
+      pool.charge[i * p + j] = AtTimeError(sample_xy[i], pool_xy[j]);
+    }
+  }
+  return pool;
+}
+
+// Charges that differ by less than this are equal (sums of the same terms in another order):
+// the lower pool entry keeps its place, so an entry no sample would pick leaves the cluster
+// means in place rather than a rounding-noise choice among the samples.
+constexpr double kTie = 1e-12;
+
+bool InSet(const std::vector<int>& set, int j) { return std::find(set.begin(), set.end(), j) != set.end(); }
+
+// Greedy: the last place tries every free entry (the median's charge is finite, so the first one
+// tried is always taken until a lower one comes).
+std::vector<int> GreedySet(const RiskPool& pool, int total) {
   std::vector<int> set = {0};
   while (static_cast<int>(set.size()) < total) {
     const size_t last = set.size();
     set.push_back(-1);
-    double best = inf;
+    double best = std::numeric_limits<double>::infinity();
     int best_j = -1;
-    for (int j = 1; j < p; ++j) {
-      if (in(set, j)) continue;
+    for (int j = 1; j < pool.p; ++j) {
+      if (InSet(set, j)) continue;
       set[last] = j;
-      const double c = cost(set);
+      const double c = pool.Cost(set);
       if (c < best - kTie) best = c, best_j = j;
     }
     set[last] = best_j;
   }
-  // swaps, in place: a place keeps a new entry only when it lowers the charge
-  for (int pass = 0; pass < passes; ++pass) {
-    bool changed = false;
-    for (int m = 1; m < total; ++m) {
-      double current = cost(set);
-      for (int j = 1; j < p; ++j) {
-        if (in(set, j)) continue;
-        const int kept = set[m];
-        set[m] = j;
-        const double c = cost(set);
-        if (c < current - kTie) {
-          current = c, changed = true;
-        } else {
-          set[m] = kept;
-        }
+  return set;
+}
+
+// Swaps, in place: a place keeps a new entry only when it lowers the charge. False when a pass
+// changed nothing.
+bool SwapPass(const RiskPool& pool, std::vector<int>* set) {
+  bool changed = false;
+  for (size_t m = 1; m < set->size(); ++m) {
+    double current = pool.Cost(*set);
+    for (int j = 1; j < pool.p; ++j) {
+      if (InSet(*set, j)) continue;
+      const int kept = (*set)[m];
+      (*set)[m] = j;
+      const double c = pool.Cost(*set);
+      if (c < current - kTie) {
+        current = c, changed = true;
+      } else {
+        (*set)[m] = kept;
       }
     }
-    if (!changed) break;
+  }
+  return changed;
+}
+
+}  // namespace
+
+std::vector<Pairs> RiskCandidates(const std::vector<Pairs>& samples, int k,
+                                  const std::function<Pairs(const Pairs&)>& to_xy, int passes) {
+  if (samples.empty() || k < 1) return {};
+  const RiskPool pool = MakeRiskPool(samples, k, to_xy);
+  std::vector<int> set = GreedySet(pool, std::min(k, pool.p));
+  for (int pass = 0; pass < passes; ++pass) {
+    if (!SwapPass(pool, &set)) break;
   }
   std::vector<Pairs> out;
-  for (int j : set) out.push_back(pool[j]);
+  for (int j : set) out.push_back(pool.entries[j]);
   if (!to_xy) RefineNearTerm(samples, &out);
   return out;
 }

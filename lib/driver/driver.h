@@ -1,6 +1,7 @@
 // driver-sft's library entry points: train the Driver (a decoder-only transformer over the
 // prompt tokens, or the ego-MLP baseline) and sample K trajectories from it. Torch stays behind
-// this header (model.cc, run.cc), so tools and tests that include it compile without libtorch.
+// this header (the units under internal/), so tools and tests that include it compile without
+// libtorch.
 //
 // A model directory holds: config.json (model + prompt options + tokenizer hash), tokenizer.json,
 // model.pt (final weights), checkpoints/epoch-N.pt (weights + optimizer, one per epoch),
@@ -10,41 +11,19 @@
 
 #include <cstdint>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "driver/consensus.h"
 #include "driver/dataset.h"
+#include "driver/model_config.h"
 #include "util/status.h"
 
 namespace navidrive::driver {
 
-struct ModelConfig {
-  std::string kind = "lm";  // lm | mlp
-  std::string preset = "small";
-  int vocab_size = 2048;  // tokenizer target size (the trained one may be smaller)
-  std::string numbers = "pieces";  // how the tokenizer spells numbers: pieces | digits (tokenizer.h)
-  int d_model = 256;
-  int n_layers = 6;
-  int n_heads = 8;
-  int d_ff = 1024;
-  int context = 1024;
-  // Front-camera encoder: a 4-layer CNN over the resized CAM_FRONT image, pooled to
-  // visual_tokens embeddings placed before the text.
-  bool image = false;
-  int image_h = 64;
-  int image_w = 128;
-  int visual_tokens = 8;
-  // Ego-status encoder: the numeric ego inputs (past trajectory, speed, accel, yaw rate and, with
-  // --command, the command one-hot), normalized and mapped by a 2-layer MLP to ego_tokens
-  // embeddings placed after the visual tokens, alongside the same values written as text in the
-  // prompt. 0 disables it (the text-only Driver of the paper).
-  int ego_tokens = 0;
-  int mlp_hidden = 256;
-  int mlp_layers = 3;
-  bool Check(std::string* why) const;
-};
-// tiny: 2 layers x 64 wide (CI fixture); small: 6 x 256 (~5 M parameters); both with 4 ego tokens.
-Result<ModelConfig> PresetConfig(const std::string& preset);
+enum class Device { kCpu, kCuda };
+const char* DeviceName(Device device);
+Result<Device> ParseDevice(std::string_view name);  // "cpu" | "cuda"
 
 struct TrainOptions {
   ShardPaths train;
@@ -67,10 +46,10 @@ struct TrainOptions {
   // fresh. The prompt options may differ (e.g. reasoning added), the image encoder may not.
   std::string init_dir;
   int threads = 0;  // 0: torch's default
-  std::string device = "cpu";
+  Device device = Device::kCpu;
   int64_t max_steps = -1;  // stop after this many optimizer steps (benchmarks); -1: all
   std::string export_jsonl;  // also write the training examples as chat JSONL here
-  bool Check(std::string* why) const;
+  Status Check() const;
 };
 
 struct TrainSummary {
@@ -106,8 +85,8 @@ struct PredictOptions {
   int64_t stride = 1;       // predict every stride-th clip
   uint64_t seed = 0;
   int threads = 1;  // decode steps are small ops: 1 thread measured 2x faster than 2 (29 vs 15 trajectories/s)
-  std::string device = "cpu";
-  bool Check(std::string* why) const;
+  Device device = Device::kCpu;
+  Status Check() const;
 };
 
 struct PredictSummary {
@@ -115,20 +94,11 @@ struct PredictSummary {
   int64_t candidates = 0;
   int64_t parse_failures = 0;
   int64_t truncated_prompts = 0;
+  int64_t generated_tokens = 0;
   double seconds = 0;
   double trajectories_per_s = 0;
   double tokens_per_s = 0;  // generated tokens
 };
 Result<PredictSummary> Predict(const PredictOptions& options);
-
-// The training step alone on a fixed random batch (batch x seq_len tokens, the last target_len
-// supervised), for the side-by-side with PyTorch (bench/driver_bench_pytorch.py builds the same
-// model). Returns tokens/s over `steps` steps after one warm-up step.
-// This machine's fp32 matmul rate (GFLOP/s) through the same libtorch / BLAS the model uses:
-// n x n times n x n, best of `reps` after one warm-up. The denominator of model-FLOPs utilization.
-Result<double> MeasureMatmulGflops(int n, int reps, int threads);
-
-Result<double> BenchmarkTrainStep(const ModelConfig& model, int batch, int seq_len, int target_len, int steps,
-                                  int threads);
 
 }  // namespace navidrive::driver

@@ -1,50 +1,11 @@
 #include <cmath>
-#include <filesystem>
 
-#include <nlohmann/json.hpp>
-
-#include "driver/tokenizer.h"
-#include "util/file.h"
-#include "util/version.h"
-// after the navidrive headers (see model.h)
-#include "driver/model.h"
+// after the navidrive headers (see internal/model.h)
+#include "driver/internal/model.h"
 
 namespace navidrive::driver {
 
 namespace nn = torch::nn;
-
-bool ModelConfig::Check(std::string* why) const {
-  if (kind != "lm" && kind != "mlp") return *why = "--model must be lm or mlp", false;
-  if (d_model < 8 || n_layers < 1 || n_heads < 1 || d_model % n_heads != 0) {
-    return *why = "d_model must be >= 8 and divisible by n_heads; n_layers >= 1", false;
-  }
-  if (context < 64) return *why = "--context must be >= 64", false;
-  if (numbers != "digits" && numbers != "pieces") return *why = "--number-tokens must be digits or pieces", false;
-  const int min_vocab = 260 + (numbers == "pieces" ? Tokenizer::kNumberPieces : 0);
-  if (vocab_size < min_vocab) {
-    return *why = fmt::format("--vocab-size must be >= {} with --number-tokens {}", min_vocab, numbers), false;
-  }
-  if (image && (image_h < 16 || image_w < 16 || visual_tokens != 8)) {
-    return *why = "image encoder needs images of at least 16 x 16 and 8 visual tokens", false;
-  }
-  if (ego_tokens < 0 || ego_tokens > 16) return *why = "--ego-tokens must be in [0, 16]", false;
-  return true;
-}
-
-Result<ModelConfig> PresetConfig(const std::string& preset) {
-  ModelConfig c;
-  c.preset = preset;
-  if (preset == "tiny") {
-    c.vocab_size = 512, c.d_model = 64, c.n_layers = 2, c.n_heads = 2, c.d_ff = 256, c.context = 512;
-    c.ego_tokens = 4;
-  } else if (preset == "small") {
-    c.vocab_size = 2048, c.d_model = 256, c.n_layers = 6, c.n_heads = 8, c.d_ff = 1024, c.context = 1024;
-    c.ego_tokens = 4;
-  } else {
-    return Status::InvalidArgument("--preset '{}': expected tiny or small", preset);
-  }
-  return c;
-}
 
 ImageEncoderImpl::ImageEncoderImpl(const ModelConfig& c) {
   c1 = register_module("c1", nn::Conv2d(nn::Conv2dOptions(3, 16, 5).stride(2).padding(2)));
@@ -58,8 +19,8 @@ torch::Tensor ImageEncoderImpl::forward(const torch::Tensor& images) {
   x = torch::relu(c2(x));
   x = torch::relu(c3(x));
   x = c4(x);
-  x = torch::adaptive_avg_pool2d(x, {tokens_h, tokens_w});  // [B, D, 2, 4]
-  return x.flatten(2).transpose(1, 2);                     // [B, 8, D]
+  x = torch::adaptive_avg_pool2d(x, {kVisualGridH, kVisualGridW});  // [B, D, 2, 4]
+  return x.flatten(2).transpose(1, 2);                             // [B, kVisualTokens, D]
 }
 
 namespace {
@@ -198,140 +159,6 @@ int64_t CountParameters(torch::nn::Module& m) {
   int64_t n = 0;
   for (const auto& p : m.parameters()) n += p.numel();
   return n;
-}
-
-namespace {
-
-nlohmann::ordered_json ModelJson(const ModelConfig& c) {
-  return {{"kind", c.kind},       {"preset", c.preset},     {"vocab_size", c.vocab_size},
-          {"numbers", c.numbers},
-          {"d_model", c.d_model}, {"n_layers", c.n_layers}, {"n_heads", c.n_heads},
-          {"d_ff", c.d_ff},       {"context", c.context},   {"image", c.image},
-          {"image_h", c.image_h}, {"image_w", c.image_w},   {"visual_tokens", c.visual_tokens},
-          {"ego_tokens", c.ego_tokens},
-          {"mlp_hidden", c.mlp_hidden}, {"mlp_layers", c.mlp_layers}};
-}
-
-}  // namespace
-
-std::string ConfigJson(const ModelConfig& model, const PromptOptions& prompt, const std::string& tokenizer_hash) {
-  nlohmann::ordered_json j;
-  j["format"] = "navidrive-driver";
-  j["format_version"] = 1;
-  j["producer_version"] = std::string(kVersion);
-  j["model"] = ModelJson(model);
-  j["prompt"] = {{"reason", prompt.reason},
-                 {"command", prompt.command},
-                 {"image", prompt.image},
-                 {"target", TargetName(prompt.target)}};
-  j["tokenizer_hash"] = tokenizer_hash;
-  return j.dump(2) + "\n";
-}
-
-Status ParseConfigJson(const std::string& path, const std::string& text, ModelConfig* model, PromptOptions* prompt,
-                       std::string* tokenizer_hash) {
-  nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
-  if (j.is_discarded() || !j.is_object() || j.value("format", "") != "navidrive-driver") {
-    return Status::InvalidData("{} is not a navidrive Driver config", path);
-  }
-  try {
-    const auto& m = j.at("model");
-    model->kind = m.at("kind");
-    model->preset = m.at("preset");
-    model->vocab_size = m.at("vocab_size");
-    model->numbers = m.value("numbers", "digits");  // configs written before the pieces mode spell digits
-    model->d_model = m.at("d_model");
-    model->n_layers = m.at("n_layers");
-    model->n_heads = m.at("n_heads");
-    model->d_ff = m.at("d_ff");
-    model->context = m.at("context");
-    model->image = m.at("image");
-    model->image_h = m.at("image_h");
-    model->image_w = m.at("image_w");
-    model->visual_tokens = m.at("visual_tokens");
-    model->ego_tokens = m.value("ego_tokens", 0);  // configs written before the ego encoder have none
-    model->mlp_hidden = m.at("mlp_hidden");
-    model->mlp_layers = m.at("mlp_layers");
-    const auto& p = j.at("prompt");
-    prompt->reason = p.at("reason");
-    prompt->command = p.at("command");
-    prompt->image = p.at("image");
-    ASSIGN_OR_RETURN(prompt->target, ParseTarget(p.at("target").get<std::string>()));
-    *tokenizer_hash = j.at("tokenizer_hash");
-  } catch (const std::exception& e) {
-    return Status::InvalidData("{}: malformed Driver config: {}", path, e.what());
-  }
-  std::string why;
-  if (!model->Check(&why)) return Status::InvalidData("{}: {}", path, why);
-  return Status::Ok();
-}
-
-Status SaveCheckpoint(const std::string& path, torch::nn::Module& module, const std::string& fingerprint,
-                      torch::optim::Optimizer* optimizer, int epoch, int64_t step) {
-  try {
-    torch::serialize::OutputArchive archive;
-    module.save(archive);
-    archive.write("navidrive.fingerprint", c10::IValue(fingerprint));
-    archive.write("navidrive.epoch", c10::IValue(static_cast<int64_t>(epoch)));
-    archive.write("navidrive.step", c10::IValue(step));
-    if (optimizer != nullptr) {
-      torch::serialize::OutputArchive opt;
-      optimizer->save(opt);
-      archive.write("optimizer", opt);
-    }
-    const std::string tmp = path + ".tmp";
-    archive.save_to(tmp);
-    std::filesystem::rename(tmp, path);
-  } catch (const std::exception& e) {
-    return Status::IOError("writing checkpoint {}: {}", path, e.what());
-  }
-  return Status::Ok();
-}
-
-Status LoadCheckpoint(const std::string& path, torch::nn::Module& module, const std::string& fingerprint,
-                      torch::optim::Optimizer* optimizer, int* epoch, int64_t* step) {
-  if (!std::filesystem::exists(path)) return Status::NotFound("checkpoint {} does not exist", path);
-  std::vector<std::pair<std::string, std::vector<int64_t>>> shapes;
-  for (const auto& p : module.named_parameters()) shapes.emplace_back(p.key(), p.value().sizes().vec());
-  for (const auto& b : module.named_buffers()) shapes.emplace_back(b.key(), b.value().sizes().vec());
-  try {
-    torch::serialize::InputArchive archive;
-    archive.load_from(path);
-    c10::IValue fp;
-    if (!archive.try_read("navidrive.fingerprint", fp) || !fp.isString()) {
-      return Status::InvalidData("checkpoint {} has no navidrive fingerprint: not a Driver checkpoint", path);
-    }
-    if (fp.toStringRef() != fingerprint) {
-      return Status::InvalidData(
-          "checkpoint {} was written for another model or tokenizer (fingerprint {} != {} of config.json)", path,
-          fp.toStringRef(), fingerprint);
-    }
-    module.load(archive);
-    c10::IValue e, s;
-    if (epoch && archive.try_read("navidrive.epoch", e)) *epoch = static_cast<int>(e.toInt());
-    if (step && archive.try_read("navidrive.step", s)) *step = s.toInt();
-    if (optimizer != nullptr) {
-      torch::serialize::InputArchive opt;
-      if (!archive.try_read("optimizer", opt)) {
-        return Status::InvalidData("checkpoint {} has no optimizer state: cannot resume from it", path);
-      }
-      optimizer->load(opt);
-    }
-  } catch (const std::exception& e) {
-    std::string what = e.what();
-    if (what.size() > 300) what = what.substr(0, 300) + "...";
-    return Status::InvalidData("checkpoint {} is corrupt or does not match the model: {}", path, what);
-  }
-  // InputArchive::read replaces tensors wholesale; a shape that changed means another config.
-  size_t i = 0;
-  for (const auto& p : module.named_parameters()) {
-    if (p.value().sizes().vec() != shapes[i].second) {
-      return Status::InvalidData("checkpoint {}: parameter {} has another shape than the config implies", path,
-                                 p.key());
-    }
-    ++i;
-  }
-  return Status::Ok();
 }
 
 }  // namespace navidrive::driver

@@ -82,6 +82,59 @@ void Tokenizer::Build() {
   cache_.clear();
 }
 
+namespace {
+
+// The training corpus's chunks of two bytes or more as byte-id sequences, with their counts.
+struct Words {
+  std::vector<std::vector<int>> ids;
+  std::vector<int64_t> freq;
+};
+
+// Replaces every (a, b) in the words by `id`, left to right.
+void ApplyMerge(int a, int b, int id, Words* words) {
+  for (auto& s : words->ids) {
+    size_t out = 0;
+    for (size_t k = 0; k < s.size(); ++k) {
+      if (k + 1 < s.size() && s[k] == a && s[k + 1] == b) {
+        s[out++] = id;
+        ++k;
+      } else {
+        s[out++] = s[k];
+      }
+    }
+    s.resize(out);
+  }
+}
+
+// The most frequent adjacent pair (ties: the smaller (left, right)) as its key; 0 when no pair
+// occurs twice.
+uint64_t MostFrequentPair(const Words& words, std::unordered_map<uint64_t, int64_t>* pair_count) {
+  pair_count->clear();
+  for (size_t w = 0; w < words.ids.size(); ++w) {
+    const auto& s = words.ids[w];
+    for (size_t k = 0; k + 1 < s.size(); ++k) (*pair_count)[Key(s[k], s[k + 1])] += words.freq[w];
+  }
+  uint64_t best = 0;
+  int64_t best_count = 1;  // a merge must occur at least twice
+  for (const auto& [key, c] : *pair_count) {
+    if (c > best_count || (c == best_count && best_count > 1 && key < best)) best = key, best_count = c;
+  }
+  return best_count < 2 ? 0 : best;
+}
+
+Words WordsOf(const std::map<std::string, int64_t>& counts) {
+  Words words;
+  for (const auto& [w, f] : counts) {
+    std::vector<int> s;
+    for (unsigned char b : w) s.push_back(Tokenizer::kByteBase + b);
+    words.ids.push_back(std::move(s));
+    words.freq.push_back(f);
+  }
+  return words;
+}
+
+}  // namespace
+
 Result<Tokenizer> Tokenizer::Train(const std::vector<std::string>& corpus, int vocab_size, NumberTokens numbers) {
   const int fixed = numbers == NumberTokens::kPieces ? kNumberPieces : 0;
   if (vocab_size < kByteBase + 256 + fixed) {
@@ -97,48 +150,18 @@ Result<Tokenizer> Tokenizer::Train(const std::vector<std::string>& corpus, int v
       if (c.size() >= 2) ++counts[std::string(c)];
     }
   }
-  std::vector<std::vector<int>> words;
-  std::vector<int64_t> freq;
-  for (const auto& [w, f] : counts) {
-    std::vector<int> s;
-    for (unsigned char b : w) s.push_back(kByteBase + b);
-    words.push_back(std::move(s));
-    freq.push_back(f);
-  }
-  const int num_merges = vocab_size - kByteBase - 256;
-  int next_id = kByteBase + 256;
+  Words words = WordsOf(counts);
   auto apply = [&](int a, int b) {
+    ApplyMerge(a, b, kByteBase + 256 + static_cast<int>(t.merges_.size()), &words);
     t.merges_.emplace_back(a, b);
-    for (auto& s : words) {
-      size_t out = 0;
-      for (size_t k = 0; k < s.size(); ++k) {
-        if (k + 1 < s.size() && s[k] == a && s[k + 1] == b) {
-          s[out++] = next_id;
-          ++k;
-        } else {
-          s[out++] = s[k];
-        }
-      }
-      s.resize(out);
-    }
-    ++next_id;
   };
   if (fixed > 0) {
     for (const auto& [a, b] : NumberPieceMerges()) apply(a, b);
   }
   std::unordered_map<uint64_t, int64_t> pair_count;
-  for (int m = fixed; m < num_merges; ++m) {
-    pair_count.clear();
-    for (size_t w = 0; w < words.size(); ++w) {
-      const auto& s = words[w];
-      for (size_t k = 0; k + 1 < s.size(); ++k) pair_count[Key(s[k], s[k + 1])] += freq[w];
-    }
-    uint64_t best = 0;
-    int64_t best_count = 1;  // a merge must occur at least twice
-    for (const auto& [key, c] : pair_count) {
-      if (c > best_count || (c == best_count && best_count > 1 && key < best)) best = key, best_count = c;
-    }
-    if (best_count < 2) break;
+  for (int m = fixed; m < vocab_size - kByteBase - 256; ++m) {
+    const uint64_t best = MostFrequentPair(words, &pair_count);
+    if (best == 0) break;
     apply(static_cast<int>(best >> 32), static_cast<int>(best & 0xffffffffu));
   }
   t.Build();

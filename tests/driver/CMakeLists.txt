@@ -1,2 +1,8 @@
-navidrive_test(driver_test SOURCES driver_test.cc LIBS navidrive_driver nlohmann_json::nlohmann_json
-               TEST_PROPERTIES TIMEOUT 120)
+# One test file per lib/driver unit; driver_fixture / event_file_reader are the shared helpers.
+navidrive_test(driver_test
+  SOURCES driver_fixture.cc event_file_reader.cc
+          tfevents_test.cc tokenizer_test.cc grammar_test.cc consensus_test.cc dataset_test.cc
+          model_config_test.cc model_dir_test.cc token_pick_test.cc predictions_writer_test.cc
+          train_test.cc predict_test.cc mlp_test.cc
+  LIBS navidrive_driver nlohmann_json::nlohmann_json
+  TEST_PROPERTIES TIMEOUT 120)

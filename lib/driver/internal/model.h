@@ -1,5 +1,5 @@
-// Internal to lib/driver (includes libtorch): the Driver modules and the model directory's
-// checkpoint format. Only model.cc and run.cc include this header.
+// Internal to lib/driver (includes libtorch): the Driver's torch modules — the transformer LM with
+// its image and ego encoders, and the ego-MLP baseline.
 #pragma once
 
 #include <string>
@@ -7,7 +7,8 @@
 
 // navidrive headers first: c10 defines its own CHECK, and the later definition must come from a
 // system header (whose redefinition warning is suppressed) rather than from util/status.h.
-#include "driver/driver.h"
+#include "driver/dataset.h"
+#include "driver/model_config.h"
 #include "util/status.h"
 
 #include <torch/torch.h>
@@ -23,12 +24,11 @@ struct LayerCache {
   int64_t capacity = 0;
 };
 
-// A small CNN over [B, 3, H, W] images -> [B, visual_tokens, d_model].
+// A small CNN over [B, 3, H, W] images -> [B, kVisualTokens, d_model].
 struct ImageEncoderImpl : torch::nn::Module {
   ImageEncoderImpl(const ModelConfig& c);
   torch::Tensor forward(const torch::Tensor& images);
   torch::nn::Conv2d c1{nullptr}, c2{nullptr}, c3{nullptr}, c4{nullptr};
-  int tokens_h = 2, tokens_w = 4;
 };
 TORCH_MODULE(ImageEncoder);
 
@@ -88,19 +88,5 @@ struct EgoMlpImpl : torch::nn::Module {
 TORCH_MODULE(EgoMlp);
 
 int64_t CountParameters(torch::nn::Module& m);
-
-// config.json of a model directory.
-std::string ConfigJson(const ModelConfig& model, const PromptOptions& prompt, const std::string& tokenizer_hash);
-// `text` is the content of `path` (named in errors).
-Status ParseConfigJson(const std::string& path, const std::string& text, ModelConfig* model, PromptOptions* prompt,
-                       std::string* tokenizer_hash);
-
-// Weights (+ optimizer state, epoch, step when given) with a fingerprint of the config; loading
-// checks the fingerprint and every parameter's shape, so a corrupt file or one written for other
-// options is an error naming the file, never a silently wrong model.
-Status SaveCheckpoint(const std::string& path, torch::nn::Module& module, const std::string& fingerprint,
-                      torch::optim::Optimizer* optimizer, int epoch, int64_t step);
-Status LoadCheckpoint(const std::string& path, torch::nn::Module& module, const std::string& fingerprint,
-                      torch::optim::Optimizer* optimizer, int* epoch, int64_t* step);
 
 }  // namespace navidrive::driver

@@ -1,0 +1,43 @@
+// Internal to lib/driver: the interface a Driver model kind implements — how it is trained and
+// how it predicts — and the one place a ModelKind picks the implementation (MakeDriverModel).
+// Train and Predict (train.cc, predict.cc) do what every kind shares: options, examples, the
+// predictions shard. Adding a kind: a ModelKind value, an implementation file, one case below.
+#pragma once
+
+#include <memory>
+#include <vector>
+
+#include "driver/dataset.h"
+#include "driver/driver.h"
+#include "driver/internal/model_dir.h"
+#include "driver/internal/predictions_writer.h"
+#include "util/status.h"
+
+namespace navidrive::driver {
+
+// The examples a model kind is trained on, assembled with the prompt it reads.
+struct TrainingSet {
+  PromptOptions prompt;
+  std::vector<Example> train;
+  std::vector<Example> val;  // empty: no validation
+};
+
+class DriverModel {
+ public:
+  virtual ~DriverModel() = default;
+  // The prompt this kind is trained on, given the one the options ask for.
+  virtual PromptOptions TrainingPrompt(const TrainOptions& o) const = 0;
+  // Trains into o.out_dir (which exists): config.json, the weights and metrics.csv.
+  virtual Result<TrainSummary> Train(const TrainOptions& o, const TrainingSet& data) = 0;
+  // Appends one row per example to `out`; fills the summary's counts.
+  virtual Status Predict(const PredictOptions& o, const ModelDir& saved, const std::vector<Example>& examples,
+                         PredictionsWriter* out, PredictSummary* summary) = 0;
+};
+
+std::unique_ptr<DriverModel> MakeDriverModel(ModelKind kind);
+
+// The implementations (lm_train.cc + lm_predict.cc, mlp.cc).
+std::unique_ptr<DriverModel> NewLmModel();
+std::unique_ptr<DriverModel> NewMlpModel();
+
+}  // namespace navidrive::driver

@@ -1,0 +1,40 @@
+// Internal to lib/driver: the files of a model directory (driver.h lists them) — config.json
+// written and read, the tokenizer checked against it, and the fingerprint that ties the weights
+// to the config.
+#pragma once
+
+#include <string>
+
+#include "driver/dataset.h"
+#include "driver/model_config.h"
+#include "driver/tokenizer.h"
+#include "util/status.h"
+
+namespace navidrive::driver {
+
+// config.json of a model directory; the key order and number spelling are part of the format
+// (the file's hash is the weights' fingerprint).
+std::string ConfigJson(const ModelConfig& model, const PromptOptions& prompt, const std::string& tokenizer_hash);
+// `text` is the content of `path` (named in errors).
+Status ParseConfigJson(const std::string& path, const std::string& text, ModelConfig* model, PromptOptions* prompt,
+                       std::string* tokenizer_hash);
+
+// What a checkpoint stores to tie itself to the config.json it was trained under.
+std::string Fingerprint(const std::string& config_json);
+
+// A saved model directory's config.json, read once: the parsed options and the text.
+struct ModelDir {
+  std::string dir;
+  ModelConfig model;
+  PromptOptions prompt;
+  std::string config_json;
+  std::string tokenizer_hash;
+  std::string WeightsPath() const;  // DIR/model.pt
+};
+Result<ModelDir> ReadModelDir(const std::string& dir);
+
+// tokenizer.json of a model directory, checked against config.json's hash of its saved bytes (so
+// a tokenizer written by an earlier version still matches).
+Result<Tokenizer> LoadTokenizer(const ModelDir& saved);
+
+}  // namespace navidrive::driver

@@ -1,0 +1,47 @@
+// Internal to lib/driver: the predictions shard driver-sft predict writes — the declared columns
+// (token, waypoints: K x 12 x (x, y)) plus candidate_text, candidate_logprob and parse_failures,
+// with the run's parameters and input hashes in the metadata.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "driver/consensus.h"
+#include "driver/driver.h"
+#include "driver/internal/model_dir.h"
+#include "shard/builder.h"
+#include "shard/writer.h"
+#include "util/status.h"
+
+namespace navidrive::driver {
+
+// The "params" metadata of a predictions shard: {"subcommand":"predict","k":..,...,"model":preset}.
+std::string PredictParamsJson(const PredictOptions& o, const ModelConfig& model);
+
+class PredictionsWriter {
+ public:
+  static Result<std::unique_ptr<PredictionsWriter>> Open(const PredictOptions& o, const ModelDir& saved);
+
+  // One clip: the candidates' texts and log-probs (none for a model that writes no text) and
+  // their waypoints.
+  Status AppendRow(const std::string& token, const std::vector<std::string>& texts,
+                   const std::vector<double>& logprobs, const std::vector<Pairs>& waypoints, int32_t parse_failures);
+  Status Finish() { return writer_->Finish(); }
+
+ private:
+  explicit PredictionsWriter(std::unique_ptr<shard::ShardWriter> writer);
+
+  std::unique_ptr<shard::ShardWriter> writer_;
+  shard::StringBuilder& token_;
+  shard::ListBuilder& waypoints_;
+  shard::FixedSizeListBuilder& candidate_;
+  shard::ListBuilder& text_;
+  shard::StringBuilder& text_item_;
+  shard::ListBuilder& logprob_;
+  shard::NumericBuilder<double>& logprob_item_;
+  shard::NumericBuilder<int32_t>& failures_;
+};
+
+}  // namespace navidrive::driver

@@ -1,0 +1,17 @@
+// Internal to lib/driver: what a run sets up in torch before it starts (torch-free header, so the
+// train / predict drivers that call it compile without libtorch).
+#pragma once
+
+#include "driver/driver.h"
+#include "util/status.h"
+
+namespace navidrive::driver {
+
+// Keeps large allocations in the heap (see runtime.cc), checks that `device` is there and sets
+// torch's intra-op threads when threads > 0.
+Status PrepareRuntime(Device device, int threads);
+
+// The allocator setting alone (benchmarks).
+void KeepLargeAllocationsInTheHeap();
+
+}  // namespace navidrive::driver

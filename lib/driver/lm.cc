@@ -1,0 +1,26 @@
+// The transformer Driver as a DriverModel.
+#include "driver/internal/lm.h"
+
+namespace navidrive::driver {
+
+namespace {
+
+class LmModel final : public DriverModel {
+ public:
+  PromptOptions TrainingPrompt(const TrainOptions& o) const override {
+    PromptOptions p = o.prompt;
+    p.image = o.model.image;
+    return p;
+  }
+  Result<TrainSummary> Train(const TrainOptions& o, const TrainingSet& data) override { return TrainLm(o, data); }
+  Status Predict(const PredictOptions& o, const ModelDir& saved, const std::vector<Example>& examples,
+                 PredictionsWriter* out, PredictSummary* summary) override {
+    return PredictLm(o, saved, examples, out, summary);
+  }
+};
+
+}  // namespace
+
+std::unique_ptr<DriverModel> NewLmModel() { return std::make_unique<LmModel>(); }
+
+}  // namespace navidrive::driver

@@ -1,0 +1,130 @@
+#include "driver/internal/model_dir.h"
+
+#include <filesystem>
+
+#include <nlohmann/json.hpp>
+
+#include "util/file.h"
+#include "util/hash.h"
+#include "util/version.h"
+
+namespace navidrive::driver {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+nlohmann::ordered_json ModelJson(const ModelConfig& c) {
+  return {{"kind", ModelKindName(c.kind)},
+          {"preset", PresetName(c.preset)},
+          {"vocab_size", c.vocab_size},
+          {"numbers", NumberTokensName(c.numbers)},
+          {"d_model", c.d_model},
+          {"n_layers", c.n_layers},
+          {"n_heads", c.n_heads},
+          {"d_ff", c.d_ff},
+          {"context", c.context},
+          {"image", c.image},
+          {"image_h", c.image_h},
+          {"image_w", c.image_w},
+          {"visual_tokens", kVisualTokens},
+          {"ego_tokens", c.ego_tokens},
+          {"mlp_hidden", c.mlp_hidden},
+          {"mlp_layers", c.mlp_layers}};
+}
+
+// Throws nlohmann's exceptions on missing keys and wrong types (ParseConfigJson catches them).
+Status ParseModelJson(const nlohmann::json& m, ModelConfig* model) {
+  ASSIGN_OR_RETURN(model->kind, ParseModelKind(m.at("kind").get<std::string>()));
+  ASSIGN_OR_RETURN(model->preset, ParsePreset(m.at("preset").get<std::string>()));
+  model->vocab_size = m.at("vocab_size");
+  // configs written before the pieces mode spell digits
+  ASSIGN_OR_RETURN(model->numbers, ParseNumberTokens(m.value("numbers", "digits")));
+  model->d_model = m.at("d_model");
+  model->n_layers = m.at("n_layers");
+  model->n_heads = m.at("n_heads");
+  model->d_ff = m.at("d_ff");
+  model->context = m.at("context");
+  model->image = m.at("image");
+  model->image_h = m.at("image_h");
+  model->image_w = m.at("image_w");
+  // written for the readers of earlier versions; no value but the encoder's own can occur
+  const int visual_tokens = m.value("visual_tokens", kVisualTokens);
+  if (visual_tokens != kVisualTokens) {
+    return Status::InvalidData("visual_tokens is {}; the image encoder makes {}", visual_tokens, kVisualTokens);
+  }
+  model->ego_tokens = m.value("ego_tokens", 0);  // configs written before the ego encoder have none
+  model->mlp_hidden = m.at("mlp_hidden");
+  model->mlp_layers = m.at("mlp_layers");
+  return Status::Ok();
+}
+
+Status ParsePromptJson(const nlohmann::json& p, PromptOptions* prompt) {
+  prompt->reason = p.at("reason");
+  prompt->command = p.at("command");
+  prompt->image = p.at("image");
+  ASSIGN_OR_RETURN(prompt->target, ParseTarget(p.at("target").get<std::string>()));
+  return Status::Ok();
+}
+
+}  // namespace
+
+std::string ConfigJson(const ModelConfig& model, const PromptOptions& prompt, const std::string& tokenizer_hash) {
+  nlohmann::ordered_json j;
+  j["format"] = "navidrive-driver";
+  j["format_version"] = 1;
+  j["producer_version"] = std::string(kVersion);
+  j["model"] = ModelJson(model);
+  j["prompt"] = {{"reason", prompt.reason},
+                 {"command", prompt.command},
+                 {"image", prompt.image},
+                 {"target", TargetName(prompt.target)}};
+  j["tokenizer_hash"] = tokenizer_hash;
+  return j.dump(2) + "\n";
+}
+
+Status ParseConfigJson(const std::string& path, const std::string& text, ModelConfig* model, PromptOptions* prompt,
+                       std::string* tokenizer_hash) {
+  nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
+  if (j.is_discarded() || !j.is_object() || j.value("format", "") != "navidrive-driver") {
+    return Status::InvalidData("{} is not a navidrive Driver config", path);
+  }
+  Status parsed;
+  try {
+    parsed = ParseModelJson(j.at("model"), model);
+    if (parsed.ok()) parsed = ParsePromptJson(j.at("prompt"), prompt);
+    *tokenizer_hash = j.at("tokenizer_hash");
+  } catch (const std::exception& e) {
+    return Status::InvalidData("{}: malformed Driver config: {}", path, e.what());
+  }
+  if (!parsed.ok()) return Status::InvalidData("{}: {}", path, parsed.message());
+  const Status valid = model->Check();
+  if (!valid.ok()) return Status::InvalidData("{}: {}", path, valid.message());
+  return Status::Ok();
+}
+
+std::string Fingerprint(const std::string& config_json) { return HashBytes(config_json); }
+
+std::string ModelDir::WeightsPath() const { return (fs::path(dir) / "model.pt").string(); }
+
+Result<ModelDir> ReadModelDir(const std::string& dir) {
+  ModelDir d;
+  d.dir = dir;
+  const std::string path = (fs::path(dir) / "config.json").string();
+  ASSIGN_OR_RETURN(d.config_json, ReadFileToString(path));
+  RETURN_IF_ERROR(ParseConfigJson(path, d.config_json, &d.model, &d.prompt, &d.tokenizer_hash));
+  return d;
+}
+
+Result<Tokenizer> LoadTokenizer(const ModelDir& saved) {
+  const std::string path = (fs::path(saved.dir) / "tokenizer.json").string();
+  ASSIGN_OR_RETURN(const std::string text, ReadFileToString(path));
+  if (HashBytes(text) != saved.tokenizer_hash) {
+    return Status::InvalidData("{}: tokenizer.json does not match the hash in config.json", saved.dir);
+  }
+  auto tok = Tokenizer::FromJson(text);
+  if (!tok.ok()) return tok.status().WithContext(path);
+  return tok;
+}
+
+}  // namespace navidrive::driver

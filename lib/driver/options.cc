@@ -1,0 +1,68 @@
+// Validation of the train / predict options (what the flags can get wrong, named by flag).
+#include "driver/driver.h"
+
+namespace navidrive::driver {
+
+const char* DeviceName(Device device) { return device == Device::kCuda ? "cuda" : "cpu"; }
+
+Result<Device> ParseDevice(std::string_view name) {
+  if (name == "cpu") return Device::kCpu;
+  if (name == "cuda") return Device::kCuda;
+  return Status::InvalidArgument("--device must be cpu or cuda, not '{}'", name);
+}
+
+namespace {
+
+Status CheckSchedule(const TrainOptions& o) {
+  if (o.epochs < 1) return Status::InvalidArgument("--epochs must be >= 1");
+  if (o.grad_accum < 1 || o.batch_size < 1) return Status::InvalidArgument("--grad-accum and --batch-size must be >= 1");
+  if (!(o.lr > 0) || !(o.weight_decay >= 0) || !(o.clip_norm > 0)) {
+    return Status::InvalidArgument("--lr, --clip must be > 0, --weight-decay >= 0");
+  }
+  if (o.warmup_frac < 0 || o.warmup_frac >= 1 || o.min_lr_frac < 0 || o.min_lr_frac > 1) {
+    return Status::InvalidArgument("--warmup-frac must be in [0, 1) and --min-lr-frac in [0, 1]");
+  }
+  return Status::Ok();
+}
+
+// The shards the prompt and the model kind need.
+Status CheckInputs(const TrainOptions& o) {
+  const bool lm = o.model.kind == ModelKind::kLm;
+  if (o.prompt.reason && o.train.reasons.empty() && lm) {
+    return Status::InvalidArgument("--reasons is required with --reason (or pass --no-reason)");
+  }
+  if (o.prompt.command && o.train.commands.empty()) {
+    return Status::InvalidArgument("--commands is required with --command (or pass --no-command)");
+  }
+  if (!lm && o.train.commands.empty()) return Status::InvalidArgument("--model mlp needs --commands (its one-hot input)");
+  if (o.prompt.target == Target::kActions && o.train.actions.empty()) {
+    return Status::InvalidArgument("--actions is required with --target actions");
+  }
+  if (!o.init_dir.empty() && !lm) return Status::InvalidArgument("--init needs --model lm");
+  return Status::Ok();
+}
+
+}  // namespace
+
+Status TrainOptions::Check() const {
+  if (train.clips.empty()) return Status::InvalidArgument("--clips is required");
+  if (out_dir.empty()) return Status::InvalidArgument("--out is required");
+  RETURN_IF_ERROR(CheckSchedule(*this));
+  RETURN_IF_ERROR(CheckInputs(*this));
+  return model.Check();
+}
+
+Status PredictOptions::Check() const {
+  if (model_dir.empty()) return Status::InvalidArgument("--model is required");
+  if (shards.clips.empty()) return Status::InvalidArgument("--clips is required");
+  if (out_path.empty()) return Status::InvalidArgument("--out is required");
+  if (k < 1 || k > 64) return Status::InvalidArgument("--k must be in [1, 64]");
+  if (samples != 0 && (samples < k || samples > 256)) return Status::InvalidArgument("--samples must be 0 or in [--k, 256]");
+  if (!(temperature > 0) || !(top_p > 0) || top_p > 1) {
+    return Status::InvalidArgument("--temperature must be > 0 and --top-p in (0, 1]");
+  }
+  if (batch_size < 1 || stride < 1) return Status::InvalidArgument("--batch-size and --stride must be >= 1");
+  return Status::Ok();
+}
+
+}  // namespace navidrive::driver

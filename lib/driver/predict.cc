@@ -1,0 +1,43 @@
+// driver-sft predict: what every model kind shares — the options, the runtime, the saved model
+// directory, the examples and the predictions shard — around the kind's own prediction.
+#include <chrono>
+#include <memory>
+
+#include "driver/driver.h"
+#include "driver/internal/driver_model.h"
+#include "driver/internal/runtime.h"
+#include "util/logging.h"
+
+namespace navidrive::driver {
+
+namespace {
+
+// Every stride-th example, with the prompt the model was trained on.
+Result<std::vector<Example>> StridedExamples(const PredictOptions& o, const PromptOptions& prompt) {
+  ASSIGN_OR_RETURN(std::vector<Example> all, AssembleExamples(o.shards, prompt, false));
+  std::vector<Example> ex;
+  for (size_t i = 0; i < all.size(); i += static_cast<size_t>(o.stride)) ex.push_back(std::move(all[i]));
+  return ex;
+}
+
+}  // namespace
+
+Result<PredictSummary> Predict(const PredictOptions& o) {
+  RETURN_IF_ERROR(o.Check());
+  RETURN_IF_ERROR(PrepareRuntime(o.device, o.threads));
+  ASSIGN_OR_RETURN(const ModelDir saved, ReadModelDir(o.model_dir));
+  ASSIGN_OR_RETURN(const std::vector<Example> ex, StridedExamples(o, saved.prompt));
+  ASSIGN_OR_RETURN(const std::unique_ptr<PredictionsWriter> out, PredictionsWriter::Open(o, saved));
+  PredictSummary sum;
+  const auto t0 = std::chrono::steady_clock::now();
+  RETURN_IF_ERROR(MakeDriverModel(saved.model.kind)->Predict(o, saved, ex, out.get(), &sum));
+  RETURN_IF_ERROR(out->Finish());
+  sum.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  sum.trajectories_per_s = sum.candidates / std::max(1e-9, sum.seconds);
+  sum.tokens_per_s = sum.generated_tokens / std::max(1e-9, sum.seconds);
+  log::Info("predicted {} clips, {} candidates in {:.1f} s ({:.1f} trajectories/s); {} parse failures; wrote {}",
+            sum.rows, sum.candidates, sum.seconds, sum.trajectories_per_s, sum.parse_failures, o.out_path);
+  return sum;
+}
+
+}  // namespace navidrive::driver

@@ -1,0 +1,33 @@
+#include "driver/internal/runtime.h"
+
+#include <malloc.h>
+
+// after the navidrive headers (see internal/model.h)
+#include "driver/internal/batch.h"
+
+namespace navidrive::driver {
+
+// Torch allocates and frees activation-sized blocks at every step; glibc returns blocks above
+// its mmap threshold to the kernel at once, so every step paid page faults on fresh pages (a
+// fifth of training time was system time). Keep them in the heap for reuse instead.
+void KeepLargeAllocationsInTheHeap() {
+  static const bool once = [] {
+    mallopt(M_MMAP_THRESHOLD, 512 << 20);
+    mallopt(M_TRIM_THRESHOLD, 1 << 30);
+    return true;
+  }();
+  (void)once;
+}
+
+torch::Device TorchDevice(Device device) { return device == Device::kCuda ? torch::kCUDA : torch::kCPU; }
+
+Status PrepareRuntime(Device device, int threads) {
+  KeepLargeAllocationsInTheHeap();
+  if (device == Device::kCuda && !torch::cuda::is_available()) {
+    return Status::InvalidArgument("--device cuda: this libtorch build sees no CUDA device");
+  }
+  if (threads > 0) torch::set_num_threads(threads);
+  return Status::Ok();
+}
+
+}  // namespace navidrive::driver

@@ -1,0 +1,79 @@
+#include "driver/internal/token_pick.h"
+
+#include <algorithm>
+#include <cmath>
+#include <functional>
+#include <utility>
+
+#include "driver/tokenizer.h"
+
+namespace navidrive::driver {
+
+uint64_t SeedFor(uint64_t seed, const std::string& token, int k) {
+  return std::hash<std::string>{}(token) ^ (seed * 0x9E3779B97F4A7C15ULL) ^ (static_cast<uint64_t>(k + 1) * 0xBF58476D1CE4E5B9ULL);
+}
+
+namespace {
+
+using Scored = std::vector<std::pair<double, int>>;  // (logit, then weight; token id)
+
+// log of the softmax normalizer of the raw logits.
+double LogNormalizer(const float* logits, int vocab) {
+  float mx = -INFINITY;
+  for (int i = 0; i < vocab; ++i) mx = std::max(mx, logits[i]);
+  double z = 0;
+  for (int i = 0; i < vocab; ++i) z += std::exp(static_cast<double>(logits[i] - mx));
+  return mx + std::log(z);
+}
+
+Scored AllowedTokens(const float* logits, int vocab, const std::vector<int>* allowed) {
+  Scored cand;
+  for (int i = 0; i < vocab; ++i) {
+    if (i == Tokenizer::kPad || i == Tokenizer::kBos || i == Tokenizer::kSep) continue;
+    if (allowed != nullptr && (*allowed)[i] < 0) continue;
+    cand.emplace_back(logits[i], i);
+  }
+  if (cand.empty()) cand.emplace_back(logits[Tokenizer::kEos], Tokenizer::kEos);  // unreachable with the grammar
+  return cand;
+}
+
+// Top-p sampling over the tempered weights: the most likely tokens (ties: the lower id) up to
+// mass top_p, then one draw in proportion to their weights.
+int SampleNucleus(Scored cand, const PickOptions& o, std::mt19937_64* rng) {
+  double cmx = -INFINITY;
+  for (auto& [l, i] : cand) cmx = std::max(cmx, l);
+  double total = 0;
+  for (auto& [l, i] : cand) total += (l = std::exp((l - cmx) / o.temperature));
+  std::sort(cand.begin(), cand.end(),
+            [](const auto& a, const auto& b) { return a.first > b.first || (a.first == b.first && a.second < b.second); });
+  double cum = 0;
+  size_t keep = 0;
+  while (keep < cand.size()) {
+    cum += cand[keep].first / total;
+    ++keep;
+    if (cum >= o.top_p) break;
+  }
+  double kept = 0;
+  for (size_t i = 0; i < keep; ++i) kept += cand[i].first;
+  const double u = std::uniform_real_distribution<double>(0, kept)(*rng);
+  double acc = 0;
+  for (size_t i = 0; i < keep; ++i) {
+    acc += cand[i].first;
+    if (u < acc) return cand[i].second;
+  }
+  return cand[keep - 1].second;
+}
+
+}  // namespace
+
+int PickToken(const float* logits, int vocab, const std::vector<int>* allowed, DecodeRow* row,
+              const PickOptions& options, double* logprob_raw) {
+  const double logz = LogNormalizer(logits, vocab);
+  Scored cand = AllowedTokens(logits, vocab, allowed);
+  const int pick = row->greedy ? std::max_element(cand.begin(), cand.end())->second
+                               : SampleNucleus(std::move(cand), options, &row->rng);
+  *logprob_raw = logits[pick] - logz;
+  return pick;
+}
+
+}  // namespace navidrive::driver

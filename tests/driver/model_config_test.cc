@@ -1,0 +1,70 @@
+// The model configuration (model_config.h) and its choices' names.
+#include <gtest/gtest.h>
+
+#include "driver/driver.h"
+#include "driver/model_config.h"
+
+namespace navidrive::driver {
+namespace {
+
+TEST(ModelConfig, ChoicesParseFromTheirConfigNamesOnly) {
+  EXPECT_EQ(*ParseModelKind("lm"), ModelKind::kLm);
+  EXPECT_EQ(*ParseModelKind("mlp"), ModelKind::kMlp);
+  EXPECT_FALSE(ParseModelKind("LM").ok());
+  EXPECT_FALSE(ParseModelKind("gpt").ok());
+  EXPECT_STREQ(ModelKindName(ModelKind::kMlp), "mlp");
+  EXPECT_STREQ(ModelKindName(ModelKind::kLm), "lm");
+  EXPECT_EQ(*ParsePreset("tiny"), Preset::kTiny);
+  EXPECT_EQ(*ParsePreset("small"), Preset::kSmall);
+  EXPECT_FALSE(ParsePreset("large").ok());
+  EXPECT_EQ(*ParseDevice("cuda"), Device::kCuda);
+  EXPECT_FALSE(ParseDevice("gpu").ok());
+}
+
+TEST(ModelConfig, PresetsAndChecks) {
+  const ModelConfig tiny = PresetConfig(Preset::kTiny);
+  EXPECT_EQ(tiny.d_model, 64);
+  EXPECT_EQ(tiny.n_layers, 2);
+  EXPECT_EQ(tiny.context, 512);
+  EXPECT_EQ(tiny.ego_tokens, 4);
+  EXPECT_TRUE(tiny.Check().ok());
+  const ModelConfig small = PresetConfig(Preset::kSmall);
+  EXPECT_EQ(small.d_model, 256);
+  EXPECT_EQ(small.n_layers, 6);
+  EXPECT_TRUE(small.Check().ok());
+  ModelConfig bad = tiny;
+  bad.n_heads = 3;  // 64 is not divisible by 3
+  EXPECT_FALSE(bad.Check().ok());
+  bad = tiny;
+  bad.numbers = NumberTokens::kPieces;
+  bad.vocab_size = 300;  // pieces need 260 + 200
+  const Status s = bad.Check();
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.message().find(">= 460 with --number-tokens pieces"), std::string::npos) << s.ToString();
+  EXPECT_EQ(kVisualTokens, 8);
+}
+
+TEST(TrainOptions, CheckNamesTheFlag) {
+  TrainOptions o;
+  EXPECT_NE(o.Check().message().find("--clips"), std::string::npos);
+  o.train.clips = "c.arrow";
+  o.train.commands = "k.arrow";
+  o.train.reasons = "r.arrow";
+  o.out_dir = "out";
+  EXPECT_TRUE(o.Check().ok()) << o.Check().ToString();
+  o.model.kind = ModelKind::kMlp;
+  o.init_dir = "m";
+  EXPECT_NE(o.Check().message().find("--init needs --model lm"), std::string::npos);
+  o.init_dir.clear();
+  o.train.commands.clear();
+  o.prompt.command = false;
+  EXPECT_NE(o.Check().message().find("--model mlp needs --commands"), std::string::npos);
+  PredictOptions p;
+  p.model_dir = "m", p.shards.clips = "c", p.out_path = "o";
+  EXPECT_TRUE(p.Check().ok());
+  p.samples = 3;  // fewer than k = 6
+  EXPECT_EQ(p.Check().code(), StatusCode::kInvalidArgument);
+}
+
+}  // namespace
+}  // namespace navidrive::driver

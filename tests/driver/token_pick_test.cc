@@ -1,0 +1,62 @@
+// The sampler's per-step pick (internal/token_pick.h), on logits written by hand.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <vector>
+
+#include "driver/internal/token_pick.h"
+#include "driver/tokenizer.h"
+
+namespace navidrive::driver {
+namespace {
+
+// 8 tokens: the 4 specials, then 4 others. Pad, <s> and <assistant> are never picked however large.
+std::vector<float> Logits() { return {9.0f, 9.0f, 0.5f, 9.0f, 1.0f, 3.0f, 2.0f, -1.0f}; }
+
+double LogSoftmaxByHand(const std::vector<float>& l, int i) {
+  double z = 0;
+  for (float v : l) z += std::exp(static_cast<double>(v));
+  return l[i] - std::log(z);
+}
+
+TEST(TokenPick, GreedyTakesTheLargestAllowedAndReportsTheRawLogProb) {
+  const std::vector<float> l = Logits();
+  DecodeRow row;
+  row.greedy = true;
+  double lp = 0;
+  EXPECT_EQ(PickToken(l.data(), 8, nullptr, &row, {}, &lp), 5);
+  EXPECT_NEAR(lp, LogSoftmaxByHand(l, 5), 1e-6);
+  // the grammar forbids 5: the next largest allowed is 6
+  std::vector<int> allowed = {-1, -1, -1, -1, 0, -1, 0, 0};
+  EXPECT_EQ(PickToken(l.data(), 8, &allowed, &row, {}, &lp), 6);
+  EXPECT_NEAR(lp, LogSoftmaxByHand(l, 6), 1e-6);
+}
+
+TEST(TokenPick, NucleusKeepsTheTopMassOnlyAndSeedsArePerRow) {
+  const std::vector<float> l = Logits();
+  // at temperature 1 token 5 alone holds e^3 / (e^0.5 + e + e^3 + e^2 + e^-1) = 0.62 of the allowed
+  // mass: top_p 0.6 keeps it alone, so every draw picks it
+  for (int seed = 0; seed < 20; ++seed) {
+    DecodeRow row;
+    row.rng.seed(seed);
+    double lp = 0;
+    EXPECT_EQ(PickToken(l.data(), 8, nullptr, &row, {1.0, 0.6}, &lp), 5);
+  }
+  // top_p 1: every allowed token (2, 4..7) can come up, never a special other than </s>
+  std::vector<int> seen(8, 0);
+  for (int seed = 0; seed < 400; ++seed) {
+    DecodeRow row;
+    row.rng.seed(seed);
+    double lp = 0;
+    ++seen[PickToken(l.data(), 8, nullptr, &row, {1.0, 1.0}, &lp)];
+  }
+  EXPECT_EQ(seen[0] + seen[1] + seen[3], 0);
+  for (int i : {2, 4, 5, 6}) EXPECT_GT(seen[i], 0) << i;
+  EXPECT_GT(seen[5], seen[6]);
+  EXPECT_NE(SeedFor(0, "tok-a", 0), SeedFor(0, "tok-a", 1));
+  EXPECT_NE(SeedFor(0, "tok-a", 0), SeedFor(0, "tok-b", 0));
+  EXPECT_NE(SeedFor(0, "tok-a", 0), SeedFor(1, "tok-a", 0));
+}
+
+}  // namespace
+}  // namespace navidrive::driver
