@@ -48,6 +48,16 @@ for executor in slurm local; do
   done
 done
 
+# What one job costs here before it does anything: submit `true`, poll squeue every 0.1 s.
+empty_job() {
+  local t0 id
+  t0=$EPOCHREALTIME
+  id=$(sbatch --parsable --output=/dev/null --wrap true)
+  while [ -n "$(squeue -h -j "$id" -o %i 2>/dev/null)" ]; do sleep 0.1; done
+  awk -v a="$t0" -v b="$EPOCHREALTIME" 'BEGIN {printf "%.2f", b - a}'
+}
+empty=$(for _ in $(seq 1 "$repeats"); do echo "$(empty_job)"; done | tr '\n' ' ' | median)
+
 echo "per-sample stages (navi-gen grounded + action-fit, train $clips + val $clips_val, merges included)"
 echo "wall time in s, median of $repeats; node: $(sinfo -h -o %c) CPUs; machine: $(nproc) cores, load $(cut -d' ' -f1 /proc/loadavg)"
 printf '%-28s %9s %9s %18s\n' executor SHARDS=1 SHARDS=2 "speed-up (1 / 2)"
@@ -56,3 +66,4 @@ for executor in slurm local; do
   label=$([ "$executor" = slurm ] && echo "slurm (array job + merge)" || echo "local (make -j2)")
   printf '%-28s %9.2f %9.2f %18s\n' "$label" "$a" "$b" "$(awk -v a="$a" -v b="$b" 'BEGIN {printf "%.2fx", a / b}')"
 done
+echo "an empty Slurm job (sbatch --wrap true until it leaves squeue): $empty s"

@@ -80,6 +80,7 @@ write_job() {
 submit() {
   local -n id_out=$1; shift
   local err
+  command -v sbatch >/dev/null || die "$name: EXECUTOR=slurm needs Slurm's sbatch, squeue and scancel on PATH"
   err=$(mktemp)
   if ! id_out=$(sbatch --parsable "${sbatch_args[@]}" "$@" 2> "$err"); then
     echo "$name: sbatch refused the job: $(cat "$err")" >&2
@@ -99,10 +100,12 @@ cancel() {
 }
 trap cancel INT TERM HUP
 
-# Polls squeue until none of the submitted jobs (array tasks included) is queued or running.
-# sbatch --wait would do, but it sleeps 2 s, then 8 s, then 32 s between checks.
+# Polls squeue until none of the submitted jobs (array tasks included) is queued or running, at
+# a tenth of the time waited so far (0.5 s at least, SLURM_POLL_MAX_S at most): a job is seen to
+# end at most ~10 % after it did, and a long one costs slurmctld a query every 15 s.
+# (sbatch --wait sleeps 2 s, then 8 s, then 32 s between its checks.)
 wait_jobs() {
-  local ids delay=0.5 out
+  local ids start=$EPOCHREALTIME out
   ids=$(IFS=,; echo "${submitted[*]}")
   while true; do
     if out=$(squeue -h -j "$ids" -o %i 2>&1); then
@@ -112,8 +115,8 @@ wait_jobs() {
     else
       echo "$name: squeue failed ($out); retrying" >&2
     fi
-    sleep "$delay"
-    delay=$(awk -v d="$delay" -v m="${SLURM_POLL_MAX_S:-15}" 'BEGIN {d *= 1.5; print (d > m ? m : d)}')
+    sleep "$(awk -v s="$start" -v n="$EPOCHREALTIME" -v m="${SLURM_POLL_MAX_S:-15}" \
+      'BEGIN {d = (n - s) / 10; if (d < 0.5) d = 0.5; if (d > m) d = m; print d}')"
   done
 }
 
