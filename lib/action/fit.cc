@@ -139,9 +139,11 @@ FitStatus ClassifyBySpeed(double v0, const std::vector<Control>& controls, doubl
 // exactly as released.
 namespace {
 
-// The released lsm_tikhonov on kPoints consecutive poses (x, y, yaw) at `wp`: kPoints − 1 pairs.
+// The released lsm_tikhonov's accelerations on kPoints consecutive poses at `wp`: a_0 = a0 pinned,
+// the rest fitted to the finite-difference speeds.
 template <int kPoints>
-std::vector<Control> PaperTikhonov(const double* wp, double v0, double a0, const PaperFitOptions& options) {
+std::array<double, kPoints - 1> PaperAccelerations(const double* wp, double v0, double a0,
+                                                  const PaperFitOptions& options) {
   constexpr int kN = kPoints - 1;  // speeds / actions
   constexpr int kU = kN - 1;       // unknown accelerations
   const double dt = options.dt_s;
@@ -180,10 +182,16 @@ std::vector<Control> PaperTikhonov(const double* wp, double v0, double a0, const
   std::array<double, kN> accel{};
   accel[0] = a0;
   for (int i = 0; i < kU; ++i) accel[i + 1] = a_unknown(i);
+  return accel;
+}
 
-  // κ: (W² + λ DᵀD) κ = W Δθ with W = diag(distance of each step). The matrix is symmetric
-  // positive definite and tridiagonal, so it is solved in O(n) (Thomas algorithm, no pivoting
-  // needed for SPD) rather than by a dense factorization.
+// κ: (W² + λ DᵀD) κ = W Δθ with W = diag(distance of each step). The matrix is symmetric
+// positive definite and tridiagonal, so it is solved in O(n) (Thomas algorithm, no pivoting
+// needed for SPD) rather than by a dense factorization.
+template <int kN>
+std::array<double, kN> PaperCurvatures(const double* wp, double v0, const std::array<double, kN>& accel,
+                                       const PaperFitOptions& options) {
+  const double dt = options.dt_s;
   std::array<double, kN> diag{}, rhs_k{};
   const double lk = options.lambda_curvature_rate;
   double v = v0;
@@ -212,7 +220,15 @@ std::vector<Control> PaperTikhonov(const double* wp, double v0, double a0, const
   }
   kappa[kN - 1] = rhs_k[kN - 1];
   for (int k = kN - 2; k >= 0; --k) kappa[k] = rhs_k[k] - c_prime[k] * kappa[k + 1];
+  return kappa;
+}
 
+// The released lsm_tikhonov on kPoints consecutive poses (x, y, yaw) at `wp`: kPoints − 1 pairs.
+template <int kPoints>
+std::vector<Control> PaperTikhonov(const double* wp, double v0, double a0, const PaperFitOptions& options) {
+  constexpr int kN = kPoints - 1;
+  const std::array<double, kN> accel = PaperAccelerations<kPoints>(wp, v0, a0, options);
+  const std::array<double, kN> kappa = PaperCurvatures<kN>(wp, v0, accel, options);
   std::vector<Control> controls(kN);
   for (int k = 0; k < kN; ++k) controls[k] = {accel[k], kappa[k]};
   return controls;

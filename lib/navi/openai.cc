@@ -288,6 +288,19 @@ struct ChatClient::Impl {
   CURL* curl = nullptr;
   curl_slist* headers = nullptr;
   std::mt19937_64 rng{std::random_device{}()};
+
+  // What one attempt got back: a curl failure, or an HTTP status with its body.
+  struct Attempt {
+    CURLcode rc = CURLE_OK;
+    std::string curl_error;
+    long http_status = 0;
+    std::string body;
+    std::optional<std::string> retry_after;
+    double latency_s = 0;
+  };
+  Attempt Post(const std::string& request_json);
+  double RetryDelay(int attempt, const std::optional<std::string>& retry_after);
+
   ~Impl() {
     if (headers) curl_slist_free_all(headers);
     if (curl) curl_easy_cleanup(curl);
@@ -314,88 +327,100 @@ Result<std::unique_ptr<ChatClient>> ChatClient::Create(std::string url, std::str
   return c;
 }
 
+ChatClient::Impl::Attempt ChatClient::Impl::Post(const std::string& request_json) {
+  Attempt a;
+  char errbuf[CURL_ERROR_SIZE] = {0};
+  CURL* h = curl;
+  curl_easy_setopt(h, CURLOPT_URL, url.c_str());
+  curl_easy_setopt(h, CURLOPT_POST, 1L);
+  curl_easy_setopt(h, CURLOPT_POSTFIELDS, request_json.data());
+  curl_easy_setopt(h, CURLOPT_POSTFIELDSIZE_LARGE, static_cast<curl_off_t>(request_json.size()));
+  curl_easy_setopt(h, CURLOPT_HTTPHEADER, headers);
+  curl_easy_setopt(h, CURLOPT_WRITEFUNCTION, WriteBody);
+  curl_easy_setopt(h, CURLOPT_WRITEDATA, &a.body);
+  curl_easy_setopt(h, CURLOPT_HEADERFUNCTION, ReadHeader);
+  curl_easy_setopt(h, CURLOPT_HEADERDATA, &a.retry_after);
+  curl_easy_setopt(h, CURLOPT_ERRORBUFFER, errbuf);
+  curl_easy_setopt(h, CURLOPT_TIMEOUT_MS, static_cast<long>(policy.request_timeout_s * 1000));
+  curl_easy_setopt(h, CURLOPT_CONNECTTIMEOUT_MS, static_cast<long>(policy.connect_timeout_s * 1000));
+  curl_easy_setopt(h, CURLOPT_NOSIGNAL, 1L);
+  // gzip only, as the OpenAI SDKs ask: replies are small, and brotli at a server's default quality
+  // (11, e.g. cpp-httplib) costs milliseconds of server CPU per reply.
+  curl_easy_setopt(h, CURLOPT_ACCEPT_ENCODING, "gzip");
+  const auto t0 = std::chrono::steady_clock::now();
+  a.rc = curl_easy_perform(h);
+  a.latency_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (a.rc != CURLE_OK) {
+    a.curl_error = fmt::format("{} ({})", errbuf[0] ? errbuf : curl_easy_strerror(a.rc), curl_easy_strerror(a.rc));
+  } else {
+    curl_easy_getinfo(h, CURLINFO_RESPONSE_CODE, &a.http_status);
+  }
+  return a;
+}
+
+// Exponential backoff with jitter, or longer when the server's Retry-After asks (capped); a
+// Retry-After also pauses the run's other clients through the throttle.
+double ChatClient::Impl::RetryDelay(int attempt, const std::optional<std::string>& retry_after_header) {
+  double delay = std::min(policy.backoff_max_s, policy.backoff_base_s * std::pow(2.0, attempt));
+  delay *= std::uniform_real_distribution<double>(0.5, 1.0)(rng);
+  double retry_after = -1;
+  if (retry_after_header) {
+    auto parsed = ParseRetryAfter(*retry_after_header, std::chrono::system_clock::now());
+    if (parsed.ok()) {
+      retry_after = *parsed;
+    } else {
+      log::Warn("{}: {}; using the backoff instead", url, parsed.status().message());
+    }
+  }
+  if (retry_after > policy.max_retry_after_s) {
+    log::Warn("{}: Retry-After asks for {:.0f} s; waiting {:.0f} s (the cap)", url, retry_after,
+              policy.max_retry_after_s);
+  }
+  if (retry_after >= 0) {
+    const double ra = std::min(retry_after, policy.max_retry_after_s);
+    delay = std::max(delay, ra);
+    if (throttle) {
+      throttle->PauseUntil(std::chrono::steady_clock::now() +
+                           std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                               std::chrono::duration<double>(ra)));
+    }
+  }
+  return delay;
+}
+
 Result<ChatReply> ChatClient::Complete(const std::string& request_json, CallStats* stats) {
   Impl& m = *impl_;
+  CallStats ignored;
+  CallStats& st = stats ? *stats : ignored;
   std::string last_error;
   for (int attempt = 0; attempt <= m.policy.max_retries; ++attempt) {
     if (m.throttle) m.throttle->Wait();
-    std::string body;
-    std::optional<std::string> retry_after_header;
-    char errbuf[CURL_ERROR_SIZE] = {0};
-    CURL* h = m.curl;
-    curl_easy_setopt(h, CURLOPT_URL, m.url.c_str());
-    curl_easy_setopt(h, CURLOPT_POST, 1L);
-    curl_easy_setopt(h, CURLOPT_POSTFIELDS, request_json.data());
-    curl_easy_setopt(h, CURLOPT_POSTFIELDSIZE_LARGE, static_cast<curl_off_t>(request_json.size()));
-    curl_easy_setopt(h, CURLOPT_HTTPHEADER, m.headers);
-    curl_easy_setopt(h, CURLOPT_WRITEFUNCTION, WriteBody);
-    curl_easy_setopt(h, CURLOPT_WRITEDATA, &body);
-    curl_easy_setopt(h, CURLOPT_HEADERFUNCTION, ReadHeader);
-    curl_easy_setopt(h, CURLOPT_HEADERDATA, &retry_after_header);
-    curl_easy_setopt(h, CURLOPT_ERRORBUFFER, errbuf);
-    curl_easy_setopt(h, CURLOPT_TIMEOUT_MS, static_cast<long>(m.policy.request_timeout_s * 1000));
-    curl_easy_setopt(h, CURLOPT_CONNECTTIMEOUT_MS, static_cast<long>(m.policy.connect_timeout_s * 1000));
-    curl_easy_setopt(h, CURLOPT_NOSIGNAL, 1L);
-    // gzip only, as the OpenAI SDKs ask: replies are small, and brotli at a server's default quality
-    // (11, e.g. cpp-httplib) costs milliseconds of server CPU per reply.
-    curl_easy_setopt(h, CURLOPT_ACCEPT_ENCODING, "gzip");
-    const auto t0 = std::chrono::steady_clock::now();
-    const CURLcode rc = curl_easy_perform(h);
-    const double latency = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    if (stats) ++stats->attempts;
-    bool retriable = false;
-    if (rc != CURLE_OK) {
-      last_error = fmt::format("{} ({})", errbuf[0] ? errbuf : curl_easy_strerror(rc), curl_easy_strerror(rc));
-      retriable = IsTransient(rc);
-      if (stats) ++stats->transport_errors;
-      if (!retriable) return Status::IOError("{}: {}", m.url, last_error);
+    const Impl::Attempt a = m.Post(request_json);
+    ++st.attempts;
+    if (a.rc != CURLE_OK) {
+      last_error = a.curl_error;
+      ++st.transport_errors;
+      if (!IsTransient(a.rc)) return Status::IOError("{}: {}", m.url, last_error);
     } else {
-      long status = 0;
-      curl_easy_getinfo(h, CURLINFO_RESPONSE_CODE, &status);
-      if (stats) stats->latencies_s.push_back(latency);
-      if (status >= 200 && status < 300) {
-        auto reply = ParseChatResponse(body);
+      st.latencies_s.push_back(a.latency_s);
+      if (a.http_status >= 200 && a.http_status < 300) {
+        auto reply = ParseChatResponse(a.body);
         if (!reply.ok()) return Status::InvalidData("{}: {}", m.url, reply.status().message());
         return reply;
       }
-      last_error = fmt::format("HTTP {}: {}", status, ErrorBodyMessage(body));
-      if (status == 429) {
-        if (stats) ++stats->http_429;
-        retriable = true;
-      } else if (status >= 500 || status == 408) {
-        if (stats && status >= 500) ++stats->http_5xx;
-        retriable = true;
-      } else {
+      last_error = fmt::format("HTTP {}: {}", a.http_status, ErrorBodyMessage(a.body));
+      if (a.http_status == 429) {
+        ++st.http_429;
+      } else if (a.http_status >= 500) {
+        ++st.http_5xx;
+      } else if (a.http_status != 408) {
         return Status::IOError("{}: {}", m.url, last_error);
       }
     }
     if (attempt == m.policy.max_retries) break;
-    double delay = std::min(m.policy.backoff_max_s, m.policy.backoff_base_s * std::pow(2.0, attempt));
-    delay *= std::uniform_real_distribution<double>(0.5, 1.0)(m.rng);
-    double retry_after = -1;
-    if (retry_after_header) {
-      auto parsed = ParseRetryAfter(*retry_after_header, std::chrono::system_clock::now());
-      if (parsed.ok()) {
-        retry_after = *parsed;
-      } else {
-        log::Warn("{}: {}; using the backoff instead", m.url, parsed.status().message());
-      }
-    }
-    if (retry_after > m.policy.max_retry_after_s) {
-      log::Warn("{}: Retry-After asks for {:.0f} s; waiting {:.0f} s (the cap)", m.url, retry_after,
-                m.policy.max_retry_after_s);
-    }
-    if (retry_after >= 0) {
-      const double ra = std::min(retry_after, m.policy.max_retry_after_s);
-      delay = std::max(delay, ra);
-      if (m.throttle) {
-        m.throttle->PauseUntil(std::chrono::steady_clock::now() +
-                               std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                                   std::chrono::duration<double>(ra)));
-      }
-    }
+    const double delay = m.RetryDelay(attempt, a.retry_after);
     log::Debug("{}: attempt {} failed ({}); retrying in {:.2f} s", m.url, attempt + 1, last_error, delay);
-    if (stats) ++stats->retries;
+    ++st.retries;
     std::this_thread::sleep_for(std::chrono::duration<double>(delay));
   }
   return Status::IOError("{}: giving up after {} attempts; last error: {}", m.url, m.policy.max_retries + 1,

@@ -6,6 +6,57 @@
 
 namespace navidrive::navi {
 
+namespace {
+
+// A record's sample token: a string or a 1-element list of strings; an empty result with *why set
+// when it is neither.
+std::string RecordToken(const nlohmann::json& j, std::string* why) {
+  auto tok = j.find("token");
+  if (tok == j.end()) {
+    *why = "no \"token\" field";
+    return "";
+  }
+  std::string token;
+  if (tok->is_string()) {
+    token = tok->get<std::string>();
+  } else if (tok->is_array() && tok->size() == 1 && (*tok)[0].is_string()) {
+    token = (*tok)[0].get<std::string>();
+  } else {
+    *why = "\"token\" is neither a string nor a 1-element list of strings";
+    return "";
+  }
+  if (token.empty()) *why = "empty token";
+  return token;
+}
+
+// The reasoning of a record: the first of "reasons", "reason", "reasoning", "text" present (the
+// first element of a list); nullptr when none is.
+const nlohmann::json* RecordText(const nlohmann::json& j) {
+  for (const char* key : {"reasons", "reason", "reasoning", "text"}) {
+    auto it = j.find(key);
+    if (it == j.end()) continue;
+    if (it->is_array() && !it->empty()) return &(*it)[0];
+    return &*it;
+  }
+  return nullptr;
+}
+
+// Adds one non-blank line's record to t, or its problem to t->unusable.
+void AddRecord(std::string_view line, ReplayTable* t) {
+  auto bad = [&](const std::string& why) { t->unusable.push_back(fmt::format("line {}: {}", t->lines, why)); };
+  const nlohmann::json j = nlohmann::json::parse(line, nullptr, /*allow_exceptions=*/false);
+  if (j.is_discarded() || !j.is_object()) return bad("malformed JSON");
+  std::string why;
+  const std::string token = RecordToken(j, &why);
+  if (!why.empty()) return bad(why);
+  const nlohmann::json* text = RecordText(j);
+  if (!text) return bad(fmt::format("token {}: no \"reasons\" field", token));
+  if (!text->is_string()) return bad(fmt::format("token {}: reasoning is not a string", token));
+  if (!t->text_by_token.emplace(token, text->get<std::string>()).second) ++t->duplicates;
+}
+
+}  // namespace
+
 Result<ReplayTable> LoadReplay(const std::string& path) {
   ASSIGN_OR_RETURN(const std::string content, ReadFileToString(path));
   ReplayTable t;
@@ -14,57 +65,14 @@ Result<ReplayTable> LoadReplay(const std::string& path) {
   while (pos < content.size()) {
     size_t eol = content.find('\n', pos);
     if (eol == std::string::npos) eol = content.size();
-    std::string_view line(content.data() + pos, eol - pos);
+    const std::string_view line(content.data() + pos, eol - pos);
     pos = eol + 1;
     ++t.lines;
     if (line.find_first_not_of(" \t\r") == std::string_view::npos) {
       ++t.blank_lines;
       continue;
     }
-    auto bad = [&](const std::string& why) { t.unusable.push_back(fmt::format("line {}: {}", t.lines, why)); };
-    nlohmann::json j = nlohmann::json::parse(line, nullptr, /*allow_exceptions=*/false);
-    if (j.is_discarded() || !j.is_object()) {
-      bad("malformed JSON");
-      continue;
-    }
-    std::string token;
-    auto tok = j.find("token");
-    if (tok == j.end()) {
-      bad("no \"token\" field");
-      continue;
-    }
-    if (tok->is_string()) {
-      token = tok->get<std::string>();
-    } else if (tok->is_array() && tok->size() == 1 && (*tok)[0].is_string()) {
-      token = (*tok)[0].get<std::string>();
-    } else {
-      bad("\"token\" is neither a string nor a 1-element list of strings");
-      continue;
-    }
-    if (token.empty()) {
-      bad("empty token");
-      continue;
-    }
-    const nlohmann::json* text = nullptr;
-    for (const char* key : {"reasons", "reason", "reasoning", "text"}) {
-      auto it = j.find(key);
-      if (it == j.end()) continue;
-      if (it->is_array() && !it->empty()) {
-        text = &(*it)[0];
-      } else {
-        text = &*it;
-      }
-      break;
-    }
-    if (!text) {
-      bad(fmt::format("token {}: no \"reasons\" field", token));
-      continue;
-    }
-    if (!text->is_string()) {
-      bad(fmt::format("token {}: reasoning is not a string", token));
-      continue;
-    }
-    if (!t.text_by_token.emplace(token, text->get<std::string>()).second) ++t.duplicates;
+    AddRecord(line, &t);
   }
   if (t.text_by_token.empty()) {
     return Status::InvalidData("{}: no usable record out of {} lines{}{}", path, t.lines,
