@@ -3,12 +3,15 @@
 
 #include <filesystem>
 #include <fstream>
+#include <set>
+#include <string_view>
 
 #include "clip/navidrive_jsonl.h"
 #include "navi/generate.h"
 #include "navi/grounded.h"
 #include "navi/image.h"
 #include "navi/prompt.h"
+#include "navi/registry.h"
 #include "navi/replay.h"
 #include "navi/score.h"
 #include "navi/sections.h"
@@ -279,6 +282,73 @@ TEST(Replay, ReleasedRecordsByTokenWithReportOfMissing) {
   o.out_path = dir + "/strict.arrow";
   EXPECT_FALSE(RunNaviGen(o).ok());
   EXPECT_FALSE(std::filesystem::exists(o.out_path));
+  std::filesystem::remove_all(dir);
+}
+
+// The registry is the one list of backends: names round-trip, every Backend has one entry, and
+// the usage errors name the choices from it.
+TEST(Registry, OneEntryPerBackendNamesRoundTripAndErrorsListThem) {
+  std::set<std::string_view> names;
+  for (const NavigatorEntry& e : Navigators()) {
+    EXPECT_TRUE(names.insert(e.name).second) << e.name;
+    EXPECT_EQ(ParseBackend(e.name).value(), e.backend) << e.name;
+    EXPECT_EQ(BackendName(e.backend), e.name);
+    EXPECT_EQ(&NavigatorFor(e.backend), &e);
+    EXPECT_FALSE(e.help.empty()) << e.name;
+    EXPECT_NE(e.create, nullptr) << e.name;
+    EXPECT_NE(e.check, nullptr) << e.name;
+  }
+  EXPECT_EQ(names.size(), 3u);
+  EXPECT_EQ(BackendNameList(), "grounded, replay or openai");
+  const auto bad = ParseBackend("gpt");
+  ASSERT_FALSE(bad.ok());
+  EXPECT_EQ(bad.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_EQ(bad.status().message(), "--backend 'gpt': expected grounded, replay or openai");
+
+  NaviGenOptions o;
+  EXPECT_EQ(o.Check().message(), "--clips is required");
+  o.clips_path = "c.arrow";
+  o.out_path = "r.arrow";
+  EXPECT_TRUE(o.Check().ok()) << o.Check().ToString();
+  o.backend = Backend::kReplay;
+  EXPECT_EQ(o.Check().message(), "--backend replay needs --replay F.jsonl");
+  o.replay_path = "r.jsonl";
+  EXPECT_TRUE(o.Check().ok());
+  o.backend = Backend::kGrounded;
+  EXPECT_EQ(o.Check().message(), "--replay is only used with --backend replay");
+  o.replay_path.clear();
+  o.backend = Backend::kOpenAi;
+  EXPECT_NE(o.Check().message().find("needs --model"), std::string::npos) << o.Check().message();
+  o.model = "m";
+  o.sampling.top_p = 0;
+  EXPECT_EQ(o.Check().message(), "--top-p 0: expected (0, 1]");
+  o.sampling.top_p = 1;
+  o.image.jpeg_quality = 0;
+  EXPECT_EQ(o.Check().message(), "--jpeg-quality 0: expected 1..100");
+  o.image.jpeg_quality = 85;
+  EXPECT_TRUE(o.Check().ok());
+  EXPECT_EQ(cli::ExitCodeFor(RunNaviGen(NaviGenOptions{})), cli::kExitUsageError);
+}
+
+TEST(Prompt, LoadReadsTheEmbeddedTemplatesOnceOrADirectory) {
+  const auto embedded = PromptTemplates::Load("");
+  ASSERT_TRUE(embedded.ok()) << embedded.status().ToString();
+  EXPECT_EQ(embedded->source, "embedded");
+  EXPECT_EQ(embedded->Hash(), PromptTemplates::Embedded().Hash());
+  const std::string dir = testing::TempDir("prompts");
+  ASSERT_TRUE(WriteFileAtomic(dir + "/system.txt", "sys").ok());
+  ASSERT_TRUE(WriteFileAtomic(dir + "/user.txt", "speed {{speed_mps}} {{images}} {{nope}}").ok());
+  const auto bad = PromptTemplates::Load(dir);
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.status().message().find("unknown placeholder {{nope}}"), std::string::npos) << bad.status().message();
+  ASSERT_TRUE(WriteFileAtomic(dir + "/user.txt", "speed {{speed_mps}} {{images}} end").ok());
+  const auto good = PromptTemplates::Load(dir);
+  ASSERT_TRUE(good.ok()) << good.status().ToString();
+  EXPECT_EQ(good->source, dir);
+  auto r = RenderPrompt(*good, StraightClip("tok", 5.0));
+  ASSERT_TRUE(r.ok());
+  EXPECT_EQ(r->user_before_images, "speed 5.00 ");
+  EXPECT_EQ(r->user_after_images, " end");
   std::filesystem::remove_all(dir);
 }
 
