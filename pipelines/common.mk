@@ -25,16 +25,15 @@ run = $(STAGE) $(stage_args)
 run_part = $(run)
 run_merge = $(run)
 
-# EXECUTOR: local (every stage runs here) | slurm (stages submitted to Slurm: pipelines/slurm.mk).
-EXECUTOR ?= local
-ifeq ($(EXECUTOR),slurm)
-include $(dir $(lastword $(MAKEFILE_LIST)))slurm.mk
-else ifneq ($(EXECUTOR),local)
-$(error unknown EXECUTOR '$(EXECUTOR)': use local or slurm)
-endif
-
 # $(call check_choice,VARIABLE,ALLOWED...): stops make, before any stage runs, when a choice
 # variable holds anything but exactly one of the allowed words, instead of letting a recipe fall
 # through to some default.
 check_choice = $(if $(and $(filter 1,$(words $($(1)))),$(filter $(2),$($(1)))),,\
   $(error $(1)=$($(1)) is not a known choice; expected one of: $(2)))
+
+# EXECUTOR: local (every stage runs here) | slurm (stages submitted to Slurm: pipelines/slurm.mk).
+EXECUTOR ?= local
+$(call check_choice,EXECUTOR,local slurm)
+ifeq ($(EXECUTOR),slurm)
+include $(dir $(lastword $(MAKEFILE_LIST)))slurm.mk
+endif

@@ -7,6 +7,11 @@ set(slurm_local ${CMAKE_CURRENT_SOURCE_DIR}/slurm_local.sh)
 add_test(NAME cluster.Slurm.SkipsSayingWhy COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/skip_test.sh)
 set_tests_properties(cluster.Slurm.SkipsSayingWhy PROPERTIES TIMEOUT 60)
 
+# What EXECUTOR=slurm plans (make -n; runs without Slurm): the local stage commands, parts queued
+# for their merge's array job, the Slurm variables as sbatch arguments per tool.
+add_test(NAME cluster.Slurm.PlansTheLocalCommands COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/plan_test.sh ${CMAKE_SOURCE_DIR})
+set_tests_properties(cluster.Slurm.PlansTheLocalCommands PROPERTIES TIMEOUT 60)
+
 # pipelines/demo.mk (DRIVER=none, SHARDS=4) with EXECUTOR=slurm: byte-identical to a local run,
 # parts as array jobs, a second make submits nothing, refused and failed jobs fail make by name.
 add_test(NAME cluster.Slurm.DemoDagMatchesLocal
