@@ -87,6 +87,7 @@ submit() {
     rm -f "$err"
     exit 1
   fi
+  cat "$err" >&2  # sbatch's warnings
   rm -f "$err"
   id_out=${id_out%%;*}  # --parsable prints "id[;cluster]"
   submitted+=("$id_out")
@@ -141,6 +142,8 @@ job_status() {
 # submit_stage [SBATCH_ARGS...]: this stage as one job; sets $job_id.
 submit_stage() {
   write_job "$logs/$name.sbatch" -- "${stage_cmd[@]}"
+  # Job ids restart with a new slurmctld state: no exit code of an earlier job may pass for this one's.
+  rm -f "$logs/$name".*.rc
   submit job_id --job-name="$name" --output="$logs/$name.%j.log" "$@" "$logs/$name.sbatch"
   echo "$name: running ($reason) as Slurm job $job_id, log: $logs/$name.$job_id.log" >&2
 }
@@ -204,6 +207,7 @@ submit_parts() {
   } > "$script"
   # The parts' own sbatch arguments (a GPU for navi-gen) go to the array, not to the merge.
   sbatch_args=("${part_sbatch[@]}")
+  rm -f "$logs/$array_name".*.rc
   submit array_id --job-name="$array_name" --array="$(IFS=,; echo "${part_indices[*]}")" \
     --output="$logs/$array_name.%A_%a.log" "$script"
   sbatch_args=("${own_sbatch[@]}")
@@ -215,7 +219,7 @@ merge_stage() {
   for q in "${queues[@]}"; do [ -f "$q" ] && queued+=("$q"); done
   [ ${#queued[@]} -gt 0 ] || { run_stage; exit 0; }
   submit_parts
-  reason="its parts ran"
+  reason="after its parts"
   # kill-on-invalid-dep: a failed part cancels the merge instead of leaving it pending forever.
   submit_stage --dependency="afterok:$array_id" --kill-on-invalid-dep=yes
   wait_jobs
