@@ -8,6 +8,7 @@
 
 #include "action/metrics.h"
 #include "clip/clips_shard.h"
+#include "clip/row_shards.h"
 #include "shard/declared.h"
 #include "shard/reader.h"
 #include "shard/writer.h"
@@ -300,9 +301,8 @@ struct ActionsTable {
 };
 
 Result<ActionsTable> ReadActionsTable(const std::string& path) {
+  ASSIGN_OR_RETURN(clip::ActionRows rows, clip::ReadActions(path));
   ASSIGN_OR_RETURN(auto reader, ShardReader::Open(path));
-  RETURN_IF_ERROR(CheckDeclared(reader->schema(), path, "actions"));
-  ASSIGN_OR_RETURN(const int col_actions, reader->ColumnIndex("actions_future"));
   const int col_status = reader->schema().FieldIndex(kColFitStatus);
   const int col_ade = reader->schema().FieldIndex(kColFitAde);
   const int col_final = reader->schema().FieldIndex(kColFitFinal);
@@ -315,21 +315,17 @@ Result<ActionsTable> ReadActionsTable(const std::string& path) {
     for (auto& v : values) out.push_back(v ? std::move(*v) : std::string());
     return out;
   };
-  ASSIGN_OR_RETURN(t.tokens, strings("token"));
+  for (auto& token : rows.tokens) t.tokens.push_back(token ? std::move(*token) : std::string());
+  for (const auto& pairs : rows.pairs) {
+    std::vector<Control> row;
+    for (const auto& [a, kappa] : pairs) row.push_back({a, kappa});
+    t.actions.push_back(std::move(row));
+  }
   if (col_status >= 0) {
     ASSIGN_OR_RETURN(t.status, strings(kColFitStatus));
   }
   for (int b = 0; b < reader->num_batches(); ++b) {
     ASSIGN_OR_RETURN(RecordBatch batch, reader->ReadBatch(b));
-    ASSIGN_OR_RETURN(ListView list, AsList(batch.column(col_actions)));
-    ASSIGN_OR_RETURN(NumericView<double> pairs, AsFlatFixedSizeList<double>(*list.child, 2));
-    for (int64_t i = 0; i < batch.num_rows; ++i) {
-      std::vector<Control> row;
-      if (list.IsValid(i)) {
-        for (int64_t k = list.begin(i); k < list.end(i); ++k) row.push_back({pairs[2 * k], pairs[2 * k + 1]});
-      }
-      t.actions.push_back(std::move(row));
-    }
     for (auto [col, out] : {std::pair{col_ade, &t.ade_m}, std::pair{col_final, &t.final_m}}) {
       if (col < 0) continue;
       ASSIGN_OR_RETURN(NumericView<double> v, AsNumeric<double>(batch.column(col)));

@@ -151,23 +151,9 @@ namespace {
 Result<std::vector<std::vector<std::array<double, 2>>>> ReadActionLists(const std::string& path,
                                                                          const std::vector<std::string>& clip_tokens,
                                                                          const std::string& clips_path) {
-  ASSIGN_OR_RETURN(auto r, shard::ShardReader::Open(path));
-  RETURN_IF_ERROR(shard::CheckDeclared(r->schema(), path, "actions"));
-  ASSIGN_OR_RETURN(auto tokens, shard::ReadStringColumn(*r, "token"));
-  RETURN_IF_ERROR(CheckRowAligned(clip_tokens, clips_path, tokens, path));
-  ASSIGN_OR_RETURN(const int c, r->ColumnIndex("actions_future"));
-  std::vector<std::vector<std::array<double, 2>>> actions;
-  for (int b = 0; b < r->num_batches(); ++b) {
-    ASSIGN_OR_RETURN(shard::RecordBatch batch, r->ReadBatch(b));
-    ASSIGN_OR_RETURN(shard::ListView list, shard::AsList(batch.column(c)));
-    ASSIGN_OR_RETURN(auto values, shard::AsFlatFixedSizeList<double>(*list.child, 2));
-    for (int64_t i = 0; i < list.length; ++i) {
-      std::vector<std::array<double, 2>> row;
-      for (int64_t k = list.begin(i); k < list.end(i); ++k) row.push_back({values[2 * k], values[2 * k + 1]});
-      actions.push_back(std::move(row));
-    }
-  }
-  return actions;
+  ASSIGN_OR_RETURN(ActionRows rows, ReadActions(path));
+  RETURN_IF_ERROR(CheckRowAligned(clip_tokens, clips_path, rows.tokens, path));
+  return std::move(rows.pairs);
 }
 
 // The string column of a row-aligned shard, or nothing when no path is given.

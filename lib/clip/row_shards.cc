@@ -21,6 +21,41 @@ Result<TokenStrings> ReadTokenStrings(const std::string& path, std::string_view 
   return out;
 }
 
+Result<ReasonRows> ReadReasons(const std::string& path, KindCheck check) {
+  ReasonRows out;
+  ASSIGN_OR_RETURN(out.text, ReadTokenStrings(path, "reasons", "text", check));
+  ASSIGN_OR_RETURN(auto reader, shard::ShardReader::Open(path));
+  if (reader->schema().FieldIndex("action") >= 0) {
+    ASSIGN_OR_RETURN(out.action, shard::ReadStringColumn(*reader, "action"));
+  }
+  return out;
+}
+
+Result<ActionRows> ReadActions(const std::string& path) {
+  ASSIGN_OR_RETURN(auto reader, shard::ShardReader::Open(path));
+  RETURN_IF_ERROR(shard::CheckDeclared(reader->schema(), path, "actions"));
+  ActionRows out;
+  out.path = path;
+  ASSIGN_OR_RETURN(out.tokens, shard::ReadStringColumn(*reader, "token"));
+  ASSIGN_OR_RETURN(const int c, reader->ColumnIndex("actions_future"));
+  for (int b = 0; b < reader->num_batches(); ++b) {
+    ASSIGN_OR_RETURN(shard::RecordBatch batch, reader->ReadBatch(b));
+    auto list = shard::AsList(batch.column(c));
+    if (!list.ok()) return list.status().WithContext(path);
+    auto values = shard::AsFlatFixedSizeList<double>(*list->child, 2);
+    if (!values.ok()) return values.status().WithContext(path);
+    for (int64_t i = 0; i < list->length; ++i) {
+      std::vector<std::array<double, 2>> row;
+      if (list->IsValid(i)) {
+        for (int64_t k = list->begin(i); k < list->end(i); ++k) row.push_back({(*values)[2 * k], (*values)[2 * k + 1]});
+      }
+      out.pairs.push_back(std::move(row));
+      out.valid.push_back(list->IsValid(i) ? 1 : 0);
+    }
+  }
+  return out;
+}
+
 Status CheckRowAligned(const std::vector<std::string>& clip_tokens, const std::string& clips_path,
                        const std::vector<std::optional<std::string>>& tokens, const std::string& path) {
   if (tokens.size() != clip_tokens.size()) {

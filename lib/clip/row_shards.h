@@ -3,6 +3,8 @@
 // string column, and the row-alignment check against the clips.
 #pragma once
 
+#include <array>
+#include <cstdint>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -27,6 +29,22 @@ enum class KindCheck {
 // "command", "reasons": "text").
 Result<TokenStrings> ReadTokenStrings(const std::string& path, std::string_view kind, std::string_view column,
                                       KindCheck check = KindCheck::kDeclared);
+
+// The reasons shard: token, text and, when the shard has it, the Navigator's parsed action.
+struct ReasonRows {
+  TokenStrings text;
+  std::optional<std::vector<std::optional<std::string>>> action;
+};
+Result<ReasonRows> ReadReasons(const std::string& path, KindCheck check = KindCheck::kDeclared);
+
+// The actions shard: per row the (a, kappa) pairs of actions_future (none for a null row).
+struct ActionRows {
+  std::string path;
+  std::vector<std::optional<std::string>> tokens;
+  std::vector<std::vector<std::array<double, 2>>> pairs;
+  std::vector<uint8_t> valid;  // 0 where actions_future is null
+};
+Result<ActionRows> ReadActions(const std::string& path);
 
 // `tokens` (of the shard at `path`) are the clips' tokens, row for row; the error names the first
 // row that differs, or both row counts.

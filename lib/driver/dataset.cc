@@ -1,6 +1,7 @@
 #include "driver/dataset.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <filesystem>
 #include <map>
@@ -246,32 +247,25 @@ Status AddReasons(const ShardPaths& paths, std::vector<Example>* out, AssembleSt
 }
 
 // Paper-mode fits have 11 pairs: the last one is held, as `action-fit integrate` does.
-std::string HeldActionTarget(const ListView& list, const NumericView<double>& pairs, int64_t i) {
+std::string HeldActionTarget(const std::vector<std::array<double, 2>>& pairs) {
   double a[2 * kNumFuture];
   for (int k = 0; k < kNumFuture; ++k) {
-    const int64_t src = list.begin(i) + std::min<int64_t>(k, list.size(i) - 1);
-    a[2 * k] = pairs[2 * src];
-    a[2 * k + 1] = pairs[2 * src + 1];
+    const size_t src = std::min(static_cast<size_t>(k), pairs.size() - 1);
+    a[2 * k] = pairs[src][0];
+    a[2 * k + 1] = pairs[src][1];
   }
   return FormatActionTarget(a);
 }
 
 // The action targets; rows without actions are left out.
 Status AddActionTargets(const ShardPaths& paths, std::vector<Example>* out, AssembleStats* st) {
-  ASSIGN_OR_RETURN(auto ac, OpenDeclared(paths.actions, "actions"));
-  ASSIGN_OR_RETURN(std::vector<std::string> atok, ReadStrings(*ac, "token"));
+  RETURN_IF_ERROR(OpenDeclared(paths.actions, "actions").status());
+  ASSIGN_OR_RETURN(clip::ActionRows actions, clip::ReadActions(paths.actions));
   std::vector<std::string> clip_tokens;
   for (const Example& e : *out) clip_tokens.push_back(e.token);
-  RETURN_IF_ERROR(CheckAligned(clip_tokens, atok, paths.clips, paths.actions));
-  ASSIGN_OR_RETURN(const int col, ac->ColumnIndex("actions_future"));
-  int64_t r = 0;
-  for (int b = 0; b < ac->num_batches(); ++b) {
-    ASSIGN_OR_RETURN(RecordBatch batch, ac->ReadBatch(b));
-    ASSIGN_OR_RETURN(ListView list, AsList(batch.column(col)));
-    ASSIGN_OR_RETURN(NumericView<double> pairs, AsFlatFixedSizeList<double>(*list.child, 2));
-    for (int64_t i = 0; i < batch.num_rows; ++i, ++r) {
-      if (list.IsValid(i) && list.size(i) > 0) (*out)[r].target = HeldActionTarget(list, pairs, i);
-    }
+  RETURN_IF_ERROR(clip::CheckRowAligned(clip_tokens, paths.clips, actions.tokens, paths.actions));
+  for (size_t r = 0; r < actions.pairs.size(); ++r) {
+    if (!actions.pairs[r].empty()) (*out)[r].target = HeldActionTarget(actions.pairs[r]);
   }
   std::vector<Example> kept;
   for (Example& e : *out) {

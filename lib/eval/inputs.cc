@@ -6,6 +6,7 @@
 #include <fmt/core.h>
 
 #include "clip/clips_shard.h"
+#include "clip/predictions_shard.h"
 #include "clip/row_shards.h"
 #include "shard/reader.h"
 #include "util/logging.h"
@@ -24,30 +25,6 @@ int64_t BadInputCounts::total_excluded() const {
 namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-
-// A float32 / float64 value of a numeric array as double.
-struct FloatColumn {
-  const ArrayData* array = nullptr;
-  const float* f32 = nullptr;
-  const double* f64 = nullptr;
-  double operator[](int64_t i) const {
-    if (!array->IsValid(i)) return kNaN;
-    return f64 ? f64[i] : static_cast<double>(f32[i]);
-  }
-};
-
-Result<FloatColumn> AsFloat(const ArrayData& a, const std::string& what) {
-  FloatColumn c;
-  c.array = &a;
-  if (a.type().id == TypeId::kFloat64) {
-    c.f64 = reinterpret_cast<const double*>(a.values.data);
-  } else if (a.type().id == TypeId::kFloat32) {
-    c.f32 = reinterpret_cast<const float*>(a.values.data);
-  } else {
-    return Status::InvalidData("{}: values are {}, expected float32 or float64", what, a.type().ToString());
-  }
-  return c;
-}
 
 bool AllFinite(const double* v, int n) {
   for (int i = 0; i < n; ++i) {
@@ -168,53 +145,6 @@ Result<ClipTable> LoadClips(const std::string& path) {
 
 namespace {
 
-// The waypoints column of one batch: per row a list of candidates, each a fixed_size_list or a
-// list of float32 / float64 values.
-struct CandidateLists {
-  shard::ListView outer;
-  const ArrayData* candidates = nullptr;
-  int32_t fixed_size = 0;                 // fixed_size_list candidates
-  const int32_t* inner_offsets = nullptr;  // list candidates
-  FloatColumn values;
-
-  int64_t begin(int64_t c) const { return inner_offsets ? inner_offsets[c] : c * fixed_size; }
-  int64_t size(int64_t c) const { return inner_offsets ? inner_offsets[c + 1] - inner_offsets[c] : fixed_size; }
-};
-
-Result<CandidateLists> AsCandidateLists(const ArrayData& column, const std::string& path) {
-  CandidateLists l;
-  ASSIGN_OR_RETURN(l.outer, shard::AsList(column));
-  l.candidates = l.outer.child;
-  const ArrayData* values = nullptr;
-  if (l.candidates->type().id == TypeId::kFixedSizeList) {
-    ASSIGN_OR_RETURN(auto v, shard::AsFixedSizeList(*l.candidates));
-    l.fixed_size = v.list_size;
-    values = v.child;
-  } else {
-    ASSIGN_OR_RETURN(auto v, shard::AsList(*l.candidates));
-    l.inner_offsets = v.offsets;
-    values = v.child;
-  }
-  ASSIGN_OR_RETURN(l.values, AsFloat(*values, path + ": waypoints"));
-  return l;
-}
-
-Status CheckPredictionSchema(const shard::Schema& schema, const std::string& path, int c_token, int c_wp) {
-  if (auto kind = schema.GetMetadata("navidrive.schema"); kind && *kind != "predictions") {
-    log::Warn("{}: schema metadata says '{}', reading it as predictions", path, *kind);
-  }
-  if (!schema.fields[c_token].type.is_binary_like()) {
-    return Status::InvalidData("{}: column 'token' is {}, expected utf8", path, schema.fields[c_token].type.ToString());
-  }
-  const shard::DataType& wp_type = schema.fields[c_wp].type;
-  if (wp_type.id != TypeId::kList ||
-      (wp_type.item().type.id != TypeId::kFixedSizeList && wp_type.item().type.id != TypeId::kList)) {
-    return Status::InvalidData("{}: column 'waypoints' is {}, expected list<fixed_size_list<float64, 24>>", path,
-                               wp_type.ToString());
-  }
-  return Status::Ok();
-}
-
 // Scores rows into a PredictionSet, excluding each bad one under its first reason.
 class PredictionLoader {
  public:
@@ -227,7 +157,7 @@ class PredictionLoader {
       if (t) ++token_count_[*t];
     }
   }
-  void AddRow(const shard::StringView& tokens, const CandidateLists& lists, int64_t i);
+  void AddRow(const shard::StringView& tokens, const clip::CandidateLists& lists, int64_t i);
 
  private:
   void Exclude(const std::string& reason, std::string_view token, const std::string& detail) {
@@ -237,9 +167,9 @@ class PredictionLoader {
     }
   }
   // The clips row of row i, or -1 when the row is excluded before its candidates are looked at.
-  int64_t ClipRow(const shard::StringView& tokens, const CandidateLists& lists, int64_t i);
+  int64_t ClipRow(const shard::StringView& tokens, const clip::CandidateLists& lists, int64_t i);
   // Why candidate c of row i is unusable ("" when it is usable: then it is in cand_).
-  std::string CheckCandidate(const CandidateLists& lists, int64_t i, int c, std::string* detail);
+  std::string CheckCandidate(const clip::CandidateLists& lists, int64_t i, int c, std::string* detail);
 
   const ClipTable& clips_;
   const LoadPredictionOptions& o_;
@@ -248,7 +178,7 @@ class PredictionLoader {
   std::vector<double> cand_;
 };
 
-int64_t PredictionLoader::ClipRow(const shard::StringView& tokens, const CandidateLists& lists, int64_t i) {
+int64_t PredictionLoader::ClipRow(const shard::StringView& tokens, const clip::CandidateLists& lists, int64_t i) {
   const std::string_view token = tokens.IsValid(i) ? tokens[i] : std::string_view("<null>");
   if (!tokens.IsValid(i)) return Exclude("null_row", token, "null token"), -1;
   const std::string token_s(token);
@@ -272,7 +202,7 @@ int64_t PredictionLoader::ClipRow(const shard::StringView& tokens, const Candida
   return it->second;
 }
 
-std::string PredictionLoader::CheckCandidate(const CandidateLists& lists, int64_t i, int c, std::string* detail) {
+std::string PredictionLoader::CheckCandidate(const clip::CandidateLists& lists, int64_t i, int c, std::string* detail) {
   const int64_t ci = lists.outer.begin(i) + c;
   const int64_t begin = lists.begin(ci), size = lists.size(ci);
   if (!lists.candidates->IsValid(ci)) return "null_candidate";
@@ -289,7 +219,7 @@ std::string PredictionLoader::CheckCandidate(const CandidateLists& lists, int64_
   return "";
 }
 
-void PredictionLoader::AddRow(const shard::StringView& tokens, const CandidateLists& lists, int64_t i) {
+void PredictionLoader::AddRow(const shard::StringView& tokens, const clip::CandidateLists& lists, int64_t i) {
   ++p_.bad.rows_total;
   const int64_t clip_row = ClipRow(tokens, lists, i);
   if (clip_row < 0) return;
@@ -330,22 +260,17 @@ void PredictionLoader::AddRow(const shard::StringView& tokens, const CandidateLi
 
 Result<PredictionSet> LoadPredictions(const std::string& path, const std::string& name, const ClipTable& clips,
                                       const LoadPredictionOptions& o) {
-  ASSIGN_OR_RETURN(auto reader, shard::ShardReader::Open(path));
-  ASSIGN_OR_RETURN(const int c_token, reader->ColumnIndex("token"));
-  ASSIGN_OR_RETURN(const int c_wp, reader->ColumnIndex("waypoints"));
-  RETURN_IF_ERROR(CheckPredictionSchema(reader->schema(), path, c_token, c_wp));
+  ASSIGN_OR_RETURN(auto reader, clip::PredictionsReader::Open(path));
   PredictionSet p;
   p.name = name;
   p.path = path;
   p.k = o.k;
   PredictionLoader loader(clips, o, &p);
-  ASSIGN_OR_RETURN(const auto all_tokens, shard::ReadStringColumn(*reader, "token"));
+  ASSIGN_OR_RETURN(const auto all_tokens, reader->ReadTokens());
   loader.CountTokens(all_tokens);
   for (int b = 0; b < reader->num_batches(); ++b) {
-    ASSIGN_OR_RETURN(shard::RecordBatch batch, reader->ReadBatch(b));
-    ASSIGN_OR_RETURN(auto tokens, shard::AsString(batch.column(c_token)));
-    ASSIGN_OR_RETURN(CandidateLists lists, AsCandidateLists(batch.column(c_wp), path));
-    for (int64_t i = 0; i < batch.num_rows; ++i) loader.AddRow(tokens, lists, i);
+    ASSIGN_OR_RETURN(clip::PredictionsBatch batch, reader->ReadBatch(b));
+    for (int64_t i = 0; i < batch.num_rows; ++i) loader.AddRow(batch.token, batch.waypoints, i);
   }
   if (p.k == 0) p.k = o.k;
   return p;

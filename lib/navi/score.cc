@@ -7,6 +7,7 @@
 #include <fmt/core.h>
 #include <nlohmann/json.hpp>
 
+#include "clip/row_shards.h"
 #include "navi/clip_input.h"
 #include "navi/sections.h"
 #include "shard/declared.h"
@@ -192,45 +193,33 @@ Result<ScoreReport> RunScore(const ScoreOptions& o) {
   std::map<std::string, int> command_of;
   for (size_t i = 0; i < commands.tokens.size(); ++i) command_of[commands.tokens[i]] = CommandIndex(commands.commands[i]);
 
-  ASSIGN_OR_RETURN(auto reader, shard::ShardReader::Open(o.reasons_path));
-  RETURN_IF_ERROR(shard::CheckDeclared(reader->schema(), o.reasons_path, "reasons"));
-  ASSIGN_OR_RETURN(const int token_col, reader->ColumnIndex("token"));
-  ASSIGN_OR_RETURN(const int text_col, reader->ColumnIndex("text"));
-  const int action_col = reader->schema().FieldIndex("action");
+  ASSIGN_OR_RETURN(clip::ReasonRows reasons, clip::ReadReasons(o.reasons_path));
+  const clip::TokenStrings& texts = reasons.text;
 
   ScoreReport r;
-  for (int b = 0; b < reader->num_batches(); ++b) {
-    ASSIGN_OR_RETURN(shard::RecordBatch batch, reader->ReadBatch(b));
-    ASSIGN_OR_RETURN(auto tokens, shard::AsString(batch.column(token_col)));
-    ASSIGN_OR_RETURN(auto texts, shard::AsString(batch.column(text_col)));
-    std::optional<shard::StringView> actions;
-    if (action_col >= 0) {
-      ASSIGN_OR_RETURN(actions, shard::AsString(batch.column(action_col)));
+  for (size_t i = 0; i < texts.tokens.size(); ++i) {
+    auto it = command_of.find(texts.tokens[i].value_or(""));
+    if (it == command_of.end()) {
+      ++r.unmatched_tokens;
+      continue;
     }
-    for (int64_t i = 0; i < batch.num_rows; ++i) {
-      auto it = command_of.find(std::string(tokens[i]));
-      if (it == command_of.end()) {
-        ++r.unmatched_tokens;
-        continue;
-      }
-      std::optional<std::string> action;
-      if (actions && actions->IsValid(i)) {
-        action = std::string((*actions)[i]);
-      } else if (texts.IsValid(i)) {
-        action = ParseSections(texts[i]).action;
-      }
-      const Intent predicted = action ? ClassifyAction(*action) : Intent::kUnknown;
-      if (!action) ++r.no_action;
-      const int cmd = it->second;
-      const Intent gt = cmd == 0 || cmd == 1 ? Intent::kLeft
-                        : cmd == 2           ? Intent::kKeep
-                        : cmd == 5           ? Intent::kStopSlow
-                                             : Intent::kRight;
-      ++r.n;
-      ++r.confusion[static_cast<int>(gt)][static_cast<int>(predicted)];
-      ++r.by_command[cmd][static_cast<int>(predicted)];
-      if (predicted == gt) ++r.agree;
+    std::optional<std::string> action;
+    if (reasons.action && (*reasons.action)[i]) {
+      action = *(*reasons.action)[i];
+    } else if (texts.values[i]) {
+      action = ParseSections(*texts.values[i]).action;
     }
+    const Intent predicted = action ? ClassifyAction(*action) : Intent::kUnknown;
+    if (!action) ++r.no_action;
+    const int cmd = it->second;
+    const Intent gt = cmd == 0 || cmd == 1 ? Intent::kLeft
+                      : cmd == 2           ? Intent::kKeep
+                      : cmd == 5           ? Intent::kStopSlow
+                                           : Intent::kRight;
+    ++r.n;
+    ++r.confusion[static_cast<int>(gt)][static_cast<int>(predicted)];
+    ++r.by_command[cmd][static_cast<int>(predicted)];
+    if (predicted == gt) ++r.agree;
   }
   if (r.n == 0) {
     return Status::InvalidData("{} and {} share no token: nothing to score", o.reasons_path, o.commands_path);
