@@ -6,6 +6,23 @@
 
 using namespace navidrive;
 
+namespace {
+
+void AddImportPaper(cli::Tool& tool, eval::PaperImportOptions* io) {
+  CLI::App* imp = tool.AddSubcommand(
+      "import-paper", "The NaviDriveVLM code's inference JSONL (gt_waypoints, pred_waypoints [6][N][2]) -> shards",
+      [io]() -> Status {
+        RETURN_IF_ERROR(io->Check());
+        return eval::ImportPaperLayout(*io);
+      });
+  imp->add_option("file", io->input_path, "Inference JSONL")->required();
+  imp->add_option("--out", io->out_path, "Predictions shard to write")->required();
+  imp->add_option("--clips-out", io->clips_out_path, "Also write a clips shard from the lines' gt_waypoints");
+  imp->add_option("--scene-name", io->scene_name, "scene_name of the written clips")->capture_default_str();
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
   cli::Tool tool("eval-l2",
                  "Score prediction shards (and the built-in baselines cv, ca_yr) against a clips shard; write "
@@ -21,6 +38,7 @@ int main(int argc, char** argv) {
                  "  eval-l2 import-paper results/inference/run.jsonl --out predictions.arrow --clips-out clips.arrow");
   eval::EvalOptions o;
   std::vector<std::string> baselines;
+  std::string min_by = "ade";
   CLI::App& app = tool.app();
   app.add_option("--clips", o.clips_path, "Clips shard (ground truth, ego state, agents, cameras)");
   app.add_option("--predictions", o.predictions_paths, "Predictions shard (repeatable)");
@@ -30,7 +48,7 @@ int main(int argc, char** argv) {
   app.add_option("--reasons", o.reasons_path, "Reasons shard: text beside the camera overlays");
   app.add_option("--dataroot", o.dataroot, "nuScenes dataroot holding the clips' image_paths (camera overlays)");
   app.add_option("--out", o.out_dir, "Report directory");
-  app.add_option("--min-by", o.min_by, "Min-of-K rule: ade (the paper's code) or fde")->capture_default_str();
+  app.add_option("--min-by", min_by, "Min-of-K rule: ade (the paper's code) or fde")->capture_default_str();
   app.add_option("--k", o.k, "Score the first K candidates of each row (0: all)")->capture_default_str();
   app.add_flag("--drop-invalid-candidates", o.drop_invalid_candidates,
                "Score a row on its usable candidates instead of excluding it when one is unusable");
@@ -44,22 +62,16 @@ int main(int argc, char** argv) {
   bool no_figures = false;
   app.add_flag("--no-figures", no_figures, "Skip the PNG figures and the .glb");
   tool.SetMainBody([&]() -> Status {
-    if (!baselines.empty()) o.baselines = baselines;
+    if (!baselines.empty()) {
+      ASSIGN_OR_RETURN(o.baselines, eval::ParseBaselines(baselines));
+    }
+    ASSIGN_OR_RETURN(o.min_by, eval::ParseMinRule(min_by));
     o.figures = !no_figures;
-    RETURN_IF_ERROR(cli::CheckOptions(o));
+    RETURN_IF_ERROR(o.Check());
     return eval::RunEval(o);
   });
 
   eval::PaperImportOptions io;
-  CLI::App* imp = tool.AddSubcommand(
-      "import-paper", "The NaviDriveVLM code's inference JSONL (gt_waypoints, pred_waypoints [6][N][2]) -> shards",
-      [&]() -> Status {
-        RETURN_IF_ERROR(cli::CheckOptions(io));
-        return eval::ImportPaperLayout(io);
-      });
-  imp->add_option("file", io.input_path, "Inference JSONL")->required();
-  imp->add_option("--out", io.out_path, "Predictions shard to write")->required();
-  imp->add_option("--clips-out", io.clips_out_path, "Also write a clips shard from the lines' gt_waypoints");
-  imp->add_option("--scene-name", io.scene_name, "scene_name of the written clips")->capture_default_str();
+  AddImportPaper(tool, &io);
   return tool.Run(argc, argv);
 }

@@ -1,7 +1,8 @@
 // Open-loop L2 of a predictions shard against its clips shard, both conventions ("at time":
 // error at 1/2/3/6 s, UniAD; "averaged": mean error up to t, ST-P3), for the first candidate
 // ("single") and the min-ADE-of-K oracle choice, next to the constant-velocity baseline.
-// driver-sft's own check; eval-l2 is the project's scorer.
+// driver-sft's quick check, scored by eval's own code (eval/score_shard.h); eval-l2 writes the
+// full report.
 #pragma once
 
 #include <string>
@@ -14,7 +15,7 @@ struct ScoreOptions {
   std::string clips_path;
   std::string predictions_path;
   std::string out_path;  // JSON; "" prints only
-  bool Check(std::string* why) const;
+  Status Check() const;
 };
 
 // Returns the JSON text; rows of the predictions shard are joined to clips by token.

@@ -13,6 +13,16 @@ Result<Baseline> ParseBaseline(std::string_view text) {
   return Status::InvalidArgument("--baseline '{}': expected cv, ca_yr or none", text);
 }
 
+Result<std::vector<Baseline>> ParseBaselines(const std::vector<std::string>& names) {
+  std::vector<Baseline> out;
+  for (const std::string& name : names) {
+    if (name == "none") continue;
+    ASSIGN_OR_RETURN(const Baseline b, ParseBaseline(name));
+    out.push_back(b);
+  }
+  return out;
+}
+
 std::string_view BaselineName(Baseline b) { return b == Baseline::kConstantVelocity ? "cv" : "ca_yr"; }
 
 std::string_view BaselineDescription(Baseline b) {

@@ -14,6 +14,8 @@ namespace navidrive::eval {
 
 enum class Baseline { kConstantVelocity, kConstantAccelYawRate };
 Result<Baseline> ParseBaseline(std::string_view text);  // "cv" | "ca_yr"
+// --baseline's values in order, "none" skipped: {"none"} gives no baseline.
+Result<std::vector<Baseline>> ParseBaselines(const std::vector<std::string>& names);
 std::string_view BaselineName(Baseline b);               // "cv" | "ca_yr"
 std::string_view BaselineDescription(Baseline b);
 

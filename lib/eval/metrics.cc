@@ -12,6 +12,15 @@ Result<Selection> ParseMinRule(std::string_view text) {
   return Status::InvalidArgument("--min-by '{}': expected ade or fde", text);
 }
 
+std::string_view MinRuleName(Selection s) {
+  switch (s) {
+    case Selection::kMinAde: return "ade";
+    case Selection::kMinFde: return "fde";
+    case Selection::kSingle: return "single";
+  }
+  return "single";
+}
+
 std::string SelectionLabel(Selection s, int k) {
   if (s == Selection::kSingle || k <= 1) return "single";
   return fmt::format("{}_of_{}", s == Selection::kMinAde ? "min_ade" : "min_fde", k);
@@ -72,19 +81,22 @@ bool TruthAtNominalTimes(const double* gt, const double* t, double* out) {
 }
 
 const MetricInfo& GetMetricInfo(int metric) {
+  using T = MetricTable;
   static const MetricInfo kInfo[kNumMetrics] = {
-      {"at_time.l2_1s", "L2 at 1 s (at-time, UniAD / paper convention)"},
-      {"at_time.l2_2s", "L2 at 2 s (at-time)"},
-      {"at_time.l2_3s", "L2 at 3 s (at-time)"},
-      {"at_time.l2_6s", "L2 at 6 s (at-time)"},
-      {"at_time.avg", "mean of at-time L2 at 1/2/3 s"},
-      {"averaged.l2_1s", "L2 averaged over 0.5-1 s (ST-P3 / VAD convention)"},
-      {"averaged.l2_2s", "L2 averaged over 0.5-2 s"},
-      {"averaged.l2_3s", "L2 averaged over 0.5-3 s"},
-      {"averaged.avg", "mean of averaged L2 at 1/2/3 s"},
-      {"ade", "ADE: mean L2 over 0.5-6 s"},
-      {"fde", "FDE: L2 at 6 s"},
-      {"failure_rate", "fraction of clips with L2 at 6 s > threshold"},
+      {"at_time.l2_1s", "L2 at 1 s (at-time, UniAD / paper convention)", "at_time", "l2_1s", T::kAtTime, "L2 (m) 1s"},
+      {"at_time.l2_2s", "L2 at 2 s (at-time)", "at_time", "l2_2s", T::kAtTime, "2s"},
+      {"at_time.l2_3s", "L2 at 3 s (at-time)", "at_time", "l2_3s", T::kAtTime, "3s"},
+      {"at_time.l2_6s", "L2 at 6 s (at-time)", "at_time", "l2_6s", T::kLongHorizon, "L2 at 6 s (m)"},
+      {"at_time.avg", "mean of at-time L2 at 1/2/3 s", "at_time", "", T::kAtTime, "Avg.", false, true},
+      {"averaged.l2_1s", "L2 averaged over 0.5-1 s (ST-P3 / VAD convention)", "averaged", "l2_1s", T::kAveraged,
+       "L2 (m) 1s"},
+      {"averaged.l2_2s", "L2 averaged over 0.5-2 s", "averaged", "l2_2s", T::kAveraged, "2s"},
+      {"averaged.l2_3s", "L2 averaged over 0.5-3 s", "averaged", "l2_3s", T::kAveraged, "3s"},
+      {"averaged.avg", "mean of averaged L2 at 1/2/3 s", "averaged", "", T::kAveraged, "Avg.", false, true},
+      {"ade", "ADE: mean L2 over 0.5-6 s", "", "ade", T::kLongHorizon, "ADE (m)"},
+      {"fde", "FDE: L2 at 6 s", "", "fde", T::kLongHorizon, "FDE (m)"},
+      {"failure_rate", "fraction of clips with L2 at 6 s > threshold", "", "failure_rate", T::kLongHorizon,
+       "Failure rate (6 s > {threshold_m} m)", true},
   };
   return kInfo[metric];
 }

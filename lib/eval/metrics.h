@@ -28,6 +28,7 @@ inline constexpr std::array<std::string_view, kNumHorizons> kHorizonKey = {"l2_1
 
 enum class Selection : uint8_t { kMinAde, kMinFde, kSingle };
 Result<Selection> ParseMinRule(std::string_view text);  // "ade" | "fde"
+std::string_view MinRuleName(Selection s);               // "ade" | "fde" | "single"
 // "min_ade_of_6", "min_fde_of_6", "single" (min-of-1 is single whatever the rule).
 std::string SelectionLabel(Selection s, int k);
 
@@ -72,9 +73,23 @@ enum Metric : int {
   kFailure,  // 1 when FDE > threshold
   kNumMetrics,
 };
+// The report table that shows a metric as one of its columns.
+enum class MetricTable : uint8_t { kAtTime, kAveraged, kLongHorizon };
+
+// Everything a writer needs to place a metric: a new metric is its Metric value, its line in
+// PerClipMetrics and its row in GetMetricInfo; every writer (JSON, tables, driver-sft score) follows.
 struct MetricInfo {
-  std::string_view key;    // "at_time.l2_1s", ..., "ade", "fde", "failure_rate"
+  std::string_view key;    // report.json: "at_time.l2_1s", ..., "ade", "fde", "failure_rate"
   std::string_view label;  // human label naming the convention
+  // metrics.json (the DESIGN.md layout): the value sits at [json_group][json_name], or at
+  // [json_name] when json_group is empty; an empty json_name leaves the metric out (the "avg"s).
+  std::string_view json_group;
+  std::string_view json_name;
+  MetricTable table;
+  // The column header in that table; {threshold_m} stands for the failure threshold.
+  std::string_view column;
+  bool is_rate = false;      // a fraction of clips: shown as a percentage
+  bool ci_in_table = false;  // the table also shows this metric's 95 % CI
 };
 const MetricInfo& GetMetricInfo(int metric);
 

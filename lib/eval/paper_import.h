@@ -25,7 +25,7 @@ struct PaperImportOptions {
   std::string out_path;        // predictions shard
   std::string clips_out_path;  // optional: clips shard from gt_waypoints
   std::string scene_name = "unknown";
-  bool Check(std::string* why) const;
+  Status Check() const;
 };
 
 struct PaperImportStats {

@@ -7,15 +7,19 @@
 //   report.md      the tables in the paper's layout (Method | L2 1s 2s 3s Avg.), both conventions
 //   per_clip.arrow the declared `metrics` shard: one row per (model entry, clip)
 //   l2_vs_horizon.png, per_command.png, bev_*.png, cam_*.png (when images exist), clip_*.glb,
-//   index.html     the figures and tables on one page
+//   index.html     the figures and every table of report.md on one page
 // A prediction shard with K > 1 gives two entries: NAME (min-of-K by ADE, or by FDE with
 // --min-by fde) and NAME.single (the first candidate). Baselines are single-trajectory entries.
+//
+// The stage is a pipeline of parts: load the shards, score them into a report model
+// (internal/report_model.h), then one writer per output (internal/report_writers.h).
 #pragma once
 
 #include <cstdint>
 #include <string>
 #include <vector>
 
+#include "eval/baselines.h"
 #include "eval/metrics.h"
 #include "util/status.h"
 
@@ -25,15 +29,15 @@ struct EvalOptions {
   std::string clips_path;
   std::vector<std::string> predictions_paths;
   std::vector<std::string> names;  // one per predictions path; default: the file's stem
-  // Built-in baselines ("cv", "ca_yr"); {"none"} for none. Both by default, so a report always has
+  // Built-in baselines, in report order; empty for none. Both by default, so a report always has
   // a floor.
-  std::vector<std::string> baselines = {"cv", "ca_yr"};
+  std::vector<Baseline> baselines = {Baseline::kConstantVelocity, Baseline::kConstantAccelYawRate};
   std::string commands_path;  // optional: per-command breakdown
   std::string reasons_path;   // optional: text beside the camera overlay
   std::string dataroot;       // optional: where clips' image_paths are (camera overlays)
   std::string out_dir;
-  std::string min_by = "ade";  // min-of-K rule: ade (the paper's code) | fde
-  int k = 0;                   // first k candidates; 0: all
+  Selection min_by = Selection::kMinAde;  // min-of-K rule: kMinAde (the paper's code) | kMinFde
+  int k = 0;                              // first k candidates; 0: all
   bool drop_invalid_candidates = false;
   double failure_threshold_m = 2.0;
   int bootstrap_resamples = 1000;
@@ -41,12 +45,14 @@ struct EvalOptions {
   int num_samples = 4;                     // BEV / camera figures
   std::vector<std::string> sample_tokens;  // instead of the automatic choice
   bool figures = true;                     // PNGs, index.html figures and the .glb
-  bool Check(std::string* why) const;
+  Status Check() const;
 };
 
 struct EntrySummary {
   std::string name;
-  std::string selection;
+  std::string selection;  // its label: "min_ade_of_6", "single", ...
+  Selection rule = Selection::kSingle;
+  bool is_baseline = false;
   Summary summary;
 };
 

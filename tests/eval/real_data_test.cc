@@ -54,7 +54,7 @@ TEST(RealData, ConstantVelocityOnReleasedMiniTrainRecords) {
   ASSERT_TRUE(testing::WriteTestClips(dir + "/clips.arrow", clips, /*agents=*/false).ok());
   EvalOptions o;
   o.clips_path = dir + "/clips.arrow";
-  o.baselines = {"cv", "ca_yr"};
+  o.baselines = {Baseline::kConstantVelocity, Baseline::kConstantAccelYawRate};
   o.out_dir = dir + "/report";
   o.bootstrap_resamples = 200;
   o.figures = false;

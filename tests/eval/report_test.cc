@@ -5,10 +5,12 @@
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "eval/internal/report_table.h"
 #include "eval/report.h"
 #include "shard/declared.h"
 #include "shard/reader.h"
@@ -87,26 +89,61 @@ class ReportTest : public ::testing::Test {
   std::string dir_;
 };
 
+// Candidates off the straight ground truth laterally by s (i + 1) at waypoint i, so every metric
+// has its own value: with mean scale S over the clips, the at-time L2 at t (waypoint 2t - 1) is
+// 2 S t, the averaged L2 up to waypoint k is S (k + 2) / 2, ADE = 6.5 S and FDE = 12 S.
+//   a: cand0 s = 0.2 (ADE 1.3), cand1 s = 0.1 (ADE 0.65) -> min-ADE picks cand1
+//   b: cand0 s = 0.3 (ADE 1.95), cand1 s = 0.4 (ADE 2.6) -> min-ADE picks cand0
+// min-ADE: S = (0.1 + 0.3) / 2 = 0.2; single: S = (0.2 + 0.3) / 2 = 0.25.
+std::vector<double> Ramp(double s) {
+  std::vector<double> v(24);
+  const auto g = Straight(2.0);
+  for (int i = 0; i < 12; ++i) {
+    v[2 * i] = g[2 * i];
+    v[2 * i + 1] = s * (i + 1);
+  }
+  return v;
+}
+
 TEST_F(ReportTest, MetricsJsonHasTheDesignKeysAndHandValues) {
-  ASSERT_TRUE(RunEval(Options()).ok());
+  ASSERT_TRUE(testing::WriteTestPredictions(dir_ + "/ramp.arrow", {{"a", {Ramp(0.2), Ramp(0.1)}},
+                                                                    {"b", {Ramp(0.3), Ramp(0.4)}},
+                                                                    {"c", {Ramp(0), Ramp(0)}}})
+                  .ok());
+  EvalOptions o = Options();
+  o.predictions_paths = {dir_ + "/ramp.arrow"};
+  ASSERT_TRUE(RunEval(o).ok());
   const json m = ReadJson(dir_ + "/report/metrics.json");
-  ASSERT_TRUE(m.contains("model"));
-  ASSERT_TRUE(m.contains("model.single"));
+  ASSERT_TRUE(m.contains("ramp"));
+  ASSERT_TRUE(m.contains("ramp.single"));
   ASSERT_TRUE(m.contains("cv"));
   ASSERT_TRUE(m.contains("ca_yr"));
-  const json& mm = m["model"];
+  const json& mm = m["ramp"];
   EXPECT_EQ(mm["selection"], "min_ade_of_2");
   EXPECT_EQ(mm["n"], 2);
-  // min-ADE: errors 0.5 (a) and 2 (b) at every step.
-  for (const char* k : {"l2_1s", "l2_2s", "l2_3s", "l2_6s"}) EXPECT_NEAR(mm["at_time"][k].get<double>(), 1.25, 1e-9);
-  for (const char* k : {"l2_1s", "l2_2s", "l2_3s"}) EXPECT_NEAR(mm["averaged"][k].get<double>(), 1.25, 1e-9);
+  EXPECT_NEAR(mm["at_time"]["l2_1s"].get<double>(), 0.4, 1e-9);
+  EXPECT_NEAR(mm["at_time"]["l2_2s"].get<double>(), 0.8, 1e-9);
+  EXPECT_NEAR(mm["at_time"]["l2_3s"].get<double>(), 1.2, 1e-9);
+  EXPECT_NEAR(mm["at_time"]["l2_6s"].get<double>(), 2.4, 1e-9);
+  EXPECT_NEAR(mm["averaged"]["l2_1s"].get<double>(), 0.3, 1e-9);
+  EXPECT_NEAR(mm["averaged"]["l2_2s"].get<double>(), 0.5, 1e-9);
+  EXPECT_NEAR(mm["averaged"]["l2_3s"].get<double>(), 0.7, 1e-9);
   EXPECT_FALSE(mm["averaged"].contains("l2_6s"));
-  EXPECT_NEAR(mm["ade"].get<double>(), 1.25, 1e-9);
-  EXPECT_NEAR(mm["fde"].get<double>(), 1.25, 1e-9);
-  EXPECT_NEAR(mm["failure_rate"].get<double>(), 0.0, 1e-12);  // 2 m is not > 2 m
-  // single: cand0 = 1 (a) and 2 (b).
-  EXPECT_EQ(m["model.single"]["selection"], "single");
-  EXPECT_NEAR(m["model.single"]["ade"].get<double>(), 1.5, 1e-9);
+  EXPECT_NEAR(mm["ade"].get<double>(), 1.3, 1e-9);
+  EXPECT_NEAR(mm["fde"].get<double>(), 2.4, 1e-9);
+  EXPECT_NEAR(mm["failure_rate"].get<double>(), 0.5, 1e-12);  // b's FDE 3.6 m > 2 m, a's 1.2 m is not
+  const json& single = m["ramp.single"];
+  EXPECT_EQ(single["selection"], "single");
+  EXPECT_NEAR(single["at_time"]["l2_1s"].get<double>(), 0.5, 1e-9);
+  EXPECT_NEAR(single["at_time"]["l2_2s"].get<double>(), 1.0, 1e-9);
+  EXPECT_NEAR(single["at_time"]["l2_3s"].get<double>(), 1.5, 1e-9);
+  EXPECT_NEAR(single["at_time"]["l2_6s"].get<double>(), 3.0, 1e-9);
+  EXPECT_NEAR(single["averaged"]["l2_1s"].get<double>(), 0.375, 1e-9);
+  EXPECT_NEAR(single["averaged"]["l2_2s"].get<double>(), 0.625, 1e-9);
+  EXPECT_NEAR(single["averaged"]["l2_3s"].get<double>(), 0.875, 1e-9);
+  EXPECT_NEAR(single["ade"].get<double>(), 1.625, 1e-9);
+  EXPECT_NEAR(single["fde"].get<double>(), 3.0, 1e-9);
+  EXPECT_NEAR(single["failure_rate"].get<double>(), 1.0, 1e-12);  // FDE 2.4 and 3.6 m
   // cv is exact on a straight 2 m/s ground truth.
   EXPECT_EQ(m["cv"]["selection"], "single");
   EXPECT_NEAR(m["cv"]["at_time"]["l2_6s"].get<double>(), 0.0, 1e-9);
@@ -118,6 +155,13 @@ TEST_F(ReportTest, MetricsJsonHasTheDesignKeysAndHandValues) {
     EXPECT_EQ(keys, (std::vector<std::string>{"ade", "at_time", "averaged", "failure_rate", "fde", "n", "selection"}))
         << name;
   }
+  // The file keeps the DESIGN.md order.
+  auto text = ReadFileToString(dir_ + "/report/metrics.json");
+  ASSERT_TRUE(text.ok());
+  const nlohmann::ordered_json file = nlohmann::ordered_json::parse(*text);
+  std::vector<std::string> order;
+  for (const auto& [k, unused] : file["ramp"].items()) order.push_back(k);
+  EXPECT_EQ(order, (std::vector<std::string>{"selection", "at_time", "averaged", "ade", "fde", "failure_rate", "n"}));
 }
 
 TEST_F(ReportTest, ReportJsonLabelsExclusionsCollisionsAndBreakdowns) {
@@ -189,7 +233,7 @@ TEST_F(ReportTest, NominalTimeDiagnosticByHand) {
   ASSERT_TRUE(testing::WriteTestClips(dir_ + "/timed.arrow", {j, n, u}, false, false, true).ok());
   EvalOptions o;
   o.clips_path = dir_ + "/timed.arrow";
-  o.baselines = {"cv"};
+  o.baselines = {Baseline::kConstantVelocity};
   o.out_dir = dir_ + "/timed";
   o.bootstrap_resamples = 100;
   o.figures = false;
@@ -225,13 +269,13 @@ TEST_F(ReportTest, NominalTimeDiagnosticByHand) {
 TEST_F(ReportTest, BaselinesOnlyAndFdeRule) {
   EvalOptions o = Options();
   o.predictions_paths.clear();
-  o.baselines = {"cv"};
+  o.baselines = {Baseline::kConstantVelocity};
   EvalResult res;
   ASSERT_TRUE(RunEval(o, &res).ok());
   ASSERT_EQ(res.entries.size(), 1u);
   EXPECT_EQ(res.entries[0].name, "cv");
   o = Options();
-  o.min_by = "fde";
+  o.min_by = Selection::kMinFde;
   ASSERT_TRUE(RunEval(o, &res).ok());
   EXPECT_EQ(res.entries[0].selection, "min_fde_of_2");
 }
@@ -239,14 +283,19 @@ TEST_F(ReportTest, BaselinesOnlyAndFdeRule) {
 TEST_F(ReportTest, UsageErrors) {
   EvalOptions o = Options();
   o.predictions_paths.clear();
-  o.baselines = {"none"};
+  o.baselines.clear();
   EXPECT_EQ(RunEval(o).code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(o.Check().message().find("nothing to score"), std::string::npos);
   o = Options();
-  o.baselines = {"magic"};
+  o.min_by = Selection::kSingle;  // not a min-of-K rule
   EXPECT_EQ(RunEval(o).code(), StatusCode::kInvalidArgument);
-  o = Options();
-  o.min_by = "median";
-  EXPECT_EQ(RunEval(o).code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(o.Check().message().find("--min-by"), std::string::npos);
+  // The names become enums at the command line: unknown ones are refused there.
+  EXPECT_EQ(ParseBaselines({"cv", "magic"}).status().code(), StatusCode::kInvalidArgument);
+  EXPECT_EQ(ParseMinRule("median").status().code(), StatusCode::kInvalidArgument);
+  auto none = ParseBaselines({"none"});
+  ASSERT_TRUE(none.ok());
+  EXPECT_TRUE(none->empty());
   o = Options();
   o.clips_path = dir_ + "/missing.arrow";
   EXPECT_FALSE(RunEval(o).ok());
@@ -275,9 +324,154 @@ TEST_F(ReportTest, CommandLineTool) {
                           "/model.arrow --baseline cv --bootstrap 50 --no-figures --out " + out;
   EXPECT_EQ(std::system(cmd.c_str()), 0);
   EXPECT_TRUE(std::filesystem::exists(out + "/metrics.json"));
-  // Usage error: exit code 2.
+  // Usage errors: exit code 2.
   const int rc = std::system((tool + " -q --predictions x.arrow 2>/dev/null").c_str());
   EXPECT_EQ(WEXITSTATUS(rc), 2);
+  const std::string base = tool + " -q --clips " + dir_ + "/clips.arrow --no-figures --out " + out;
+  EXPECT_EQ(WEXITSTATUS(std::system((base + " --baseline magic 2>/dev/null").c_str())), 2);
+  EXPECT_EQ(WEXITSTATUS(std::system((base + " --baseline cv --min-by median 2>/dev/null").c_str())), 2);
+  EXPECT_EQ(WEXITSTATUS(std::system((base + " --baseline none 2>/dev/null").c_str())), 2);
+}
+
+// The headline entries (the ones paired) are found by their selection rule, not their name: a
+// shard named "a.single" is still a min-of-K entry, and its ".single" companion still is not.
+TEST_F(ReportTest, PairsHeadlineEntriesBySelectionNotByName) {
+  EvalOptions o = Options();
+  o.predictions_paths = {dir_ + "/model.arrow", dir_ + "/model.arrow"};
+  o.names = {"a.single", "b"};
+  EvalResult res;
+  ASSERT_TRUE(RunEval(o, &res).ok());
+  std::vector<std::string> names;
+  for (const EntrySummary& e : res.entries) names.push_back(e.name);
+  EXPECT_EQ(names, (std::vector<std::string>{"a.single", "a.single.single", "b", "b.single", "cv", "ca_yr"}));
+  EXPECT_EQ(res.entries[0].rule, Selection::kMinAde);
+  EXPECT_EQ(res.entries[0].selection, "min_ade_of_2");
+  EXPECT_EQ(res.entries[1].rule, Selection::kSingle);
+  EXPECT_TRUE(res.entries[4].is_baseline);
+  const json r = ReadJson(dir_ + "/report/report.json");
+  std::vector<std::pair<std::string, std::string>> pairs;
+  for (const json& p : r["paired_comparisons"]) pairs.emplace_back(p["a"]["name"], p["b"]["name"]);
+  const std::vector<std::pair<std::string, std::string>> expected = {
+      {"a.single", "b"}, {"a.single", "cv"}, {"a.single", "ca_yr"}, {"b", "cv"}, {"b", "ca_yr"}, {"cv", "ca_yr"}};
+  EXPECT_EQ(pairs, expected);
+  // The same shard twice: a.single and b agree on every clip.
+  EXPECT_EQ(r["paired_comparisons"][0]["ade"]["n_common_clips"], 2);
+  EXPECT_NEAR(r["paired_comparisons"][0]["ade"]["mean_diff_a_minus_b"].get<double>(), 0.0, 1e-12);
+  // The per-command table has one column per headline entry.
+  auto md = ReadFileToString(dir_ + "/report/report.md");
+  ASSERT_TRUE(md.ok());
+  EXPECT_NE(md->find("| Command | a.single | b | cv | ca_yr |"), std::string::npos);
+}
+
+// (title, header cells) of every table: "## " headings and "| a | b |" rows of report.md.
+std::vector<std::pair<std::string, std::vector<std::string>>> MarkdownTables(const std::string& md) {
+  std::vector<std::pair<std::string, std::vector<std::string>>> tables;
+  std::istringstream in(md);
+  std::string line, title;
+  bool in_table = false;
+  while (std::getline(in, line)) {
+    if (line.rfind("## ", 0) == 0) title = line.substr(3);
+    const bool row = line.rfind("| ", 0) == 0;
+    if (row && !in_table) {
+      std::vector<std::string> cells;
+      for (size_t at = 2; at < line.size();) {
+        const size_t end = line.find(" |", at);
+        cells.push_back(line.substr(at, end - at));
+        at = end + 3;
+      }
+      tables.emplace_back(title, cells);
+    }
+    in_table = row || line.rfind("|---", 0) == 0;
+  }
+  return tables;
+}
+
+std::string HtmlUnescape(std::string s) {
+  for (const auto& [entity, c] : std::vector<std::pair<std::string, std::string>>{
+           {"&lt;", "<"}, {"&gt;", ">"}, {"&quot;", "\""}, {"&amp;", "&"}}) {
+    for (size_t at = s.find(entity); at != std::string::npos; at = s.find(entity, at + 1)) s.replace(at, entity.size(), c);
+  }
+  return s;
+}
+
+// The same from index.html: each <table>'s <th> cells and the <h2> before it, unescaped.
+std::vector<std::pair<std::string, std::vector<std::string>>> HtmlTables(const std::string& html) {
+  std::vector<std::pair<std::string, std::vector<std::string>>> tables;
+  std::string title;
+  for (size_t at = 0; at < html.size();) {
+    const size_t h2 = html.find("<h2>", at), table = html.find("<table>", at);
+    if (h2 == std::string::npos && table == std::string::npos) break;
+    if (h2 < table) {
+      const size_t end = html.find("</h2>", h2);
+      title = HtmlUnescape(html.substr(h2 + 4, end - h2 - 4));
+      at = end;
+      continue;
+    }
+    const size_t row_end = html.find("</tr>", table);
+    std::vector<std::string> cells;
+    for (size_t th = html.find("<th>", table); th < row_end; th = html.find("<th>", th + 1)) {
+      cells.push_back(HtmlUnescape(html.substr(th + 4, html.find("</th>", th) - th - 4)));
+    }
+    tables.emplace_back(title, cells);
+    at = row_end;
+  }
+  return tables;
+}
+
+// report.md and index.html render one table model: the same tables, titles and columns, the
+// nominal-time, per-command and collision-average columns included.
+TEST_F(ReportTest, MarkdownAndHtmlShowTheSameTables) {
+  TestClip a, b;
+  a.token = "a";
+  a.gt = Straight(2.0);
+  a.speed = 2.0;
+  b = a;
+  b.token = "b";
+  b.scene = "scene-B";
+  ASSERT_TRUE(testing::WriteTestClips(dir_ + "/timed.arrow", {a, b}, true, false, true).ok());
+  EvalOptions o = Options();
+  o.clips_path = dir_ + "/timed.arrow";
+  o.figures = false;
+  ASSERT_TRUE(RunEval(o).ok());
+  auto md = ReadFileToString(dir_ + "/report/report.md");
+  auto html = ReadFileToString(dir_ + "/report/index.html");
+  ASSERT_TRUE(md.ok() && html.ok());
+  const auto md_tables = MarkdownTables(*md);
+  const auto html_tables = HtmlTables(*html);
+  std::vector<std::string> titles;
+  for (const auto& [title, unused] : md_tables) titles.push_back(title);
+  EXPECT_EQ(titles, (std::vector<std::string>{
+                        "L2 at time t (UniAD / NaviDriveVLM convention)",
+                        "L2 averaged up to t (ST-P3 / VAD convention)",
+                        "L2 at time t against the truth at the nominal times (diagnostic)",
+                        "Long horizon",
+                        "Collision rate (%)",
+                        "Bad input (excluded explicitly, never averaged in)",
+                        "Per command (at-time Avg. L2 of 1/2/3 s, m; n in parentheses)",
+                        "Paired comparisons (common tokens; a − b; paired bootstrap, two-sided p)",
+                    }));
+  EXPECT_EQ(md_tables, html_tables);
+  ASSERT_EQ(md_tables.size(), 8u);
+  EXPECT_EQ(md_tables[4].second.size(), 10u);  // collision: at-time and averaged 1/2/3 s with their Avg.
+  EXPECT_EQ(md_tables[7].second.size(), 9u);   // paired: at-time Avg. and ADE
+  EXPECT_NE(html->find("<td>Keep_Straight</td><td>0.500 (1)</td>"), std::string::npos);
+}
+
+TEST(ReportTableTest, RendersOneSectionAsMarkdownAndHtml) {
+  Section s;
+  s.title = "T";
+  s.intro = "Intro with `code` & more.";
+  s.table = Table{{"Method", "n"}, {{"<a>", "1"}, {"b", "2"}}};
+  s.outro = "Outro.";
+  EXPECT_EQ(RenderMarkdown(s),
+            "## T\n\nIntro with `code` & more.\n\n| Method | n |\n|---|---|\n| <a> | 1 |\n| b | 2 |\n\nOutro.\n\n");
+  EXPECT_EQ(RenderHtml(s),
+            "<h2>T</h2>\n<p class=\"note\">Intro with <code>code</code> &amp; more.</p>\n"
+            "<table><tr><th>Method</th><th>n</th></tr>\n<tr><td>&lt;a&gt;</td><td>1</td></tr>\n"
+            "<tr><td>b</td><td>2</td></tr>\n</table>\n<p class=\"note\">Outro.</p>\n");
+  const Section paragraph{"", "Only `this`.", std::nullopt, ""};
+  EXPECT_EQ(RenderMarkdown(paragraph), "Only `this`.\n\n");
+  EXPECT_EQ(RenderHtml(paragraph), "<p class=\"note\">Only <code>this</code>.</p>\n");
 }
 
 }  // namespace

@@ -1,0 +1,107 @@
+// The report model: everything eval-l2 scored, before any of it is written. The scoring step
+// (ScoreReport) builds it; the writers (report_writers.h) only read it, so a new output is a new
+// writer and a new number is one field here.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <map>
+#include <string>
+#include <unordered_map>
+#include <vector>
+
+#include "eval/bootstrap.h"
+#include "eval/collision.h"
+#include "eval/inputs.h"
+#include "eval/metrics.h"
+#include "eval/report.h"
+#include "util/status.h"
+
+namespace navidrive::eval {
+
+// The shards eval-l2 reads, joined by token.
+struct ReportInputs {
+  ClipTable clips;
+  std::vector<PredictionSet> sets;  // one per --predictions, in order
+  std::unordered_map<std::string, std::string> commands;  // token -> command (empty without --commands)
+  std::unordered_map<std::string, std::string> reasons;   // token -> Navigator text
+};
+
+// One group of a breakdown (a command, a scene): indices into its entry's scored clips.
+struct GroupSummary {
+  std::vector<int64_t> members;
+  Summary summary;
+  std::vector<Interval> ci;
+};
+using Breakdown = std::map<std::string, GroupSummary>;  // sorted by key, as the report lists them
+
+// One scored model entry: a prediction shard under one selection rule, or a baseline.
+struct Entry {
+  std::string name;
+  bool is_baseline = false;
+  Selection selection = Selection::kSingle;  // the rule it was scored with
+  std::string selection_label;               // "min_ade_of_6", "single", ...
+  std::string source;                        // file or baseline description
+  int pred_set = -1;                         // models: index into ReportInputs::sets
+  std::vector<int64_t> clip_rows;            // per scored clip: its clips row
+  std::vector<int64_t> pred_rows;            // models: its row in the prediction set
+  std::vector<ClipScore> scores;
+  std::vector<MetricRow> metrics;
+  std::vector<uint16_t> collision;   // per scored clip (when the clips have agents)
+  std::vector<double> baseline_xy;   // baselines: n x 24
+  CollisionSummary collision_summary;
+  std::map<std::string, int64_t> excluded;  // baselines: reason -> clips
+  Summary summary;
+  std::vector<Interval> ci;
+  // Against the truth re-timed to the nominal times, where the clips have keyframe times.
+  std::vector<MetricRow> nominal_metrics;
+  Summary nominal_summary;
+  std::vector<Interval> nominal_ci;
+  Breakdown per_command;  // only with a commands shard
+  Breakdown per_scene;
+  std::unordered_map<int64_t, int64_t> index_of_clip;  // clips row -> index into clip_rows
+
+  // The headline entries are the ones compared: every baseline and each shard's min-of-K (a
+  // K = 1 shard's only entry included), never a shard's ".single" companion.
+  bool is_headline() const { return is_baseline || selection != Selection::kSingle; }
+  // The scored trajectory of scored clip i (24 values).
+  const double* Trajectory(int64_t i, const std::vector<PredictionSet>& sets) const;
+};
+
+// A paired bootstrap of two headline entries on their common clips.
+struct PairRow {
+  size_t a = 0, b = 0;  // indices into ReportModel::entries
+  PairedComparison at_avg, ade;
+};
+
+// How far the clips' keyframes are from their nominal times at 1, 2 and 3 s.
+struct KeyframeTiming {
+  bool computed = false;  // false: the clips have no keyframe_time_s column
+  int64_t clips = 0;      // with usable times (and a finite truth)
+  int64_t clips_unusable = 0;
+  std::array<double, 3> mean_abs_offset_s{};
+  std::array<double, 3> max_abs_offset_s{};
+};
+
+struct ReportModel {
+  ReportInputs inputs;
+  int64_t gt_non_finite = 0;           // clips excluded from every entry
+  std::vector<uint16_t> gt_collision;  // per clips row (zeros without agents)
+  std::vector<Entry> entries;          // models in --predictions order, then the baselines
+  std::vector<size_t> headline;        // indices of the headline entries, in order
+  std::vector<PairRow> pairs;          // every pair of headline entries
+  KeyframeTiming keyframe_timing;
+};
+
+// Scores every entry (summaries, intervals, breakdowns, collisions), pairs the headline entries
+// and measures the keyframe timing. Seeds derive from options.seed as eval-l2 always has.
+ReportModel ScoreReport(ReportInputs inputs, const EvalOptions& options);
+
+// The scoring of one prediction set under one rule, without collisions or intervals: what
+// ScorePredictionShard (score_shard.h) shares with the report.
+Entry ScoreModelEntry(const PredictionSet& set, int set_index, Selection rule, const ClipTable& clips,
+                      const std::vector<uint16_t>& gt_collision, double failure_threshold_m);
+Entry ScoreBaselineEntry(Baseline baseline, const std::vector<int64_t>& clip_rows, const ClipTable& clips,
+                         const std::vector<uint16_t>& gt_collision, double failure_threshold_m);
+
+}  // namespace navidrive::eval

@@ -1,0 +1,37 @@
+// The tables of an eval-l2 report as data: report.md and index.html render the same sections, so
+// neither can show a column the other lacks.
+#pragma once
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "eval/internal/report_model.h"
+
+namespace navidrive::eval {
+
+struct Table {
+  std::vector<std::string> columns;
+  std::vector<std::vector<std::string>> rows;  // one cell per column, plain text
+};
+
+// A titled table with a paragraph before and after it; any part may be absent (a section of only
+// `intro` is a plain paragraph). Paragraphs are plain text where `code` marks code.
+struct Section {
+  std::string title;
+  std::string intro;
+  std::optional<Table> table;
+  std::string outro;
+};
+
+// Every section of the report, in order: L2 at time t, L2 averaged, the nominal-time diagnostic,
+// long horizon, collision rate, bad input, the baselines' exclusions, per command, paired.
+std::vector<Section> ReportSections(const ReportModel& model, const EvalOptions& options);
+
+std::string RenderMarkdown(const Section& section);
+std::string RenderHtml(const Section& section);
+
+// `text` HTML-escaped, with each `code` span as <code>code</code>.
+std::string HtmlParagraphText(const std::string& text);
+
+}  // namespace navidrive::eval

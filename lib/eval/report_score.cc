@@ -1,0 +1,237 @@
+// The scoring step of eval-l2: shards in, report model out (internal/report_model.h).
+#include <algorithm>
+#include <cmath>
+#include <utility>
+
+#include "eval/baselines.h"
+#include "eval/internal/report_model.h"
+#include "util/logging.h"
+
+namespace navidrive::eval {
+
+const double* Entry::Trajectory(int64_t i, const std::vector<PredictionSet>& sets) const {
+  if (pred_set < 0) return baseline_xy.data() + i * kValuesPerCandidate;
+  return sets[pred_set].candidates(pred_rows[i]) + static_cast<int64_t>(scores[i].selected) * kValuesPerCandidate;
+}
+
+namespace {
+
+void AddScoredRow(Entry& e, int64_t clip_row, int64_t pred_row, const ClipScore& s, const double* traj,
+                  const ClipTable& clips, const std::vector<uint16_t>& gt_collision, double threshold) {
+  e.index_of_clip[clip_row] = static_cast<int64_t>(e.clip_rows.size());
+  e.clip_rows.push_back(clip_row);
+  if (pred_row >= 0) e.pred_rows.push_back(pred_row);
+  e.scores.push_back(s);
+  e.metrics.push_back(PerClipMetrics(s, threshold));
+  if (!clips.has_agents) return;
+  const int64_t a0 = clips.agent_offsets[clip_row], a1 = clips.agent_offsets[clip_row + 1];
+  const uint16_t mask = CollisionMask(traj, clips.agents.data() + a0, a1 - a0);
+  e.collision.push_back(mask);
+  AddCollision(mask, gt_collision[clip_row], &e.collision_summary);
+}
+
+// Each clip's ground-truth collisions, the steps every entry's collision rate masks out.
+std::vector<uint16_t> GtCollisions(const ClipTable& clips) {
+  std::vector<uint16_t> gt_collision(clips.num_rows, 0);
+  if (!clips.has_agents) return gt_collision;
+  for (int64_t r = 0; r < clips.num_rows; ++r) {
+    if (!clips.gt_ok[r]) continue;
+    const int64_t a0 = clips.agent_offsets[r], a1 = clips.agent_offsets[r + 1];
+    gt_collision[r] = CollisionMask(clips.gt(r), clips.agents.data() + a0, a1 - a0);
+  }
+  return gt_collision;
+}
+
+// Why a baseline cannot score clips row r, or nullptr when it can.
+const char* BaselineExclusion(const ClipTable& clips, int64_t r) {
+  if (!clips.gt_ok[r]) return "gt_non_finite";
+  if (!clips.ego_ok[r]) return "ego_state_non_finite";
+  return nullptr;
+}
+
+void BaselineTrajectory(Baseline b, const ClipTable& clips, int64_t r, double* traj) {
+  if (b == Baseline::kConstantVelocity) {
+    ConstantVelocity(clips.speed_mps[r], traj);
+  } else {
+    ConstantAccelYawRate(clips.speed_mps[r], clips.accel_x_mps2[r], clips.yaw_rate_rps[r], traj);
+  }
+}
+
+std::vector<Interval> MeanCI(const std::vector<MetricRow>& rows, int resamples, uint64_t seed) {
+  return BootstrapMeanCI(rows.empty() ? nullptr : rows[0].data(), static_cast<int64_t>(rows.size()), kNumMetrics,
+                         resamples, seed);
+}
+
+template <typename KeyOf>
+Breakdown GroupBy(const Entry& e, KeyOf key_of, int resamples, uint64_t seed) {
+  Breakdown groups;
+  for (int64_t i = 0; i < static_cast<int64_t>(e.clip_rows.size()); ++i) {
+    groups[key_of(e.clip_rows[i])].members.push_back(i);
+  }
+  for (auto& [key, g] : groups) {
+    g.summary = Summarize(e.metrics, &g.members);
+    std::vector<MetricRow> rows;
+    rows.reserve(g.members.size());
+    for (int64_t i : g.members) rows.push_back(e.metrics[i]);
+    g.ci = MeanCI(rows, resamples, seed);
+  }
+  return groups;
+}
+
+// Summaries, intervals and breakdowns of entry i (its index gives its seeds).
+void SummarizeEntry(Entry& e, size_t i, const ReportInputs& in, const EvalOptions& o) {
+  e.summary = Summarize(e.metrics);
+  e.ci = MeanCI(e.metrics, o.bootstrap_resamples, o.seed + i);
+  if (e.summary.n == 0) log::Warn("{}: no clip scored; its numbers are null", e.name);
+  e.nominal_summary = Summarize(e.nominal_metrics);
+  e.nominal_ci = MeanCI(e.nominal_metrics, o.bootstrap_resamples, o.seed + 5000 + i);
+  if (!in.commands.empty()) {
+    auto command_of = [&](int64_t row) {
+      auto it = in.commands.find(in.clips.tokens[row]);
+      return it == in.commands.end() ? std::string("(no command)") : it->second;
+    };
+    e.per_command = GroupBy(e, command_of, o.bootstrap_resamples, o.seed + 3000 + i);
+  }
+  auto scene_of = [&](int64_t row) { return in.clips.scene_names[row]; };
+  e.per_scene = GroupBy(e, scene_of, o.bootstrap_resamples, o.seed + 4000 + i);
+}
+
+PairRow Pair(const std::vector<Entry>& entries, size_t a, size_t b, uint64_t seed_offset, const EvalOptions& o) {
+  const Entry& A = entries[a];
+  const Entry& B = entries[b];
+  std::vector<double> a_avg, b_avg, a_ade, b_ade;
+  for (size_t i = 0; i < A.clip_rows.size(); ++i) {
+    auto it = B.index_of_clip.find(A.clip_rows[i]);
+    if (it == B.index_of_clip.end()) continue;
+    a_avg.push_back(A.metrics[i][kAtTimeAvg]);
+    b_avg.push_back(B.metrics[it->second][kAtTimeAvg]);
+    a_ade.push_back(A.metrics[i][kAde]);
+    b_ade.push_back(B.metrics[it->second][kAde]);
+  }
+  return {a, b, PairedBootstrap(a_avg, b_avg, o.bootstrap_resamples, o.seed + 1000 + seed_offset),
+          PairedBootstrap(a_ade, b_ade, o.bootstrap_resamples, o.seed + 2000 + seed_offset)};
+}
+
+std::vector<PairRow> PairHeadlines(const std::vector<Entry>& entries, const std::vector<size_t>& headline,
+                                   const EvalOptions& o) {
+  std::vector<PairRow> pairs;
+  for (size_t x = 0; x < headline.size(); ++x) {
+    for (size_t y = x + 1; y < headline.size(); ++y) {
+      pairs.push_back(Pair(entries, headline[x], headline[y], x * 97 + y, o));
+    }
+  }
+  return pairs;
+}
+
+KeyframeTiming MeasureKeyframeTiming(const ClipTable& clips) {
+  KeyframeTiming t;
+  if (!clips.has_keyframe_times) return t;
+  t.computed = true;
+  for (int64_t r = 0; r < clips.num_rows; ++r) {
+    if (!clips.nominal_ok[r]) continue;
+    ++t.clips;
+    for (int h = 0; h < 3; ++h) {
+      const int i = kHorizonIndex[h];
+      const double d = std::abs(clips.future_time_s[r * kNumFuture + i] - kStepS * (i + 1));
+      t.mean_abs_offset_s[h] += d;
+      t.max_abs_offset_s[h] = std::max(t.max_abs_offset_s[h], d);
+    }
+  }
+  if (t.clips > 0) {
+    for (double& v : t.mean_abs_offset_s) v /= static_cast<double>(t.clips);
+  }
+  t.clips_unusable = clips.num_rows - t.clips;
+  if (t.clips_unusable > 0) {
+    log::Warn("{} clips have keyframe times that are not finite and increasing (or no finite truth): left out of "
+              "the nominal-time diagnostic", t.clips_unusable);
+  }
+  return t;
+}
+
+std::vector<Entry> ScoreEntries(const ReportInputs& in, const std::vector<uint16_t>& gt_collision,
+                                const EvalOptions& o) {
+  std::vector<Entry> entries;
+  for (size_t p = 0; p < in.sets.size(); ++p) {
+    std::vector<Selection> rules = {o.min_by};
+    if (in.sets[p].k > 1) rules.push_back(Selection::kSingle);
+    for (Selection rule : rules) {
+      entries.push_back(
+          ScoreModelEntry(in.sets[p], static_cast<int>(p), rule, in.clips, gt_collision, o.failure_threshold_m));
+    }
+  }
+  std::vector<int64_t> all_rows(in.clips.num_rows);
+  for (int64_t r = 0; r < in.clips.num_rows; ++r) all_rows[r] = r;
+  for (Baseline b : o.baselines) {
+    entries.push_back(ScoreBaselineEntry(b, all_rows, in.clips, gt_collision, o.failure_threshold_m));
+  }
+  return entries;
+}
+
+}  // namespace
+
+Entry ScoreModelEntry(const PredictionSet& set, int set_index, Selection rule, const ClipTable& clips,
+                      const std::vector<uint16_t>& gt_collision, double failure_threshold_m) {
+  Entry e;
+  e.pred_set = set_index;
+  e.selection = rule;
+  e.selection_label = SelectionLabel(rule, set.k);
+  e.name = rule == Selection::kSingle && set.k > 1 ? set.name + ".single" : set.name;
+  e.source = set.path;
+  for (int64_t i = 0; i < static_cast<int64_t>(set.clip_row.size()); ++i) {
+    const int64_t row = set.clip_row[i];
+    const ClipScore s = ScoreClip(clips.gt(row), set.candidates(i), set.num_candidates[i], rule);
+    const double* traj = set.candidates(i) + static_cast<int64_t>(s.selected) * kValuesPerCandidate;
+    AddScoredRow(e, row, i, s, traj, clips, gt_collision, failure_threshold_m);
+    if (clips.has_keyframe_times && clips.nominal_ok[row]) {
+      const ClipScore sn = ScoreClip(clips.nominal_gt(row), set.candidates(i), set.num_candidates[i], rule);
+      e.nominal_metrics.push_back(PerClipMetrics(sn, failure_threshold_m));
+    }
+  }
+  return e;
+}
+
+Entry ScoreBaselineEntry(Baseline b, const std::vector<int64_t>& clip_rows, const ClipTable& clips,
+                         const std::vector<uint16_t>& gt_collision, double failure_threshold_m) {
+  Entry e;
+  e.is_baseline = true;
+  e.name = std::string(BaselineName(b));
+  e.selection = Selection::kSingle;
+  e.selection_label = SelectionLabel(Selection::kSingle, 1);
+  e.source = std::string(BaselineDescription(b));
+  double traj[kValuesPerCandidate];
+  for (int64_t r : clip_rows) {
+    if (const char* why = BaselineExclusion(clips, r)) {
+      ++e.excluded[why];
+      continue;
+    }
+    BaselineTrajectory(b, clips, r, traj);
+    e.baseline_xy.insert(e.baseline_xy.end(), traj, traj + kValuesPerCandidate);
+    AddScoredRow(e, r, -1, ScoreClip(clips.gt(r), traj, 1, Selection::kSingle), traj, clips, gt_collision,
+                 failure_threshold_m);
+    if (clips.has_keyframe_times && clips.nominal_ok[r]) {
+      e.nominal_metrics.push_back(
+          PerClipMetrics(ScoreClip(clips.nominal_gt(r), traj, 1, Selection::kSingle), failure_threshold_m));
+    }
+  }
+  for (const auto& [reason, n] : e.excluded) log::Warn("baseline {}: excluded {} clips: {}", e.name, n, reason);
+  return e;
+}
+
+ReportModel ScoreReport(ReportInputs inputs, const EvalOptions& o) {
+  ReportModel m;
+  m.inputs = std::move(inputs);
+  const ClipTable& clips = m.inputs.clips;
+  for (uint8_t ok : clips.gt_ok) m.gt_non_finite += !ok;
+  if (m.gt_non_finite) log::Warn("{} clips have non-finite ground truth: excluded from every entry", m.gt_non_finite);
+  m.gt_collision = GtCollisions(clips);
+  m.entries = ScoreEntries(m.inputs, m.gt_collision, o);
+  for (size_t i = 0; i < m.entries.size(); ++i) {
+    SummarizeEntry(m.entries[i], i, m.inputs, o);
+    if (m.entries[i].is_headline()) m.headline.push_back(i);
+  }
+  m.keyframe_timing = MeasureKeyframeTiming(clips);
+  m.pairs = PairHeadlines(m.entries, m.headline, o);
+  return m;
+}
+
+}  // namespace navidrive::eval

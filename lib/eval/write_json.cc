@@ -1,0 +1,187 @@
+// metrics.json and report.json, through nlohmann's ordered_json so the keys keep their order.
+#include <filesystem>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "eval/internal/report_text.h"
+#include "eval/internal/report_writers.h"
+#include "util/file.h"
+#include "util/hash.h"
+#include "util/version.h"
+
+namespace navidrive::eval {
+
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::ordered_json;
+
+ordered_json MeanOrNull(const Summary& s, int m) { return s.n ? Num(s.mean[m]) : ordered_json(nullptr); }
+
+ordered_json SummaryJson(const Summary& s, const std::vector<Interval>* ci) {
+  ordered_json j;
+  j["n"] = s.n;
+  for (int m = 0; m < kNumMetrics; ++m) {
+    const MetricInfo& info = GetMetricInfo(m);
+    ordered_json v;
+    v["value"] = MeanOrNull(s, m);
+    if (ci && s.n) v["ci95"] = {Num((*ci)[m].lo), Num((*ci)[m].hi)};
+    v["label"] = info.label;
+    j[std::string(info.key)] = v;
+  }
+  return j;
+}
+
+ordered_json CollisionJson(const CollisionSummary& c) {
+  ordered_json j;
+  j["clips"] = c.clips;
+  ordered_json at, avg, masked;
+  for (int h = 0; h < 3; ++h) {
+    const int step = kHorizonIndex[h];
+    const std::string key = "col_" + std::to_string(h + 1) + "s";
+    at[key] = c.valid[step] ? Num(c.AtTime(step)) : ordered_json(nullptr);
+    avg[key] = Num(c.Averaged(step));
+    masked[key] = c.masked[step];
+  }
+  j["at_time"] = at;
+  j["averaged"] = avg;
+  j["gt_collides_masked_clips"] = masked;
+  j["unit"] = "fraction of clips";
+  return j;
+}
+
+ordered_json BreakdownJson(const Breakdown& groups) {
+  ordered_json j = ordered_json::object();
+  for (const auto& [key, g] : groups) j[key] = SummaryJson(g.summary, &g.ci);
+  return j;
+}
+
+ordered_json PairedJson(const PairedComparison& c, const char* label) {
+  auto when_any = [&](ordered_json v) { return c.n ? v : ordered_json(nullptr); };
+  ordered_json j;
+  j["label"] = label;
+  j["n_common_clips"] = c.n;
+  j["mean_a"] = when_any(Num(c.mean_a));
+  j["mean_b"] = when_any(Num(c.mean_b));
+  j["mean_diff_a_minus_b"] = when_any(Num(c.mean_diff));
+  j["ci95"] = when_any(ordered_json{Num(c.ci.lo), Num(c.ci.hi)});
+  j["p_value_two_sided"] = when_any(Num(c.p_value));
+  return j;
+}
+
+ordered_json PairsJson(const ReportModel& model) {
+  ordered_json paired = ordered_json::array();
+  for (const PairRow& p : model.pairs) {
+    const Entry& a = model.entries[p.a];
+    const Entry& b = model.entries[p.b];
+    ordered_json j;
+    j["a"] = {{"name", a.name}, {"selection", a.selection_label}};
+    j["b"] = {{"name", b.name}, {"selection", b.selection_label}};
+    j[std::string(GetMetricInfo(kAtTimeAvg).key)] =
+        PairedJson(p.at_avg, "mean of at-time L2 at 1/2/3 s (m), paired bootstrap on common tokens");
+    j[std::string(GetMetricInfo(kAde).key)] = PairedJson(p.ade, "ADE (m), paired bootstrap on common tokens");
+    paired.push_back(j);
+  }
+  return paired;
+}
+
+ordered_json KeyframeTimingJson(const KeyframeTiming& t) {
+  if (!t.computed) return "not computed: the clips shard has no keyframe_time_s column";
+  ordered_json j;
+  j["protocol"] = kNominalTimeProtocol;
+  j["clips"] = t.clips;
+  j["clips_unusable"] = t.clips_unusable;
+  for (int h = 0; h < 3; ++h) {
+    const std::string key = std::to_string(h + 1) + "s";
+    j["mean_abs_offset_s"][key] = t.clips ? Num(t.mean_abs_offset_s[h]) : ordered_json(nullptr);
+    j["max_abs_offset_s"][key] = t.clips ? Num(t.max_abs_offset_s[h]) : ordered_json(nullptr);
+  }
+  return j;
+}
+
+ordered_json BadInputJson(const BadInputCounts& bad) {
+  ordered_json j;
+  j["rows_total"] = bad.rows_total;
+  j["rows_scored"] = bad.rows_scored;
+  j["rows_excluded"] = bad.total_excluded();
+  j["excluded_by_reason"] = bad.excluded;
+  j["candidates_dropped"] = bad.candidates_dropped;
+  j["rows_scored_with_fewer_than_k"] = bad.rows_partial_k;
+  j["examples"] = bad.examples;
+  return j;
+}
+
+Result<ordered_json> InputsJson(const ReportModel& model, const EvalOptions& o) {
+  const ReportInputs& in = model.inputs;
+  ASSIGN_OR_RETURN(std::string clips_hash, HashFile(o.clips_path));
+  ordered_json inputs;
+  inputs["clips"] = {{"path", o.clips_path}, {"hash", clips_hash}, {"rows", in.clips.num_rows},
+                     {"gt_non_finite", model.gt_non_finite}};
+  for (const PredictionSet& s : in.sets) {
+    ASSIGN_OR_RETURN(std::string h, HashFile(s.path));
+    inputs["predictions"][s.name] = {{"path", s.path}, {"hash", h}, {"k", s.k}, {"bad_input", BadInputJson(s.bad)}};
+  }
+  if (!o.commands_path.empty()) inputs["commands"] = {{"path", o.commands_path}, {"tokens", in.commands.size()}};
+  if (!o.reasons_path.empty()) inputs["reasons"] = {{"path", o.reasons_path}, {"tokens", in.reasons.size()}};
+  return inputs;
+}
+
+ordered_json EntryJson(const Entry& e, const ReportModel& model) {
+  const ClipTable& clips = model.inputs.clips;
+  ordered_json j;
+  j["kind"] = e.is_baseline ? "baseline" : "model";
+  j["selection"] = e.selection_label;
+  j["source"] = e.source;
+  if (!e.excluded.empty()) j["excluded_by_reason"] = e.excluded;
+  j["overall"] = SummaryJson(e.summary, &e.ci);
+  j["nominal_time_truth"] =
+      clips.has_keyframe_times ? SummaryJson(e.nominal_summary, &e.nominal_ci) : ordered_json(nullptr);
+  j["collision"] = clips.has_agents ? CollisionJson(e.collision_summary) : ordered_json(nullptr);
+  if (!model.inputs.commands.empty()) j["per_command"] = BreakdownJson(e.per_command);
+  j["per_scene"] = BreakdownJson(e.per_scene);
+  return j;
+}
+
+Status WriteJson(const EvalOptions& o, const char* file, const ordered_json& j) {
+  return WriteFileAtomic((fs::path(o.out_dir) / file).string(), j.dump(2) + "\n");
+}
+
+}  // namespace
+
+Status WriteMetricsJson(const ReportModel& model, const EvalOptions& o) {
+  ordered_json metrics = ordered_json::object();
+  for (const Entry& e : model.entries) {
+    ordered_json j;
+    j["selection"] = e.selection_label;
+    for (int m = 0; m < kNumMetrics; ++m) {
+      const MetricInfo& info = GetMetricInfo(m);
+      if (info.json_name.empty()) continue;
+      ordered_json& parent = info.json_group.empty() ? j : j[std::string(info.json_group)];
+      parent[std::string(info.json_name)] = MeanOrNull(e.summary, m);
+    }
+    j["n"] = e.summary.n;
+    metrics[e.name] = j;
+  }
+  return WriteJson(o, "metrics.json", metrics);
+}
+
+Status WriteReportJson(const ReportModel& model, const EvalOptions& o) {
+  ordered_json report;
+  report["tool"] = {{"name", "eval-l2"}, {"version", std::string(kVersion)}};
+  report["protocol"] = kProtocol;
+  report["collision_protocol"] = model.inputs.clips.has_agents
+                                     ? ordered_json(kCollisionProtocol)
+                                     : ordered_json("not computed: the clips shard has no agents column");
+  report["keyframe_timing"] = KeyframeTimingJson(model.keyframe_timing);
+  report["failure_threshold_m"] = o.failure_threshold_m;
+  report["bootstrap"] = {{"resamples", o.bootstrap_resamples}, {"seed", o.seed}, {"interval", "percentile, 95 %"}};
+  ASSIGN_OR_RETURN(report["inputs"], InputsJson(model, o));
+  ordered_json models = ordered_json::object();
+  for (const Entry& e : model.entries) models[e.name] = EntryJson(e, model);
+  report["models"] = models;
+  report["paired_comparisons"] = PairsJson(model);
+  return WriteJson(o, "report.json", report);
+}
+
+}  // namespace navidrive::eval
