@@ -231,6 +231,13 @@ ReportModel ScoreReport(ReportInputs inputs, const EvalOptions& o) {
   }
   m.keyframe_timing = MeasureKeyframeTiming(clips);
   m.pairs = PairHeadlines(m.entries, m.headline, o);
+  m.sanity = CheckSanity(m.entries);
+  for (const SanityRow& row : m.sanity.rows) {
+    if (row.verdict == SanityVerdict::kWorseThanCv) log::Warn("{}", SanityWarning(m, row));
+  }
+  if (!m.sanity.cv_entry && !m.sanity.rows.empty()) {
+    log::Info("no sanity check against constant velocity: cv is not among the baselines (--baseline)");
+  }
   return m;
 }
 

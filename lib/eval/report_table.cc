@@ -62,7 +62,7 @@ std::string HtmlRow(const std::vector<std::string>& cells, const char* tag) {
 std::string RenderMarkdown(const Section& s) {
   std::string md;
   if (!s.title.empty()) md += "## " + s.title + "\n\n";
-  if (!s.intro.empty()) md += s.intro + "\n\n";
+  if (!s.intro.empty()) md += (s.is_warning ? "**Warning:** " : "") + s.intro + "\n\n";
   if (s.table) {
     md += MarkdownRow(s.table->columns) + "|";
     for (size_t c = 0; c < s.table->columns.size(); ++c) md += "---|";
@@ -77,7 +77,10 @@ std::string RenderMarkdown(const Section& s) {
 std::string RenderHtml(const Section& s) {
   std::string h;
   if (!s.title.empty()) h += "<h2>" + HtmlEscape(s.title) + "</h2>\n";
-  if (!s.intro.empty()) h += "<p class=\"note\">" + HtmlParagraphText(s.intro) + "</p>\n";
+  if (!s.intro.empty()) {
+    h += s.is_warning ? "<p class=\"warning\"><strong>Warning:</strong> " : "<p class=\"note\">";
+    h += HtmlParagraphText(s.intro) + "</p>\n";
+  }
   if (s.table) {
     h += "<table>" + HtmlRow(s.table->columns, "th");
     for (const auto& row : s.table->rows) h += HtmlRow(row, "td");

@@ -17,6 +17,7 @@ constexpr const char* kHead =
     "20px}td,th{border:1px solid #bbb;padding:4px 8px;text-align:right}th{background:#eef}td:first-child,td:nth-"
     "child(2){text-align:left}figure{display:inline-block;margin:8px;vertical-align:top}img{max-width:100%;border:"
     "1px solid #ccc}.sample{border-top:1px solid #ddd;padding-top:8px}.note{color:#555;max-width:1100px}"
+    ".warning{color:#900;background:#fee;border:1px solid #c66;padding:6px 10px;max-width:1100px}"
     "</style></head><body>\n";
 
 std::string FigureHtml(const Figure& f) {

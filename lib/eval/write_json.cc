@@ -143,6 +143,29 @@ ordered_json EntryJson(const Entry& e, const ReportModel& model) {
   return j;
 }
 
+// Each model entry's verdict with the two numbers it compared.
+ordered_json SanityJson(const ReportModel& model) {
+  const SanityCheck& check = model.sanity;
+  ordered_json j;
+  j["check"] = "each model entry's at-time Avg. L2 (mean of 1/2/3 s, m) against the constant-velocity baseline's; "
+               "worse_than_cv: strictly greater";
+  j["reference"] = check.cv_entry ? ordered_json(model.entries[*check.cv_entry].name) : ordered_json(nullptr);
+  ordered_json entries = ordered_json::object();
+  for (const SanityRow& row : check.rows) {
+    const Entry& e = model.entries[row.entry];
+    ordered_json r;
+    r["selection"] = e.selection_label;
+    r["verdict"] = std::string(SanityVerdictName(row.verdict));
+    if (row.verdict == SanityVerdict::kNotChecked) r["reason"] = row.why_not_checked;
+    r["at_time_avg_m"] = MeanOrNull(e.summary, kAtTimeAvg);
+    r["cv_at_time_avg_m"] =
+        check.cv_entry ? MeanOrNull(model.entries[*check.cv_entry].summary, kAtTimeAvg) : ordered_json(nullptr);
+    entries[e.name] = r;
+  }
+  j["entries"] = entries;
+  return j;
+}
+
 Status WriteJson(const EvalOptions& o, const char* file, const ordered_json& j) {
   return WriteFileAtomic((fs::path(o.out_dir) / file).string(), j.dump(2) + "\n");
 }
@@ -177,6 +200,7 @@ Status WriteReportJson(const ReportModel& model, const EvalOptions& o) {
   report["failure_threshold_m"] = o.failure_threshold_m;
   report["bootstrap"] = {{"resamples", o.bootstrap_resamples}, {"seed", o.seed}, {"interval", "percentile, 95 %"}};
   ASSIGN_OR_RETURN(report["inputs"], InputsJson(model, o));
+  report["sanity"] = SanityJson(model);
   ordered_json models = ordered_json::object();
   for (const Entry& e : model.entries) models[e.name] = EntryJson(e, model);
   report["models"] = models;

@@ -321,9 +321,14 @@ TEST_F(ReportTest, CommandLineTool) {
   if (!std::filesystem::exists(tool)) GTEST_SKIP() << tool << " is not built";
   const std::string out = dir_ + "/cli-report";
   const std::string cmd = tool + " -q --clips " + dir_ + "/clips.arrow --predictions " + dir_ +
-                          "/model.arrow --baseline cv --bootstrap 50 --no-figures --out " + out;
+                          "/model.arrow --baseline cv --bootstrap 50 --no-figures --out " + out + " 2> " + dir_ +
+                          "/stderr.txt";
   EXPECT_EQ(std::system(cmd.c_str()), 0);
   EXPECT_TRUE(std::filesystem::exists(out + "/metrics.json"));
+  // The sanity warning reaches stderr even under -q.
+  auto err = ReadFileToString(dir_ + "/stderr.txt");
+  ASSERT_TRUE(err.ok());
+  EXPECT_NE(err->find("`model` (min_ade_of_2) is worse than constant velocity"), std::string::npos) << *err;
   // Usage errors: exit code 2.
   const int rc = std::system((tool + " -q --predictions x.arrow 2>/dev/null").c_str());
   EXPECT_EQ(WEXITSTATUS(rc), 2);
@@ -455,6 +460,86 @@ TEST_F(ReportTest, MarkdownAndHtmlShowTheSameTables) {
   EXPECT_EQ(md_tables[4].second.size(), 10u);  // collision: at-time and averaged 1/2/3 s with their Avg.
   EXPECT_EQ(md_tables[7].second.size(), 9u);   // paired: at-time Avg. and ADE
   EXPECT_NE(html->find("<td>Keep_Straight</td><td>0.500 (1)</td>"), std::string::npos);
+}
+
+// The sanity verdict by hand. Fixture: cv is exact (0 m), model min-ADE picks dy = 0.5 (a) and
+// 2 (b): at-time Avg. 1.25 m; model.single dy = 1 and 2: 1.5 m. Both lose to cv.
+TEST_F(ReportTest, SanityWarnsWhereAModelLosesToConstantVelocity) {
+  EvalOptions o = Options();
+  o.figures = true;  // the figures are drawn all the same
+  ASSERT_TRUE(RunEval(o).ok());
+  const json r = ReadJson(dir_ + "/report/report.json");
+  const json& sanity = r["sanity"];
+  EXPECT_EQ(sanity["reference"], "cv");
+  ASSERT_EQ(sanity["entries"].size(), 2u);  // the model entries only
+  const json& m = sanity["entries"]["model"];
+  EXPECT_EQ(m["selection"], "min_ade_of_2");
+  EXPECT_EQ(m["verdict"], "worse_than_cv");
+  EXPECT_NEAR(m["at_time_avg_m"].get<double>(), 1.25, 1e-9);
+  EXPECT_NEAR(m["cv_at_time_avg_m"].get<double>(), 0.0, 1e-9);
+  EXPECT_EQ(sanity["entries"]["model.single"]["verdict"], "worse_than_cv");
+  EXPECT_NEAR(sanity["entries"]["model.single"]["at_time_avg_m"].get<double>(), 1.5, 1e-9);
+  auto md = ReadFileToString(dir_ + "/report/report.md");
+  auto html = ReadFileToString(dir_ + "/report/index.html");
+  ASSERT_TRUE(md.ok() && html.ok());
+  const std::string line =
+      "**Warning:** `model` (min_ade_of_2) is worse than constant velocity on the headline at-time Avg. L2 (mean of "
+      "1/2/3 s): 1.250 m against 0.000 m for `cv`.\n";
+  const size_t at = md->find(line);
+  ASSERT_NE(at, std::string::npos) << *md;
+  EXPECT_LT(at, md->find("## L2 at time t"));  // before the tables
+  EXPECT_NE(md->find("`model.single` (single) is worse than constant velocity on the headline at-time Avg. L2 (mean "
+                     "of 1/2/3 s): 1.500 m against 0.000 m"),
+            std::string::npos);
+  EXPECT_NE(html->find("<p class=\"warning\"><strong>Warning:</strong> <code>model</code> (min_ade_of_2) is worse "
+                       "than constant velocity"),
+            std::string::npos);
+  EXPECT_NE(html->find("l2_vs_horizon.png"), std::string::npos);  // figures never hidden
+  EXPECT_TRUE(std::filesystem::exists(dir_ + "/report/l2_vs_horizon.png"));
+}
+
+// A model that beats cv gets no warning; one that loses does. Clip a: truth straight at 2 m/s,
+// ego speed 1 m/s, so cv misses by t m at t: Avg. (1 + 2 + 3) / 3 = 2 m. good = Ramp(0.2):
+// 0.4 t, Avg. 0.8 m; bad = Ramp(1): 2 t, Avg. 4 m.
+TEST_F(ReportTest, SanityVerdictByHand) {
+  TestClip a;
+  a.token = "a";
+  a.gt = Straight(2.0);
+  a.speed = 1.0;
+  ASSERT_TRUE(testing::WriteTestClips(dir_ + "/slow.arrow", {a}).ok());
+  ASSERT_TRUE(testing::WriteTestPredictions(dir_ + "/good.arrow", {{"a", {Ramp(0.2)}}}).ok());
+  ASSERT_TRUE(testing::WriteTestPredictions(dir_ + "/bad.arrow", {{"a", {Ramp(1.0)}}}).ok());
+  EvalOptions o = Options();
+  o.clips_path = dir_ + "/slow.arrow";
+  o.predictions_paths = {dir_ + "/good.arrow", dir_ + "/bad.arrow"};
+  o.commands_path.clear();
+  ASSERT_TRUE(RunEval(o).ok());
+  const json s = ReadJson(dir_ + "/report/report.json")["sanity"]["entries"];
+  EXPECT_EQ(s["good"]["verdict"], "ok");
+  EXPECT_NEAR(s["good"]["at_time_avg_m"].get<double>(), 0.8, 1e-9);
+  EXPECT_NEAR(s["good"]["cv_at_time_avg_m"].get<double>(), 2.0, 1e-9);
+  EXPECT_FALSE(s["good"].contains("reason"));
+  EXPECT_EQ(s["bad"]["verdict"], "worse_than_cv");
+  EXPECT_NEAR(s["bad"]["at_time_avg_m"].get<double>(), 4.0, 1e-9);
+  auto md = ReadFileToString(dir_ + "/report/report.md");
+  ASSERT_TRUE(md.ok());
+  EXPECT_EQ(md->find("`good`"), std::string::npos);
+  EXPECT_NE(md->find("**Warning:** `bad` (single) is worse than constant velocity on the headline at-time Avg. L2 "
+                     "(mean of 1/2/3 s): 4.000 m against 2.000 m for `cv`."),
+            std::string::npos);
+
+  // Without cv the check cannot be made, and report.json says so.
+  o.baselines = {Baseline::kConstantAccelYawRate};
+  ASSERT_TRUE(RunEval(o).ok());
+  const json none = ReadJson(dir_ + "/report/report.json")["sanity"];
+  EXPECT_TRUE(none["reference"].is_null());
+  EXPECT_EQ(none["entries"]["bad"]["verdict"], "not_checked");
+  EXPECT_NE(none["entries"]["bad"]["reason"].get<std::string>().find("cv is not among the baselines"),
+            std::string::npos);
+  EXPECT_NEAR(none["entries"]["bad"]["at_time_avg_m"].get<double>(), 4.0, 1e-9);
+  EXPECT_TRUE(none["entries"]["bad"]["cv_at_time_avg_m"].is_null());
+  md = ReadFileToString(dir_ + "/report/report.md");
+  EXPECT_EQ(md->find("Warning"), std::string::npos);
 }
 
 TEST(ReportTableTest, RendersOneSectionAsMarkdownAndHtml) {

@@ -6,7 +6,9 @@
 #include <array>
 #include <cstdint>
 #include <map>
+#include <optional>
 #include <string>
+#include <string_view>
 #include <unordered_map>
 #include <vector>
 
@@ -83,6 +85,23 @@ struct KeyframeTiming {
   std::array<double, 3> max_abs_offset_s{};
 };
 
+// The sanity verdict: each model entry against the simplest floor, constant velocity, on the
+// headline at-time Avg. (mean of L2 at 1/2/3 s). A model that loses to cv is almost always broken
+// (untrained, a frame mix-up), and a reader skimming the tables should not have to notice it.
+enum class SanityVerdict : uint8_t { kOk, kWorseThanCv, kNotChecked };
+std::string_view SanityVerdictName(SanityVerdict v);  // "ok" | "worse_than_cv" | "not_checked"
+
+struct SanityRow {
+  size_t entry = 0;  // index into ReportModel::entries (a model entry)
+  SanityVerdict verdict = SanityVerdict::kNotChecked;
+  std::string why_not_checked;  // for kNotChecked
+};
+struct SanityCheck {
+  std::optional<size_t> cv_entry;  // none: cv is not among the baselines
+  std::vector<SanityRow> rows;     // one per model entry, in entry order
+};
+SanityCheck CheckSanity(const std::vector<Entry>& entries);
+
 struct ReportModel {
   ReportInputs inputs;
   int64_t gt_non_finite = 0;           // clips excluded from every entry
@@ -91,7 +110,12 @@ struct ReportModel {
   std::vector<size_t> headline;        // indices of the headline entries, in order
   std::vector<PairRow> pairs;          // every pair of headline entries
   KeyframeTiming keyframe_timing;
+  SanityCheck sanity;
 };
+
+// The warning line of a row whose verdict is kWorseThanCv (plain text, `code` marks code), as
+// report.md, index.html, stderr and the terminal summary show it.
+std::string SanityWarning(const ReportModel& model, const SanityRow& row);
 
 // Scores every entry (summaries, intervals, breakdowns, collisions), pairs the headline entries
 // and measures the keyframe timing. Seeds derive from options.seed as eval-l2 always has.

@@ -16,15 +16,17 @@ struct Table {
 };
 
 // A titled table with a paragraph before and after it; any part may be absent (a section of only
-// `intro` is a plain paragraph). Paragraphs are plain text where `code` marks code.
+// `intro` is a plain paragraph). Paragraphs are plain text where `code` marks code. A warning's
+// intro is shown as one.
 struct Section {
   std::string title;
   std::string intro;
   std::optional<Table> table;
   std::string outro;
+  bool is_warning = false;
 };
 
-// Every section of the report, in order: L2 at time t, L2 averaged, the nominal-time diagnostic,
+// Every section of the report, in order: the sanity warnings, L2 at time t, L2 averaged, the nominal-time diagnostic,
 // long horizon, collision rate, bad input, the baselines' exclusions, per command, paired.
 std::vector<Section> ReportSections(const ReportModel& model, const EvalOptions& options);
 
