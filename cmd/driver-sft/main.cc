@@ -108,10 +108,11 @@ int main(int argc, char** argv) {
 
   // predict
   driver::PredictOptions pred;
-  std::string select_name = "risk", pred_device = "cpu";
+  std::string select_name = "risk", pred_device = "cpu", decoder_name = "shared-prefix";
   CLI::App* p = tool.AddSubcommand("predict", "Sample K trajectories per clip into a predictions shard", [&]() -> Status {
     ASSIGN_OR_RETURN(pred.select, driver::ParseSelection(select_name));
     ASSIGN_OR_RETURN(pred.device, driver::ParseDevice(pred_device));
+    ASSIGN_OR_RETURN(pred.decoder, driver::ParseDecoder(decoder_name));
     RETURN_IF_ERROR(pred.Check());
     ASSIGN_OR_RETURN(driver::PredictSummary s, driver::Predict(pred));
     std::printf("{\"rows\": %lld, \"candidates\": %lld, \"parse_failures\": %lld, \"seconds\": %.2f, "
@@ -145,6 +146,11 @@ int main(int argc, char** argv) {
   p->add_option("--seed", pred.seed, "Sampling seed")->capture_default_str();
   p->add_option("--threads", pred.threads, "Torch intra-op threads (0: torch's default; decoding is fastest on 1)")->capture_default_str();
   p->add_option("--device", pred_device, "cpu or cuda")->capture_default_str();
+  p->add_option("--decoder", decoder_name,
+                "shared-prefix: a prompt's keys / values attended to once for all its rows; reference: repeated "
+                "for every row (the first implementation's outputs byte for byte, several times slower; also "
+                "what --device cuda runs)")
+      ->capture_default_str();
 
   // export
   driver::ShardPaths ex_paths;

@@ -66,6 +66,13 @@ struct TrainSummary {
 };
 Result<TrainSummary> Train(const TrainOptions& options);
 
+// How predict runs the model step over the rows of one prompt (internal/sampler.h): kSharedPrefix
+// attends to the prompt's keys / values once for all its rows; kReference repeats them for every
+// row, as the first implementation did (its outputs byte for byte, several times slower).
+enum class Decoder { kSharedPrefix, kReference };
+const char* DecoderName(Decoder decoder);
+Result<Decoder> ParseDecoder(std::string_view name);  // "shared-prefix" | "reference"
+
 struct PredictOptions {
   std::string model_dir;
   ShardPaths shards;  // clips (+ commands / reasons / dataroot as the model's prompt needs)
@@ -86,6 +93,7 @@ struct PredictOptions {
   uint64_t seed = 0;
   int threads = 1;  // decode steps are small ops: 1 thread measured 2x faster than 2 (29 vs 15 trajectories/s)
   Device device = Device::kCpu;
+  Decoder decoder = Decoder::kSharedPrefix;
   Status Check() const;
 };
 

@@ -93,6 +93,17 @@ const std::vector<int>& OutputGrammar::TokenTransitions(int state, const Tokeniz
   return cache_.emplace(state, std::move(next)).first->second;
 }
 
+const std::vector<int>& OutputGrammar::AllowedIds(int state, const Tokenizer& tokenizer) {
+  auto it = ids_cache_.find(state);
+  if (it != ids_cache_.end()) return it->second;
+  const std::vector<int>& next = TokenTransitions(state, tokenizer);
+  std::vector<int> ids;
+  for (int id = 0; id < static_cast<int>(next.size()); ++id) {
+    if (next[id] != kReject) ids.push_back(id);
+  }
+  return ids_cache_.emplace(state, std::move(ids)).first->second;
+}
+
 std::optional<std::array<double, 24>> ParsePairs(std::string_view text, int decimals_first, int decimals_second) {
   OutputGrammar g(decimals_first, decimals_second);
   if (!g.IsFinal(g.StepString(g.Start(), text))) return std::nullopt;

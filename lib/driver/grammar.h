@@ -28,10 +28,14 @@ class OutputGrammar {
   // For every token id: the state after it, or kReject. </s> maps to the state itself when the
   // state is final and to kReject otherwise; other specials are always rejected. Cached per state.
   const std::vector<int>& TokenTransitions(int state, const Tokenizer& tokenizer);
+  // The ids TokenTransitions does not reject, ascending (the sampler's candidate list). Cached
+  // per state: once a state is cached, lookups of it may run concurrently.
+  const std::vector<int>& AllowedIds(int state, const Tokenizer& tokenizer);
 
  private:
   int d0_, d1_;
   std::unordered_map<int, std::vector<int>> cache_;
+  std::unordered_map<int, std::vector<int>> ids_cache_;
 };
 
 // Parses the 12 pairs of a grammar-conforming text (x1, y1, ..., x12, y12); nullopt otherwise.

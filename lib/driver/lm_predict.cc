@@ -69,7 +69,8 @@ class LmPredictor {
     s.rows_per_prompt = rows_per_clip();
     s.greedy_first = o_.samples == 0 && o_.greedy_first;
     s.constrained = o_.constrained;
-    s.pick = {o_.temperature, o_.top_p};
+    s.shared_prefix = o_.decoder == Decoder::kSharedPrefix;
+    s.pick = {o_.temperature, o_.top_p, /*logprob=*/o_.samples == 0};
     s.seed = o_.seed;
     return s;
   }

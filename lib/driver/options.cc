@@ -11,6 +11,14 @@ Result<Device> ParseDevice(std::string_view name) {
   return Status::InvalidArgument("--device must be cpu or cuda, not '{}'", name);
 }
 
+const char* DecoderName(Decoder decoder) { return decoder == Decoder::kReference ? "reference" : "shared-prefix"; }
+
+Result<Decoder> ParseDecoder(std::string_view name) {
+  if (name == "shared-prefix") return Decoder::kSharedPrefix;
+  if (name == "reference") return Decoder::kReference;
+  return Status::InvalidArgument("--decoder must be shared-prefix or reference, not '{}'", name);
+}
+
 namespace {
 
 Status CheckSchedule(const TrainOptions& o) {

@@ -1,7 +1,59 @@
+#include <cmath>
+
 // after the navidrive headers (see internal/model.h)
 #include "driver/internal/sampler.h"
 
+#include <ATen/Parallel.h>
+
 namespace navidrive::driver {
+
+namespace {
+
+// Rows per task of the parallel loops: enough work per task to cover the hand-off.
+constexpr int64_t kGrain = 16;
+
+// The generated part of the attention, per query row n (row = prompt row x head): its own keys /
+// values so far, kept in one [N, capacity, hd] buffer each so that a row's are contiguous. Rows
+// [n0, n1); cloned for AVX2 with runtime dispatch (the library is built for the baseline x86-64,
+// and these loops are most of the shared-prefix step's own time).
+struct GeneratedPart {
+  const float* keys;  // or values
+  int64_t G, cap, hd;
+  float* att;  // scores / weights, row stride `stride`
+  int64_t stride;
+};
+
+__attribute__((target_clones("avx2", "default"))) void GeneratedScores(const GeneratedPart& p, const float* q,
+                                                                       float scale, int64_t n0, int64_t n1) {
+  for (int64_t n = n0; n < n1; ++n) {
+    const float* qn = q + n * p.hd;
+    const float* kn = p.keys + n * p.cap * p.hd;
+    for (int64_t j = 0; j < p.G; ++j, kn += p.hd) {
+      float acc[8] = {};
+      int64_t d = 0;
+      for (; d + 8 <= p.hd; d += 8) {
+        for (int i = 0; i < 8; ++i) acc[i] += qn[d + i] * kn[d + i];
+      }
+      for (; d < p.hd; ++d) acc[0] += qn[d] * kn[d];
+      p.att[n * p.stride + j] = scale * (((acc[0] + acc[1]) + (acc[2] + acc[3])) + ((acc[4] + acc[5]) + (acc[6] + acc[7])));
+    }
+  }
+}
+
+// y [N, hd] += sum_j att[n, j] * values[n, j, :].
+__attribute__((target_clones("avx2", "default"))) void AddGeneratedValues(const GeneratedPart& p, float* y, int64_t n0,
+                                                                          int64_t n1) {
+  for (int64_t n = n0; n < n1; ++n) {
+    float* yn = y + n * p.hd;
+    const float* vn = p.keys + n * p.cap * p.hd;
+    for (int64_t j = 0; j < p.G; ++j, vn += p.hd) {
+      const float a = p.att[n * p.stride + j];
+      for (int64_t d = 0; d < p.hd; ++d) yn[d] += a * vn[d];
+    }
+  }
+}
+
+}  // namespace
 
 Sampler::Sampler(DriverLM model, const Tokenizer& tok, OutputGrammar* grammar, SamplerOptions options,
                  torch::Device device)
@@ -10,18 +62,33 @@ Sampler::Sampler(DriverLM model, const Tokenizer& tok, OutputGrammar* grammar, S
       grammar_(grammar),
       options_(options),
       device_(device),
-      max_new_(grammar->MaxBytes() + 1) {}
+      max_new_(grammar->MaxBytes() + 1) {
+  // The generated part of the shared-prefix attention is a loop over host memory.
+  if (!device_.is_cpu()) options_.shared_prefix = false;
+}
 
 Sampler::Step Sampler::Prefill(const Batch& b, const std::vector<int64_t>& prompt_len) {
   const int64_t S = options_.rows_per_prompt, T = b.ids.size(1);
+  const bool shared = options_.shared_prefix;
   Step s;
   s.cache.resize(static_cast<size_t>(model_->config.n_layers));
-  for (auto& c : s.cache) c.capacity = T + max_new_;
+  for (auto& c : s.cache) c.capacity = shared ? T : T + max_new_;
   auto h = model_->Hidden(b.ids, b.pos, b.valid, b.prefix, &s.cache);
   s.logits = model_->Logits(h.select(1, T - 1)).repeat_interleave(S, 0);  // [R, V]
+  for (int64_t len : prompt_len) s.next_pos.insert(s.next_pos.end(), S, len);
+  if (shared) {
+    for (auto& c : s.cache) s.prompt_k.push_back(c.k), s.prompt_v.push_back(c.v);
+    s.cache.clear();
+    s.prompt_pad = b.valid.logical_not().view({b.valid.size(0), 1, 1, T});
+    const int64_t B = b.ids.size(0), H = model_->config.n_heads, hd = model_->config.d_model / H;
+    for (size_t l = 0; l < s.prompt_k.size(); ++l) {
+      s.gen_k.push_back(torch::empty({B * H * S, max_new_, hd}, s.prompt_k[l].options()));
+      s.gen_v.push_back(torch::empty({B * H * S, max_new_, hd}, s.prompt_k[l].options()));
+    }
+    return s;
+  }
   for (auto& c : s.cache) c.k = c.k.repeat_interleave(S, 0), c.v = c.v.repeat_interleave(S, 0);
   s.valid = b.valid.repeat_interleave(S, 0);
-  for (int64_t len : prompt_len) s.next_pos.insert(s.next_pos.end(), S, len);
   return s;
 }
 
@@ -41,36 +108,86 @@ bool Sampler::PickStep(const torch::Tensor& logits, std::vector<DecodeRow>* rows
   auto lcpu = logits.to(torch::kCPU).to(torch::kFloat32).contiguous();
   const float* L = lcpu.data_ptr<float>();
   const int V = tok_.vocab_size();
+  const int64_t R = static_cast<int64_t>(rows->size());
   next->assign(rows->size(), Tokenizer::kEos);
-  bool all_done = true;
-  for (size_t r = 0; r < rows->size(); ++r) {
-    DecodeRow& row = (*rows)[r];
+  // The grammar's caches are filled here, so that the rows' picks below only read them.
+  std::vector<const std::vector<int>*> allowed(rows->size(), nullptr), transitions(rows->size(), nullptr);
+  int64_t picks = 0;
+  for (int64_t r = 0; r < R; ++r) {
+    const DecodeRow& row = (*rows)[r];
     if (row.done) continue;
-    const std::vector<int>* allowed = options_.constrained ? &grammar_->TokenTransitions(row.state, tok_) : nullptr;
-    double lp = 0;
-    const int t = PickToken(L + r * V, V, allowed, &row, options_.pick, &lp);
-    row.logprob += lp;
-    ++generated_;
-    if (t == Tokenizer::kEos) {
-      row.done = true;
-      continue;
-    }
-    row.ids.push_back(t);
-    if (allowed != nullptr) row.state = (*allowed)[t];
-    (*next)[r] = t;
-    all_done = false;
+    ++picks;
+    if (!options_.constrained) continue;
+    transitions[r] = &grammar_->TokenTransitions(row.state, tok_);
+    allowed[r] = &grammar_->AllowedIds(row.state, tok_);
   }
-  return !all_done;
+  at::parallel_for(0, R, kGrain, [&](int64_t r0, int64_t r1) {
+    for (int64_t r = r0; r < r1; ++r) {
+      DecodeRow& row = (*rows)[r];
+      if (row.done) continue;
+      double lp = 0;
+      const int t = PickToken(L + r * V, V, allowed[r], &row, options_.pick, &lp);
+      row.logprob += lp;
+      if (t == Tokenizer::kEos) {
+        row.done = true;
+        continue;
+      }
+      row.ids.push_back(t);
+      if (transitions[r] != nullptr) row.state = (*transitions[r])[t];
+      (*next)[r] = t;
+    }
+  });
+  generated_ += picks;
+  for (const DecodeRow& row : *rows) {
+    if (!row.done) return true;
+  }
+  return false;
 }
 
 void Sampler::Advance(const std::vector<int64_t>& next, Step* s) {
   const int64_t R = static_cast<int64_t>(next.size());
   auto ids = torch::from_blob(const_cast<int64_t*>(next.data()), {R, 1}, torch::kLong).clone().to(device_);
   auto pos = torch::from_blob(s->next_pos.data(), {R, 1}, torch::kLong).clone().to(device_);
+  for (auto& p : s->next_pos) ++p;
+  if (options_.shared_prefix) {
+    auto x = model_->tok_emb(ids) + model_->pos_emb(pos);
+    for (size_t l = 0; l < model_->blocks.size(); ++l) x = SharedBlock(l, x, s);
+    ++s->generated;
+    s->logits = model_->Logits(model_->ln_f(x).select(1, 0));
+    return;
+  }
   s->valid = torch::cat({s->valid, torch::ones({R, 1}, torch::TensorOptions().dtype(torch::kBool).device(device_))}, 1);
   auto hs = model_->Hidden(ids, pos, s->valid, Prefix{}, &s->cache);
   s->logits = model_->Logits(hs.select(1, 0));
-  for (auto& p : s->next_pos) ++p;
+}
+
+// One transformer block over the rows' new tokens x [R, 1, D] (BlockImpl::forward's arithmetic
+// with the attention split into the shared prompt part and the rows' own generated part).
+torch::Tensor Sampler::SharedBlock(size_t layer, const torch::Tensor& x, Step* s) {
+  auto& blk = model_->blocks[layer];
+  const torch::Tensor& pk = s->prompt_k[layer];
+  const int64_t B = pk.size(0), H = pk.size(1), T = pk.size(2), hd = pk.size(3);
+  const int64_t R = x.size(0), S = R / B, D = H * hd;
+  auto qkv = blk->qkv(blk->ln1(x)).view({B, S, 3, H, hd}).permute({2, 0, 3, 1, 4});  // [3, B, H, S, hd]
+  auto q = qkv[0].contiguous();
+  const int64_t N = B * H * S, G = s->generated + 1, cap = s->gen_k[layer].size(1);
+  // this step's keys / values at position G - 1 of every row
+  s->gen_k[layer].select(1, G - 1).view({B, H, S, hd}).copy_(qkv[1]);
+  s->gen_v[layer].select(1, G - 1).view({B, H, S, hd}).copy_(qkv[2]);
+  const float scale = static_cast<float>(1.0 / std::sqrt(static_cast<double>(hd)));
+  auto scores = torch::empty({B, H, S, T + G}, q.options());
+  scores.narrow(3, 0, T).copy_((torch::matmul(q, pk.transpose(-2, -1)) * scale).masked_fill(s->prompt_pad, -1e9));
+  const GeneratedPart keys{s->gen_k[layer].data_ptr<float>(), G, cap, hd, scores.data_ptr<float>() + T, T + G};
+  const float* qp = q.data_ptr<float>();
+  at::parallel_for(0, N, kGrain, [&](int64_t n0, int64_t n1) { GeneratedScores(keys, qp, scale, n0, n1); });
+  auto att = torch::softmax(scores, -1);
+  auto y = torch::matmul(att.narrow(3, 0, T), s->prompt_v[layer]).contiguous();  // [B, H, S, hd]
+  const GeneratedPart values{s->gen_v[layer].data_ptr<float>(), G, cap, hd, att.data_ptr<float>() + T, T + G};
+  float* yp = y.data_ptr<float>();
+  at::parallel_for(0, N, kGrain, [&](int64_t n0, int64_t n1) { AddGeneratedValues(values, yp, n0, n1); });
+  y = y.permute({0, 2, 1, 3}).reshape({R, 1, D});
+  auto h = x + blk->proj(y);
+  return h + blk->fc2(torch::gelu(blk->fc1(blk->ln2(h))));
 }
 
 std::vector<DecodeRow> Sampler::Decode(const Batch& b, const std::vector<int64_t>& prompt_len,

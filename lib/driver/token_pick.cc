@@ -26,12 +26,19 @@ double LogNormalizer(const float* logits, int vocab) {
   return mx + std::log(z);
 }
 
-Scored AllowedTokens(const float* logits, int vocab, const std::vector<int>* allowed) {
+bool Special(int i) { return i == Tokenizer::kPad || i == Tokenizer::kBos || i == Tokenizer::kSep; }
+
+Scored AllowedTokens(const float* logits, int vocab, const std::vector<int>* allowed_ids) {
   Scored cand;
-  for (int i = 0; i < vocab; ++i) {
-    if (i == Tokenizer::kPad || i == Tokenizer::kBos || i == Tokenizer::kSep) continue;
-    if (allowed != nullptr && (*allowed)[i] < 0) continue;
-    cand.emplace_back(logits[i], i);
+  if (allowed_ids != nullptr) {
+    cand.reserve(allowed_ids->size());
+    for (int i : *allowed_ids) {
+      if (!Special(i)) cand.emplace_back(logits[i], i);
+    }
+  } else {
+    for (int i = 0; i < vocab; ++i) {
+      if (!Special(i)) cand.emplace_back(logits[i], i);
+    }
   }
   if (cand.empty()) cand.emplace_back(logits[Tokenizer::kEos], Tokenizer::kEos);  // unreachable with the grammar
   return cand;
@@ -66,13 +73,12 @@ int SampleNucleus(Scored cand, const PickOptions& o, std::mt19937_64* rng) {
 
 }  // namespace
 
-int PickToken(const float* logits, int vocab, const std::vector<int>* allowed, DecodeRow* row,
+int PickToken(const float* logits, int vocab, const std::vector<int>* allowed_ids, DecodeRow* row,
               const PickOptions& options, double* logprob_raw) {
-  const double logz = LogNormalizer(logits, vocab);
-  Scored cand = AllowedTokens(logits, vocab, allowed);
+  Scored cand = AllowedTokens(logits, vocab, allowed_ids);
   const int pick = row->greedy ? std::max_element(cand.begin(), cand.end())->second
                                : SampleNucleus(std::move(cand), options, &row->rng);
-  *logprob_raw = logits[pick] - logz;
+  *logprob_raw = options.logprob ? logits[pick] - LogNormalizer(logits, vocab) : 0.0;
   return pick;
 }
 

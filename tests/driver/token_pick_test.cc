@@ -27,9 +27,12 @@ TEST(TokenPick, GreedyTakesTheLargestAllowedAndReportsTheRawLogProb) {
   EXPECT_EQ(PickToken(l.data(), 8, nullptr, &row, {}, &lp), 5);
   EXPECT_NEAR(lp, LogSoftmaxByHand(l, 5), 1e-6);
   // the grammar forbids 5: the next largest allowed is 6
-  std::vector<int> allowed = {-1, -1, -1, -1, 0, -1, 0, 0};
+  std::vector<int> allowed = {4, 6, 7};
   EXPECT_EQ(PickToken(l.data(), 8, &allowed, &row, {}, &lp), 6);
   EXPECT_NEAR(lp, LogSoftmaxByHand(l, 6), 1e-6);
+  // without the log-prob (predict --samples rescores instead) the pick is the same, the sum 0
+  EXPECT_EQ(PickToken(l.data(), 8, &allowed, &row, {0.7, 0.8, /*logprob=*/false}, &lp), 6);
+  EXPECT_EQ(lp, 0.0);
 }
 
 TEST(TokenPick, NucleusKeepsTheTopMassOnlyAndSeedsArePerRow) {

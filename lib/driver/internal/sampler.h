@@ -1,8 +1,18 @@
 // Internal to lib/driver (includes libtorch): the KV-cached decoder. A batch of prompts is run
-// through the LM once (prefill); its keys / values are repeated for the rows each prompt gets,
-// and then every step feeds the rows' last tokens through the model (Advance) and picks each
-// unfinished row's next token from the logits (PickStep, token_pick.h), the output grammar
-// masking what may follow, until every row has written </s> or the grammar's longest answer.
+// through the LM once (prefill), and then every step feeds the rows' last tokens through the
+// model and picks each unfinished row's next token from the logits (PickStep, token_pick.h), the
+// output grammar masking what may follow, until every row has written </s> or the grammar's
+// longest answer.
+//
+// Two ways to run the step over the rows_per_prompt rows of one prompt, which share its keys and
+// values:
+//   reference: the prompt's keys / values are repeated for every row, and each row's attention
+//     is its own matrix-vector product over them (the first implementation; its outputs are the
+//     recorded ones, byte for byte).
+//   shared_prefix: the prompt's keys / values are kept once per prompt, so the attention of all
+//     the prompt's rows to them is one matrix product; only the generated keys / values are per
+//     row. The same model and the same random draws; the logits differ from the reference in
+//     their last bits (another summation order), which once in a while flips a draw.
 #pragma once
 
 #include <cstdint>
@@ -20,6 +30,7 @@ struct SamplerOptions {
   int rows_per_prompt = 1;
   bool greedy_first = false;  // row 0 of each prompt is the greedy decode
   bool constrained = true;    // grammar-constrained
+  bool shared_prefix = true;  // the prompt's keys / values once per prompt (see above)
   PickOptions pick;
   uint64_t seed = 0;
 };
@@ -43,10 +54,17 @@ class Sampler {
  private:
   // The decoder's tensors between steps.
   struct Step {
-    std::vector<LayerCache> cache;
-    torch::Tensor logits;  // [R, V] of the rows' next token
-    torch::Tensor valid;   // [R, keys so far]
+    std::vector<LayerCache> cache;  // reference: every row's keys / values
+    torch::Tensor logits;           // [R, V] of the rows' next token
+    torch::Tensor valid;            // reference: [R, keys so far]
     std::vector<int64_t> next_pos;
+    // shared_prefix, per layer: the prompts' keys / values [B, H, T, hd] and which of them are
+    // left padding [B, 1, 1, T]; the generated ones [B * H * S, max_new, hd], `generated` of them
+    // written.
+    std::vector<torch::Tensor> prompt_k, prompt_v;
+    torch::Tensor prompt_pad;
+    std::vector<torch::Tensor> gen_k, gen_v;
+    int64_t generated = 0;
   };
   Step Prefill(const Batch& b, const std::vector<int64_t>& prompt_len);
   std::vector<DecodeRow> StartRows(const std::vector<std::string>& tokens) const;
@@ -55,6 +73,8 @@ class Sampler {
   bool PickStep(const torch::Tensor& logits, std::vector<DecodeRow>* rows, std::vector<int64_t>* next);
   // The model step over the picked tokens.
   void Advance(const std::vector<int64_t>& next, Step* s);
+  void AdvanceShared(const std::vector<int64_t>& next, Step* s);
+  torch::Tensor SharedBlock(size_t layer, const torch::Tensor& x, Step* s);
 
   DriverLM model_;
   const Tokenizer& tok_;

@@ -25,13 +25,16 @@ uint64_t SeedFor(uint64_t seed, const std::string& token, int k);
 struct PickOptions {
   double temperature = 0.7;
   double top_p = 0.8;
+  // Off: *logprob_raw is left 0 and the full-vocabulary normalizer is not computed (predict
+  // --samples rescores its consensus candidates instead of summing the picks).
+  bool logprob = true;
 };
 
-// Picks the next token from raw logits [vocab]: specials other than </s> and, when `allowed` is
-// given, the tokens the grammar rejects (allowed[id] < 0) are out; then the row's greedy choice,
-// or nucleus sampling at the temperature from the row's RNG. *logprob_raw: the pick's log-prob
-// under the raw (unmasked, temperature 1) distribution.
-int PickToken(const float* logits, int vocab, const std::vector<int>* allowed, DecodeRow* row,
+// Picks the next token from raw logits [vocab]: specials other than </s> are out and, when
+// `allowed_ids` is given, every token but those (ascending ids, OutputGrammar::AllowedIds); then
+// the row's greedy choice, or nucleus sampling at the temperature from the row's RNG.
+// *logprob_raw: the pick's log-prob under the raw (unmasked, temperature 1) distribution.
+int PickToken(const float* logits, int vocab, const std::vector<int>* allowed_ids, DecodeRow* row,
               const PickOptions& options, double* logprob_raw);
 
 }  // namespace navidrive::driver

@@ -1,0 +1,49 @@
+#!/bin/sh
+# Sampling throughput of driver-sft predict, side by side in one run: a pre-change binary
+# (BEFORE, e.g. /work/baseline/build/bin/driver-sft), this build's --decoder reference (the same
+# arithmetic, byte-identical outputs) and its default --decoder shared-prefix, at --k 6 and at the
+# README's --samples 96 recipe, on the same model and clips; each configuration REPS times,
+# interleaved, so that load from other processes hits all of them alike. Prints one line per run
+# (sampled trajectories/s: clips x rows decoded per clip / seconds) and the median ratios.
+#   BEFORE=old/driver-sft [REPS=3] bench/driver_sample_bench.sh MODEL_DIR CLIPS COMMANDS [STRIDE_K6] [STRIDE_96]
+set -eu
+MODEL=$1 CLIPS=$2 COMMANDS=$3 STRIDE6=${4:-4} STRIDE96=${5:-30}
+NEW=${NEW:-build/bin/driver-sft}
+BEFORE=${BEFORE:-}
+REPS=${REPS:-3}
+OUT=$(mktemp -d)
+trap 'rm -rf "$OUT"' EXIT
+echo "load: $(cut -d' ' -f1-3 /proc/loadavg); $(nproc) cores"
+run() {  # name rows_per_clip stride binary args...
+  name=$1 rows=$2 stride=$3
+  shift 3
+  json=$("$@" -q predict --model "$MODEL" --clips "$CLIPS" --commands "$COMMANDS" --temperature 1 --top-p 1 \
+    --stride "$stride" --out "$OUT/p.arrow" 2>/dev/null)
+  echo "$json" | python3 -c "
+import json, sys
+j = json.load(sys.stdin)
+print('%-26s %8.1f traj/s  (%d clips x %d rows in %.2f s)' % ('$name', j['rows'] * $rows / j['seconds'], j['rows'], $rows, j['seconds']))"
+}
+for rep in $(seq "$REPS"); do
+  for cfg in "k6 6 $STRIDE6 --k 6" "samples96 96 $STRIDE96 --k 6 --samples 96"; do
+    set -- $cfg
+    name=$1 rows=$2 stride=$3
+    shift 3
+    [ -n "$BEFORE" ] && run "$name before" "$rows" "$stride" "$BEFORE" "$@"
+    run "$name reference" "$rows" "$stride" "$NEW" --decoder reference "$@"
+    run "$name shared-prefix" "$rows" "$stride" "$NEW" "$@"
+  done
+done | tee "$OUT/runs.txt"
+python3 - "$OUT/runs.txt" <<'PY'
+import collections, statistics, sys
+rates = collections.defaultdict(list)
+for line in open(sys.argv[1]):
+    f = line.split()
+    rates[(f[0], f[1])].append(float(f[2]))
+for cfg in ("k6", "samples96"):
+    base = rates.get((cfg, "before")) or rates.get((cfg, "reference"))
+    for impl in ("before", "reference", "shared-prefix"):
+        if (cfg, impl) in rates:
+            m = statistics.median(rates[(cfg, impl)])
+            print("%-10s %-14s median %8.1f traj/s  ratio %.2f" % (cfg, impl, m, m / statistics.median(base)))
+PY
