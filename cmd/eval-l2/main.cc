@@ -1,5 +1,7 @@
 // eval-l2: open-loop L2 (every published convention, min-of-K and single), collision rate,
 // breakdowns with confidence intervals and a visual report; import of the paper's inference layout.
+#include <cstdio>
+
 #include "eval/paper_import.h"
 #include "eval/report.h"
 #include "util/cli.h"
@@ -61,6 +63,8 @@ int main(int argc, char** argv) {
   app.add_option("--sample-token", o.sample_tokens, "Draw these clips instead (repeatable)");
   bool no_figures = false;
   app.add_flag("--no-figures", no_figures, "Skip the PNG figures and the .glb");
+  app.add_flag("--summary", o.summary,
+               "Print a short summary to stdout: at-time and averaged L2 per entry, the sanity verdict, index.html");
   tool.SetMainBody([&]() -> Status {
     if (!baselines.empty()) {
       ASSIGN_OR_RETURN(o.baselines, eval::ParseBaselines(baselines));
@@ -68,7 +72,10 @@ int main(int argc, char** argv) {
     ASSIGN_OR_RETURN(o.min_by, eval::ParseMinRule(min_by));
     o.figures = !no_figures;
     RETURN_IF_ERROR(o.Check());
-    return eval::RunEval(o);
+    eval::EvalResult result;
+    RETURN_IF_ERROR(eval::RunEval(o, &result));
+    std::fputs(result.summary.c_str(), stdout);
+    return Status::Ok();
   });
 
   eval::PaperImportOptions io;

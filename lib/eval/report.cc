@@ -100,7 +100,10 @@ Status RunEval(const EvalOptions& o, EvalResult* result) {
   RETURN_IF_ERROR(WriteReport(model, o));
   LogSummaries(model);
   log::Info("wrote report to {}", o.out_dir);
-  if (result) *result = ResultOf(model);
+  if (result) {
+    *result = ResultOf(model);
+    if (o.summary) result->summary = SummaryText(model, o, o.out_dir);
+  }
   return Status::Ok();
 }
 

@@ -45,6 +45,7 @@ struct EvalOptions {
   int num_samples = 4;                     // BEV / camera figures
   std::vector<std::string> sample_tokens;  // instead of the automatic choice
   bool figures = true;                     // PNGs, index.html figures and the .glb
+  bool summary = false;                    // fill EvalResult::summary (eval-l2 --summary prints it)
   Status Check() const;
 };
 
@@ -59,6 +60,7 @@ struct EntrySummary {
 struct EvalResult {
   std::vector<EntrySummary> entries;
   int64_t rows_excluded = 0;  // over all prediction shards
+  std::string summary;        // with options.summary: the terminal summary
 };
 
 Status RunEval(const EvalOptions& options, EvalResult* result = nullptr);

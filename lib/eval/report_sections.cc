@@ -1,5 +1,8 @@
 // The report's sections built from the model: which tables there are, their columns and cells.
 // report.md and index.html both render exactly these (report_table.cc).
+#include <string_view>
+#include <utility>
+
 #include <fmt/format.h>
 
 #include "eval/internal/report_table.h"
@@ -134,7 +137,38 @@ Section PairedSection(const ReportModel& model) {
   return sec;
 }
 
+// "L2 (m) 1s" -> "1s", "Avg." -> "Avg.": the horizon part of a column header.
+std::string HorizonOf(std::string_view column) {
+  const size_t space = column.rfind(' ');
+  return std::string(space == std::string_view::npos ? column : column.substr(space + 1));
+}
+
 }  // namespace
+
+Section SummarySection(const ReportModel& model) {
+  Section sec;
+  Table t;
+  t.columns = {"Method", "Selection"};
+  std::vector<int> metrics;
+  for (const auto& [table, label] : {std::pair{MetricTable::kAtTime, "at-time "}, {MetricTable::kAveraged, "averaged "}}) {
+    bool first = true;
+    for (int m = 0; m < kNumMetrics; ++m) {
+      if (GetMetricInfo(m).table != table) continue;
+      metrics.push_back(m);
+      t.columns.push_back((first ? std::string(label) : std::string()) + HorizonOf(GetMetricInfo(m).column));
+      first = false;
+    }
+  }
+  t.columns.push_back("n");
+  for (const Entry& e : model.entries) {
+    std::vector<std::string> row = {e.name, e.selection_label};
+    for (int m : metrics) row.push_back(MetricCell(GetMetricInfo(m), e.summary, m));
+    row.push_back(fmt::format("{}", e.summary.n));
+    t.rows.push_back(std::move(row));
+  }
+  sec.table = std::move(t);
+  return sec;
+}
 
 std::vector<Section> ReportSections(const ReportModel& model, const EvalOptions& o) {
   std::vector<Section> s;

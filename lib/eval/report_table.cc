@@ -57,7 +57,41 @@ std::string HtmlRow(const std::vector<std::string>& cells, const char* tag) {
   return line + "</tr>\n";
 }
 
+// Terminal columns of UTF-8 text ("—" is one).
+size_t TextWidth(const std::string& s) {
+  size_t n = 0;
+  for (unsigned char c : s) n += (c & 0xC0) != 0x80;
+  return n;
+}
+
+std::string TextRow(const std::vector<std::string>& cells, const std::vector<size_t>& widths) {
+  std::string line;
+  for (size_t c = 0; c < cells.size(); ++c) {
+    const std::string pad(widths[c] - TextWidth(cells[c]), ' ');
+    if (c) line += "  ";
+    line += c < 2 ? cells[c] + (c + 1 < cells.size() ? pad : "") : pad + cells[c];  // names left, numbers right
+  }
+  return line + "\n";
+}
+
 }  // namespace
+
+std::string RenderText(const Section& s) {
+  std::string text;
+  if (!s.title.empty()) text += s.title + "\n";
+  if (!s.intro.empty()) text += (s.is_warning ? "Warning: " : "") + s.intro + "\n";
+  if (s.table) {
+    std::vector<size_t> widths(s.table->columns.size(), 0);
+    for (size_t c = 0; c < widths.size(); ++c) widths[c] = TextWidth(s.table->columns[c]);
+    for (const auto& row : s.table->rows) {
+      for (size_t c = 0; c < row.size() && c < widths.size(); ++c) widths[c] = std::max(widths[c], TextWidth(row[c]));
+    }
+    text += TextRow(s.table->columns, widths);
+    for (const auto& row : s.table->rows) text += TextRow(row, widths);
+  }
+  if (!s.outro.empty()) text += s.outro + "\n";
+  return text;
+}
 
 std::string RenderMarkdown(const Section& s) {
   std::string md;

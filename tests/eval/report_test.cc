@@ -542,6 +542,48 @@ TEST_F(ReportTest, SanityVerdictByHand) {
   EXPECT_EQ(md->find("Warning"), std::string::npos);
 }
 
+// The terminal summary, by hand: model (min-ADE dy 0.5 and 2: 1.25 m at every horizon, both
+// conventions), model.single (dy 1 and 2: 1.5 m), cv and ca_yr exact; both model entries lose to cv.
+TEST_F(ReportTest, SummaryIsAShortTableWithTheVerdictAndThePage) {
+  EvalOptions o = Options();
+  o.summary = true;
+  EvalResult res;
+  ASSERT_TRUE(RunEval(o, &res).ok());
+  const std::string expected =
+      "eval-l2: 2 clips of " + o.clips_path + "; L2 (m), at time t and averaged up to t\n"
+      "Method        Selection     at-time 1s     2s     3s   Avg.  averaged 1s     2s     3s   Avg.  n\n"
+      "model         min_ade_of_2       1.250  1.250  1.250  1.250        1.250  1.250  1.250  1.250  2\n"
+      "model.single  single             1.500  1.500  1.500  1.500        1.500  1.500  1.500  1.500  2\n"
+      "cv            single             0.000  0.000  0.000  0.000        0.000  0.000  0.000  0.000  2\n"
+      "ca_yr         single             0.000  0.000  0.000  0.000        0.000  0.000  0.000  0.000  2\n"
+      "Warning: `model` (min_ade_of_2) is worse than constant velocity on the headline at-time Avg. L2 (mean of "
+      "1/2/3 s): 1.250 m against 0.000 m for `cv`.\n"
+      "Warning: `model.single` (single) is worse than constant velocity on the headline at-time Avg. L2 (mean of "
+      "1/2/3 s): 1.500 m against 0.000 m for `cv`.\n"
+      "Report: " + o.out_dir + "/index.html\n";
+  EXPECT_EQ(res.summary, expected);
+  EXPECT_TRUE(std::filesystem::exists(o.out_dir + "/index.html"));
+  // Without cv the verdict says it was not checked; without --summary there is none.
+  o.baselines = {Baseline::kConstantAccelYawRate};
+  ASSERT_TRUE(RunEval(o, &res).ok());
+  EXPECT_NE(res.summary.find("Sanity: not checked (cv is not among the baselines (--baseline)).\n"), std::string::npos)
+      << res.summary;
+  o.summary = false;
+  ASSERT_TRUE(RunEval(o, &res).ok());
+  EXPECT_TRUE(res.summary.empty());
+}
+
+TEST(ReportTableTest, RendersPlainTextAligned) {
+  Section s;
+  s.title = "T";
+  s.table = Table{{"Method", "Selection", "Avg."}, {{"a", "single", "1.000"}, {"long—name", "min", "—"}}};
+  EXPECT_EQ(RenderText(s),
+            "T\n"
+            "Method     Selection   Avg.\n"
+            "a          single     1.000\n"
+            "long—name  min            —\n");
+}
+
 TEST(ReportTableTest, RendersOneSectionAsMarkdownAndHtml) {
   Section s;
   s.title = "T";

@@ -30,8 +30,14 @@ struct Section {
 // long horizon, collision rate, bad input, the baselines' exclusions, per command, paired.
 std::vector<Section> ReportSections(const ReportModel& model, const EvalOptions& options);
 
+// The terminal summary's table: per entry the at-time and averaged L2 columns of the report's two
+// headline tables (MetricInfo), without their intervals.
+Section SummarySection(const ReportModel& model);
+
 std::string RenderMarkdown(const Section& section);
 std::string RenderHtml(const Section& section);
+// Plain text for a terminal: the columns padded to their widest cell, numbers right-aligned.
+std::string RenderText(const Section& section);
 
 // `text` HTML-escaped, with each `code` span as <code>code</code>.
 std::string HtmlParagraphText(const std::string& text);

@@ -42,6 +42,10 @@ struct FigureIndex {
 // and the first sample's .glb. Nothing when options.figures is false.
 Result<FigureIndex> WriteFigures(const ReportModel& model, const EvalOptions& options);
 
+// The terminal summary (eval-l2 --summary): the headline L2 table of every entry in both
+// conventions, the sanity verdict and the path of index.html under `report_dir`.
+std::string SummaryText(const ReportModel& model, const EvalOptions& options, const std::string& report_dir);
+
 // index.html: the sections, then the figures.
 Status WriteHtml(const std::vector<Section>& sections, const FigureIndex& figures, const ReportModel& model,
                  const EvalOptions& options);
