@@ -47,8 +47,11 @@ int main(int argc, char** argv) {
 
   int64_t head_rows = 10;
   std::string head_format = "jsonl";
+  // Rows printed as JSON or CSV must be text: an invalid UTF-8 string is refused, naming its row.
+  ReaderOptions text_rows;
+  text_rows.check_utf8 = true;
   CLI::App* head_cmd = tool.AddSubcommand("head", "Print the first rows", [&]() -> Status {
-    ASSIGN_OR_RETURN(auto reader, ShardReader::Open(path));
+    ASSIGN_OR_RETURN(auto reader, ShardReader::Open(path, text_rows));
     DumpOptions o;
     o.format = head_format == "csv" ? RowFormat::kCsv : RowFormat::kJsonl;
     o.limit = head_rows;
@@ -68,6 +71,10 @@ int main(int argc, char** argv) {
   CLI::App* cat_cmd = tool.AddSubcommand(
       "cat", "Print rows as JSON lines or CSV, or with --out concatenate shards into one", [&]() -> Status {
         if (!cat_out.empty()) {
+          if (cat_offset != 0 || cat_limit != -1) {
+            return Status::InvalidArgument("--offset and --limit choose rows to print; --out writes every row of "
+                                           "every file (drop them, or print the rows instead)");
+          }
           WriterOptions o;
           o.batch_rows = cat_batch_rows;
           ASSIGN_OR_RETURN(o.compression, ParseCompression(cat_compression));
@@ -80,7 +87,7 @@ int main(int argc, char** argv) {
         o.offset = cat_offset;
         o.limit = cat_limit;
         for (size_t i = 0; i < cat_files.size(); ++i) {
-          ASSIGN_OR_RETURN(auto reader, ShardReader::Open(cat_files[i]));
+          ASSIGN_OR_RETURN(auto reader, ShardReader::Open(cat_files[i], text_rows));
           o.header = i == 0;
           RETURN_IF_ERROR(DumpRows(*reader, o, stdout));
         }

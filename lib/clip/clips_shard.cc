@@ -1,8 +1,12 @@
 #include "clip/clips_shard.h"
 
 #include <algorithm>
+#include <cmath>
+
+#include <fmt/core.h>
 
 #include "shard/builder.h"
+#include "nusc/geometry.h"
 #include "shard/declared.h"
 
 namespace navidrive::clip {
@@ -102,6 +106,37 @@ shard::Field OptionalField(const shard::DeclaredColumn& c, ClipsColumn column, I
   return f;
 }
 
+// A NaN, an infinity or a position no road holds would pass through every stage as a number;
+// the shard refuses it where it is written, with the token that carries it.
+struct RequiredValues {
+  const double* wp_past;
+  const double* wp_future;
+  double speed_mps;
+  const double* accel_mps2;
+  double yaw_rate_rps;
+};
+
+Status CheckRequiredValues(const RequiredValues& r, int64_t index, std::string_view token) {
+  auto bad = [&](const char* column, int k, double v, std::string_view why) {
+    return Status::InvalidData("clips row {} (token {}): {}[{}] = {} {}", index, token, column, k, v, why);
+  };
+  auto check = [&](const char* column, const double* v, int width, bool positions) -> Status {
+    for (int k = 0; k < width; ++k) {
+      if (!std::isfinite(v[k])) return bad(column, k, v[k], "is not a finite number");
+      const bool position = positions && k % kValuesPerWaypoint != 2;
+      if (position && std::abs(v[k]) > nusc::kMaxCoordinateM) {
+        return bad(column, k, v[k], fmt::format("lies beyond {} m of the ego", nusc::kMaxCoordinateM));
+      }
+    }
+    return Status::Ok();
+  };
+  RETURN_IF_ERROR(check("wp_past", r.wp_past, kPastWidth, true));
+  RETURN_IF_ERROR(check("wp_future", r.wp_future, kFutureWidth, true));
+  RETURN_IF_ERROR(check("speed_mps", &r.speed_mps, 1, false));
+  RETURN_IF_ERROR(check("accel_mps2", r.accel_mps2, kAccelWidth, false));
+  return check("yaw_rate_rps", &r.yaw_rate_rps, 1, false);
+}
+
 }  // namespace
 
 const char* ClipsColumnName(ClipsColumn column) { return kOptionalNames[Index(column)]; }
@@ -124,6 +159,7 @@ std::optional<std::string_view> ImagePathsView::camera(int64_t i, int k) const {
 
 Result<std::unique_ptr<ClipsReader>> ClipsReader::Open(const std::string& path, shard::ReaderOptions options) {
   std::unique_ptr<ClipsReader> r(new ClipsReader());
+  options.check_utf8 = true;
   ASSIGN_OR_RETURN(r->shard_, shard::ShardReader::Open(path, options));
   RETURN_IF_ERROR(shard::CheckDeclared(r->shard_->schema(), path, kKind));
   RETURN_IF_ERROR(r->ResolveColumns());
@@ -223,6 +259,20 @@ Status ClipsReader::ReadOptional(ClipsBatch* out) const {
   return Status::Ok();
 }
 
+Status CheckWaypoints(const ClipsBatch& b, const Float64Rows& column, int64_t i) {
+  const std::string_view token = b.token.IsValid(i) ? b.token[i] : std::string_view("<null>");
+  const double* v = column.row(i);
+  for (int k = 0; k < column.width; ++k) {
+    const bool position = k % kValuesPerWaypoint != 2;
+    if (std::isfinite(v[k]) && (!position || std::abs(v[k]) <= nusc::kMaxCoordinateM)) continue;
+    return Status::InvalidData("clips row {} (token {}): {}[{}] = {} {}", b.first_row + i, token,
+                               column.array->field->name, k, v[k],
+                               std::isfinite(v[k]) ? fmt::format("lies beyond {} m of the ego", nusc::kMaxCoordinateM)
+                                                   : std::string("is not a finite number"));
+  }
+  return Status::Ok();
+}
+
 Result<std::vector<std::string>> ClipsReader::ReadTokens() const {
   std::vector<std::string> out;
   out.reserve(static_cast<size_t>(num_rows()));
@@ -280,6 +330,8 @@ Status ClipsWriter::Append(const ClipsRow& row) {
 
 Status ClipsWriter::AppendRequired(const ClipsRow& row) {
   CHECK(row.wp_past != nullptr && row.wp_future != nullptr && row.accel_mps2 != nullptr);
+  RETURN_IF_ERROR(CheckRequiredValues({row.wp_past, row.wp_future, row.speed_mps, row.accel_mps2, row.yaw_rate_rps},
+                                      writer_->rows_written(), row.token));
   auto strings = [&](Required c) -> shard::StringBuilder& { return Column<shard::StringBuilder>(required_[c]); };
   auto doubles = [&](Required c) -> shard::NumericBuilder<double>& {
     return Column<shard::NumericBuilder<double>>(required_[c]);

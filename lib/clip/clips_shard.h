@@ -112,6 +112,12 @@ struct ClipsBatch {
   std::optional<AgentsView> agents;
 };
 
+// Why row i of a waypoint column of `batch` (wp_past or wp_future) cannot be used: a NaN or an
+// infinity, or a position farther than nusc::kMaxCoordinateM from the ego (a corrupt pose
+// upstream). The error names row, token and value. ClipsWriter refuses such rows; shards from
+// elsewhere may still hold them.
+Status CheckWaypoints(const ClipsBatch& batch, const Float64Rows& column, int64_t i);
+
 class ClipsReader {
  public:
   // Fails, naming the file, when it is not a declared clips shard (metadata, required columns)

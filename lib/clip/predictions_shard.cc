@@ -67,7 +67,9 @@ double FloatValues::operator[](int64_t i) const {
 
 Result<std::unique_ptr<PredictionsReader>> PredictionsReader::Open(const std::string& path) {
   std::unique_ptr<PredictionsReader> r(new PredictionsReader());
-  ASSIGN_OR_RETURN(r->shard_, shard::ShardReader::Open(path));
+  shard::ReaderOptions options;
+  options.check_utf8 = true;  // tokens a stage copies into its output
+  ASSIGN_OR_RETURN(r->shard_, shard::ShardReader::Open(path, options));
   ASSIGN_OR_RETURN(r->token_, r->shard_->ColumnIndex("token"));
   ASSIGN_OR_RETURN(r->waypoints_, r->shard_->ColumnIndex("waypoints"));
   RETURN_IF_ERROR(CheckSchema(r->shard_->schema(), path, r->token_, r->waypoints_));

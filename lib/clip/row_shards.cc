@@ -5,10 +5,20 @@
 #include "util/logging.h"
 
 namespace navidrive::clip {
+namespace {
+
+// Every string a stage reads is valid UTF-8, or the stage would copy it into its output.
+shard::ReaderOptions Utf8Checked() {
+  shard::ReaderOptions o;
+  o.check_utf8 = true;
+  return o;
+}
+
+}  // namespace
 
 Result<TokenStrings> ReadTokenStrings(const std::string& path, std::string_view kind, std::string_view column,
                                       KindCheck check) {
-  ASSIGN_OR_RETURN(auto reader, shard::ShardReader::Open(path));
+  ASSIGN_OR_RETURN(auto reader, shard::ShardReader::Open(path, Utf8Checked()));
   if (check == KindCheck::kDeclared) {
     RETURN_IF_ERROR(shard::CheckDeclared(reader->schema(), path, kind));
   } else if (auto declared = reader->schema().GetMetadata(shard::kMetaSchema); declared && *declared != kind) {
@@ -24,7 +34,7 @@ Result<TokenStrings> ReadTokenStrings(const std::string& path, std::string_view 
 Result<ReasonRows> ReadReasons(const std::string& path, KindCheck check) {
   ReasonRows out;
   ASSIGN_OR_RETURN(out.text, ReadTokenStrings(path, "reasons", "text", check));
-  ASSIGN_OR_RETURN(auto reader, shard::ShardReader::Open(path));
+  ASSIGN_OR_RETURN(auto reader, shard::ShardReader::Open(path, Utf8Checked()));
   if (reader->schema().FieldIndex("action") >= 0) {
     ASSIGN_OR_RETURN(out.action, shard::ReadStringColumn(*reader, "action"));
   }
@@ -32,7 +42,7 @@ Result<ReasonRows> ReadReasons(const std::string& path, KindCheck check) {
 }
 
 Result<ActionRows> ReadActions(const std::string& path) {
-  ASSIGN_OR_RETURN(auto reader, shard::ShardReader::Open(path));
+  ASSIGN_OR_RETURN(auto reader, shard::ShardReader::Open(path, Utf8Checked()));
   RETURN_IF_ERROR(shard::CheckDeclared(reader->schema(), path, "actions"));
   ActionRows out;
   out.path = path;

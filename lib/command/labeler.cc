@@ -1,8 +1,11 @@
 #include "command/labeler.h"
 
+#include <cmath>
+
 #include <fmt/core.h>
 
 #include "clip/clips_shard.h"
+#include "nusc/geometry.h"
 #include "shard/declared.h"
 #include "shard/writer.h"
 #include "util/cli.h"
@@ -64,6 +67,25 @@ Command Classify(const LabelerOptions& o, const clip::ClipsBatch& batch, int64_t
   return ClassifyEndpoint(future[clip::kEndpointX], future[clip::kEndpointY], o.thresholds);
 }
 
+// The values the rule reads must be numbers: a NaN compares false against every threshold and
+// would fall through to Hard_Right, and a coordinate no road holds has no meaning to label.
+Status CheckRuleInputs(const LabelerOptions& o, const clip::ClipsBatch& batch, int64_t i) {
+  const bool past = o.source == Source::kPastHeading;
+  const clip::Float64Rows& rows = past ? batch.wp_past : batch.wp_future;
+  const int begin = past ? 0 : clip::kEndpointX;
+  const int end = past ? clip::kPastWidth : clip::kEndpointY + 1;
+  bool usable = rows.IsValid(i);
+  for (int k = begin; usable && k < end; ++k) {
+    const double v = rows.at(i, k);
+    const bool position = k % clip::kValuesPerWaypoint != 2;
+    usable = std::isfinite(v) && (!position || std::abs(v) <= nusc::kMaxCoordinateM);
+  }
+  if (usable) return Status::Ok();
+  return Status::InvalidData("{}: row {} (token {}): {} is null, not finite or beyond {} m: no command can be derived",
+                             o.clips_path, batch.first_row + i, batch.token[i],
+                             past ? "wp_past" : "the wp_future endpoint", nusc::kMaxCoordinateM);
+}
+
 }  // namespace
 
 Status RunLabeler(const LabelerOptions& o, LabelerStats* stats_out) {
@@ -78,6 +100,7 @@ Status RunLabeler(const LabelerOptions& o, LabelerStats* stats_out) {
   for (int b = 0; b < reader->num_batches(); ++b) {
     ASSIGN_OR_RETURN(clip::ClipsBatch batch, reader->ReadBatch(b));
     for (int64_t i = 0; i < batch.num_rows; ++i) {
+      RETURN_IF_ERROR(CheckRuleInputs(o, batch, i));
       const Command c = Classify(o, batch, i);
       RETURN_IF_ERROR(out_token.Append(batch.token[i]));
       RETURN_IF_ERROR(out_command.Append(CommandName(c)));

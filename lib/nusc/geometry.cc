@@ -5,6 +5,22 @@
 
 namespace navidrive::nusc {
 
+Status CheckPose(const Vec3& t, const Quat& q) {
+  const double norm = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
+  // Written so that a NaN fails it too.
+  if (!(std::abs(norm - 1) <= kQuatNormTolerance)) {
+    return Status::InvalidData("rotation [{}, {}, {}, {}] is not a unit quaternion (norm {}, allowed 1 +- {})", q[0],
+                               q[1], q[2], q[3], norm, kQuatNormTolerance);
+  }
+  const double distance = std::sqrt(t[0] * t[0] + t[1] * t[1] + t[2] * t[2]);
+  if (!(distance <= kMaxCoordinateM)) {
+    return Status::InvalidData("translation [{}, {}, {}] lies {} m from the origin, beyond the {} m any real pose is "
+                               "within",
+                               t[0], t[1], t[2], distance, kMaxCoordinateM);
+  }
+  return Status::Ok();
+}
+
 Mat3 RotationMatrix(const Quat& q_in) {
   const double n = std::sqrt(q_in[0] * q_in[0] + q_in[1] * q_in[1] + q_in[2] * q_in[2] + q_in[3] * q_in[3]);
   const double w = q_in[0] / n, x = q_in[1] / n, y = q_in[2] / n, z = q_in[3] / n;

@@ -6,6 +6,8 @@
 
 #include <array>
 
+#include "util/status.h"
+
 namespace navidrive::nusc {
 
 using Vec3 = std::array<double, 3>;
@@ -16,6 +18,17 @@ struct Pose {
   Vec3 translation{0, 0, 0};
   Quat rotation{1, 0, 0, 0};
 };
+
+// The tables print unit quaternions to ~8 digits: a norm further from 1 than this is a corrupt
+// record, not rounding (within it, RotationMatrix's normalization is the whole correction).
+inline constexpr double kQuatNormTolerance = 1e-3;
+// No nuScenes map spans more than a few km, and sensors sit within metres of the ego: a
+// coordinate farther than this from its frame's origin is a corrupt value.
+inline constexpr double kMaxCoordinateM = 1e6;
+
+// Why a pose cannot be used (a rotation that is not a unit quaternion within the tolerance, a
+// translation beyond kMaxCoordinateM or not finite); Ok when it can.
+Status CheckPose(const Vec3& translation, const Quat& rotation);
 
 Mat3 RotationMatrix(const Quat& q);  // normalizes q
 // Yaw of a rotation: the heading of its x axis in the xy plane (the devkit's quaternion_yaw).

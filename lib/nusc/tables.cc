@@ -151,6 +151,13 @@ Status Missing(const std::string& path, int64_t row, std::string_view token, con
   return Status::InvalidData("{}: row {} (token {}): missing field '{}'", path, row, token, field);
 }
 
+// A pose the geometry cannot use, named by its table row and token.
+Status CheckRowPose(const std::string& path, int64_t row, std::string_view token, const Pose& pose) {
+  const Status st = CheckPose(pose.translation, pose.rotation);
+  if (st.ok()) return st;
+  return Status::InvalidData("{}: row {} (token {}): {}", path, row, token, st.message());
+}
+
 Status Dangling(std::string_view table, std::string_view token, const char* field, std::string_view target,
                 std::string_view target_table) {
   return Status::InvalidData("{}.json: {} {}: {} '{}' is not in {}.json", table, table, token, field, target,
@@ -304,6 +311,7 @@ Status ReadSampleAnnotations(TableReader& reader, StringArena& strings, std::vec
       return Status::Ok();
     }));
     if (a.token.empty()) return Missing(path, row, "", "token");
+    RETURN_IF_ERROR(CheckRowPose(path, row, a.token, Pose{a.translation, a.rotation}));
     a.token = strings.Add(a.token);
     a.sample_token = strings.Add(a.sample_token);
     a.instance_token = strings.Add(a.instance_token);
@@ -444,6 +452,7 @@ Status ReadCalibratedSensors(TableReader& reader, std::vector<CalibratedSensor>*
       return Status::Ok();
     }));
     if (c.token.empty()) return Missing(path, row, "", "token");
+    RETURN_IF_ERROR(CheckRowPose(path, row, c.token, c.pose));
     out->push_back(std::move(c));
     return Status::Ok();
   });
@@ -511,6 +520,7 @@ Status ReadEgoPoses(TableReader& reader, StringArena& strings, const std::vector
     }));
     if (p.token.empty()) return Missing(path, row, "", "token");
     if (checked ? unneeded : !needed_poses.MayContain(p.token)) return Status::Ok();
+    RETURN_IF_ERROR(CheckRowPose(path, row, p.token, p.pose));
     p.token = strings.Add(p.token);
     out->push_back(p);
     return Status::Ok();

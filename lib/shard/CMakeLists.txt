@@ -14,8 +14,10 @@ set(NAVIDRIVE_SHARD_SOURCES
   ${NAVIDRIVE_GEN_DIR}/declared_schemas_data.cc)
 # The fuzz test recompiles these with sanitizers.
 set(NAVIDRIVE_SHARD_SOURCES ${NAVIDRIVE_SHARD_SOURCES} CACHE INTERNAL "")
+find_package(simdjson REQUIRED)
 add_library(navidrive_shard STATIC ${NAVIDRIVE_SHARD_SOURCES})
 add_dependencies(navidrive_shard navidrive_arrow_fbs)
 target_include_directories(navidrive_shard PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/.. PRIVATE ${NAVIDRIVE_GEN_DIR})
 target_link_libraries(navidrive_shard PUBLIC navidrive_util
-  PRIVATE flatbuffers::flatbuffers_shared zstd::libzstd_shared PkgConfig::LZ4 nlohmann_json::nlohmann_json)
+  PRIVATE flatbuffers::flatbuffers_shared zstd::libzstd_shared PkgConfig::LZ4 nlohmann_json::nlohmann_json
+          simdjson::simdjson)

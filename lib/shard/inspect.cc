@@ -321,6 +321,55 @@ Result<std::string> ComputeStats(const ShardReader& reader) {
   return out;
 }
 
+namespace {
+
+// The float values of rows [lo, hi) of `a` (a float column, or lists of them, nested): the leaf
+// array and its item range.
+bool LeafFloats(const ArrayData& a, int64_t lo, int64_t hi, const ArrayData** leaf, int64_t* begin, int64_t* end) {
+  const DataType& t = a.type();
+  if (t.id == TypeId::kFloat64 || t.id == TypeId::kFloat32) {
+    *leaf = &a, *begin = lo, *end = hi;
+    return true;
+  }
+  if (t.id == TypeId::kFixedSizeList) return LeafFloats(a.children[0], lo * t.list_size, hi * t.list_size, leaf, begin, end);
+  if (t.id == TypeId::kList) {
+    const auto* o = reinterpret_cast<const int32_t*>(a.values.data);
+    return LeafFloats(a.children[0], o[lo], o[hi], leaf, begin, end);
+  }
+  return false;
+}
+
+// A declared non-nullable float column holds numbers: a NaN or an infinity there is a value
+// some stage failed to flag. The error names the row and column.
+Status CheckFinite(const ShardReader& reader, const DeclaredSchema& declared) {
+  int64_t first_row = 0;
+  for (int b = 0; b < reader.num_batches(); ++b) {
+    ASSIGN_OR_RETURN(RecordBatch batch, reader.ReadBatch(b));
+    for (const DeclaredColumn& column : declared.columns) {
+      if (column.nullable || column.optional) continue;
+      const int c = reader.schema().FieldIndex(column.name);
+      const ArrayData* leaf = nullptr;
+      int64_t begin = 0, end = 0;
+      for (int64_t r = 0; c >= 0 && r < batch.num_rows; ++r) {
+        if (!LeafFloats(batch.column(c), r, r + 1, &leaf, &begin, &end)) break;
+        for (int64_t k = begin; k < end; ++k) {
+          const double v = leaf->type().id == TypeId::kFloat64 ? reinterpret_cast<const double*>(leaf->values.data)[k]
+                                                               : reinterpret_cast<const float*>(leaf->values.data)[k];
+          if (leaf->IsValid(k) && !std::isfinite(v)) {
+            return Status::InvalidData("{}: row {}, column '{}': value {} of the row is {}, in a column declared "
+                                       "to hold numbers",
+                                       reader.path(), first_row + r, column.name, k - begin, v);
+          }
+        }
+      }
+    }
+    first_row += batch.num_rows;
+  }
+  return Status::Ok();
+}
+
+}  // namespace
+
 Result<std::string> ValidateShard(const std::string& path) {
   ReaderOptions options;
   options.full_validation = true;
@@ -333,6 +382,7 @@ Result<std::string> ValidateShard(const std::string& path) {
   if (auto name = reader->schema().GetMetadata(kMetaSchema); name && !name->empty()) {
     if (FindDeclaredSchema(*name).ok()) {
       RETURN_IF_ERROR(CheckDeclared(reader->schema(), path, *name));
+      RETURN_IF_ERROR(CheckFinite(*reader, *FindDeclaredSchema(*name).value()));
       declared = fmt::format("matches declared schema '{}'", *name);
     } else {
       declared = fmt::format("names schema '{}', which this build does not declare", *name);
@@ -521,8 +571,10 @@ namespace navidrive::shard {
 Status ConcatShards(const std::vector<std::string>& inputs, const std::string& out_path, const WriterOptions& options) {
   if (inputs.empty()) return Status::InvalidArgument("no input shards to concatenate");
   std::vector<std::unique_ptr<ShardReader>> readers;
+  ReaderOptions read_options;
+  read_options.check_utf8 = true;  // no invalid string is copied into the output
   for (const std::string& path : inputs) {
-    ASSIGN_OR_RETURN(auto r, ShardReader::Open(path));
+    ASSIGN_OR_RETURN(auto r, ShardReader::Open(path, read_options));
     if (!readers.empty()) {
       const Schema& first = readers[0]->schema();
       const Schema& s = r->schema();

@@ -7,6 +7,7 @@
 #include "Message_generated.h"
 #include "shard/fb_schema.h"
 #include "shard/format.h"
+#include "simdjson.h"
 
 namespace navidrive::shard {
 namespace fb = arrowfb;
@@ -35,38 +36,25 @@ bool InRange(int64_t offset, int64_t length, int64_t limit) {
 }
 
 bool IsValidUtf8(const uint8_t* s, int64_t n) {
-  int64_t i = 0;
-  while (i < n) {
-    const uint8_t c = s[i];
-    int extra;
-    uint32_t cp;
-    if (c < 0x80) {
-      ++i;
-      continue;
-    } else if ((c & 0xE0) == 0xC0) {
-      extra = 1;
-      cp = c & 0x1F;
-    } else if ((c & 0xF0) == 0xE0) {
-      extra = 2;
-      cp = c & 0x0F;
-    } else if ((c & 0xF8) == 0xF0) {
-      extra = 3;
-      cp = c & 0x07;
-    } else {
-      return false;
+  return simdjson::validate_utf8(reinterpret_cast<const char*>(s), static_cast<size_t>(n));
+}
+
+// The first row of a utf8 array that is not valid UTF-8, or -1. One pass over the whole data
+// buffer, then a look at each row start: a valid buffer cut only where no continuation byte
+// (10xxxxxx) begins gives valid pieces. Rows under a null are skipped, byte by byte.
+int64_t FirstInvalidUtf8Row(const ArrayData& a) {
+  const auto* o = reinterpret_cast<const int32_t*>(a.values.data);
+  if (a.length == 0) return -1;
+  if (a.null_count == 0 && IsValidUtf8(a.data.data + o[0], o[a.length] - o[0])) {
+    for (int64_t i = 1; i < a.length; ++i) {
+      if (o[i] < o[a.length] && (a.data.data[o[i]] & 0xC0) == 0x80) return i;
     }
-    if (i + extra >= n) return false;
-    for (int k = 1; k <= extra; ++k) {
-      if ((s[i + k] & 0xC0) != 0x80) return false;
-      cp = (cp << 6) | (s[i + k] & 0x3F);
-    }
-    if ((extra == 1 && cp < 0x80) || (extra == 2 && cp < 0x800) || (extra == 3 && (cp < 0x10000 || cp > 0x10FFFF)) ||
-        (cp >= 0xD800 && cp <= 0xDFFF)) {
-      return false;
-    }
-    i += extra + 1;
+    return -1;
   }
-  return true;
+  for (int64_t i = 0; i < a.length; ++i) {
+    if (a.IsValid(i) && !IsValidUtf8(a.data.data + o[i], o[i + 1] - o[i])) return i;
+  }
+  return -1;
 }
 
 int64_t CountNulls(const uint8_t* bits, int64_t length) {
@@ -234,12 +222,9 @@ class BatchDecoder {
           return Error("column '{}': last offset {} passes the end of the {}-byte data buffer", column, last,
                        a->data.size);
         }
-        if (t.id == TypeId::kUtf8 && options_.full_validation) {
-          const auto* o = reinterpret_cast<const int32_t*>(a->values.data);
-          for (int64_t i = 0; i < a->length; ++i) {
-            if (a->IsValid(i) && !IsValidUtf8(a->data.data + o[i], o[i + 1] - o[i])) {
-              return Error("column '{}': row {} is not valid UTF-8", column, i);
-            }
+        if (t.id == TypeId::kUtf8 && (options_.full_validation || options_.check_utf8)) {
+          if (const int64_t row = FirstInvalidUtf8Row(*a); row >= 0) {
+            return Error("column '{}': row {} is not valid UTF-8", column, row);
           }
         }
         break;

@@ -31,6 +31,9 @@ struct ReaderOptions {
   // Also check what costs a pass over the data: UTF-8 validity of utf8 columns and that null
   // counts match the validity bitmaps (`shard validate` turns this on).
   bool full_validation = false;
+  // Only the UTF-8 check: what the typed readers of each shard kind turn on, so that no stage
+  // copies an invalid string into its output.
+  bool check_utf8 = false;
 };
 
 class ShardReader {

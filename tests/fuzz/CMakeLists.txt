@@ -1,5 +1,6 @@
 # The shard reader under AddressSanitizer + UndefinedBehaviorSanitizer: lib/util and lib/shard are
 # compiled again, instrumented, into this one test binary, so the rest of the build stays fast.
+find_package(simdjson REQUIRED)
 file(GLOB UTIL_SOURCES ${CMAKE_SOURCE_DIR}/lib/util/*.cc)
 set(SANITIZE -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
 add_executable(shard_fuzz_test shard_fuzz_test.cc ${NAVIDRIVE_SHARD_SOURCES} ${UTIL_SOURCES})
@@ -10,7 +11,7 @@ target_include_directories(shard_fuzz_test PRIVATE ${CMAKE_SOURCE_DIR}/lib ${CMA
                                                    ${NAVIDRIVE_GEN_DIR} ${CLI11_INCLUDE_DIR})
 target_compile_definitions(shard_fuzz_test PRIVATE NAVIDRIVE_VERSION_STRING="${PROJECT_VERSION}")
 target_link_libraries(shard_fuzz_test PRIVATE GTest::gtest GTest::gtest_main fmt::fmt PkgConfig::XXHASH
-  flatbuffers::flatbuffers_shared zstd::libzstd_shared PkgConfig::LZ4 nlohmann_json::nlohmann_json)
+  flatbuffers::flatbuffers_shared zstd::libzstd_shared PkgConfig::LZ4 nlohmann_json::nlohmann_json simdjson::simdjson)
 get_filename_component(domain ${CMAKE_CURRENT_SOURCE_DIR} NAME)
 gtest_discover_tests(shard_fuzz_test TEST_PREFIX "${domain}." WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
                      DISCOVERY_TIMEOUT 60

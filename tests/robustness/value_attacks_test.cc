@@ -1,0 +1,216 @@
+// Value attacks: inputs that parse but whose numbers are wrong. Each must end in an error that
+// names the token (or row), or in a row marked invalid, never in a shard that looks fine.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+#include <limits>
+
+#include <nlohmann/json.hpp>
+
+#include "common/clips_shard.h"
+#include "tool_run.h"
+
+namespace navidrive::robustness {
+namespace {
+
+nlohmann::json ReadJson(const std::string& path) {
+  std::ifstream in(path);
+  return nlohmann::json::parse(in);
+}
+
+void WriteJson(const std::string& path, const nlohmann::json& j) { std::ofstream(path) << j.dump(); }
+
+// A dataroot whose `table` row `row_of(table rows)` gets `field` = `value`; returns that row's token.
+class SliceAttack : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = TestDir(::testing::UnitTest::GetInstance()->current_test_info()->name());
+    MakeDataroot(dir_ + "/root");
+  }
+  std::string Table(const std::string& name) const { return dir_ + "/root/v1.0-mini/" + name + ".json"; }
+
+  // The ego pose of a keyframe in the middle of the scene (one that every slice reads).
+  std::string KeyframeEgoPose() const {
+    const nlohmann::json sd = ReadJson(Table("sample_data"));
+    std::vector<std::string> keyframe_poses;
+    for (const auto& row : sd) {
+      if (row["is_key_frame"].get<bool>()) keyframe_poses.push_back(row["ego_pose_token"]);
+    }
+    return keyframe_poses.at(keyframe_poses.size() / 2);
+  }
+
+  // Sets `field` of the row with `token` in `table`.
+  void SetField(const std::string& table, const std::string& token, const std::string& field,
+                const nlohmann::json& value) {
+    nlohmann::json rows = ReadJson(Table(table));
+    for (auto& row : rows) {
+      if (row["token"] == token) row[field] = value;
+    }
+    WriteJson(Table(table), rows);
+  }
+
+  ToolRun Slice() const {
+    return RunTool("nusc-slice", "-q --dataroot " + dir_ + "/root --version v1.0-mini --out " + dir_ + "/clips.arrow");
+  }
+
+  std::string dir_;
+};
+
+void ExpectRefused(const ToolRun& run, const std::string& token, const std::string& why) {
+  EXPECT_EQ(run.exit_code, 1) << run.err;
+  EXPECT_NE(run.err.find(token), std::string::npos) << run.err;
+  EXPECT_NE(run.err.find(why), std::string::npos) << run.err;
+}
+
+TEST_F(SliceAttack, ZeroEgoRotationIsRefusedWithItsToken) {
+  const std::string token = KeyframeEgoPose();
+  SetField("ego_pose", token, "rotation", {0, 0, 0, 0});
+  ExpectRefused(Slice(), token, "not a unit quaternion");
+  EXPECT_FALSE(std::filesystem::exists(dir_ + "/clips.arrow"));
+}
+
+TEST_F(SliceAttack, TinyEgoRotationIsRefusedWithItsToken) {
+  const std::string token = KeyframeEgoPose();
+  SetField("ego_pose", token, "rotation", {1e-300, 0, 0, 0});
+  ExpectRefused(Slice(), token, "not a unit quaternion");
+}
+
+TEST_F(SliceAttack, ZeroAnnotationRotationIsRefusedWithItsToken) {
+  const nlohmann::json anns = ReadJson(Table("sample_annotation"));
+  ASSERT_FALSE(anns.empty());
+  const std::string token = anns[anns.size() / 2]["token"];
+  SetField("sample_annotation", token, "rotation", {0, 0, 0, 0});
+  ExpectRefused(Slice(), token, "not a unit quaternion");
+}
+
+TEST_F(SliceAttack, FarTranslationIsRefusedWithItsToken) {
+  const std::string token = KeyframeEgoPose();
+  SetField("ego_pose", token, "translation", {1e300, 0, 0});
+  ExpectRefused(Slice(), token, "beyond the 1000000 m");
+}
+
+TEST_F(SliceAttack, SlightlyNonUnitRotationsAreNormalized) {
+  ASSERT_EQ(Slice().exit_code, 0);
+  const std::string reference = dir_ + "/reference.arrow";
+  std::filesystem::rename(dir_ + "/clips.arrow", reference);
+  // Every ego rotation 0.05 % long: within the tolerance, the slice is the same clips.
+  nlohmann::json poses = ReadJson(Table("ego_pose"));
+  for (auto& row : poses) {
+    for (auto& q : row["rotation"]) q = q.get<double>() * 1.0005;
+  }
+  WriteJson(Table("ego_pose"), poses);
+  const ToolRun run = Slice();
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  // ego_pose_world keeps the rotation as the table holds it: 0.05 % of at most 1 differs.
+  const ToolRun diff = RunTool("shard", "diff " + reference + " " + dir_ + "/clips.arrow --abs-tol 1e-3");
+  EXPECT_EQ(diff.exit_code, 0) << diff.out << diff.err;
+}
+
+TEST_F(SliceAttack, NonUnitRotationBeyondTheToleranceIsRefused) {
+  const std::string token = KeyframeEgoPose();
+  SetField("ego_pose", token, "rotation", {0.5, 0, 0, 0});
+  ExpectRefused(Slice(), token, "norm 0.5");
+}
+
+// Clips shards written by hand (not through the slicer, which refuses them now): row 1 gets
+// `value` in every wp_future entry and `token1` as its token.
+std::string ClipsWith(const std::string& dir, double value, const std::string& token1 = "tok1") {
+  std::vector<test_common::ClipsShardRow> rows(3);
+  for (size_t r = 0; r < rows.size(); ++r) {
+    rows[r].token = "tok" + std::to_string(r);
+    for (int k = 0; k < 12; ++k) rows[r].wp_future[3 * k] = 2.0 * (k + 1);
+    for (int k = 0; k < 4; ++k) rows[r].wp_past[3 * k] = -2.0 * (4 - k);
+    rows[r].speed_mps = 4;
+  }
+  rows[1].wp_future.fill(value);
+  rows[1].token = token1;
+  const std::string path = dir + "/clips.arrow";
+  test_common::ClipsShardColumns columns;
+  columns.agents = false;
+  EXPECT_TRUE(test_common::WriteClipsShard(path, rows, columns).ok());
+  return path;
+}
+
+TEST(ActionFitAttack, AbsurdWaypointsAreCountedInvalid) {
+  const std::string dir = TestDir("actionfit_far");
+  const std::string clips = ClipsWith(dir, 1e300);
+  const ToolRun run = RunTool("action-fit", "--clips " + clips + " --out " + dir + "/actions.arrow");
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_NE(run.err.find("1 invalid"), std::string::npos) << run.err;
+  EXPECT_NE(run.err.find("tok1"), std::string::npos) << run.err;
+  EXPECT_EQ(run.err.find("e+305"), std::string::npos) << run.err;  // no absurd round trip reported
+  const ToolRun head = RunTool("shard", "head -n 3 " + dir + "/actions.arrow");
+  EXPECT_NE(head.out.find("invalid_input"), std::string::npos) << head.out;
+}
+
+TEST(CommandLabelerAttack, NanRowIsAnErrorNamingRowAndToken) {
+  const std::string dir = TestDir("labeler_nan");
+  const std::string clips = ClipsWith(dir, std::numeric_limits<double>::quiet_NaN());
+  const ToolRun run = RunTool("command-labeler", "--clips " + clips + " --out " + dir + "/commands.arrow");
+  EXPECT_EQ(run.exit_code, 1) << run.err;
+  EXPECT_NE(run.err.find("row 1 (token tok1)"), std::string::npos) << run.err;
+  EXPECT_FALSE(std::filesystem::exists(dir + "/commands.arrow"));
+}
+
+TEST(CommandLabelerAttack, FarEndpointIsAnError) {
+  const std::string dir = TestDir("labeler_far");
+  const std::string clips = ClipsWith(dir, 1e300);
+  const ToolRun run = RunTool("command-labeler", "--clips " + clips + " --out " + dir + "/commands.arrow");
+  EXPECT_EQ(run.exit_code, 1) << run.err;
+  EXPECT_NE(run.err.find("token tok1"), std::string::npos) << run.err;
+}
+
+TEST(ShardToolAttack, ValidateNamesANanInADeclaredFloatColumn) {
+  const std::string dir = TestDir("validate_nan");
+  const std::string clips = ClipsWith(dir, std::numeric_limits<double>::quiet_NaN());
+  const ToolRun run = RunTool("shard", "validate " + clips);
+  EXPECT_EQ(run.exit_code, 1) << run.out << run.err;
+  EXPECT_NE(run.err.find("row 1, column 'wp_future'"), std::string::npos) << run.err;
+}
+
+const std::string kBadUtf8 = "tok\xff\xc3";  // a stray byte, then a truncated two-byte sequence
+
+TEST(ShardToolAttack, JsonLinesRefuseInvalidUtf8NamingRowAndColumn) {
+  const std::string dir = TestDir("cat_utf8");
+  const std::string clips = ClipsWith(dir, 1.0, kBadUtf8);
+  for (const std::string sub : {"cat --format jsonl ", "head ", "cat --format csv "}) {
+    const ToolRun run = RunTool("shard", sub + clips);
+    EXPECT_EQ(run.exit_code, 1) << sub << run.out;
+    EXPECT_NE(run.err.find("column 'token': row 1 is not valid UTF-8"), std::string::npos) << sub << run.err;
+    // Nothing that is not JSON was printed before the refusal.
+    for (size_t p = 0, e; (e = run.out.find('\n', p)) != std::string::npos; p = e + 1) {
+      if (sub.find("jsonl") != std::string::npos || sub == "head ") {
+        EXPECT_TRUE(nlohmann::json::accept(run.out.substr(p, e - p))) << run.out.substr(p, e - p);
+      }
+    }
+  }
+  const ToolRun concat = RunTool("shard", "cat --out " + dir + "/joined.arrow " + clips);
+  EXPECT_EQ(concat.exit_code, 1);
+  EXPECT_FALSE(std::filesystem::exists(dir + "/joined.arrow"));
+}
+
+TEST(ToolAttack, ReadersRefuseAnInvalidUtf8Token) {
+  const std::string dir = TestDir("tools_utf8");
+  const std::string clips = ClipsWith(dir, 1.0, kBadUtf8);
+  for (const std::string tool : {"command-labeler", "action-fit"}) {
+    const ToolRun run = RunTool(tool, "--clips " + clips + " --out " + dir + "/out.arrow");
+    EXPECT_EQ(run.exit_code, 1) << tool << run.err;
+    EXPECT_NE(run.err.find("not valid UTF-8"), std::string::npos) << tool << run.err;
+    EXPECT_FALSE(std::filesystem::exists(dir + "/out.arrow")) << tool;
+  }
+}
+
+TEST(ShardToolAttack, CatOutWithLimitOrOffsetIsRefused) {
+  const std::string dir = TestDir("cat_limit");
+  const std::string clips = ClipsWith(dir, 1.0);
+  for (const std::string select : {"--limit 1", "--offset 1"}) {
+    const ToolRun run = RunTool("shard", "cat " + select + " --out " + dir + "/part.arrow " + clips);
+    EXPECT_EQ(run.exit_code, 2) << select << run.err;
+    EXPECT_NE(run.err.find("--out writes every row"), std::string::npos) << run.err;
+    EXPECT_FALSE(std::filesystem::exists(dir + "/part.arrow")) << select;
+  }
+}
+
+}  // namespace
+}  // namespace navidrive::robustness
