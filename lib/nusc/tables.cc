@@ -48,6 +48,9 @@ class TableReader {
     std::error_code ec;
     if (!std::filesystem::exists(path, ec)) {
       if (required) return Status::NotFound("{}: required nuScenes table is missing", path);
+      // Not an error (trajectory-only dataroots have no annotations), but never silent: what the
+      // clips would take from it (agent boxes, the location, ...) is absent.
+      log::Warn("{}: optional nuScenes table not found; what it holds is left out of the clips", path);
       if (present) *present = false;
       return Status::Ok();
     }
@@ -626,6 +629,11 @@ Status Database::Resolve() {
   for (Sample& s : samples) {
     s.scene = Find(scene_index_, s.scene_token);
     if (s.scene < 0) return Dangling("sample", s.token, "scene_token", s.scene_token, "scene");
+  }
+  for (const Scene& s : scenes) {
+    if (Find(sample_index_, s.first_sample_token) < 0) {
+      return Dangling("scene", s.token, "first_sample_token", s.first_sample_token, "sample");
+    }
   }
   sample_slots.assign(samples.size(), {});
   for (auto& slots : sample_slots) slots.fill(-1);

@@ -113,6 +113,23 @@ TEST_F(SliceAttack, NonUnitRotationBeyondTheToleranceIsRefused) {
   ExpectRefused(Slice(), token, "norm 0.5");
 }
 
+TEST_F(SliceAttack, MissingOptionalTablesAreNamedInAWarning) {
+  for (const char* table : {"sample_annotation", "log"}) {
+    std::filesystem::remove(Table(table));
+    const ToolRun run = Slice();
+    EXPECT_EQ(run.exit_code, 0) << run.err;
+    EXPECT_NE(run.err.find(std::string(table) + ".json: optional nuScenes table not found"), std::string::npos)
+        << run.err;
+  }
+}
+
+TEST_F(SliceAttack, DanglingFirstSampleTokenIsRefused) {
+  const nlohmann::json scenes = ReadJson(Table("scene"));
+  const std::string scene = scenes[0]["token"];
+  SetField("scene", scene, "first_sample_token", "0123456789abcdef0123456789abcdef");
+  ExpectRefused(Slice(), "0123456789abcdef0123456789abcdef", "first_sample_token");
+}
+
 // Clips shards written by hand (not through the slicer, which refuses them now): row 1 gets
 // `value` in every wp_future entry and `token1` as its token.
 std::string ClipsWith(const std::string& dir, double value, const std::string& token1 = "tok1") {
