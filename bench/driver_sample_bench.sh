@@ -15,14 +15,14 @@ OUT=$(mktemp -d)
 trap 'rm -rf "$OUT"' EXIT
 echo "load: $(cut -d' ' -f1-3 /proc/loadavg); $(nproc) cores"
 run() {  # name rows_per_clip stride binary args...
-  name=$1 rows=$2 stride=$3
-  shift 3
-  json=$("$@" -q predict --model "$MODEL" --clips "$CLIPS" --commands "$COMMANDS" --temperature 1 --top-p 1 \
-    --stride "$stride" --out "$OUT/p.arrow" 2>/dev/null)
+  r_name=$1 r_rows=$2 r_stride=$3 bin=$4
+  shift 4
+  json=$("$bin" -q predict "$@" --model "$MODEL" --clips "$CLIPS" --commands "$COMMANDS" --temperature 1 --top-p 1 \
+    --stride "$r_stride" --out "$OUT/p.arrow" 2>/dev/null) || { echo "$r_name: $bin failed" >&2; return 1; }
   echo "$json" | python3 -c "
 import json, sys
 j = json.load(sys.stdin)
-print('%-26s %8.1f traj/s  (%d clips x %d rows in %.2f s)' % ('$name', j['rows'] * $rows / j['seconds'], j['rows'], $rows, j['seconds']))"
+print('%-26s %8.1f traj/s  (%d clips x %d rows in %.2f s)' % ('$r_name', j['rows'] * $r_rows / j['seconds'], j['rows'], $r_rows, j['seconds']))"
 }
 for rep in $(seq "$REPS"); do
   for cfg in "k6 6 $STRIDE6 --k 6" "samples96 96 $STRIDE96 --k 6 --samples 96"; do
@@ -30,7 +30,7 @@ for rep in $(seq "$REPS"); do
     name=$1 rows=$2 stride=$3
     shift 3
     [ -n "$BEFORE" ] && run "$name before" "$rows" "$stride" "$BEFORE" "$@"
-    run "$name reference" "$rows" "$stride" "$NEW" --decoder reference "$@"
+    run "$name reference" "$rows" "$stride" "$NEW" "$@" --decoder reference
     run "$name shared-prefix" "$rows" "$stride" "$NEW" "$@"
   done
 done | tee "$OUT/runs.txt"
