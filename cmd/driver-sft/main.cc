@@ -40,7 +40,7 @@ int main(int argc, char** argv) {
   // train
   driver::TrainOptions train;
   std::string train_target = "waypoints", preset = "small", model_kind = "lm", numbers = "pieces", train_device = "cpu";
-  int vocab = 0, layers = 0, width = 0, heads = 0, context = 0, ego_tokens = -1;
+  int vocab = 0, layers = 0, width = 0, heads = 0, context = 0, ego_tokens = -1, dist_timeout_s = 60;
   CLI::App* t = tool.AddSubcommand("train", "Train a Driver model into --out", [&]() -> Status {
     ASSIGN_OR_RETURN(const driver::Preset preset_choice, driver::ParsePreset(preset));
     train.model = driver::PresetConfig(preset_choice);
@@ -55,8 +55,14 @@ int main(int argc, char** argv) {
     train.model.image = train.prompt.image;
     ASSIGN_OR_RETURN(train.prompt.target, driver::ParseTarget(train_target));
     ASSIGN_OR_RETURN(train.device, driver::ParseDevice(train_device));
+    ASSIGN_OR_RETURN(train.dist, driver::DistributedFromEnvironment());
+    train.dist.timeout_s = dist_timeout_s;
     RETURN_IF_ERROR(train.Check());
     ASSIGN_OR_RETURN(driver::TrainSummary s, driver::Train(train));
+    if (train.dist.rank != 0) return Status::Ok();
+    if (train.dist.enabled()) {
+      std::printf("{\"world_size\": %d, \"allreduce_seconds\": %.3f}\n", train.dist.world_size, s.gradient_sum_seconds);
+    }
     std::printf("{\"steps\": %lld, \"tokens\": %lld, \"seconds\": %.2f, \"tokens_per_s\": %.1f, \"parameters\": %lld, "
                 "\"final_loss\": %.6f, \"val_loss\": %.6f, \"truncated_prompts\": %lld}\n",
                 static_cast<long long>(s.steps), static_cast<long long>(s.tokens), s.seconds, s.tokens_per_s,
@@ -105,6 +111,10 @@ int main(int argc, char** argv) {
   t->add_option("--device", train_device, "cpu or cuda")->capture_default_str();
   t->add_option("--max-steps", train.max_steps, "Stop after this many optimizer steps");
   t->add_option("--export-jsonl", train.export_jsonl, "Also write the training examples as chat JSONL");
+  t->add_option("--dist-timeout", dist_timeout_s,
+                "Data-parallel runs (torchrun's RANK / WORLD_SIZE / MASTER_ADDR / MASTER_PORT, or srun's "
+                "SLURM_PROCID / SLURM_NTASKS): seconds a rank waits for the others before it fails")
+      ->capture_default_str();
 
   // predict
   driver::PredictOptions pred;

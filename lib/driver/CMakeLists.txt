@@ -14,6 +14,7 @@ add_library(navidrive_driver_data STATIC
   ${CMAKE_CURRENT_SOURCE_DIR}/tfevents.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/model_config.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/options.cc
+  ${CMAKE_CURRENT_SOURCE_DIR}/distributed.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/model_dir.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/encode.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/metrics_log.cc
@@ -31,6 +32,7 @@ add_library(navidrive_driver STATIC
   ${CMAKE_CURRENT_SOURCE_DIR}/model.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/checkpoint.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/runtime.cc
+  ${CMAKE_CURRENT_SOURCE_DIR}/collective.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/batch.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/lm_loss.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/schedule.cc
@@ -47,3 +49,11 @@ target_include_directories(navidrive_driver PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/.
 target_include_directories(navidrive_driver SYSTEM PRIVATE ${TORCH_INCLUDE_DIRS} ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(navidrive_driver PUBLIC navidrive_driver_data
   PRIVATE ${TORCH_LIBRARIES} ${OpenCV_LIBS} nlohmann_json::nlohmann_json)
+
+# Data-parallel training over c10d (collective.cc): libtorch exports ProcessGroupGloo, whose
+# header is behind USE_C10D_GLOO and includes Gloo's own (libgloo-dev). A CUDA libtorch also
+# takes NCCL for CUDA tensors.
+set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/collective.cc PROPERTIES COMPILE_DEFINITIONS USE_C10D_GLOO)
+if(TORCH_CUDA_LIBRARIES AND EXISTS "${TORCH_INSTALL_PREFIX}/include/torch/csrc/distributed/c10d/ProcessGroupNCCL.hpp")
+  set_property(SOURCE ${CMAKE_CURRENT_SOURCE_DIR}/collective.cc APPEND PROPERTY COMPILE_DEFINITIONS USE_C10D_NCCL)
+endif()

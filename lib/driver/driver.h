@@ -16,6 +16,7 @@
 
 #include "driver/consensus.h"
 #include "driver/dataset.h"
+#include "driver/distributed.h"
 #include "driver/model_config.h"
 #include "util/status.h"
 
@@ -49,6 +50,9 @@ struct TrainOptions {
   Device device = Device::kCpu;
   int64_t max_steps = -1;  // stop after this many optimizer steps (benchmarks); -1: all
   std::string export_jsonl;  // also write the training examples as chat JSONL here
+  // This process's rank among the processes of a data-parallel run (world size 1: alone). Each
+  // rank trains on its part of every optimizer step's sequences; rank 0 writes the directory.
+  DistributedOptions dist;
   Status Check() const;
 };
 
@@ -63,6 +67,7 @@ struct TrainSummary {
   int64_t truncated_prompts = 0;
   int64_t examples = 0;
   int start_epoch = 0;  // first epoch trained by this call (> 0 after --resume)
+  double gradient_sum_seconds = 0;  // in the all-reduce of the gradients (world size > 1)
 };
 Result<TrainSummary> Train(const TrainOptions& options);
 

@@ -12,7 +12,9 @@ class LmModel final : public DriverModel {
     p.image = o.model.image;
     return p;
   }
-  Result<TrainSummary> Train(const TrainOptions& o, const TrainingSet& data) override { return TrainLm(o, data); }
+  Result<TrainSummary> Train(const TrainOptions& o, const TrainingSet& data, Collective& ranks) override {
+    return TrainLm(o, data, ranks);
+  }
   Status Predict(const PredictOptions& o, const ModelDir& saved, const std::vector<Example>& examples,
                  PredictionsWriter* out, PredictSummary* summary) override {
     return PredictLm(o, saved, examples, out, summary);

@@ -17,6 +17,7 @@
 // after the navidrive headers (see internal/model.h)
 #include "driver/internal/batch.h"
 #include "driver/internal/checkpoint.h"
+#include "driver/internal/collective_ops.h"
 #include "driver/internal/ego_norm.h"
 #include "driver/internal/lm_loss.h"
 #include "driver/internal/schedule.h"
@@ -49,6 +50,12 @@ Status CheckedLoss(double loss, int epoch, int64_t step, int64_t micro, const st
       loss, epoch + 1, step, micro, toks);
 }
 
+// With --device cuda, each rank of a node takes its own GPU.
+torch::Device TrainDevice(const TrainOptions& o) {
+  if (o.device == Device::kCuda && o.dist.enabled()) return torch::Device(torch::kCUDA, o.dist.local_rank);
+  return TorchDevice(o.device);
+}
+
 int64_t TokenCount(const std::vector<Encoded>& rows) {
   int64_t n = 0;
   for (const Encoded& e : rows) n += static_cast<int64_t>(e.ids.size());
@@ -57,8 +64,8 @@ int64_t TokenCount(const std::vector<Encoded>& rows) {
 
 class LmTraining {
  public:
-  LmTraining(const TrainOptions& o, const TrainingSet& data)
-      : o_(o), data_(data), device_(TorchDevice(o.device)), mc_(o.model), model_(nullptr) {}
+  LmTraining(const TrainOptions& o, const TrainingSet& data, Collective& ranks)
+      : o_(o), data_(data), ranks_(ranks), device_(TrainDevice(o)), mc_(o.model), model_(nullptr) {}
 
   Status Prepare() {
     RETURN_IF_ERROR(PrepareTokenizer());
@@ -67,7 +74,9 @@ class LmTraining {
     RETURN_IF_ERROR(LoadPrefixInputs());
     RETURN_IF_ERROR(BuildModel());
     PlanSteps();
-    return Resume();
+    RETURN_IF_ERROR(Resume());
+    // the ranks start from one set of weights (they drew the same; this makes sure)
+    return BroadcastModule(ranks_, *model_);
   }
 
   Result<TrainSummary> Run() {
@@ -77,6 +86,8 @@ class LmTraining {
     sum_.tokens = tokens_;
     sum_.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     sum_.tokens_per_s = tokens_ / std::max(1e-9, sum_.seconds);
+    sum_.gradient_sum_seconds = GradientSumSeconds(ranks_);
+    if (!ranks_.root()) return sum_;
     RETURN_IF_ERROR(SaveCheckpoint((fs::path(o_.out_dir) / "model.pt").string(), *model_, fingerprint_, nullptr,
                                    o_.epochs, step_));
     log::Info("trained {} steps, {} tokens in {:.1f} s ({:.0f} tokens/s); model in {}", step_, tokens_, sum_.seconds,
@@ -105,7 +116,7 @@ class LmTraining {
     if (!init_tok.ok()) return init_tok.status().WithContext("--init");
     tok_ = std::move(init_tok).value();
     // saved as this version writes it: config.json hashes these bytes
-    return tok_.Save(OutPath("tokenizer.json"));
+    return ranks_.root() ? tok_.Save(OutPath("tokenizer.json")) : Status::Ok();
   }
 
   // Trained on the training corpus (deterministic), the saved one on --resume, or --init's.
@@ -116,8 +127,9 @@ class LmTraining {
     } else if (o_.resume && fs::exists(tok_path)) {
       ASSIGN_OR_RETURN(tok_, Tokenizer::Load(tok_path));
     } else {
+      // every rank trains the same one (deterministic); rank 0 saves it
       ASSIGN_OR_RETURN(tok_, Tokenizer::Train(TokenizerCorpus(data_.train), mc_.vocab_size, mc_.numbers));
-      RETURN_IF_ERROR(tok_.Save(tok_path));
+      if (ranks_.root()) RETURN_IF_ERROR(tok_.Save(tok_path));
     }
     mc_.vocab_size = tok_.vocab_size();
     return Status::Ok();
@@ -134,7 +146,9 @@ class LmTraining {
                                        cfg_path);
       }
     }
-    RETURN_IF_ERROR(WriteFileAtomic(cfg_path, cfg));
+    // the tokenizer each rank trained or read is in it
+    RETURN_IF_ERROR(ranks_.Agree("config.json", HashBytes(cfg)));
+    if (ranks_.root()) RETURN_IF_ERROR(WriteFileAtomic(cfg_path, cfg));
     fingerprint_ = Fingerprint(cfg);
     return Status::Ok();
   }
@@ -197,7 +211,7 @@ class LmTraining {
 
   // --resume: the last epoch checkpoint in --out, and the metrics rows up to it.
   Status Resume() {
-    fs::create_directories(CheckpointDir());
+    if (ranks_.root()) fs::create_directories(CheckpointDir());
     if (!o_.resume) return Status::Ok();
     for (int e = o_.epochs; e >= 1; --e) {
       const std::string p = (CheckpointDir() / fmt::format("epoch-{}.pt", e)).string();
@@ -211,38 +225,50 @@ class LmTraining {
     }
     if (start_epoch_ == 0) log::Warn("--resume: no checkpoint in {}; starting from scratch", CheckpointDir().string());
     sum_.start_epoch = start_epoch_;
-    return Status::Ok();
+    // every rank reads --out (shared storage): they must have found the same checkpoint
+    return ranks_.Agree("resumed epoch and step", fmt::format("{} {}", start_epoch_, step_));
   }
 
-  // Mean NLL per target token over `data`, in batches of 8.
-  double EvalLoss(const std::vector<Encoded>& data, const PrefixInputs& inputs) {
+  // Mean NLL per target token over `data`, in batches of 8 (the ranks take every world-th).
+  Result<double> EvalLoss(const std::vector<Encoded>& data, const PrefixInputs& inputs) {
     torch::NoGradGuard g;
     model_->eval();
     double nll = 0;
     int64_t count = 0;
-    for (size_t i = 0; i < data.size(); i += 8) {
+    const size_t world = static_cast<size_t>(ranks_.world_size());
+    for (size_t i = 8 * static_cast<size_t>(ranks_.rank()); i < data.size(); i += 8 * world) {
       Batch b = MakeBatch(RowPointers(data, i, i + 8), inputs, true);
       ToDevice(&b, device_);
       nll += SumNll(model_, b).item<double>();
       count += b.target_tokens;
     }
     model_->train();
+    if (ranks_.enabled()) {
+      auto totals = torch::tensor({nll, static_cast<double>(count)}, torch::kFloat64);
+      RETURN_IF_ERROR(SumOverRanks(ranks_, totals));
+      nll = totals[0].item<double>(), count = static_cast<int64_t>(totals[1].item<double>());
+    }
     return nll / std::max<int64_t>(1, count);
   }
 
-  // The micro-batches of optimizer step s of an epoch in `perm` order, and their target tokens.
+  // This rank's micro-batches of optimizer step s of an epoch, in `perm` order: its contiguous
+  // share of the step's grad_accum x batch_size sequences, cut into batch_size; one process
+  // takes them all. *targets: the target tokens of the whole step, every rank's.
   std::vector<std::vector<const Encoded*>> MicroBatches(const std::vector<int64_t>& perm, int64_t s,
                                                         int64_t* targets) const {
-    const int64_t m_begin = s * o_.grad_accum, m_end = std::min(micro_per_epoch_, m_begin + o_.grad_accum);
-    std::vector<std::vector<const Encoded*>> micro;
+    const int64_t step_rows = static_cast<int64_t>(o_.grad_accum) * o_.batch_size;
+    const int64_t begin = s * step_rows, end = std::min(n_, begin + step_rows);
     *targets = 0;
-    for (int64_t m = m_begin; m < m_end; ++m) {
+    for (int64_t i = begin; i < end; ++i) {
+      const Encoded& e = train_enc_[perm[i]];
+      *targets += static_cast<int64_t>(e.ids.size()) - e.target_begin;
+    }
+    const int64_t world = ranks_.world_size(), rank = ranks_.rank();
+    const int64_t mine_begin = begin + (end - begin) * rank / world, mine_end = begin + (end - begin) * (rank + 1) / world;
+    std::vector<std::vector<const Encoded*>> micro;
+    for (int64_t i = mine_begin; i < mine_end; i += o_.batch_size) {
       std::vector<const Encoded*> rows;
-      for (int64_t i = m * o_.batch_size; i < std::min(n_, (m + 1) * o_.batch_size); ++i) {
-        const Encoded& e = train_enc_[perm[i]];
-        rows.push_back(&e);
-        *targets += static_cast<int64_t>(e.ids.size()) - e.target_begin;
-      }
+      for (int64_t j = i; j < std::min(mine_end, i + o_.batch_size); ++j) rows.push_back(&train_enc_[perm[j]]);
       micro.push_back(std::move(rows));
     }
     return micro;
@@ -252,6 +278,16 @@ class LmTraining {
     double nll = 0;
     int64_t targets = 0;
   };
+
+  // The ranks' gradients, NLL and tokens of a step summed (the logged loss is the global mean).
+  Status SumStep(double* nll, int64_t* tokens) {
+    if (!ranks_.enabled()) return Status::Ok();
+    RETURN_IF_ERROR(SumGradients(ranks_, model_->parameters()));
+    auto totals = torch::tensor({*nll, static_cast<double>(*tokens)}, torch::kFloat64);
+    RETURN_IF_ERROR(SumOverRanks(ranks_, totals));
+    *nll = totals[0].item<double>(), *tokens = static_cast<int64_t>(totals[1].item<double>());
+    return Status::Ok();
+  }
 
   // One optimizer step (its micro-batches' gradients accumulated), its metrics row.
   Result<StepTotals> Step(int epoch, const std::vector<int64_t>& perm, int64_t s, Progress* progress) {
@@ -269,8 +305,9 @@ class LmTraining {
       (nll / static_cast<double>(st.targets)).backward();
       st.nll += v;
       step_tokens += b.tokens;
-      progress->Add(b.tokens);
     }
+    RETURN_IF_ERROR(SumStep(&st.nll, &step_tokens));
+    progress->Add(step_tokens);
     const double gnorm = torch::nn::utils::clip_grad_norm_(model_->parameters(), o_.clip_norm);
     if (!std::isfinite(gnorm)) {
       return Status::Internal("non-finite gradient norm at epoch {}, optimizer step {}; stopping", epoch + 1, step_);
@@ -308,13 +345,14 @@ class LmTraining {
   Status EndEpoch(int epoch, const StepTotals& totals) {
     std::string val_text;
     if (!val_enc_.empty()) {
-      const double vl = EvalLoss(val_enc_, val_in_);
+      ASSIGN_OR_RETURN(const double vl, EvalLoss(val_enc_, val_in_));
       sum_.val_losses.push_back(vl);
       metrics_.AddVal(epoch + 1, step_, vl);
       val_text = fmt::format(", validation loss {:.4f}", vl);
     }
     log::Info("epoch {}/{}: train loss {:.4f}{}", epoch + 1, o_.epochs,
               totals.nll / std::max<int64_t>(1, totals.targets), val_text);
+    if (!ranks_.root()) return Status::Ok();
     RETURN_IF_ERROR(metrics_.Write(o_.out_dir));
     if (stop_) return Status::Ok();
     return SaveCheckpoint((CheckpointDir() / fmt::format("epoch-{}.pt", epoch + 1)).string(), *model_, fingerprint_,
@@ -323,6 +361,7 @@ class LmTraining {
 
   const TrainOptions& o_;
   const TrainingSet& data_;
+  Collective& ranks_;
   const torch::Device device_;
   Tokenizer tok_;
   ModelConfig mc_;
@@ -343,8 +382,8 @@ class LmTraining {
 
 }  // namespace
 
-Result<TrainSummary> TrainLm(const TrainOptions& o, const TrainingSet& data) {
-  LmTraining training(o, data);
+Result<TrainSummary> TrainLm(const TrainOptions& o, const TrainingSet& data, Collective& ranks) {
+  LmTraining training(o, data, ranks);
   RETURN_IF_ERROR(training.Prepare());
   return training.Run();
 }

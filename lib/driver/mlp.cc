@@ -7,6 +7,7 @@
 #include <numeric>
 #include <random>
 
+#include "driver/internal/collective.h"
 #include "driver/internal/driver_model.h"
 #include "driver/internal/metrics_log.h"
 #include "util/file.h"
@@ -49,9 +50,9 @@ torch::Tensor MeanWaypointError(const torch::Tensor& pred, const torch::Tensor& 
 
 class MlpTraining {
  public:
-  // config: the config.json text the weights are tied to.
-  MlpTraining(const TrainOptions& o, const TrainingSet& data, std::string config)
-      : o_(o), data_(data), config_(std::move(config)), model_(nullptr) {}
+  // config: the config.json text the weights are tied to; root: this process writes them.
+  MlpTraining(const TrainOptions& o, const TrainingSet& data, std::string config, bool root)
+      : o_(o), data_(data), config_(std::move(config)), root_(root), model_(nullptr) {}
 
   Status Run() {
     Setup();
@@ -59,6 +60,7 @@ class MlpTraining {
     for (int epoch = 0; epoch < o_.epochs; ++epoch) RETURN_IF_ERROR(Epoch(epoch));
     sum_.steps = step_;
     sum_.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (!root_) return Status::Ok();
     RETURN_IF_ERROR(metrics_.Write(o_.out_dir));
     return SaveCheckpoint((std::filesystem::path(o_.out_dir) / "model.pt").string(), *model_, Fingerprint(config_),
                           nullptr, o_.epochs, step_);
@@ -132,6 +134,7 @@ class MlpTraining {
   const TrainOptions& o_;
   const TrainingSet& data_;
   const std::string config_;
+  const bool root_;
   EgoMlp model_;
   torch::Tensor x_, y_;
   std::unique_ptr<torch::optim::AdamW> opt_;
@@ -150,10 +153,14 @@ class MlpModel final : public DriverModel {
     return p;
   }
 
-  Result<TrainSummary> Train(const TrainOptions& o, const TrainingSet& data) override {
+  // Not split over the ranks (a few thousand parameters, full batches in milliseconds): every
+  // rank trains the same model, rank 0 writes it.
+  Result<TrainSummary> Train(const TrainOptions& o, const TrainingSet& data, Collective& ranks) override {
     const std::string config = ConfigJson(o.model, data.prompt, "");
-    RETURN_IF_ERROR(WriteFileAtomic((std::filesystem::path(o.out_dir) / "config.json").string(), config));
-    MlpTraining training(o, data, config);
+    if (ranks.root()) {
+      RETURN_IF_ERROR(WriteFileAtomic((std::filesystem::path(o.out_dir) / "config.json").string(), config));
+    }
+    MlpTraining training(o, data, config, ranks.root());
     RETURN_IF_ERROR(training.Run());
     return training.summary();
   }

@@ -57,6 +57,7 @@ Status TrainOptions::Check() const {
   if (out_dir.empty()) return Status::InvalidArgument("--out is required");
   RETURN_IF_ERROR(CheckSchedule(*this));
   RETURN_IF_ERROR(CheckInputs(*this));
+  RETURN_IF_ERROR(dist.Check());
   return model.Check();
 }
 

@@ -3,6 +3,12 @@ navidrive_test(driver_test
   SOURCES driver_fixture.cc event_file_reader.cc
           tfevents_test.cc tokenizer_test.cc grammar_test.cc consensus_test.cc dataset_test.cc
           model_config_test.cc model_dir_test.cc token_pick_test.cc predictions_writer_test.cc
-          train_test.cc predict_test.cc mlp_test.cc
+          train_test.cc predict_test.cc mlp_test.cc distributed_test.cc
   LIBS navidrive_driver nlohmann_json::nlohmann_json
   TEST_PROPERTIES TIMEOUT 120)
+
+# driver-sft train as 2 local processes (torchrun's variables, 127.0.0.1, a free port) against 1
+# process: the loss curve, --resume across world sizes, a killed / hung / missing rank, bad launches.
+add_test(NAME driver.Distributed.TwoProcessesMatchOne
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/distributed_train_test.sh ${CMAKE_BINARY_DIR}/bin)
+set_tests_properties(driver.Distributed.TwoProcessesMatchOne PROPERTIES TIMEOUT 300)

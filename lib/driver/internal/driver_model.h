@@ -15,6 +15,8 @@
 
 namespace navidrive::driver {
 
+class Collective;
+
 // The examples a model kind is trained on, assembled with the prompt it reads.
 struct TrainingSet {
   PromptOptions prompt;
@@ -27,8 +29,9 @@ class DriverModel {
   virtual ~DriverModel() = default;
   // The prompt this kind is trained on, given the one the options ask for.
   virtual PromptOptions TrainingPrompt(const TrainOptions& o) const = 0;
-  // Trains into o.out_dir (which exists): config.json, the weights and metrics.csv.
-  virtual Result<TrainSummary> Train(const TrainOptions& o, const TrainingSet& data) = 0;
+  // Trains into o.out_dir (which exists): config.json, the weights and metrics.csv, written by
+  // rank 0 of `ranks` alone (collective.h; world size 1 without data parallelism).
+  virtual Result<TrainSummary> Train(const TrainOptions& o, const TrainingSet& data, Collective& ranks) = 0;
   // Appends one row per example to `out`; fills the summary's counts.
   virtual Status Predict(const PredictOptions& o, const ModelDir& saved, const std::vector<Example>& examples,
                          PredictionsWriter* out, PredictSummary* summary) = 0;

@@ -5,8 +5,9 @@
 
 namespace navidrive::driver {
 
-// Tokenizer (trained, resumed or --init's), config.json, then the epochs with checkpoints.
-Result<TrainSummary> TrainLm(const TrainOptions& o, const TrainingSet& data);
+// Tokenizer (trained, resumed or --init's), config.json, then the epochs with checkpoints; each
+// rank of `ranks` takes its part of every optimizer step.
+Result<TrainSummary> TrainLm(const TrainOptions& o, const TrainingSet& data, Collective& ranks);
 
 // Grammar-constrained sampling of K (or --samples) rows per clip, then the candidates written.
 Status PredictLm(const PredictOptions& o, const ModelDir& saved, const std::vector<Example>& examples,
