@@ -19,11 +19,10 @@ add_test(NAME cluster.Slurm.DemoDagMatchesLocal
                  ${CMAKE_BINARY_DIR}/bin)
 set_tests_properties(cluster.Slurm.DemoDagMatchesLocal PROPERTIES TIMEOUT 900 SKIP_RETURN_CODE 77)
 
-# Data-parallel Driver training goes here once driver-sft train runs as N ranks: a 2-task
-# `srun driver-sft train --preset tiny` inside the private cluster, its loss curve against a
-# 1-process run, registered the same way:
-#   add_test(NAME cluster.Srun.TrainMatchesOneProcess
-#            COMMAND ${slurm_local} run ${CMAKE_CURRENT_SOURCE_DIR}/srun_train_test.sh ${CMAKE_SOURCE_DIR}
-#                    ${CMAKE_BINARY_DIR}/bin)
-#   set_tests_properties(cluster.Srun.TrainMatchesOneProcess PROPERTIES TIMEOUT 900 SKIP_RETURN_CODE 77)
-# (slurm_local.sh's node has SLURM_LOCAL_CPUS=2 CPUs, enough for two 1-thread ranks.)
+# Data-parallel Driver training: a 2-task `srun driver-sft train --preset tiny` inside the private
+# cluster (ranks and master from Slurm's variables), its loss curve against a 1-process run; an
+# sbatch script's own shell trains alone. slurm_local.sh's node has 2 CPUs: two 1-thread ranks.
+add_test(NAME cluster.Srun.TrainMatchesOneProcess
+         COMMAND ${slurm_local} run ${CMAKE_CURRENT_SOURCE_DIR}/srun_train_test.sh ${CMAKE_SOURCE_DIR}
+                 ${CMAKE_BINARY_DIR}/bin)
+set_tests_properties(cluster.Srun.TrainMatchesOneProcess PROPERTIES TIMEOUT 900 SKIP_RETURN_CODE 77)
