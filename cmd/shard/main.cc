@@ -68,6 +68,7 @@ int main(int argc, char** argv) {
   int64_t cat_batch_rows = WriterOptions{}.batch_rows;
   int64_t cat_offset = 0;
   int64_t cat_limit = -1;
+  bool cat_union = false;
   CLI::App* cat_cmd = tool.AddSubcommand(
       "cat", "Print rows as JSON lines or CSV, or with --out concatenate shards into one", [&]() -> Status {
         if (!cat_out.empty()) {
@@ -78,7 +79,7 @@ int main(int argc, char** argv) {
           WriterOptions o;
           o.batch_rows = cat_batch_rows;
           ASSIGN_OR_RETURN(o.compression, ParseCompression(cat_compression));
-          RETURN_IF_ERROR(ConcatShards(cat_files, cat_out, o));
+          RETURN_IF_ERROR(cat_union ? UnionShards(cat_files, cat_out, o) : ConcatShards(cat_files, cat_out, o));
           log::Info("wrote {} from {} shards", cat_out, cat_files.size());
           return Status::Ok();
         }
@@ -98,6 +99,9 @@ int main(int argc, char** argv) {
   cat_cmd->add_option("--offset", cat_offset, "Skip this many rows (of each file)")->check(CLI::NonNegativeNumber);
   cat_cmd->add_option("--limit", cat_limit, "At most this many rows (of each file); -1 for all")->capture_default_str();
   cat_cmd->add_option("--out", cat_out, "Write the concatenation of the files as one shard here instead");
+  cat_cmd->add_flag("--union", cat_union,
+                    "With --out: join shards of different runs (same columns and kind, no shared token); the "
+                    "output lists each source's metadata under navidrive.union_sources");
   cat_cmd->add_option("--compression", cat_compression, "With --out: none, zstd or lz4")->capture_default_str();
   cat_cmd->add_option("--batch-rows", cat_batch_rows, "With --out: rows per record batch")->capture_default_str();
 

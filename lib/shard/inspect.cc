@@ -5,6 +5,7 @@
 #include <map>
 
 #include <fmt/core.h>
+#include <nlohmann/json.hpp>
 
 #include "shard/declared.h"
 #include "shard/metadata.h"
@@ -568,6 +569,67 @@ Result<DiffResult> DiffShards(const ShardReader& a, const ShardReader& b, const 
 
 namespace navidrive::shard {
 
+Status WriteConcatenation(const std::vector<std::unique_ptr<ShardReader>>& readers, const std::string& out_path,
+                          Schema schema, const WriterOptions& options);
+
+namespace {
+
+// Same column names and types, and the same declared kind.
+Status CheckSameSchema(const ShardReader& first, const ShardReader& r) {
+  const Schema& a = first.schema();
+  const Schema& b = r.schema();
+  bool same = a.fields.size() == b.fields.size();
+  for (size_t i = 0; same && i < b.fields.size(); ++i) {
+    same = a.fields[i].name == b.fields[i].name && a.fields[i].type.Equals(b.fields[i].type);
+  }
+  if (!same) {
+    return Status::InvalidData("{}: its columns differ from {}:\n{}vs\n{}", r.path(), first.path(), b.ToString(),
+                               a.ToString());
+  }
+  if (a.GetMetadata(kMetaSchema) != b.GetMetadata(kMetaSchema)) {
+    return Status::InvalidData("{}: schema '{}' differs from {}'s '{}'", r.path(), b.GetMetadata(kMetaSchema).value_or(""),
+                               first.path(), a.GetMetadata(kMetaSchema).value_or(""));
+  }
+  return Status::Ok();
+}
+
+}  // namespace
+
+Status UnionShards(const std::vector<std::string>& inputs, const std::string& out_path, const WriterOptions& options) {
+  if (inputs.empty()) return Status::InvalidArgument("no input shards to join");
+  ReaderOptions read_options;
+  read_options.check_utf8 = true;
+  std::vector<std::unique_ptr<ShardReader>> readers;
+  std::map<std::string, std::string> source_of_token;
+  nlohmann::ordered_json sources = nlohmann::ordered_json::array();
+  for (const std::string& path : inputs) {
+    ASSIGN_OR_RETURN(auto r, ShardReader::Open(path, read_options));
+    if (!readers.empty()) RETURN_IF_ERROR(CheckSameSchema(*readers[0], *r));
+    if (r->schema().FieldIndex("token") >= 0) {
+      ASSIGN_OR_RETURN(auto tokens, ReadStringColumn(*r, "token"));
+      for (const auto& t : tokens) {
+        if (!t) continue;
+        auto [it, added] = source_of_token.emplace(*t, path);
+        if (!added) return Status::InvalidData("token {} is in both {} and {}: a union joins disjoint rows", *t, it->second, path);
+      }
+    }
+    nlohmann::ordered_json meta = nlohmann::ordered_json::object();
+    for (const auto& [k, v] : r->schema().metadata) meta[k] = v;
+    sources.push_back({{"path", path}, {"rows", r->num_rows()}, {"metadata", meta}});
+    readers.push_back(std::move(r));
+  }
+  // The first source's schema, its run metadata replaced by every source's: the union was made by
+  // none of their runs alone.
+  Schema schema = readers[0]->schema();
+  const auto kind = schema.GetMetadata(kMetaSchema);
+  const auto version = schema.GetMetadata(kMetaSchemaVersion);
+  schema.metadata.clear();
+  if (kind) schema.SetMetadata(kMetaSchema, *kind);
+  if (version) schema.SetMetadata(kMetaSchemaVersion, *version);
+  schema.SetMetadata("navidrive.union_sources", sources.dump());
+  return WriteConcatenation(readers, out_path, std::move(schema), options);
+}
+
 Status ConcatShards(const std::vector<std::string>& inputs, const std::string& out_path, const WriterOptions& options) {
   if (inputs.empty()) return Status::InvalidArgument("no input shards to concatenate");
   std::vector<std::unique_ptr<ShardReader>> readers;
@@ -624,7 +686,12 @@ Status ConcatShards(const std::vector<std::string>& inputs, const std::string& o
     }
     std::erase_if(merged_schema.metadata, [](const auto& kv) { return kv.first == kMetaPart; });
   }
-  ASSIGN_OR_RETURN(auto writer, ShardWriter::Open(out_path, std::move(merged_schema), options));
+  return WriteConcatenation(readers, out_path, std::move(merged_schema), options);
+}
+
+Status WriteConcatenation(const std::vector<std::unique_ptr<ShardReader>>& readers, const std::string& out_path,
+                          Schema schema, const WriterOptions& options) {
+  ASSIGN_OR_RETURN(auto writer, ShardWriter::Open(out_path, std::move(schema), options));
   RecordBatchBuilder& builder = writer->builder();
   for (const auto& r : readers) {
     for (int b = 0; b < r->num_batches(); ++b) {

@@ -49,6 +49,11 @@ Result<DiffResult> DiffShards(const ShardReader& a, const ShardReader& b, const 
 
 namespace navidrive::shard {
 
+// Joins shards of different runs (two scene lists, two halves of a prediction run) into one: the
+// columns and declared kind must match and no token may appear twice; the output's metadata
+// lists every source's (navidrive.union_sources: path, rows, metadata).
+Status UnionShards(const std::vector<std::string>& inputs, const std::string& out_path, const WriterOptions& options);
+
 // Concatenates shards of one schema, in the order given, into `out_path`, re-batched to
 // options.batch_rows — so parts written with --shard I/N merge into exactly the file an unsharded
 // run writes. The output keeps the first input's schema metadata.

@@ -2,6 +2,7 @@
 // names the token (or row), or in a row marked invalid, never in a shard that looks fine.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <limits>
@@ -227,6 +228,35 @@ TEST(ShardToolAttack, CatOutWithLimitOrOffsetIsRefused) {
     EXPECT_NE(run.err.find("--out writes every row"), std::string::npos) << run.err;
     EXPECT_FALSE(std::filesystem::exists(dir + "/part.arrow")) << select;
   }
+}
+
+TEST(ShardToolAttack, UnionJoinsRunsAndRefusesSharedTokens) {
+  const std::string dir = TestDir("union");
+  std::filesystem::create_directories(dir + "/a");
+  std::filesystem::create_directories(dir + "/b");
+  const std::string a = ClipsWith(dir + "/a", 1.0, "a1");
+  const std::string b = ClipsWith(dir + "/b", 2.0, "b1");  // tok0 and tok2 in both
+  const ToolRun shared = RunTool("shard", "cat --union --out " + dir + "/ab.arrow " + a + " " + b);
+  EXPECT_EQ(shared.exit_code, 1);
+  EXPECT_NE(shared.err.find("token tok0 is in both"), std::string::npos) << shared.err;
+  EXPECT_FALSE(std::filesystem::exists(dir + "/ab.arrow"));
+  std::filesystem::rename(a, dir + "/a.arrow");
+  // A shard of another run (another producer) with tokens of its own.
+  std::vector<test_common::ClipsShardRow> rows(2);
+  rows[0].token = "c0", rows[1].token = "c1";
+  test_common::ClipsShardColumns columns;
+  columns.agents = false;
+  columns.producer = "another-run";
+  ASSERT_TRUE(test_common::WriteClipsShard(dir + "/c.arrow", rows, columns).ok());
+  const ToolRun plain = RunTool("shard", "cat --out " + dir + "/ac.arrow " + dir + "/a.arrow " + dir + "/c.arrow");
+  EXPECT_EQ(plain.exit_code, 1);  // runs differ: plain cat still refuses
+  const ToolRun joined = RunTool("shard", "cat --union --out " + dir + "/ac.arrow " + dir + "/a.arrow " + dir + "/c.arrow");
+  ASSERT_EQ(joined.exit_code, 0) << joined.err;
+  const ToolRun schema = RunTool("shard", "schema " + dir + "/ac.arrow");
+  EXPECT_NE(schema.out.find("navidrive.union_sources"), std::string::npos) << schema.out;
+  EXPECT_NE(schema.out.find("another-run"), std::string::npos) << schema.out;
+  const ToolRun head = RunTool("shard", "head -n 10 " + dir + "/ac.arrow");
+  EXPECT_EQ(std::count(head.out.begin(), head.out.end(), '\n'), 5) << head.out;
 }
 
 }  // namespace
