@@ -107,7 +107,26 @@ std::string Fingerprint(const std::string& config_json) { return HashBytes(confi
 
 std::string ModelDir::WeightsPath() const { return (fs::path(dir) / "model.pt").string(); }
 
+Status MarkIncomplete(const std::string& dir) {
+  return WriteFileAtomic((fs::path(dir) / kIncompleteMarker).string(),
+                         "driver-sft train has not finished this model: model.pt is not written yet\n");
+}
+
+Status MarkComplete(const std::string& dir) {
+  std::error_code ec;
+  fs::remove(fs::path(dir) / kIncompleteMarker, ec);
+  if (ec) return Status::IOError("{}: cannot remove {}: {}", dir, kIncompleteMarker, ec.message());
+  return Status::Ok();
+}
+
 Result<ModelDir> ReadModelDir(const std::string& dir) {
+  std::error_code ec;
+  if (fs::exists(fs::path(dir) / kIncompleteMarker, ec)) {
+    return Status::InvalidData(
+        "{} is an incomplete model directory ({} is there: its training was killed, failed or is still running); "
+        "train it again, or continue it with driver-sft train --resume --out {}",
+        dir, (fs::path(dir) / kIncompleteMarker).string(), dir);
+  }
   ModelDir d;
   d.dir = dir;
   const std::string path = (fs::path(dir) / "config.json").string();

@@ -31,7 +31,14 @@ struct ModelDir {
   std::string tokenizer_hash;
   std::string WeightsPath() const;  // DIR/model.pt
 };
+// Refuses a directory whose training has not finished (see MarkIncomplete).
 Result<ModelDir> ReadModelDir(const std::string& dir);
+
+// DIR/INCOMPLETE, written when training starts and removed once model.pt is written: a killed or
+// failed run leaves config.json and tokenizer.json behind, and the marker says they hold no model.
+inline constexpr char kIncompleteMarker[] = "INCOMPLETE";
+Status MarkIncomplete(const std::string& dir);
+Status MarkComplete(const std::string& dir);
 
 // tokenizer.json of a model directory, checked against config.json's hash of its saved bytes (so
 // a tokenizer written by an earlier version still matches).
