@@ -5,10 +5,13 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cerrno>
 #include <cstring>
 #include <filesystem>
+
+#include "util/logging.h"
 
 namespace navidrive {
 namespace {
@@ -72,8 +75,11 @@ Result<std::unique_ptr<AtomicFile>> AtomicFile::Create(const std::string& final_
   const std::filesystem::path dir = final_fs.has_parent_path() ? final_fs.parent_path() : ".";
   std::error_code ec;
   if (!std::filesystem::is_directory(dir, ec)) {
-    return Status::IOError("{}: output directory '{}' does not exist", final_path, dir.string());
+    const bool exists = std::filesystem::exists(dir, ec);
+    return Status::IOError("{}: output directory '{}' {}", final_path, dir.string(),
+                           exists ? "is not a directory" : "does not exist");
   }
+  RemoveStaleTemps(final_path);
   std::unique_ptr<AtomicFile> file(new AtomicFile());
   file->final_path_ = final_path;
   file->temp_path_ = (dir / ("." + final_fs.filename().string() + ".tmp-" + std::to_string(::getpid()) + "-" +
@@ -160,6 +166,102 @@ Status WriteFileAtomic(const std::string& path, std::string_view content) {
   ASSIGN_OR_RETURN(auto file, AtomicFile::Create(path));
   RETURN_IF_ERROR(file->Write(content));
   return file->Commit();
+}
+
+namespace {
+
+// The absolute path with symlinks, "." and ".." resolved as far as it exists.
+std::filesystem::path ResolvedPath(const std::string& path) {
+  std::error_code ec;
+  std::filesystem::path p = std::filesystem::weakly_canonical(std::filesystem::absolute(path, ec), ec);
+  if (ec) p = std::filesystem::absolute(path, ec).lexically_normal();
+  return p;
+}
+
+// True when `path` lies under the existing directory `dir`.
+bool IsInside(const std::string& path, const std::string& dir) {
+  const std::filesystem::path d = ResolvedPath(dir), p = ResolvedPath(path);
+  auto [d_end, p_at] = std::mismatch(d.begin(), d.end(), p.begin(), p.end());
+  return d_end == d.end() && p_at != p.end();
+}
+
+bool IsAlive(long pid) {
+  std::error_code ec;
+  return std::filesystem::exists("/proc/" + std::to_string(pid), ec) || ec;
+}
+
+// The pid of a sibling temp `.<name>.tmp-<pid>[-<n>]` of the file named `name`, or -1.
+long TempOwnerPid(std::string_view sibling, std::string_view name) {
+  const std::string prefix = "." + std::string(name) + ".tmp-";
+  if (sibling.substr(0, prefix.size()) != prefix) return -1;
+  std::string_view rest = sibling.substr(prefix.size());
+  const size_t dash = rest.find('-');
+  std::string_view pid = rest.substr(0, dash);
+  std::string_view counter = dash == std::string_view::npos ? std::string_view() : rest.substr(dash + 1);
+  auto digits = [](std::string_view t) { return !t.empty() && t.find_first_not_of("0123456789") == t.npos; };
+  if (!digits(pid) || pid.size() > 9 || (dash != std::string_view::npos && !digits(counter))) return -1;
+  return std::stol(std::string(pid));
+}
+
+}  // namespace
+
+bool SameFile(const std::string& a, const std::string& b) {
+  struct stat sa {}, sb {};
+  if (::stat(a.c_str(), &sa) == 0 && ::stat(b.c_str(), &sb) == 0) {
+    return sa.st_dev == sb.st_dev && sa.st_ino == sb.st_ino;
+  }
+  return ResolvedPath(a) == ResolvedPath(b);
+}
+
+Status CheckOutputsDistinct(const std::vector<FlagPath>& outputs, const std::vector<FlagPath>& inputs) {
+  for (size_t i = 0; i < outputs.size(); ++i) {
+    const FlagPath& out = outputs[i];
+    if (out.path.empty()) continue;
+    for (const FlagPath& in : inputs) {
+      if (in.path.empty()) continue;
+      if (SameFile(out.path, in.path)) {
+        return Status::InvalidArgument("{} {} is the same file as {} {}: writing it would destroy the input", out.flag,
+                                       out.path, in.flag, in.path);
+      }
+      if (out.is_dir && IsInside(in.path, out.path)) {
+        return Status::InvalidArgument("{} {} contains {} {}: writing it would destroy the input", out.flag, out.path,
+                                       in.flag, in.path);
+      }
+    }
+    for (size_t j = 0; j < i; ++j) {
+      if (!outputs[j].path.empty() && SameFile(out.path, outputs[j].path)) {
+        return Status::InvalidArgument("{} {} is the same file as {} {}: one output would replace the other", out.flag,
+                                       out.path, outputs[j].flag, outputs[j].path);
+      }
+    }
+  }
+  return Status::Ok();
+}
+
+int RemoveStaleTemps(const std::string& final_path) {
+  namespace fs = std::filesystem;
+  const fs::path final_fs(final_path);
+  const std::string name = final_fs.filename().string();
+  if (name.empty()) return 0;
+  const fs::path dir = final_fs.has_parent_path() ? final_fs.parent_path() : fs::path(".");
+  std::error_code ec;
+  std::vector<fs::path> stale;
+  for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
+    const long pid = TempOwnerPid(it->path().filename().string(), name);
+    if (pid > 0 && pid != ::getpid() && !IsAlive(pid)) stale.push_back(it->path());
+  }
+  int removed = 0;
+  for (const fs::path& p : stale) {
+    std::error_code rm;
+    fs::remove_all(p, rm);
+    if (rm) {
+      log::Warn("{}: cannot remove the temp a killed run left: {}", p.string(), rm.message());
+    } else {
+      log::Info("removed {}, left by a run that was killed", p.string());
+      ++removed;
+    }
+  }
+  return removed;
 }
 
 }  // namespace navidrive

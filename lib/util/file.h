@@ -6,6 +6,7 @@
 #include <memory>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "util/status.h"
 
@@ -62,6 +63,29 @@ class AtomicFile {
   int64_t buffered_ = 0;
   bool done_ = false;
 };
+
+// A path a tool was given, with the flag that named it, so a refusal can name both.
+struct FlagPath {
+  std::string flag;  // "--clips"
+  std::string path;
+  bool is_dir = false;  // an output directory: an input inside it would be replaced with it
+};
+
+// True when `a` and `b` name one file: the same (device, inode) when both exist, otherwise the same
+// absolute path once symlinks, "." and ".." are resolved in the part that exists ("./c.arrow",
+// "d/../c.arrow" and a symlink to c.arrow are all c.arrow).
+bool SameFile(const std::string& a, const std::string& b);
+
+// Refuses, before anything is written, an output that is the same file as an input or as another
+// output (or, for an is_dir output, a directory holding an input): "--out ./c.arrow is the same
+// file as --clips c.arrow". Empty paths are skipped. Usage error (InvalidArgument).
+Status CheckOutputsDistinct(const std::vector<FlagPath>& outputs, const std::vector<FlagPath>& inputs);
+
+// Removes the siblings `.<name>.tmp-<pid>` and `.<name>.tmp-<pid>-<n>` of `final_path` (files or
+// directories) whose writer process is gone, as a killed run leaves them. A temp whose pid is alive is
+// kept: it is another run's output in progress. Returns how many were removed; never fails (a
+// temp that cannot be removed is only logged).
+int RemoveStaleTemps(const std::string& final_path);
 
 Result<std::string> ReadFileToString(const std::string& path);
 // Atomically replaces `path` with `content`.
