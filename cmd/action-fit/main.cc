@@ -37,7 +37,7 @@ int main(int argc, char** argv) {
                  "  action-fit --clips clips.arrow --mode consistent --out actions.arrow");
   action::ActionFitOptions options;
   CLI::App& app = tool.app();
-  app.add_option("--clips", options.clips_path, "Clips shard")->check(CLI::ExistingFile);
+  app.add_option("--clips", options.clips_path, "Clips shard");
   app.add_option("--out", options.out_path, "Actions shard to write");
   AddModeFlag(&app, &options.mode);
   app.add_option("--lambda-jerk", options.lambda_jerk, "Penalty on squared differences of consecutive accelerations")
@@ -56,7 +56,7 @@ int main(int argc, char** argv) {
         std::fputs(text.c_str(), stdout);
         return Status::Ok();
       });
-  time_cmd->add_option("--clips", time_options.clips_path, "Clips shard")->required()->check(CLI::ExistingFile);
+  time_cmd->add_option("--clips", time_options.clips_path, "Clips shard")->required();
   AddModeFlag(time_cmd, &time_options.mode);
   time_cmd->add_option("--repeat", time_options.repeat, "Timed passes over all windows")->capture_default_str();
   time_cmd->add_flag("--past", time_options.past, "Fit the past actions too");
@@ -65,8 +65,8 @@ int main(int argc, char** argv) {
   CLI::App* integrate_cmd = tool.AddSubcommand(
       "integrate", "Integrate actions back into waypoints (a predictions shard, one candidate per clip)",
       [&]() { return action::RunIntegrate(integrate); });
-  integrate_cmd->add_option("--actions", integrate.actions_path, "Actions shard")->required()->check(CLI::ExistingFile);
-  integrate_cmd->add_option("--clips", integrate.clips_path, "Clips shard (current speed)")->required()->check(CLI::ExistingFile);
+  integrate_cmd->add_option("--actions", integrate.actions_path, "Actions shard")->required();
+  integrate_cmd->add_option("--clips", integrate.clips_path, "Clips shard (current speed)")->required();
   integrate_cmd->add_option("--out", integrate.out_path, "Predictions shard to write")->required();
 
   action::ReportOptions report;
@@ -76,6 +76,6 @@ int main(int argc, char** argv) {
         std::fputs(text.c_str(), stdout);
         return Status::Ok();
       });
-  report_cmd->add_option("--actions", report.actions_path, "Actions shard")->required()->check(CLI::ExistingFile);
+  report_cmd->add_option("--actions", report.actions_path, "Actions shard")->required();
   return tool.Run(argc, argv);
 }

@@ -1,6 +1,7 @@
 // command-labeler: clips shard -> commands shard (six high-level commands), histogram on stderr.
 #include "command/labeler.h"
 #include "util/cli.h"
+#include "util/file.h"
 
 using namespace navidrive;
 
@@ -25,6 +26,7 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   tool.SetMainBody([&]() -> Status {
     ASSIGN_OR_RETURN(o.source, command::ParseSource(source));
+    RETURN_IF_ERROR(CheckOutputsDistinct({{"--out", o.out_path}}, {{"--clips", o.clips_path}}));
     return command::RunLabeler(o);
   });
   return tool.Run(argc, argv);

@@ -1,11 +1,15 @@
 // driver-sft: train the Driver from the shards, sample K trajectories from it, export the
 // examples as chat JSONL, split a run's shards by scene, score predictions.
 #include <cstdio>
+#include <filesystem>
+#include <utility>
+#include <vector>
 
 #include "driver/driver.h"
 #include "driver/score.h"
 #include "driver/tokenizer.h"
 #include "util/cli.h"
+#include "util/file.h"
 #include "util/logging.h"
 
 using namespace navidrive;
@@ -26,6 +30,34 @@ void AddShardFlags(CLI::App* app, driver::ShardPaths* s, bool actions) {
   app->add_option("--reasons", s->reasons, "Reasons shard (row-aligned)");
   if (actions) app->add_option("--actions", s->actions, "Actions shard (row-aligned), for --target actions");
   app->add_option("--dataroot", s->dataroot, "Directory the clips' image_paths are relative to");
+}
+
+// The shards of `s` as inputs an output must not be, their flags with `prefix` ("--val-").
+void AddInputs(const driver::ShardPaths& s, const std::string& prefix, std::vector<FlagPath>* inputs) {
+  for (const auto& [flag, path] : {std::pair{"clips", &s.clips}, {"commands", &s.commands}, {"reasons", &s.reasons},
+                                   {"actions", &s.actions}}) {
+    inputs->push_back({prefix + flag, *path});
+  }
+}
+
+Status CheckTrainPaths(const driver::TrainOptions& o) {
+  std::vector<FlagPath> inputs = {{"--init", o.init_dir}};
+  AddInputs(o.train, "--", &inputs);
+  AddInputs(o.val, "--val-", &inputs);
+  return CheckOutputsDistinct({{"--out", o.out_dir, true}, {"--export-jsonl", o.export_jsonl}}, inputs);
+}
+
+// split writes OUT/train_<name> and OUT/val_<name> for each shard.
+Status CheckSplitPaths(const driver::SplitOptions& o) {
+  std::vector<FlagPath> inputs, outputs;
+  for (const std::string& shard : o.shards) {
+    inputs.push_back({"shard", shard});
+    const std::filesystem::path name = std::filesystem::path(shard).filename();
+    for (const char* part : {"train_", "val_"}) {
+      outputs.push_back({"--out-dir", (std::filesystem::path(o.out_dir) / (part + name.string())).string()});
+    }
+  }
+  return CheckOutputsDistinct(outputs, inputs);
 }
 
 }  // namespace
@@ -58,6 +90,7 @@ int main(int argc, char** argv) {
     ASSIGN_OR_RETURN(train.dist, driver::DistributedFromEnvironment());
     train.dist.timeout_s = dist_timeout_s;
     RETURN_IF_ERROR(train.Check());
+    RETURN_IF_ERROR(CheckTrainPaths(train));
     ASSIGN_OR_RETURN(driver::TrainSummary s, driver::Train(train));
     if (train.dist.rank != 0) return Status::Ok();
     if (train.dist.enabled()) {
@@ -124,6 +157,9 @@ int main(int argc, char** argv) {
     ASSIGN_OR_RETURN(pred.device, driver::ParseDevice(pred_device));
     ASSIGN_OR_RETURN(pred.decoder, driver::ParseDecoder(decoder_name));
     RETURN_IF_ERROR(pred.Check());
+    std::vector<FlagPath> pred_inputs = {{"--model", pred.model_dir}};
+    AddInputs(pred.shards, "--", &pred_inputs);
+    RETURN_IF_ERROR(CheckOutputsDistinct({{"--out", pred.out_path}}, pred_inputs));
     ASSIGN_OR_RETURN(driver::PredictSummary s, driver::Predict(pred));
     std::printf("{\"rows\": %lld, \"candidates\": %lld, \"parse_failures\": %lld, \"seconds\": %.2f, "
                 "\"trajectories_per_s\": %.2f, \"generated_tokens_per_s\": %.1f, \"truncated_prompts\": %lld}\n",
@@ -169,6 +205,9 @@ int main(int argc, char** argv) {
   CLI::App* e = tool.AddSubcommand("export", "Write the examples as chat-format JSONL (system / user / assistant)", [&]() -> Status {
     ASSIGN_OR_RETURN(ex_prompt.target, driver::ParseTarget(ex_target));
     if (ex_out.empty()) return Status::InvalidArgument("--out is required");
+    std::vector<FlagPath> ex_inputs;
+    AddInputs(ex_paths, "--", &ex_inputs);
+    RETURN_IF_ERROR(CheckOutputsDistinct({{"--out", ex_out}}, ex_inputs));
     ASSIGN_OR_RETURN(auto examples, driver::AssembleExamples(ex_paths, ex_prompt, true));
     RETURN_IF_ERROR(driver::WriteChatJsonl(examples, ex_out));
     log::Info("wrote {} examples to {}", examples.size(), ex_out);
@@ -181,7 +220,10 @@ int main(int argc, char** argv) {
   // split
   driver::SplitOptions split;
   CLI::App* sp = tool.AddSubcommand("split", "Split row-aligned shards by scene into OUT/train_* and OUT/val_*",
-                                    [&]() { return driver::SplitByScene(split); });
+                                    [&]() -> Status {
+                                      RETURN_IF_ERROR(CheckSplitPaths(split));
+                                      return driver::SplitByScene(split);
+                                    });
   sp->add_option("shards", split.shards, "Shards, the clips shard first")->required();
   sp->add_option("--out-dir", split.out_dir, "Output directory")->required();
   sp->add_option("--val-scenes", split.num_val_scenes, "Scenes held out")->capture_default_str();
@@ -190,6 +232,8 @@ int main(int argc, char** argv) {
   // score
   driver::ScoreOptions score;
   CLI::App* sc = tool.AddSubcommand("score", "L2 of a predictions shard (single and min-of-K, both conventions) and CV", [&]() -> Status {
+    RETURN_IF_ERROR(CheckOutputsDistinct({{"--out", score.out_path}},
+                                         {{"--clips", score.clips_path}, {"--predictions", score.predictions_path}}));
     ASSIGN_OR_RETURN(const std::string text, driver::ScorePredictions(score));
     std::fputs(text.c_str(), stdout);
     return Status::Ok();

@@ -5,6 +5,7 @@
 #include "eval/paper_import.h"
 #include "eval/report.h"
 #include "util/cli.h"
+#include "util/file.h"
 
 using namespace navidrive;
 
@@ -15,12 +16,22 @@ void AddImportPaper(cli::Tool& tool, eval::PaperImportOptions* io) {
       "import-paper", "The NaviDriveVLM code's inference JSONL (gt_waypoints, pred_waypoints [6][N][2]) -> shards",
       [io]() -> Status {
         RETURN_IF_ERROR(io->Check());
+        RETURN_IF_ERROR(CheckOutputsDistinct({{"--out", io->out_path}, {"--clips-out", io->clips_out_path}},
+                                             {{"file", io->input_path}}));
         return eval::ImportPaperLayout(*io);
       });
   imp->add_option("file", io->input_path, "Inference JSONL")->required();
   imp->add_option("--out", io->out_path, "Predictions shard to write")->required();
   imp->add_option("--clips-out", io->clips_out_path, "Also write a clips shard from the lines' gt_waypoints");
   imp->add_option("--scene-name", io->scene_name, "scene_name of the written clips")->capture_default_str();
+}
+
+// The report directory replaces what was there: no input may be in it.
+Status CheckReportPaths(const eval::EvalOptions& o) {
+  std::vector<FlagPath> inputs = {{"--clips", o.clips_path}, {"--commands", o.commands_path},
+                                  {"--reasons", o.reasons_path}};
+  for (const std::string& p : o.predictions_paths) inputs.push_back({"--predictions", p});
+  return CheckOutputsDistinct({{"--out", o.out_dir, true}}, inputs);
 }
 
 }  // namespace
@@ -72,6 +83,7 @@ int main(int argc, char** argv) {
     ASSIGN_OR_RETURN(o.min_by, eval::ParseMinRule(min_by));
     o.figures = !no_figures;
     RETURN_IF_ERROR(o.Check());
+    RETURN_IF_ERROR(CheckReportPaths(o));
     eval::EvalResult result;
     RETURN_IF_ERROR(eval::RunEval(o, &result));
     std::fputs(result.summary.c_str(), stdout);

@@ -43,10 +43,10 @@ void AddBackendFlag(CLI::App& app, navi::NaviGenOptions* o) {
 }
 
 void AddGenerateFlags(CLI::App& app, navi::NaviGenOptions* o) {
-  app.add_option("--clips", o->clips_path, "Clips shard")->check(CLI::ExistingFile);
+  app.add_option("--clips", o->clips_path, "Clips shard");
   app.add_option("--commands", o->commands_path,
                  "Commands shard for the prompt's route instruction (default: the endpoint rule on wp_future)")
-      ->check(CLI::ExistingFile);
+      ;
   app.add_option("--out", o->out_path, "Reasons shard to write");
   AddBackendFlag(app, o);
   app.add_option("--dataroot", o->dataroot, "nuScenes dataroot the clips' image paths are relative to");
@@ -73,8 +73,8 @@ int main(int argc, char** argv) {
         std::fputs(report.ToText().c_str(), stdout);
         return Status::Ok();
       });
-  score_cmd->add_option("--reasons", score.reasons_path, "Reasons shard")->required()->check(CLI::ExistingFile);
-  score_cmd->add_option("--commands", score.commands_path, "Commands shard")->required()->check(CLI::ExistingFile);
+  score_cmd->add_option("--reasons", score.reasons_path, "Reasons shard")->required();
+  score_cmd->add_option("--commands", score.commands_path, "Commands shard")->required();
   score_cmd->add_option("--json", score.json_out, "Also write the report as JSON here");
   return tool.Run(argc, argv);
 }

@@ -7,9 +7,11 @@
 
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <string>
 
 #include "util/cli.h"
+#include "util/file.h"
 
 using namespace navidrive;
 
@@ -81,20 +83,35 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   tool.SetMainBody([&]() -> Status {
     ASSIGN_OR_RETURN(o.ego_state, clip::ParseEgoStateMode(ego_state));
+    RETURN_IF_ERROR(CheckOutputsDistinct({{"--out", o.out_path}, {"--navidrive-jsonl", o.navidrive_jsonl}}, {}));
     return clip::RunSlice(o);
   });
 
   clip::ImportOptions import;
   CLI::App* import_cmd = tool.AddSubcommand(
       "import-navidrive", "Released JSONL records -> DIR/clips.arrow, commands.arrow, reasons.arrow, actions.arrow",
-      [&]() { return clip::ImportNavidrive(import); });
+      [&]() -> Status {
+        std::vector<FlagPath> outputs;
+        for (const char* name : {"clips.arrow", "commands.arrow", "reasons.arrow", "actions.arrow"}) {
+          outputs.push_back({"--out", (std::filesystem::path(import.out_dir) / name).string()});
+        }
+        RETURN_IF_ERROR(CheckOutputsDistinct(outputs, {{"jsonl", import.jsonl_path}}));
+        return clip::ImportNavidrive(import);
+      });
   import_cmd->add_option("jsonl", import.jsonl_path, "Released records (JSON Lines)")->required();
   import_cmd->add_option("--out", import.out_dir, "Output directory")->required();
 
   clip::ExportOptions export_options;
   CLI::App* export_cmd = tool.AddSubcommand(
       "export-navidrive", "A run's shards -> the released JSONL layout (command, reasons, action_future when given)",
-      [&]() { return clip::ExportNavidrive(export_options); });
+      [&]() -> Status {
+        const clip::ExportOptions& e = export_options;
+        RETURN_IF_ERROR(CheckOutputsDistinct({{"--out", e.out_path}}, {{"--clips", e.clips_path},
+                                                                      {"--commands", e.commands_path},
+                                                                      {"--reasons", e.reasons_path},
+                                                                      {"--actions", e.actions_path}}));
+        return clip::ExportNavidrive(export_options);
+      });
   export_cmd->add_option("--clips", export_options.clips_path, "Clips shard")->required();
   export_cmd->add_option("--commands", export_options.commands_path, "Commands shard (default: the endpoint rule)");
   export_cmd->add_option("--reasons", export_options.reasons_path, "Reasons shard");

@@ -5,10 +5,24 @@
 #include "shard/inspect.h"
 #include "shard/reader.h"
 #include "util/cli.h"
+#include "util/file.h"
 #include "util/logging.h"
 
 using namespace navidrive;
 using namespace navidrive::shard;
+
+namespace {
+
+// CLI11's own range checks print DBL_MAX in full; this one says what is wrong.
+const CLI::Validator kNonNegative(
+    [](const std::string& text) -> std::string {
+      double v = 0;
+      if (!CLI::detail::lexical_cast(text, v) || !(v >= 0)) return "must be a number >= 0, got " + text;
+      return "";
+    },
+    ">= 0");
+
+}  // namespace
 
 int main(int argc, char** argv) {
   cli::Tool tool("shard",
@@ -40,7 +54,7 @@ int main(int argc, char** argv) {
     for (const auto& [k, v] : reader->schema().metadata) std::printf("# %s = %s\n", k.c_str(), v.c_str());
     return Status::Ok();
   });
-  schema_cmd->add_option("file", path, "Shard file")->check(CLI::ExistingFile);
+  schema_cmd->add_option("file", path, "Shard file");
   std::string declared_help = "Print the declared schema of a shard kind instead (";
   for (const DeclaredSchema& d : DeclaredSchemas()) declared_help += d.name + (&d == &DeclaredSchemas().back() ? ")" : ", ");
   schema_cmd->add_option("--declared", declared_kind, declared_help)->type_name("KIND");
@@ -57,8 +71,8 @@ int main(int argc, char** argv) {
     o.limit = head_rows;
     return DumpRows(*reader, o, stdout);
   });
-  head_cmd->add_option("file", path, "Shard file")->required()->check(CLI::ExistingFile);
-  head_cmd->add_option("-n,--rows", head_rows, "Number of rows")->capture_default_str()->check(CLI::NonNegativeNumber);
+  head_cmd->add_option("file", path, "Shard file")->required();
+  head_cmd->add_option("-n,--rows", head_rows, "Number of rows")->capture_default_str()->check(kNonNegative);
   head_cmd->add_option("--format", head_format, "jsonl or csv")->capture_default_str()->check(CLI::IsMember({"jsonl", "csv"}));
 
   std::vector<std::string> cat_files;
@@ -76,6 +90,9 @@ int main(int argc, char** argv) {
             return Status::InvalidArgument("--offset and --limit choose rows to print; --out writes every row of "
                                            "every file (drop them, or print the rows instead)");
           }
+          std::vector<FlagPath> inputs;
+          for (const std::string& f : cat_files) inputs.push_back({"input", f});
+          RETURN_IF_ERROR(CheckOutputsDistinct({{"--out", cat_out}}, inputs));
           WriterOptions o;
           o.batch_rows = cat_batch_rows;
           ASSIGN_OR_RETURN(o.compression, ParseCompression(cat_compression));
@@ -94,9 +111,9 @@ int main(int argc, char** argv) {
         }
         return Status::Ok();
       });
-  cat_cmd->add_option("files", cat_files, "Shard files")->required()->check(CLI::ExistingFile);
+  cat_cmd->add_option("files", cat_files, "Shard files")->required();
   cat_cmd->add_option("--format", cat_format, "jsonl or csv")->capture_default_str()->check(CLI::IsMember({"jsonl", "csv"}));
-  cat_cmd->add_option("--offset", cat_offset, "Skip this many rows (of each file)")->check(CLI::NonNegativeNumber);
+  cat_cmd->add_option("--offset", cat_offset, "Skip this many rows (of each file)")->check(kNonNegative);
   cat_cmd->add_option("--limit", cat_limit, "At most this many rows (of each file); -1 for all")->capture_default_str();
   cat_cmd->add_option("--out", cat_out, "Write the concatenation of the files as one shard here instead");
   cat_cmd->add_flag("--union", cat_union,
@@ -111,7 +128,7 @@ int main(int argc, char** argv) {
     std::printf("%s", text.c_str());
     return Status::Ok();
   });
-  stats_cmd->add_option("file", path, "Shard file")->required()->check(CLI::ExistingFile);
+  stats_cmd->add_option("file", path, "Shard file")->required();
 
   std::vector<std::string> validate_files;
   CLI::App* validate_cmd = tool.AddSubcommand(
@@ -136,10 +153,12 @@ int main(int argc, char** argv) {
                                             diff_exit = d.equal ? 0 : 1;
                                             return Status::Ok();
                                           });
-  diff_cmd->add_option("a", diff_a, "First shard")->required()->check(CLI::ExistingFile);
-  diff_cmd->add_option("b", diff_b, "Second shard")->required()->check(CLI::ExistingFile);
-  diff_cmd->add_option("--abs-tol", diff_options.abs_tolerance, "Absolute float tolerance")->capture_default_str();
-  diff_cmd->add_option("--rel-tol", diff_options.rel_tolerance, "Relative float tolerance")->capture_default_str();
+  diff_cmd->add_option("a", diff_a, "First shard")->required();
+  diff_cmd->add_option("b", diff_b, "Second shard")->required();
+  diff_cmd->add_option("--abs-tol", diff_options.abs_tolerance, "Absolute float tolerance")->capture_default_str()
+      ->check(kNonNegative);
+  diff_cmd->add_option("--rel-tol", diff_options.rel_tolerance, "Relative float tolerance")->capture_default_str()
+      ->check(kNonNegative);
   diff_cmd->add_option("--max-reported", diff_options.max_reported, "Differing cells listed")->capture_default_str();
   diff_cmd->add_flag("--metadata", diff_options.metadata, "Also compare schema metadata");
 

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <span>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -12,6 +14,7 @@
 #include "shard/declared.h"
 #include "shard/reader.h"
 #include "shard/writer.h"
+#include "util/file.h"
 #include "util/hash.h"
 #include "util/logging.h"
 #include "util/progress.h"
@@ -49,7 +52,7 @@ ConsistentFitOptions ActionFitOptions::consistent() const {
 Status ActionFitOptions::Check() const {
   if (clips_path.empty()) return Status::InvalidArgument("--clips is required");
   if (out_path.empty()) return Status::InvalidArgument("--out is required");
-  if (out_path == clips_path) return Status::InvalidArgument("--out must differ from --clips");
+  RETURN_IF_ERROR(CheckOutputsDistinct({{"--out", out_path}}, {{"--clips", clips_path}}));
   return mode == FitMode::kPaper ? paper().Check() : consistent().Check();
 }
 
@@ -109,116 +112,186 @@ double PastRoundTripAde(std::span<const Control> controls, std::span<const doubl
   return sum / n;
 }
 
+// The actions shard's builders, looked up once.
+struct ActionColumns {
+  explicit ActionColumns(ShardWriter& writer)
+      : token(writer.column<StringBuilder>("token")),
+        actions(writer.column<ListBuilder>("actions_future")),
+        pairs(actions.child_as<FixedSizeListBuilder>()),
+        status(writer.column<StringBuilder>(kColFitStatus)),
+        detail(writer.column<StringBuilder>(kColFitDetail)),
+        ade(writer.column<NumericBuilder<double>>(kColFitAde)),
+        final_m(writer.column<NumericBuilder<double>>(kColFitFinal)),
+        past(writer.column<ListBuilder>(kColActionsPast)),
+        past_pairs(past.child_as<FixedSizeListBuilder>()),
+        past_status(writer.column<StringBuilder>(kColPastFitStatus)),
+        past_ade(writer.column<NumericBuilder<double>>(kColPastFitAde)) {}
+
+  StringBuilder& token;
+  ListBuilder& actions;
+  FixedSizeListBuilder& pairs;
+  StringBuilder& status;
+  StringBuilder& detail;
+  NumericBuilder<double>& ade;
+  NumericBuilder<double>& final_m;
+  ListBuilder& past;
+  FixedSizeListBuilder& past_pairs;
+  StringBuilder& past_status;
+  NumericBuilder<double>& past_ade;
+};
+
+// One clip's inputs and both fits.
+struct RowFit {
+  FitInput input;
+  PastFitInput past_input;
+  bool has_nulls = false;   // null waypoints or ego state
+  bool past_nulls = false;  // null wp_past, or has_nulls
+  FitResult fit;
+  FitResult past;
+};
+
+// Runs the fits of the whole actions shard: one clip at a time, counting the invalid ones.
+class ActionFitter {
+ public:
+  ActionFitter(const ActionFitOptions& options, ActionColumns& columns)
+      : options_(options), paper_(options.paper()), consistent_(options.consistent()), columns_(columns) {}
+
+  Status AppendRow(const clip::ClipsBatch& batch, int64_t i, int64_t row);
+
+  int64_t num_invalid() const { return num_invalid_; }
+  const std::vector<double>& ades() const { return ades_; }
+
+ private:
+  RowFit Fit(const clip::ClipsBatch& batch, int64_t i) const;
+  Status AppendFuture(const RowFit& r, int64_t row, std::string_view tok);
+  Status AppendPast(const RowFit& r, int64_t row, std::string_view tok);
+
+  const ActionFitOptions& options_;
+  const PaperFitOptions paper_;
+  const ConsistentFitOptions consistent_;
+  ActionColumns& columns_;
+  int64_t num_invalid_ = 0;
+  std::vector<double> ades_;
+};
+
+RowFit ActionFitter::Fit(const clip::ClipsBatch& batch, int64_t i) const {
+  RowFit r;
+  r.input.wp_future = {batch.wp_future.row(i), static_cast<size_t>(clip::kFutureWidth)};
+  // A null waypoint row or ego state reads as placeholder zeros; make it fail validation.
+  r.has_nulls = !batch.wp_future.IsValid(i) || !batch.speed_mps.IsValid(i) || !batch.accel_mps2.IsValid(i);
+  r.input.speed_mps = r.has_nulls ? std::nan("") : batch.speed_mps[i];
+  r.input.accel_mps2 = batch.accel_mps2.at(i, 0);
+  const bool paper = options_.mode == FitMode::kPaper;
+  r.fit = paper ? FitPaper(r.input, paper_) : FitConsistent(r.input, consistent_);
+  r.past_input.wp_past = {batch.wp_past.row(i), static_cast<size_t>(clip::kPastWidth)};
+  r.past_nulls = !batch.wp_past.IsValid(i) || r.has_nulls;
+  r.past_input.speed_mps = r.past_nulls ? std::nan("") : r.input.speed_mps;
+  r.past_input.accel_mps2 = r.input.accel_mps2;
+  r.past = paper ? FitPaperPast(r.past_input, paper_) : FitConsistentPast(r.past_input, consistent_);
+  // Finite values no road holds (a corrupt pose upstream) pass the fits' own checks.
+  auto refuse_absurd = [&](const clip::Float64Rows& column, bool nulls, FitResult* f) {
+    if (nulls || f->status == FitStatus::kInvalidInput) return;
+    if (const Status v = clip::CheckWaypoints(batch, column, i); !v.ok()) {
+      *f = FitResult{FitStatus::kInvalidInput, v.message(), {}, 0};
+    }
+  };
+  refuse_absurd(batch.wp_future, r.has_nulls, &r.fit);
+  refuse_absurd(batch.wp_past, r.past_nulls, &r.past);
+  return r;
+}
+
+void AppendControls(std::span<const Control> controls, FixedSizeListBuilder& pairs) {
+  for (const Control& c : controls) {
+    const double pair[2] = {c.accel_mps2, c.curvature_per_m};
+    pairs.AppendValues(pair);
+  }
+}
+
+Status ActionFitter::AppendFuture(const RowFit& r, int64_t row, std::string_view tok) {
+  columns_.actions.Append();
+  RETURN_IF_ERROR(columns_.status.Append(FitStatusName(r.fit.status)));
+  if (r.fit.status == FitStatus::kInvalidInput) {
+    const std::string why = r.has_nulls ? std::string("null waypoints or ego state") : r.fit.detail;
+    if (options_.strict) return Status::InvalidData("{}: row {} (token {}): {}", options_.clips_path, row, tok, why);
+    log::Warn("{}: row {} (token {}): {}; written with status invalid_input and no actions", options_.clips_path,
+              row, tok, why);
+    ++num_invalid_;
+    RETURN_IF_ERROR(columns_.detail.Append(why));
+    columns_.ade.AppendNull();
+    columns_.final_m.AppendNull();
+    return Status::Ok();
+  }
+  AppendControls(r.fit.controls, columns_.pairs);
+  // The round trip a user of these actions gets: from the current pose, heading 0.
+  const RoundTripError e = ComputeRoundTripError(r.fit.controls, r.input.wp_future, r.input.speed_mps);
+  RETURN_IF_ERROR(columns_.detail.Append(r.fit.detail));
+  columns_.ade.Append(e.ade_m);
+  columns_.final_m.Append(e.final_m);
+  ades_.push_back(e.ade_m);
+  return Status::Ok();
+}
+
+Status ActionFitter::AppendPast(const RowFit& r, int64_t row, std::string_view tok) {
+  columns_.past.Append();
+  RETURN_IF_ERROR(columns_.past_status.Append(FitStatusName(r.past.status)));
+  if (r.past.status != FitStatus::kInvalidInput) {
+    AppendControls(r.past.controls, columns_.past_pairs);
+    columns_.past_ade.Append(PastRoundTripAde(r.past.controls, r.past_input.wp_past, r.input.speed_mps));
+    return Status::Ok();
+  }
+  // A row whose future fit failed was reported once already.
+  if (r.fit.status != FitStatus::kInvalidInput) {
+    const std::string why = r.past_nulls ? std::string("null wp_past or ego state") : r.past.detail;
+    if (options_.strict) {
+      return Status::InvalidData("{}: row {} (token {}): past actions: {}", options_.clips_path, row, tok, why);
+    }
+    log::Warn("{}: row {} (token {}): past actions: {}; written with past_fit_status invalid_input",
+              options_.clips_path, row, tok, why);
+  }
+  columns_.past_ade.AppendNull();
+  return Status::Ok();
+}
+
+Status ActionFitter::AppendRow(const clip::ClipsBatch& batch, int64_t i, int64_t row) {
+  const RowFit r = Fit(batch, i);
+  const std::string_view tok = batch.token.IsValid(i) ? batch.token[i] : std::string_view("<null>");
+  RETURN_IF_ERROR(columns_.token.Append(tok));
+  RETURN_IF_ERROR(AppendFuture(r, row, tok));
+  return AppendPast(r, row, tok);
+}
+
 }  // namespace
 
 Status RunActionFit(const ActionFitOptions& options) {
   RETURN_IF_ERROR(options.Check());
   ASSIGN_OR_RETURN(auto reader, clip::ClipsReader::Open(options.clips_path));
   ASSIGN_OR_RETURN(const std::string clips_hash, HashFile(options.clips_path));
-
   ASSIGN_OR_RETURN(auto writer, ShardWriter::Open(options.out_path, ActionsSchema(options, clips_hash)));
-  auto& out_token = writer->column<StringBuilder>("token");
-  auto& out_actions = writer->column<ListBuilder>("actions_future");
-  auto& out_pairs = out_actions.child_as<FixedSizeListBuilder>();
-  auto& out_status = writer->column<StringBuilder>(kColFitStatus);
-  auto& out_detail = writer->column<StringBuilder>(kColFitDetail);
-  auto& out_ade = writer->column<NumericBuilder<double>>(kColFitAde);
-  auto& out_final = writer->column<NumericBuilder<double>>(kColFitFinal);
-  auto& out_past = writer->column<ListBuilder>(kColActionsPast);
-  auto& out_past_pairs = out_past.child_as<FixedSizeListBuilder>();
-  auto& out_past_status = writer->column<StringBuilder>(kColPastFitStatus);
-  auto& out_past_ade = writer->column<NumericBuilder<double>>(kColPastFitAde);
+  ActionColumns columns(*writer);
+  ActionFitter fitter(options, columns);
 
   const auto [row_begin, row_end] = options.shard.Range(reader->num_rows());
-  const PaperFitOptions paper = options.paper();
-  const ConsistentFitOptions consistent = options.consistent();
   Progress progress(fmt::format("action-fit ({})", FitModeName(options.mode)), row_end - row_begin, "clips");
-  int64_t num_invalid = 0;
-  std::vector<double> ades;
   int64_t batch_base = 0;
   for (int b = 0; b < reader->num_batches(); ++b) {
     const int64_t batch_rows = reader->batch_rows(b);
     const int64_t lo = std::max(row_begin, batch_base), hi = std::min(row_end, batch_base + batch_rows);
-    if (lo >= hi) {
-      batch_base += batch_rows;
-      continue;
-    }
-    ASSIGN_OR_RETURN(clip::ClipsBatch batch, reader->ReadBatch(b));
-    const StringView& token = batch.token;
-    for (int64_t row = lo; row < hi; ++row) {
-      const int64_t i = row - batch_base;
-      FitInput input;
-      input.wp_future = {batch.wp_future.row(i), static_cast<size_t>(clip::kFutureWidth)};
-      // A null waypoint row or ego state reads as placeholder zeros; make it fail validation.
-      const bool has_nulls = !batch.wp_future.IsValid(i) || !batch.speed_mps.IsValid(i) || !batch.accel_mps2.IsValid(i);
-      input.speed_mps = has_nulls ? std::nan("") : batch.speed_mps[i];
-      input.accel_mps2 = batch.accel_mps2.at(i, 0);
-      const FitResult fit = options.mode == FitMode::kPaper ? FitPaper(input, paper) : FitConsistent(input, consistent);
-      PastFitInput past_input;
-      past_input.wp_past = {batch.wp_past.row(i), static_cast<size_t>(clip::kPastWidth)};
-      const bool past_nulls = !batch.wp_past.IsValid(i) || has_nulls;
-      past_input.speed_mps = past_nulls ? std::nan("") : input.speed_mps;
-      past_input.accel_mps2 = input.accel_mps2;
-      const FitResult past =
-          options.mode == FitMode::kPaper ? FitPaperPast(past_input, paper) : FitConsistentPast(past_input, consistent);
-
-      const std::string_view tok = token.IsValid(i) ? token[i] : std::string_view("<null>");
-      RETURN_IF_ERROR(out_token.Append(tok));
-      out_actions.Append();
-      RETURN_IF_ERROR(out_status.Append(FitStatusName(fit.status)));
-      if (fit.status == FitStatus::kInvalidInput) {
-        const std::string why = has_nulls ? std::string("null waypoints or ego state") : fit.detail;
-        if (options.strict) {
-          return Status::InvalidData("{}: row {} (token {}): {}", options.clips_path, row, tok, why);
-        }
-        log::Warn("{}: row {} (token {}): {}; written with status invalid_input and no actions",
-                  options.clips_path, row, tok, why);
-        ++num_invalid;
-        RETURN_IF_ERROR(out_detail.Append(why));
-        out_ade.AppendNull();
-        out_final.AppendNull();
-      } else {
-        for (const Control& c : fit.controls) {
-          const double pair[2] = {c.accel_mps2, c.curvature_per_m};
-          out_pairs.AppendValues(pair);
-        }
-        // The round trip a user of these actions gets: from the current pose, heading 0.
-        const RoundTripError e = ComputeRoundTripError(fit.controls, input.wp_future, input.speed_mps);
-        RETURN_IF_ERROR(out_detail.Append(fit.detail));
-        out_ade.Append(e.ade_m);
-        out_final.Append(e.final_m);
-        ades.push_back(e.ade_m);
+    if (lo < hi) {
+      ASSIGN_OR_RETURN(clip::ClipsBatch batch, reader->ReadBatch(b));
+      for (int64_t row = lo; row < hi; ++row) {
+        RETURN_IF_ERROR(fitter.AppendRow(batch, row - batch_base, row));
+        RETURN_IF_ERROR(writer->EndRows());
+        progress.Add();
       }
-      out_past.Append();
-      RETURN_IF_ERROR(out_past_status.Append(FitStatusName(past.status)));
-      if (past.status == FitStatus::kInvalidInput) {
-        if (fit.status != FitStatus::kInvalidInput) {
-          const std::string why = past_nulls ? std::string("null wp_past or ego state") : past.detail;
-          if (options.strict) {
-            return Status::InvalidData("{}: row {} (token {}): past actions: {}", options.clips_path, row, tok, why);
-          }
-          log::Warn("{}: row {} (token {}): past actions: {}; written with past_fit_status invalid_input",
-                    options.clips_path, row, tok, why);
-        }
-        out_past_ade.AppendNull();
-      } else {
-        for (const Control& c : past.controls) {
-          const double pair[2] = {c.accel_mps2, c.curvature_per_m};
-          out_past_pairs.AppendValues(pair);
-        }
-        out_past_ade.Append(PastRoundTripAde(past.controls, past_input.wp_past, input.speed_mps));
-      }
-      RETURN_IF_ERROR(writer->EndRows());
-      progress.Add();
     }
     batch_base += batch_rows;
   }
   RETURN_IF_ERROR(writer->Finish());
   progress.Finish();
-  const Distribution d = Summarize(ades);
+  const Distribution d = Summarize(fitter.ades());
   log::Info("wrote {} rows to {} ({} mode): round-trip ADE mean {:.3f} m, p50 {:.3f}, p90 {:.3f}, max {:.3f}; {} invalid",
             writer->rows_written(), options.out_path, FitModeName(options.mode), d.mean, d.p50, d.p90, d.max,
-            num_invalid);
+            fitter.num_invalid());
   return Status::Ok();
 }
 
@@ -282,7 +355,7 @@ Status IntegrateOptions::Check() const {
   if (actions_path.empty()) return Status::InvalidArgument("--actions is required");
   if (clips_path.empty()) return Status::InvalidArgument("--clips is required");
   if (out_path.empty()) return Status::InvalidArgument("--out is required");
-  return Status::Ok();
+  return CheckOutputsDistinct({{"--out", out_path}}, {{"--actions", actions_path}, {"--clips", clips_path}});
 }
 
 Status ReportOptions::Check() const {

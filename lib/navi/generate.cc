@@ -10,6 +10,7 @@
 #include "navi/navigator.h"
 #include "shard/declared.h"
 #include "shard/writer.h"
+#include "util/file.h"
 #include "util/hash.h"
 #include "util/logging.h"
 
@@ -21,6 +22,9 @@ Status NaviGenOptions::Check() const {
   if (backend != Backend::kReplay && !replay_path.empty()) {
     return Status::InvalidArgument("--replay is only used with --backend replay");
   }
+  RETURN_IF_ERROR(CheckOutputsDistinct(
+      {{"--out", out_path}},
+      {{"--clips", clips_path}, {"--commands", commands_path}, {"--replay", replay_path}}));
   return NavigatorFor(backend).check(*this);
 }
 

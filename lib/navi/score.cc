@@ -116,7 +116,7 @@ Status ScoreOptions::Check() const {
   if (reasons_path.empty() || commands_path.empty()) {
     return Status::InvalidArgument("score needs --reasons and --commands");
   }
-  return Status::Ok();
+  return CheckOutputsDistinct({{"--json", json_out}}, {{"--reasons", reasons_path}, {"--commands", commands_path}});
 }
 
 std::string ScoreReport::ToText() const {
