@@ -33,6 +33,14 @@ bool AllFinite(const double* v, int n) {
   return true;
 }
 
+// The first of n values beyond kMaxAbsCoordinateM, or -1.
+int FirstImplausible(const double* v, int n) {
+  for (int i = 0; i < n; ++i) {
+    if (std::abs(v[i]) > kMaxAbsCoordinateM) return i;
+  }
+  return -1;
+}
+
 double ValueOrNaN(const shard::NumericView<double>& v, int64_t i) { return v.IsValid(i) ? v[i] : kNaN; }
 
 ClipTable EmptyClipTable(const clip::ClipsReader& reader) {
@@ -82,7 +90,7 @@ Status AddTruthAndEgo(const clip::ClipsBatch& b, int64_t i, int64_t row, ClipTab
     gt[2 * w] = future[clip::kValuesPerWaypoint * w];
     gt[2 * w + 1] = future[clip::kValuesPerWaypoint * w + 1];
   }
-  t->gt_ok[row] = AllFinite(gt, kValuesPerCandidate);
+  t->gt_ok[row] = AllFinite(gt, kValuesPerCandidate) && FirstImplausible(gt, kValuesPerCandidate) < 0;
   const double speed = b.speed_mps[i], accel_x = b.accel_mps2.at(i, 0), yaw_rate = b.yaw_rate_rps[i];
   t->speed_mps[row] = speed;
   t->accel_x_mps2[row] = accel_x;
@@ -216,6 +224,11 @@ std::string PredictionLoader::CheckCandidate(const clip::CandidateLists& lists, 
     *detail = fmt::format("candidate {}", c);
     return "non_finite";
   }
+  if (const int v = FirstImplausible(cand_.data(), kValuesPerCandidate); v >= 0) {
+    *detail = fmt::format("candidate {}, waypoint {}: {} = {:g} m, beyond {:g} m", c, v / 2, v % 2 ? "y" : "x", cand_[v],
+                          kMaxAbsCoordinateM);
+    return "implausible_value";
+  }
   return "";
 }
 
@@ -245,7 +258,7 @@ void PredictionLoader::AddRow(const shard::StringView& tokens, const clip::Candi
     if (!row_ok) {
       Exclude(first_bad, token, first_detail);
     } else {
-      Exclude("gt_non_finite", token, "the clip's ground truth has NaN / inf");
+      Exclude("gt_non_finite", token, "the clip's ground truth has NaN / inf or a coordinate beyond 1e6 m");
     }
     return;
   }

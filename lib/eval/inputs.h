@@ -21,7 +21,7 @@ struct ClipTable {
   std::vector<std::string> tokens;
   std::vector<std::string> scene_names;
   std::vector<double> gt_xy;     // n x 24
-  std::vector<uint8_t> gt_ok;    // ground truth finite
+  std::vector<uint8_t> gt_ok;    // ground truth finite, within kMaxAbsCoordinateM
   std::vector<double> speed_mps;
   std::vector<double> accel_x_mps2;
   std::vector<double> yaw_rate_rps;
@@ -62,7 +62,7 @@ struct BadInputCounts {
   int64_t rows_scored = 0;
   // reason -> rows excluded for it (each row counted once, under its first reason, in this order):
   // duplicate_token, token_not_in_clips, null_row, no_candidates, fewer_than_k, wrong_waypoint_count,
-  // non_finite, gt_non_finite
+  // non_finite, implausible_value (a coordinate beyond kMaxAbsCoordinateM), gt_non_finite
   std::map<std::string, int64_t> excluded;
   int64_t candidates_dropped = 0;  // with drop_invalid_candidates
   int64_t rows_partial_k = 0;

@@ -22,6 +22,9 @@ namespace navidrive::eval {
 inline constexpr int kNumFuture = clip::kNumFuture;
 inline constexpr int kValuesPerCandidate = 2 * kNumFuture;  // (x, y) per waypoint
 inline constexpr double kStepS = 0.5;                      // waypoint i at t = 0.5 (i + 1) s
+// A waypoint coordinate farther than this from the ego (1000 km) is no trajectory, and the squares
+// of such errors overflow: the loaders exclude rows that hold one (implausible_value).
+inline constexpr double kMaxAbsCoordinateM = 1e6;
 inline constexpr int kNumHorizons = 4;
 inline constexpr std::array<int, kNumHorizons> kHorizonIndex = {1, 3, 5, 11};
 inline constexpr std::array<std::string_view, kNumHorizons> kHorizonKey = {"l2_1s", "l2_2s", "l2_3s", "l2_6s"};

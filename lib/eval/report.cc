@@ -2,7 +2,9 @@
 #include "eval/report.h"
 
 #include <filesystem>
+#include <map>
 
+#include "eval/internal/report_dir.h"
 #include "eval/internal/report_model.h"
 #include "eval/internal/report_text.h"
 #include "eval/internal/report_writers.h"
@@ -11,6 +13,35 @@
 namespace navidrive::eval {
 
 namespace fs = std::filesystem;
+
+namespace {
+
+// metrics.json and report.json are keyed by entry name: two entries of one name would be one.
+Status CheckNamesDistinct(const EvalOptions& o) {
+  std::map<std::string, size_t> first_of;
+  for (size_t p = 0; p < o.predictions_paths.size(); ++p) {
+    const std::string name = o.PredictionName(p);
+    const auto [it, fresh] = first_of.emplace(name, p);
+    if (!fresh) {
+      return Status::InvalidArgument("--predictions {} and {} are both named '{}'{}: give each its own --name",
+                                     o.predictions_paths[it->second], o.predictions_paths[p], name,
+                                     o.names.empty() ? " (the file stem)" : "");
+    }
+    for (Baseline b : o.baselines) {
+      if (name == BaselineName(b)) {
+        return Status::InvalidArgument("--predictions {} is named '{}', as the baseline is: give it another --name",
+                                       o.predictions_paths[p], name);
+      }
+    }
+  }
+  return Status::Ok();
+}
+
+}  // namespace
+
+std::string EvalOptions::PredictionName(size_t p) const {
+  return names.empty() ? fs::path(predictions_paths[p]).stem().string() : names[p];
+}
 
 Status EvalOptions::Check() const {
   if (clips_path.empty()) return Status::InvalidArgument("--clips is required");
@@ -27,10 +58,44 @@ Status EvalOptions::Check() const {
   if (predictions_paths.empty() && baselines.empty()) {
     return Status::InvalidArgument("nothing to score: give --predictions or a --baseline");
   }
-  return Status::Ok();
+  return CheckNamesDistinct(*this);
 }
 
 namespace {
+
+// A commands shard of another run matches no clip, or few: its breakdown would be all
+// "(no command)". Under half the clips matched is refused; a partial shard is said.
+Status CheckCommandsMatch(const ClipTable& clips, const std::unordered_map<std::string, std::string>& commands,
+                          const std::string& path) {
+  int64_t matched = 0;
+  for (const std::string& t : clips.tokens) matched += commands.count(t) > 0;
+  if (2 * matched < clips.num_rows) {
+    return Status::InvalidData(
+        "--commands {}: {} of the {} clips of {} have a command, fewer than half: is it a shard of another run?", path,
+        matched, clips.num_rows, clips.path);
+  }
+  if (matched < clips.num_rows) {
+    log::Warn("--commands {}: {} of the {} clips have no command: their breakdown row is \"(no command)\"", path,
+              clips.num_rows - matched, clips.num_rows);
+  }
+  return Status::Ok();
+}
+
+// A shard with K > 1 adds NAME.single, which another shard may be named already.
+Status CheckEntryNamesDistinct(const ReportInputs& in) {
+  std::map<std::string, std::string> path_of;
+  for (const PredictionSet& s : in.sets) path_of.emplace(s.name, s.path);
+  for (const PredictionSet& s : in.sets) {
+    if (s.k <= 1) continue;
+    auto it = path_of.find(s.name + ".single");
+    if (it == path_of.end()) continue;
+    return Status::InvalidArgument(
+        "--predictions {} has K = {}, so its first candidate is the entry '{}', the name of --predictions {}: give "
+        "another --name",
+        s.path, s.k, it->first, it->second);
+  }
+  return Status::Ok();
+}
 
 Result<ReportInputs> LoadReportInputs(const EvalOptions& o) {
   ReportInputs in;
@@ -39,6 +104,7 @@ Result<ReportInputs> LoadReportInputs(const EvalOptions& o) {
             in.clips.has_cameras ? ", with cameras" : "");
   if (!o.commands_path.empty()) {
     ASSIGN_OR_RETURN(in.commands, LoadTokenStrings(o.commands_path, "commands", "command"));
+    RETURN_IF_ERROR(CheckCommandsMatch(in.clips, in.commands, o.commands_path));
   }
   if (!o.reasons_path.empty()) {
     ASSIGN_OR_RETURN(in.reasons, LoadTokenStrings(o.reasons_path, "reasons", "text"));
@@ -48,13 +114,13 @@ Result<ReportInputs> LoadReportInputs(const EvalOptions& o) {
   lo.drop_invalid_candidates = o.drop_invalid_candidates;
   for (size_t p = 0; p < o.predictions_paths.size(); ++p) {
     const std::string& path = o.predictions_paths[p];
-    const std::string name = o.names.empty() ? fs::path(path).stem().string() : o.names[p];
-    ASSIGN_OR_RETURN(PredictionSet set, LoadPredictions(path, name, in.clips, lo));
+    ASSIGN_OR_RETURN(PredictionSet set, LoadPredictions(path, o.PredictionName(p), in.clips, lo));
     log::Info("{}: {} rows, {} scored, {} excluded, K = {}", path, set.bad.rows_total, set.bad.rows_scored,
               set.bad.total_excluded(), set.k);
-    for (const auto& [reason, n] : set.bad.excluded) log::Warn("{}: excluded {} rows: {}", name, n, reason);
+    for (const auto& [reason, n] : set.bad.excluded) log::Warn("{}: excluded {} rows: {}", set.name, n, reason);
     in.sets.push_back(std::move(set));
   }
+  RETURN_IF_ERROR(CheckEntryNamesDistinct(in));
   return in;
 }
 
@@ -92,12 +158,15 @@ EvalResult ResultOf(const ReportModel& model) {
 
 Status RunEval(const EvalOptions& o, EvalResult* result) {
   RETURN_IF_ERROR(o.Check());
-  std::error_code ec;
-  fs::create_directories(o.out_dir, ec);
-  if (ec) return Status::IOError("cannot create report directory {}: {}", o.out_dir, ec.message());
+  RETURN_IF_ERROR(CheckReplaceableReportDir(o.out_dir));
   ASSIGN_OR_RETURN(ReportInputs inputs, LoadReportInputs(o));
   const ReportModel model = ScoreReport(std::move(inputs), o);
-  RETURN_IF_ERROR(WriteReport(model, o));
+  // Written beside --out and renamed into place whole: a failed or killed run leaves no report.
+  ASSIGN_OR_RETURN(const auto dir, CreateReportDir(o.out_dir));
+  EvalOptions in_temp = o;
+  in_temp.out_dir = dir->path();
+  RETURN_IF_ERROR(WriteReport(model, in_temp));
+  RETURN_IF_ERROR(dir->Commit());
   LogSummaries(model);
   log::Info("wrote report to {}", o.out_dir);
   if (result) {

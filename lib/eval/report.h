@@ -46,7 +46,9 @@ struct EvalOptions {
   std::vector<std::string> sample_tokens;  // instead of the automatic choice
   bool figures = true;                     // PNGs, index.html figures and the .glb
   bool summary = false;                    // fill EvalResult::summary (eval-l2 --summary prints it)
+  // Also refuses two --predictions of one name, or one named as a baseline.
   Status Check() const;
+  std::string PredictionName(size_t p) const;  // --name, or the file's stem
 };
 
 struct EntrySummary {

@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cerrno>
+#include <cstdio>  // renameat2, RENAME_EXCHANGE (glibc >= 2.28)
 #include <cstring>
 #include <filesystem>
 
@@ -262,6 +263,92 @@ int RemoveStaleTemps(const std::string& final_path) {
     }
   }
   return removed;
+}
+
+namespace {
+
+// `path` without trailing separators ("out/" -> "out"; "/" stays).
+std::string WithoutTrailingSlash(std::string path) {
+  while (path.size() > 1 && path.back() == '/') path.pop_back();
+  return path;
+}
+
+void SyncDirectory(const std::filesystem::path& dir) {
+  const int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (fd < 0) return;
+  ::fsync(fd);  // durability of a rename; a failure cannot undo it, so it is not an error
+  ::close(fd);
+}
+
+}  // namespace
+
+Result<std::unique_ptr<AtomicDirectory>> AtomicDirectory::Create(const std::string& final_path) {
+  namespace fs = std::filesystem;
+  const fs::path final_fs(WithoutTrailingSlash(final_path));
+  const std::string name = final_fs.filename().string();
+  if (name.empty() || name == "." || name == "..") {
+    return Status::InvalidArgument("output directory '{}': name the directory itself, not '.', '..' or '/'",
+                                   final_path);
+  }
+  const fs::path parent = final_fs.has_parent_path() ? final_fs.parent_path() : fs::path(".");
+  std::error_code ec;
+  if (!fs::is_directory(parent, ec)) {
+    return Status::IOError("{}: parent directory '{}' does not exist", final_path, parent.string());
+  }
+  if (fs::exists(fs::symlink_status(final_fs, ec)) && !fs::is_directory(final_fs, ec)) {
+    return Status::IOError("{}: exists and is not a directory", final_path);
+  }
+  RemoveStaleTemps(final_fs.string());
+  std::unique_ptr<AtomicDirectory> dir(new AtomicDirectory());
+  dir->final_path_ = final_fs.string();
+  dir->temp_path_ = (parent / ("." + name + ".tmp-" + std::to_string(::getpid()))).string();
+  fs::remove_all(dir->temp_path_, ec);
+  if (!fs::create_directory(dir->temp_path_, ec)) {
+    return Status::IOError("{}: cannot create temp directory {}: {}", final_path, dir->temp_path_,
+                           ec ? ec.message() : "it exists");
+  }
+  return dir;
+}
+
+AtomicDirectory::~AtomicDirectory() {
+  if (done_) return;
+  std::error_code ec;
+  std::filesystem::remove_all(temp_path_, ec);
+}
+
+Status AtomicDirectory::Commit() {
+  namespace fs = std::filesystem;
+  if (done_) return Status::Internal("{}: committed twice", final_path_);
+  std::error_code ec;
+  const fs::path final_fs(final_path_);
+  if (!fs::exists(fs::symlink_status(final_fs, ec))) {
+    if (::rename(temp_path_.c_str(), final_path_.c_str()) != 0) {
+      return Status::IOError("{}: rename from {} failed: {}", final_path_, temp_path_, ErrnoText());
+    }
+    done_ = true;
+  } else if (::renameat2(AT_FDCWD, temp_path_.c_str(), AT_FDCWD, final_path_.c_str(), RENAME_EXCHANGE) == 0) {
+    done_ = true;  // the temp name now holds the old directory
+    fs::remove_all(temp_path_, ec);
+  } else {
+    if (errno != EINVAL && errno != ENOSYS && errno != ENOTSUP) {
+      return Status::IOError("{}: exchange with {} failed: {}", final_path_, temp_path_, ErrnoText());
+    }
+    // No atomic exchange here: the old one moves to a name RemoveStaleTemps knows, then the new one in.
+    const std::string old_path = temp_path_ + "-1";
+    fs::remove_all(old_path, ec);
+    if (::rename(final_path_.c_str(), old_path.c_str()) != 0) {
+      return Status::IOError("{}: cannot move the old directory away to {}: {}", final_path_, old_path, ErrnoText());
+    }
+    if (::rename(temp_path_.c_str(), final_path_.c_str()) != 0) {
+      const std::string why = ErrnoText();
+      ::rename(old_path.c_str(), final_path_.c_str());
+      return Status::IOError("{}: rename from {} failed: {}", final_path_, temp_path_, why);
+    }
+    done_ = true;
+    fs::remove_all(old_path, ec);
+  }
+  SyncDirectory(final_fs.has_parent_path() ? final_fs.parent_path() : fs::path("."));
+  return Status::Ok();
 }
 
 }  // namespace navidrive

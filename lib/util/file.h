@@ -87,6 +87,30 @@ Status CheckOutputsDistinct(const std::vector<FlagPath>& outputs, const std::vec
 // temp that cannot be removed is only logged).
 int RemoveStaleTemps(const std::string& final_path);
 
+// A directory built under the temp name `<parent>/.<name>.tmp-<pid>` and put in place whole by
+// Commit(): renamed onto a free final path, or exchanged with the directory already there
+// (renameat2 RENAME_EXCHANGE; where the file system lacks it, the old one is renamed away first)
+// whose content is then removed. Create() first removes the temps of killed runs
+// (RemoveStaleTemps). Destroying an uncommitted AtomicDirectory removes its temp, so a failed run
+// leaves nothing under either name. The parent directory must exist.
+class AtomicDirectory {
+ public:
+  static Result<std::unique_ptr<AtomicDirectory>> Create(const std::string& final_path);
+  ~AtomicDirectory();
+  AtomicDirectory(const AtomicDirectory&) = delete;
+  AtomicDirectory& operator=(const AtomicDirectory&) = delete;
+
+  const std::string& path() const { return temp_path_; }  // where the content is written
+  const std::string& final_path() const { return final_path_; }
+  Status Commit();
+
+ private:
+  AtomicDirectory() = default;
+  std::string final_path_;
+  std::string temp_path_;
+  bool done_ = false;
+};
+
 Result<std::string> ReadFileToString(const std::string& path);
 // Atomically replaces `path` with `content`.
 Status WriteFileAtomic(const std::string& path, std::string_view content);
