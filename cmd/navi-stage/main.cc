@@ -51,6 +51,7 @@ int main(int argc, char** argv) {
   });
   const int rc = tool.Run(argc, argv);
   if (rc == 0 && check_only) return exit_code;
-  // The failing command's own exit code is more useful to make than a generic 1.
-  return rc != 0 && exit_code != 0 ? exit_code : rc;
+  // A failed command is exit 1 with its code or signal spelled out in the message: passing the code
+  // through would let 2 read as a usage error of navi-stage and 3 as --check's "would run".
+  return rc;
 }

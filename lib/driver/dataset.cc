@@ -150,6 +150,21 @@ std::string EgoStatusLine(const double* past, double v, double ax, double ay, do
   return u + ".\n";
 }
 
+// Waypoints are metres from the current pose: one farther than any map spans is a corrupt value,
+// and printed into the prompt it would only surface later as an over-long sequence.
+constexpr double kMaxAbsWaypoint = 1e6;
+
+Status CheckWaypoints(const double* values, int n, const char* column, const std::string& path, int64_t row,
+                      const std::string& token) {
+  for (int k = 0; k < n; ++k) {
+    if (!(std::fabs(values[k]) <= kMaxAbsWaypoint)) {
+      return Status::InvalidData("{}: row {} (token {}): {} value {} is not finite or beyond {:g} m", path, row, token,
+                                 column, values[k], kMaxAbsWaypoint);
+    }
+  }
+  return Status::Ok();
+}
+
 // The example of clip i of the batch: ego inputs, the prompt's ego lines and the waypoint target.
 Status ClipExample(const clip::ClipsBatch& b, int64_t i, const std::string& path, const PromptOptions& options,
                    Example* e) {
@@ -163,6 +178,8 @@ Status ClipExample(const clip::ClipsBatch& b, int64_t i, const std::string& path
       return Status::InvalidData("{}: row {} (token {}) has a non-finite ego state", path, b.first_row + i, e->token);
     }
   }
+  RETURN_IF_ERROR(CheckWaypoints(p, clip::kPastWidth, "wp_past", path, b.first_row + i, e->token));
+  RETURN_IF_ERROR(CheckWaypoints(f, clip::kFutureWidth, "wp_future", path, b.first_row + i, e->token));
   std::copy(f, f + clip::kFutureWidth, e->wp_future.begin());
   e->speed_mps = v;
   std::copy(p, p + clip::kPastWidth, e->ego.begin());

@@ -6,6 +6,8 @@
 #include <cmath>
 #include <iterator>
 #include <random>
+#include <string>
+#include <string_view>
 #include <thread>
 
 #include <fmt/core.h>
@@ -278,6 +280,14 @@ bool IsTransient(CURLcode c) {
   }
 }
 
+void RedactSecret(const std::string& secret, std::string* text) {
+  if (secret.empty()) return;
+  static constexpr std::string_view kRedacted = "[redacted API key]";
+  for (size_t at = text->find(secret); at != std::string::npos; at = text->find(secret, at + kRedacted.size())) {
+    text->replace(at, secret.size(), kRedacted);
+  }
+}
+
 }  // namespace
 
 struct ChatClient::Impl {
@@ -355,10 +365,15 @@ ChatClient::Impl::Attempt ChatClient::Impl::Post(const std::string& request_json
   } else {
     curl_easy_getinfo(h, CURLINFO_RESPONSE_CODE, &a.http_status);
   }
+  // A server (or a proxy) that echoes the request's headers must not put the key into the reply
+  // text, the error column or the logs: everything read back is cleaned here, before any use.
+  RedactSecret(api_key, &a.body);
+  RedactSecret(api_key, &a.curl_error);
+  if (a.retry_after) RedactSecret(api_key, &*a.retry_after);
   return a;
 }
 
-// Exponential backoff with jitter, or longer when the server's Retry-After asks (capped); a
+// Exponential backoff with jitter, or longer when the server's Retry-After asks (up to backoff_max_s); a
 // Retry-After also pauses the run's other clients through the throttle.
 double ChatClient::Impl::RetryDelay(int attempt, const std::optional<std::string>& retry_after_header) {
   double delay = std::min(policy.backoff_max_s, policy.backoff_base_s * std::pow(2.0, attempt));
@@ -372,12 +387,13 @@ double ChatClient::Impl::RetryDelay(int attempt, const std::optional<std::string
       log::Warn("{}: {}; using the backoff instead", url, parsed.status().message());
     }
   }
-  if (retry_after > policy.max_retry_after_s) {
-    log::Warn("{}: Retry-After asks for {:.0f} s; waiting {:.0f} s (the cap)", url, retry_after,
-              policy.max_retry_after_s);
+  // --backoff-max-s bounds every wait, the server's included: a user who says 5 s means it.
+  const double cap = policy.backoff_max_s;
+  if (retry_after > cap) {
+    log::Warn("{}: Retry-After asks for {:.0f} s; waiting {:.0f} s (the cap, --backoff-max-s)", url, retry_after, cap);
   }
   if (retry_after >= 0) {
-    const double ra = std::min(retry_after, policy.max_retry_after_s);
+    const double ra = std::min(retry_after, cap);
     delay = std::max(delay, ra);
     if (throttle) {
       throttle->PauseUntil(std::chrono::steady_clock::now() +

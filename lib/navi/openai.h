@@ -29,10 +29,9 @@ struct SamplingParams {
 struct RetryPolicy {
   int max_retries = 5;            // attempts = 1 + max_retries
   double backoff_base_s = 0.5;    // delay before retry k (0-based): base * 2^k, times a jitter in [0.5, 1]
-  double backoff_max_s = 30.0;
+  double backoff_max_s = 30.0;    // also caps a server's Retry-After (either form; logged)
   double request_timeout_s = 120.0;
   double connect_timeout_s = 10.0;
-  double max_retry_after_s = 120.0;  // a longer Retry-After (either form) is capped (and logged)
   Status Check() const;
 };
 
@@ -70,7 +69,7 @@ std::optional<int64_t> ParseImfFixdate(std::string_view text);
 // The wait a Retry-After header value asks for, in seconds (RFC 9110 section 10.2.3): either
 // delay-seconds (1*DIGIT; a decimal fraction is accepted too) or an HTTP-date, which counts from
 // `now` and is clamped at 0 when it has passed. Surrounding whitespace is ignored. Not capped
-// here (the client applies RetryPolicy::max_retry_after_s). An error names the value when it is
+// here (the client applies RetryPolicy::backoff_max_s). An error names the value when it is
 // neither form.
 Result<double> ParseRetryAfter(std::string_view value, std::chrono::system_clock::time_point now);
 

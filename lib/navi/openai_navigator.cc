@@ -441,7 +441,9 @@ void AddOpenAiFlags(CLI::App* app, NaviGenOptions* o) {
       ->capture_default_str();
   app->add_option("--backoff-base-s", o->retry.backoff_base_s, "First retry delay (doubles each retry, with jitter)")
       ->capture_default_str();
-  app->add_option("--backoff-max-s", o->retry.backoff_max_s)->capture_default_str();
+  app->add_option("--backoff-max-s", o->retry.backoff_max_s,
+                  "Longest wait before a retry, a server's Retry-After included")
+      ->capture_default_str();
   app->add_option("--timeout-s", o->retry.request_timeout_s, "Per-request timeout")->capture_default_str();
   app->add_option("--connect-timeout-s", o->retry.connect_timeout_s)->capture_default_str();
   app->add_option("--cache-dir", o->cache_dir, "Reply cache (default: navi-cache next to --out)");

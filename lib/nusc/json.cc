@@ -91,6 +91,14 @@ Status ForEachObjectInFile(const std::string& path, simdjson::ondemand::parser* 
   if (size_l < 0) return Status::IOError("{}: cannot tell its size", path);
   const size_t size = static_cast<size_t>(size_l);
   std::rewind(file.get());
+  // simdjson would only say "The JSON element does not have the requested type".
+  unsigned char head[3] = {0, 0, 0};
+  if (std::fread(head, 1, 3, file.get()) == 3 && head[0] == 0xEF && head[1] == 0xBB && head[2] == 0xBF) {
+    return Status::InvalidData("{}: starts with a UTF-8 byte-order mark (EF BB BF), which JSON does not allow; "
+                               "save the table without the BOM",
+                               path);
+  }
+  std::rewind(file.get());
   if (chunk_bytes < 4096) chunk_bytes = 4096;
   if (size <= 2 * chunk_bytes) {
     file.reset();

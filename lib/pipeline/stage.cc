@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <csignal>
 #include <cstring>
 #include <filesystem>
 
@@ -22,6 +23,24 @@ Status StageSpec::Check() const {
   if (manifest_path.empty()) return Status::InvalidArgument("--manifest is required");
   if (command.empty()) return Status::InvalidArgument("no command given (put it after --)");
   if (outputs.empty()) return Status::InvalidArgument("at least one --out is required");
+  // The manifest is deleted before the command runs and written after it: as an input it would be
+  // gone, as an output replaced by the manifest JSON.
+  std::vector<FlagPath> others;
+  for (const std::string& in : inputs) others.push_back({"--in", in});
+  for (const std::string& in : optional_inputs) others.push_back({"--optional-in", in});
+  for (const std::string& out : outputs) others.push_back({"--out", out});
+  for (const FlagPath& other : others) {
+    if (SameFile(manifest_path, other.path)) {
+      return Status::InvalidArgument("--manifest {} is the same file as {} {}", manifest_path, other.flag, other.path);
+    }
+  }
+  // Checked before the command runs, not when its manifest cannot be written after it.
+  const fs::path dir = fs::path(manifest_path).has_parent_path() ? fs::path(manifest_path).parent_path() : ".";
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec)) {
+    return Status::InvalidArgument("--manifest {}: {} {}", manifest_path, dir.string(),
+                                   fs::exists(dir, ec) ? "is not a directory" : "does not exist");
+  }
   return Status::Ok();
 }
 
@@ -147,7 +166,7 @@ void TouchOutputs(const StageSpec& spec) {
   fs::last_write_time(spec.manifest_path, fs::file_time_type::clock::now(), ignored);
 }
 
-// Runs spec.command (no shell) and waits for it; its exit code, or 128 + the signal.
+// Runs spec.command (no shell) and waits for it; its wait status.
 Result<int> RunCommand(const StageSpec& spec) {
   std::vector<char*> argv;
   for (const std::string& a : spec.command) argv.push_back(const_cast<char*>(a.c_str()));
@@ -163,7 +182,25 @@ Result<int> RunCommand(const StageSpec& spec) {
   while (::waitpid(pid, &status, 0) < 0) {
     if (errno != EINTR) return Status::IOError("stage {}: waitpid failed: {}", spec.name, std::strerror(errno));
   }
-  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  return status;
+}
+
+std::string SignalName(int signal) {
+  const char* name = ::strsignal(signal);
+  return fmt::format("signal {} ({})", signal, name != nullptr ? name : "unknown");
+}
+
+// What a failed command's wait status means, for the stage's error: the shell conventions for
+// 126, 127 and 128 + N are spelled out, since make only shows the bare number.
+std::string DescribeFailure(int wait_status) {
+  if (WIFSIGNALED(wait_status)) return "was killed by " + SignalName(WTERMSIG(wait_status));
+  const int code = WEXITSTATUS(wait_status);
+  if (code == 127) return "exited with code 127: the command was not found or could not be run";
+  if (code == 126) return "exited with code 126: the command is not executable";
+  if (code > 128 && code < 128 + 65) {
+    return fmt::format("exited with code {}: a process it ran was killed by {}", code, SignalName(code - 128));
+  }
+  return fmt::format("exited with code {}", code);
 }
 
 // The run's key plus the stage name and the outputs' hashes.
@@ -198,11 +235,12 @@ Status RunStage(const StageSpec& spec, StageResult* result) {
   // A stale manifest must not survive a failed run.
   std::error_code ec;
   fs::remove(spec.manifest_path, ec);
-  ASSIGN_OR_RETURN(result->exit_code, RunCommand(spec));
+  ASSIGN_OR_RETURN(const int wait_status, RunCommand(spec));
+  result->exit_code = WIFEXITED(wait_status) ? WEXITSTATUS(wait_status) : 128 + WTERMSIG(wait_status);
   result->ran = true;
   if (result->exit_code != 0) {
     return Status(StatusCode::kAborted,
-                  fmt::format("stage {}: `{}` exited with code {}", spec.name, spec.command[0], result->exit_code));
+                  fmt::format("stage {}: `{}` {}", spec.name, spec.command[0], DescribeFailure(wait_status)));
   }
   return WriteManifest(spec, std::move(key));
 }

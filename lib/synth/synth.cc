@@ -560,6 +560,8 @@ Status RunSynth(const SynthOptions& options, SynthStats* stats_out) {
   const fs::path out(o.out_dir);
   const fs::path parent = out.has_parent_path() ? out.parent_path() : fs::path(".");
   if (!fs::is_directory(parent, ec)) return Status::IOError("{}: parent directory does not exist", o.out_dir);
+  // A killed run's temp directory would otherwise stay beside the dataroot for good.
+  RemoveStaleTemps(o.out_dir);
   const std::string tmp = (parent / ("." + out.filename().string() + ".tmp-" + std::to_string(::getpid()))).string();
   fs::remove_all(tmp, ec);
 

@@ -158,6 +158,7 @@ TEST(OpenAi, RetriesOn429WithRetryAfterAnd5xxAndDroppedConnections) {
   });
   RunDir run("retry", 1, server.endpoint());
   run.o.concurrency = 1;
+  run.o.retry.backoff_max_s = 2;  // the cap of any wait: above the Retry-After asked for
   NaviGenStats stats;
   const auto t0 = std::chrono::steady_clock::now();
   ASSERT_TRUE(RunNaviGen(run.o, &stats).ok());
@@ -224,7 +225,7 @@ TEST(OpenAi, RetryAfterDelaySecondsOrHttpDate) {
   EXPECT_EQ(ra("Wed, 21 Oct 2015 07:28:00 GMT", now + std::chrono::milliseconds(29500)), 0.5);
   // A date that has passed: no wait (clamped at 0, not negative).
   EXPECT_EQ(ra("Wed, 21 Oct 2015 07:28:00 GMT", at(1445412480 + 3600)), 0.0);
-  // 1 day and 1 hour ahead: 90000 s (the client caps it at RetryPolicy::max_retry_after_s).
+  // 1 day and 1 hour ahead: 90000 s (the client caps it at RetryPolicy::backoff_max_s).
   EXPECT_EQ(ra("Thu, 22 Oct 2015 08:28:00 GMT", at(1445412480)), 90000.0);
 
   for (std::string_view bad : {"", "  ", "-5", "1.", ".5", "1e3", "soon", "12 s", "Wed, 21 Oct 2015 07:28:00", "Wed, 32 Oct 2015 07:28:00 GMT"}) {
@@ -235,7 +236,7 @@ TEST(OpenAi, RetryAfterDelaySecondsOrHttpDate) {
 }
 
 // An HTTP-date Retry-After through the client: one in the past retries at once, one a day ahead is
-// capped by max_retry_after_s (without the cap this test would wait a day), junk falls back to the
+// capped by backoff_max_s (without the cap this test would wait a day), junk falls back to the
 // backoff. Each 429 is followed by a success.
 TEST(OpenAi, RetryAfterHttpDateIsHonouredAndCapped) {
   const auto http_date = [](std::chrono::system_clock::time_point t) {
@@ -256,7 +257,7 @@ TEST(OpenAi, RetryAfterHttpDateIsHonouredAndCapped) {
   });
   RunDir run("retry_date", 3, server.endpoint());
   run.o.concurrency = 1;
-  run.o.retry.max_retry_after_s = 0.2;
+  run.o.retry.backoff_max_s = 0.2;
   NaviGenStats stats;
   ASSERT_TRUE(RunNaviGen(run.o, &stats).ok());
   EXPECT_EQ(server.requests(), 6);
@@ -493,6 +494,61 @@ TEST(OpenAi, ServerDownMissingKeyAndMissingImage) {
   EXPECT_FALSE(errors2[0].has_value());
   EXPECT_NE(errors2[1]->find("CAM_FRONT image"), std::string::npos) << *errors2[1];
   EXPECT_NE(errors2[1]->find("tok1.jpg"), std::string::npos) << *errors2[1];
+}
+
+// A Retry-After far beyond --backoff-max-s waits --backoff-max-s, not a fixed cap of its own.
+TEST(OpenAi, RetryAfterIsBoundedByBackoffMax) {
+  FakeOpenAiServer server([](int i, const nlohmann::json&) {
+    FakeReply r;
+    if (i == 0) r.status = 429, r.retry_after_s = 100000;
+    return r;
+  });
+  RunDir run("retry_bound", 1, server.endpoint());
+  run.o.concurrency = 1;
+  run.o.retry.backoff_max_s = 0.2;
+  const auto t0 = std::chrono::steady_clock::now();
+  NaviGenStats stats;
+  ASSERT_TRUE(RunNaviGen(run.o, &stats).ok());
+  const double waited_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_EQ(stats.http_429, 1);
+  EXPECT_LT(waited_s, 10.0);
+}
+
+// A server (or proxy) that echoes the Authorization header: the key must reach neither the shard
+// (text and error columns), nor the reply cache, nor the log.
+TEST(OpenAi, EchoedApiKeyIsRedactedEverywhere) {
+  const std::string key = "sk-echo-7f3a9c1e55";
+  FakeOpenAiServer server([&](int, const nlohmann::json& req) {
+    FakeReply r;
+    if (ClipOf(req) == 0) {
+      r.status = 400;
+      r.raw_body = FakeOpenAiServer::ErrorJson("bad header Authorization: Bearer " + key, "invalid_request_error");
+    } else {
+      r.content = "Perception: headers seen: Bearer " + key + ".\n\nAction: Keep straight.\n\nReasoning: echo.";
+    }
+    return r;
+  });
+  RunDir run("redact", 2, server.endpoint());
+  run.o.api_key_env = "NAVI_TEST_ECHOED_KEY";
+  ::setenv(run.o.api_key_env.c_str(), key.c_str(), 1);
+  ::testing::internal::CaptureStderr();
+  const Status st = RunNaviGen(run.o);
+  const std::string log_text = ::testing::internal::GetCapturedStderr();
+  ::unsetenv(run.o.api_key_env.c_str());
+  ASSERT_TRUE(st.ok()) << st.ToString();
+  EXPECT_EQ(server.authorizations()[0], "Bearer " + key);  // the server did get it
+  EXPECT_EQ(log_text.find(key), std::string::npos) << log_text;
+  for (const char* column : {"text", "error"}) {
+    for (const auto& v : ReadColumn(run.o.out_path, column)) {
+      if (!v) continue;
+      EXPECT_EQ(v->find(key), std::string::npos) << column << ": " << *v;
+    }
+  }
+  EXPECT_NE(ReadColumn(run.o.out_path, "error")[0]->find("[redacted API key]"), std::string::npos);
+  for (const auto& entry : std::filesystem::recursive_directory_iterator(run.o.cache_dir)) {
+    if (!entry.is_regular_file()) continue;
+    EXPECT_EQ(ReadFileToString(entry.path().string()).value().find(key), std::string::npos) << entry.path();
+  }
 }
 
 TEST(OpenAi, UnitPieces) {

@@ -120,5 +120,57 @@ TEST(Stage, DirectoryHashesFollowContentNotTimes) {
   EXPECT_EQ(HashPath(s("nothing-here")).status().code(), StatusCode::kNotFound);
 }
 
+// The manifest is removed before the command runs and written after it: as an input it would be
+// deleted, as an output overwritten with JSON. Both are refused before anything runs.
+TEST(Stage, ManifestThatIsAnInputOrAnOutputIsRefused) {
+  Sandbox s;
+  Write(s("in.txt"), "x\n");
+  StageResult r;
+  StageSpec as_input = CopyStage(s);
+  as_input.manifest_path = s("sub/../in.txt");
+  fs::create_directories(s("sub"));
+  Status st = RunStage(as_input, &r);
+  EXPECT_EQ(st.code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(st.message().find("is the same file as --in " + s("in.txt")), std::string::npos) << st.message();
+  EXPECT_EQ(ReadFileToString(s("in.txt")).value(), "x\n");
+  StageSpec as_output = CopyStage(s);
+  as_output.manifest_path = s("./out.txt");
+  st = RunStage(as_output, &r);
+  EXPECT_NE(st.message().find("is the same file as --out " + s("out.txt")), std::string::npos) << st.message();
+  EXPECT_EQ(Runs(s), 0);
+}
+
+TEST(Stage, MissingManifestDirectoryIsRefusedBeforeTheCommandRuns) {
+  Sandbox s;
+  Write(s("in.txt"), "x\n");
+  StageSpec spec = CopyStage(s);
+  spec.manifest_path = s("nodir/out.manifest.json");
+  StageResult r;
+  const Status st = RunStage(spec, &r);
+  EXPECT_FALSE(st.ok());
+  EXPECT_NE(st.message().find(s("nodir") + " does not exist"), std::string::npos) << st.message();
+  EXPECT_FALSE(r.ran);
+  EXPECT_EQ(Runs(s), 0);
+}
+
+// make shows only a number: the stage's error spells out a signal and the shell's 127 / 128 + N.
+TEST(Stage, FailedCommandIsDescribed) {
+  Sandbox s;
+  Write(s("in.txt"), "x\n");
+  StageResult r;
+  StageSpec spec = CopyStage(s);
+  spec.command = {"/bin/sh", "-c", "kill -SEGV $$"};
+  Status st = RunStage(spec, &r);
+  EXPECT_EQ(st.code(), StatusCode::kAborted);
+  EXPECT_NE(st.message().find("was killed by signal 11 (Segmentation fault)"), std::string::npos) << st.message();
+  EXPECT_EQ(r.exit_code, 139);
+  spec.command = {s("no-such-tool")};
+  st = RunStage(spec, &r);
+  EXPECT_NE(st.message().find("exited with code 127: the command was not found"), std::string::npos) << st.message();
+  spec.command = {"/bin/sh", "-c", "exit 3"};
+  st = RunStage(spec, &r);
+  EXPECT_NE(st.message().find("`/bin/sh` exited with code 3"), std::string::npos) << st.message();
+}
+
 }  // namespace
 }  // namespace navidrive::pipeline

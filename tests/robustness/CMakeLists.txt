@@ -4,3 +4,15 @@
 navidrive_test(robustness_test SOURCES tool_run.cc value_attacks_test.cc
                LIBS navidrive_synth navidrive_shard nlohmann_json::nlohmann_json)
 add_dependencies(robustness_test nusc-slice command-labeler action-fit shard)
+
+# Path attacks (an output that is an input under another spelling, outputs that collide, a manifest
+# that is an input or an output) and message attacks (missing inputs, a child's signal, a BOM, kills
+# at work) through every tool.
+add_test(NAME robustness.Paths.OutputNeverDestroysAnInput
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/path_attacks.sh ${CMAKE_BINARY_DIR}/bin)
+add_test(NAME robustness.Messages.NameTheRealCause
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/message_attacks.sh ${CMAKE_BINARY_DIR}/bin)
+set_tests_properties(robustness.Paths.OutputNeverDestroysAnInput robustness.Messages.NameTheRealCause
+                     PROPERTIES TIMEOUT 300)
+navidrive_test(robustness_driver_test SOURCES driver_values_test.cc LIBS navidrive_shard)
+add_dependencies(robustness_driver_test driver-sft command-labeler)
