@@ -34,6 +34,12 @@ ACTION_MODE ?= consistent
 # Driver: tiny | small (transformer presets) | mlp (ego-MLP baseline) | none (baselines only).
 DRIVER      ?= tiny
 DRIVER_FLAGS ?=
+# More driver-sft predict switches, e.g. --samples 24 (K candidates chosen from 24 samples).
+PREDICT_FLAGS ?=
+# A reference Driver trained and scored beside DRIVER on the same shards: mlp (the ego-MLP) or
+# empty for none; REFERENCE_FLAGS are its driver-sft train switches.
+REFERENCE   ?=
+REFERENCE_FLAGS ?= --model mlp --no-reason --epochs 20
 K           ?= 6
 SHARDS      ?= 1
 OUT         ?= out/nuscenes
@@ -64,6 +70,9 @@ $(call check_choice,EGO_STATE,$(EGO_STATES))
 $(call check_choice,ACTION_MODE,$(ACTION_MODES))
 ifndef NUSCENES_UPSTREAM_ONLY
 $(call check_choice,DRIVER,$(DRIVERS))
+ifneq ($(filter-out mlp,$(REFERENCE)),)
+$(error REFERENCE='$(REFERENCE)' is not a reference Driver: use mlp, or leave it empty for none)
+endif
 endif
 
 .PHONY: clips commands reasons actions
@@ -144,29 +153,45 @@ val_inputs := $(OUT)/val/clips.arrow $(OUT)/val/commands.arrow $(if $(USE_REASON
 driver_model_flags = $(if $(filter mlp,$(DRIVER)),--model mlp,--preset $(DRIVER))
 
 # Directory outputs (model, report) are tracked through their manifests.
-$(OUT)/model.manifest.json: $(train_inputs) $(val_inputs) FORCE
-	$(call run,train,$@,$(train_inputs) $(val_inputs),$(OUT)/model,\
+$(OUT)/model.manifest.json: $(train_inputs) $(val_inputs) $(OUT)/val/actions.arrow FORCE
+	$(call run,train,$@,$(train_inputs) $(val_inputs) $(OUT)/val/actions.arrow,$(OUT)/model,\
 	  $(BIN)/driver-sft -q train --clips $(OUT)/train/clips.arrow --commands $(OUT)/train/commands.arrow \
 	  $(if $(USE_REASONS),--reasons $(OUT)/train/reasons.arrow) --actions $(OUT)/train/actions.arrow \
 	  --val-clips $(OUT)/val/clips.arrow --val-commands $(OUT)/val/commands.arrow \
-	  $(if $(USE_REASONS),--val-reasons $(OUT)/val/reasons.arrow) $(driver_model_flags) $(DRIVER_FLAGS) \
-	  --out $(OUT)/model)
+	  $(if $(USE_REASONS),--val-reasons $(OUT)/val/reasons.arrow) --val-actions $(OUT)/val/actions.arrow \
+	  $(driver_model_flags) $(DRIVER_FLAGS) --out $(OUT)/model)
 
 $(OUT)/val/predictions.arrow: $(OUT)/model.manifest.json $(val_inputs) FORCE
 	$(call run,predict,$@.manifest.json,$(OUT)/model $(val_inputs),$@,\
 	  $(BIN)/driver-sft -q predict --model $(OUT)/model --clips $(OUT)/val/clips.arrow \
 	  --commands $(OUT)/val/commands.arrow $(if $(USE_REASONS),--reasons $(OUT)/val/reasons.arrow) \
-	  --k $(K) --out $@)
+	  --k $(K) $(PREDICT_FLAGS) --out $@)
+
+# --- reference Driver (REFERENCE=mlp): trained and scored beside DRIVER ------------------------
+ifneq ($(REFERENCE),)
+$(OUT)/model-$(REFERENCE).manifest.json: $(train_inputs) $(val_inputs) FORCE
+	$(call run,train-$(REFERENCE),$@,$(train_inputs) $(val_inputs),$(OUT)/model-$(REFERENCE),\
+	  $(BIN)/driver-sft -q train --clips $(OUT)/train/clips.arrow --commands $(OUT)/train/commands.arrow \
+	  --val-clips $(OUT)/val/clips.arrow --val-commands $(OUT)/val/commands.arrow $(REFERENCE_FLAGS) \
+	  --out $(OUT)/model-$(REFERENCE))
+
+$(OUT)/val/predictions-$(REFERENCE).arrow: $(OUT)/model-$(REFERENCE).manifest.json $(val_inputs) FORCE
+	$(call run,predict-$(REFERENCE),$@.manifest.json,$(OUT)/model-$(REFERENCE) $(val_inputs),$@,\
+	  $(BIN)/driver-sft -q predict --model $(OUT)/model-$(REFERENCE) --clips $(OUT)/val/clips.arrow \
+	  --commands $(OUT)/val/commands.arrow --out $@)
+endif
 
 # --- eval ------------------------------------------------------------------------------------
 PREDICTIONS := $(if $(filter-out none,$(DRIVER)),$(OUT)/val/predictions.arrow)
+REFERENCE_PREDICTIONS := $(if $(REFERENCE),$(OUT)/val/predictions-$(REFERENCE).arrow)
 eval_inputs := $(OUT)/val/clips.arrow $(OUT)/val/commands.arrow $(if $(USE_REASONS),$(OUT)/val/reasons.arrow) \
-  $(PREDICTIONS)
+  $(PREDICTIONS) $(REFERENCE_PREDICTIONS)
 
 $(OUT)/report.manifest.json: $(eval_inputs) FORCE
 	$(call run,eval,$@,$(deps),$(OUT)/report,\
 	  $(BIN)/eval-l2 -q --clips $(OUT)/val/clips.arrow --commands $(OUT)/val/commands.arrow \
 	  $(if $(USE_REASONS),--reasons $(OUT)/val/reasons.arrow) $(if $(PREDICTIONS),--predictions $(PREDICTIONS) --name driver-$(DRIVER)) \
+	  $(if $(REFERENCE),--predictions $(REFERENCE_PREDICTIONS) --name ego-$(REFERENCE)) \
 	  --dataroot $(DATAROOT) --out $(OUT)/report)
 
 # The Driver dataset in the paper's released record layout (drops into its Python trainer).
@@ -178,7 +203,7 @@ $(OUT)/%/navidrive.jsonl: $(OUT)/%/clips.arrow $(OUT)/%/commands.arrow $(if $(US
 
 navidrive-jsonl: $(foreach s,$(SPLITS),$(OUT)/$(s)/navidrive.jsonl)
 model: $(OUT)/model.manifest.json
-predictions: $(PREDICTIONS)
+predictions: $(PREDICTIONS) $(REFERENCE_PREDICTIONS)
 report: $(OUT)/report.manifest.json
 
 table: $(OUT)/report.manifest.json

@@ -12,7 +12,7 @@ packages=(
   libxxhash-dev libisal-dev
   libeigen3-dev libsuitesparse-dev
   libopencv-dev libassimp-dev
-  libtorch-dev libopenblas0-pthread
+  libtorch-dev libopenblas0-pthread libgloo-dev
   libsentencepiece-dev
   libcurl4-openssl-dev libcpp-httplib-dev
   libgtest-dev libgmock-dev libbenchmark-dev

@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <chrono>
 #include <csignal>
 #include <cstring>
 #include <filesystem>
@@ -235,14 +236,19 @@ Status RunStage(const StageSpec& spec, StageResult* result) {
   // A stale manifest must not survive a failed run.
   std::error_code ec;
   fs::remove(spec.manifest_path, ec);
+  const auto start = std::chrono::steady_clock::now();
   ASSIGN_OR_RETURN(const int wait_status, RunCommand(spec));
+  result->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   result->exit_code = WIFEXITED(wait_status) ? WEXITSTATUS(wait_status) : 128 + WTERMSIG(wait_status);
   result->ran = true;
   if (result->exit_code != 0) {
     return Status(StatusCode::kAborted,
                   fmt::format("stage {}: `{}` {}", spec.name, spec.command[0], DescribeFailure(wait_status)));
   }
-  return WriteManifest(spec, std::move(key));
+  RETURN_IF_ERROR(WriteManifest(spec, std::move(key)));
+  // The main job's summary reads this line for the stage's wall time (scripts/main-job.sh).
+  log::Info("{}: done in {:.1f} s", spec.name, result->seconds);
+  return Status::Ok();
 }
 
 }  // namespace navidrive::pipeline

@@ -30,6 +30,7 @@ struct StageResult {
   bool ran = false;
   std::string reason;  // why it ran ("no manifest", "input clips.arrow changed", ...) or "up to date"
   int exit_code = 0;
+  double seconds = 0;  // the command's wall time, when it ran
 };
 
 // Content hash of a file, or of a directory: its files' relative paths and contents, in order.

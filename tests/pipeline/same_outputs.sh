@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
-# Same outputs, byte for byte: runs the fixture DAG (pipelines/demo.mk with the tiny Driver) and the
-# shared-data recipes (released records, scene-0916 with images, 12 traj-train scenes with the
-# ego-MLP) with one build, and compares every file they write, across two builds or against the
+# Same outputs, byte for byte: runs the fixture DAG (pipelines/demo.mk, tiny Driver, the settings
+# below) and the shared-data recipes (released records, scene-0916 with images, 12 traj-train
+# scenes with the ego-MLP) with one build, and compares every file they write, across two builds or against the
 # hashes recorded from an earlier one. What a change of code structure must not change.
 #
 #   same_outputs.sh --record FILE  SOURCE_DIR BIN        # write FILE: sha256 of every output
@@ -36,12 +36,18 @@ work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 fail() { echo "FAIL: $*" >&2; exit 1; }
 
+# The fixture DAG as the hashes were recorded: 10 scenes, the mini splits, the tiny Driver's preset
+# defaults and no reference model (demo.mk's main-job recipe since is larger; these settings keep
+# the comparison about code structure and cheap).
+demo_settings=(SYNTH_FLAGS="--scenes 10 --seed 0 --preset mini" TRAIN_SCENES= VAL_SCENES= DRIVER_FLAGS=
+               PREDICT_FLAGS= REFERENCE=)
+
 # produce BIN DIR: every output of the recipes below, written by the tools in BIN under DIR.
 produce() {
   local b=$1 d=$2
   mkdir -p "$d"
-  (cd "$d" && make -s -f "$src/pipelines/demo.mk" BIN="$b" OUT=demo DRIVER=tiny all reasons actions \
-      > make.log 2>&1) || { tail -30 "$d/make.log" >&2; fail "demo.mk with $b"; }
+  (cd "$d" && make -s -f "$src/pipelines/demo.mk" BIN="$b" OUT=demo DRIVER=tiny "${demo_settings[@]}" \
+      all reasons actions > make.log 2>&1) || { tail -30 "$d/make.log" >&2; fail "demo.mk with $b"; }
   [ -d "$shared" ] || return 0
   (produce_shared "$b" "$d/shared" > "$d/shared.log" 2>&1) || { tail -30 "$d/shared.log" >&2; fail "shared-data recipes with $b"; }
 }
