@@ -60,8 +60,13 @@ TEST(ShardTool, UsageErrorsExitTwo) {
   EXPECT_EQ(Shard("").exit_code, 2);
   EXPECT_EQ(Shard("frobnicate").exit_code, 2);
   EXPECT_EQ(Shard("head --rows=-3 " + Shard100("u.arrow")).exit_code, 2);
+}
+
+// A missing input is a runtime error (exit 1) that names the tool and the file, as in every tool.
+TEST(ShardTool, MissingInputExitsOneNamingTheFile) {
   const ToolRun missing = Shard("stats " + Dir() + "/does-not-exist.arrow");
-  EXPECT_EQ(missing.exit_code, 2);
+  EXPECT_EQ(missing.exit_code, 1);
+  EXPECT_NE(missing.err.find("[shard] error"), std::string::npos) << missing.err;
   EXPECT_NE(missing.err.find("does-not-exist.arrow"), std::string::npos) << missing.err;
 }
 
