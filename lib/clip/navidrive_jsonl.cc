@@ -139,10 +139,10 @@ std::string FormatRecordLine(const ExportRecord& r) {
   return out;
 }
 
-bool ExportOptions::Check(std::string* why) const {
-  if (clips_path.empty()) return *why = "export-navidrive: --clips is required", false;
-  if (out_path.empty()) return *why = "export-navidrive: --out is required", false;
-  return true;
+Status ExportOptions::Check() const {
+  if (clips_path.empty()) return Status::InvalidArgument("export-navidrive: --clips is required");
+  if (out_path.empty()) return Status::InvalidArgument("export-navidrive: --out is required");
+  return Status::Ok();
 }
 
 namespace {
@@ -185,7 +185,7 @@ ExportRecord ClipRecord(const ClipsBatch& batch, int64_t i) {
 }  // namespace
 
 Status ExportNavidrive(const ExportOptions& o) {
-  RETURN_IF_ERROR(cli::CheckOptions(o));
+  RETURN_IF_ERROR(o.Check());
   ASSIGN_OR_RETURN(auto clips, ClipsReader::Open(o.clips_path));
   ASSIGN_OR_RETURN(const std::vector<std::string> tokens, clips->ReadTokens());
   ASSIGN_OR_RETURN(auto commands, ReadAligned(o.commands_path, "commands", "command", tokens, o.clips_path));
@@ -217,10 +217,10 @@ Status ExportNavidrive(const ExportOptions& o) {
   return Status::Ok();
 }
 
-bool ImportOptions::Check(std::string* why) const {
-  if (jsonl_path.empty()) return *why = "import-navidrive: give the JSONL file", false;
-  if (out_dir.empty()) return *why = "import-navidrive: --out DIR is required", false;
-  return true;
+Status ImportOptions::Check() const {
+  if (jsonl_path.empty()) return Status::InvalidArgument("import-navidrive: give the JSONL file");
+  if (out_dir.empty()) return Status::InvalidArgument("import-navidrive: --out DIR is required");
+  return Status::Ok();
 }
 
 Status ParseNavidriveLine(std::string_view line, NavidriveRecord* rec, std::string* why) {
@@ -495,7 +495,7 @@ Status ImportWriters::Finish() {
 }  // namespace
 
 Status ImportNavidrive(const ImportOptions& o, ImportStats* stats_out) {
-  RETURN_IF_ERROR(cli::CheckOptions(o));
+  RETURN_IF_ERROR(o.Check());
   ASSIGN_OR_RETURN(std::string text, ReadFileToString(o.jsonl_path));
   ASSIGN_OR_RETURN(std::string input_hash, HashFile(o.jsonl_path));
   std::error_code ec;

@@ -43,7 +43,7 @@ std::string FormatRecordLine(const ExportRecord& r);  // one line, with '\n'
 struct ExportOptions {
   std::string clips_path, commands_path, reasons_path, actions_path;
   std::string out_path;
-  bool Check(std::string* why) const;
+  Status Check() const;
 };
 Status ExportNavidrive(const ExportOptions& options);
 
@@ -52,7 +52,7 @@ Status ExportNavidrive(const ExportOptions& options);
 struct ImportOptions {
   std::string jsonl_path;
   std::string out_dir;
-  bool Check(std::string* why) const;
+  Status Check() const;
 };
 
 struct ImportStats {

@@ -628,23 +628,23 @@ Result<EgoStateMode> ParseEgoStateMode(std::string_view text) {
   return Status::InvalidArgument("--ego-state '{}': expected auto, can_bus or ego_pose", text);
 }
 
-bool SliceOptions::Check(std::string* why) const {
-  if (dataroot.empty()) return *why = "--dataroot is required", false;
-  if (version.empty()) return *why = "--version is required", false;
-  if (out_path.empty()) return *why = "--out is required", false;
-  if (!split.empty() && !scenes.empty()) return *why = "give --split or --scenes, not both", false;
+Status SliceOptions::Check() const {
+  if (dataroot.empty()) return Status::InvalidArgument("--dataroot is required");
+  if (version.empty()) return Status::InvalidArgument("--version is required");
+  if (out_path.empty()) return Status::InvalidArgument("--out is required");
+  if (!split.empty() && !scenes.empty()) return Status::InvalidArgument("give --split or --scenes, not both");
   if (!split.empty() && std::find(nusc::SplitNames().begin(), nusc::SplitNames().end(), split) == nusc::SplitNames().end()) {
-    return *why = "--split must be one of train, val, mini_train, mini_val", false;
+    return Status::InvalidArgument("--split must be one of train, val, mini_train, mini_val");
   }
-  if (!(max_can_gap_s > 0)) return *why = "--max-can-gap-s must be > 0", false;
-  if (!(agent_radius_m > 0)) return *why = "--agent-radius-m must be > 0", false;
-  if (min_visibility < 0 || min_visibility > 4) return *why = "--min-visibility must be 0..4", false;
-  if (!(max_heading_step_rad >= 0)) return *why = "--max-heading-step must be >= 0 (0: no check)", false;
-  return true;
+  if (!(max_can_gap_s > 0)) return Status::InvalidArgument("--max-can-gap-s must be > 0");
+  if (!(agent_radius_m > 0)) return Status::InvalidArgument("--agent-radius-m must be > 0");
+  if (min_visibility < 0 || min_visibility > 4) return Status::InvalidArgument("--min-visibility must be 0..4");
+  if (!(max_heading_step_rad >= 0)) return Status::InvalidArgument("--max-heading-step must be >= 0 (0: no check)");
+  return Status::Ok();
 }
 
 Status RunSlice(const SliceOptions& o, SliceStats* stats_out) {
-  RETURN_IF_ERROR(cli::CheckOptions(o));
+  RETURN_IF_ERROR(o.Check());
   Lap lap;
   // With a split or a scene list, the CAN bus files are read while the tables load; without, the
   // scenes are known once they are loaded.

@@ -62,7 +62,7 @@ struct SliceOptions {
   int min_visibility = 2;
   double max_heading_step_rad = 1.5;  // 0: no check
   bool drop_heading_jumps = false;
-  bool Check(std::string* why) const;
+  Status Check() const;
 };
 
 struct SliceStats {

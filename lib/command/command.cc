@@ -13,20 +13,17 @@ Result<Command> ParseCommand(std::string_view text) {
   return Status::InvalidData("unknown command '{}'", text);
 }
 
-bool Thresholds::Check(std::string* why) const {
+Status Thresholds::Check() const {
   if (!(slight_y_m >= 0 && hard_y_m >= slight_y_m)) {
-    *why = "command thresholds: need 0 <= slight_y_m <= hard_y_m";
-    return false;
+    return Status::InvalidArgument("command thresholds: need 0 <= slight_y_m <= hard_y_m");
   }
   if (!std::isfinite(stop_x_m)) {
-    *why = "command thresholds: stop_x_m must be finite";
-    return false;
+    return Status::InvalidArgument("command thresholds: stop_x_m must be finite");
   }
   if (round_decimals < -1 || round_decimals > 9) {
-    *why = "command thresholds: round_decimals must be -1 (no rounding) or 0..9";
-    return false;
+    return Status::InvalidArgument("command thresholds: round_decimals must be -1 (no rounding) or 0..9");
   }
-  return true;
+  return Status::Ok();
 }
 
 double RoundLikeRecords(double value, int decimals) {

@@ -33,7 +33,7 @@ struct Thresholds {
   // Round x and y as the released records do before classifying (their float32 value printed
   // with this many decimals, then read back); -1 classifies the exact values.
   int round_decimals = 2;
-  bool Check(std::string* why) const;
+  Status Check() const;
 };
 
 // The value as the released records carry it: float32, printed with `decimals` decimals.

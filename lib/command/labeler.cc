@@ -23,16 +23,14 @@ Result<Source> ParseSource(std::string_view text) {
 
 std::string_view SourceName(Source s) { return s == Source::kEndpoint ? "endpoint" : "past-heading"; }
 
-bool LabelerOptions::Check(std::string* why) const {
+Status LabelerOptions::Check() const {
   if (clips_path.empty()) {
-    *why = "--clips is required";
-    return false;
+    return Status::InvalidArgument("--clips is required");
   }
   if (out_path.empty()) {
-    *why = "--out is required";
-    return false;
+    return Status::InvalidArgument("--out is required");
   }
-  return thresholds.Check(why);
+  return thresholds.Check();
 }
 
 std::string FormatHistogram(const std::array<int64_t, kNumCommands>& h) {
@@ -89,7 +87,7 @@ Status CheckRuleInputs(const LabelerOptions& o, const clip::ClipsBatch& batch, i
 }  // namespace
 
 Status RunLabeler(const LabelerOptions& o, LabelerStats* stats_out) {
-  RETURN_IF_ERROR(cli::CheckOptions(o));
+  RETURN_IF_ERROR(o.Check());
   ASSIGN_OR_RETURN(auto reader, clip::ClipsReader::Open(o.clips_path));
   ASSIGN_OR_RETURN(auto writer, OpenCommandsWriter(o));
   auto& out_token = writer->column<shard::StringBuilder>("token");

@@ -18,7 +18,7 @@ struct LabelerOptions {
   std::string out_path;
   Source source = Source::kEndpoint;
   Thresholds thresholds;
-  bool Check(std::string* why) const;
+  Status Check() const;
 };
 
 struct LabelerStats {

@@ -349,16 +349,15 @@ Status ReadClipKeys(const std::string& path, std::vector<std::string>* tokens, s
 
 }  // namespace
 
-bool SplitOptions::Check(std::string* why) const {
-  if (shards.empty()) return *why = "at least the clips shard is required", false;
-  if (out_dir.empty()) return *why = "--out-dir is required", false;
-  if (num_val_scenes < 1) return *why = "--val-scenes must be >= 1", false;
-  return true;
+Status SplitOptions::Check() const {
+  if (shards.empty()) return Status::InvalidArgument("at least the clips shard is required");
+  if (out_dir.empty()) return Status::InvalidArgument("--out-dir is required");
+  if (num_val_scenes < 1) return Status::InvalidArgument("--val-scenes must be >= 1");
+  return Status::Ok();
 }
 
 Status SplitByScene(const SplitOptions& options) {
-  std::string why;
-  if (!options.Check(&why)) return Status::InvalidArgument("{}", why);
+  RETURN_IF_ERROR(options.Check());
   std::vector<std::string> tokens, scenes;
   RETURN_IF_ERROR(ReadClipKeys(options.shards[0], &tokens, &scenes));
   const std::set<std::string> scene_set(scenes.begin(), scenes.end());

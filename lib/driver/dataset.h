@@ -84,7 +84,7 @@ struct SplitOptions {
   std::string out_dir;
   int num_val_scenes = 100;
   uint64_t seed = 1;
-  bool Check(std::string* why) const;
+  Status Check() const;
 };
 Status SplitByScene(const SplitOptions& options);
 

@@ -10,22 +10,19 @@
 namespace navidrive::shard {
 namespace fb = arrowfb;
 
-bool WriterOptions::Check(std::string* why) const {
+Status WriterOptions::Check() const {
   if (batch_rows < 1) {
-    *why = "batch_rows must be at least 1";
-    return false;
+    return Status::InvalidArgument("batch_rows must be at least 1");
   }
   if (compression == Compression::kZstd && compression_level != -1 &&
       (compression_level < 1 || compression_level > 19)) {
-    *why = "zstd compression level must be in 1..19";
-    return false;
+    return Status::InvalidArgument("zstd compression level must be in 1..19");
   }
   if (compression == Compression::kLz4Frame && compression_level != -1 &&
       (compression_level < 0 || compression_level > 12)) {
-    *why = "lz4 compression level must be in 0..12";
-    return false;
+    return Status::InvalidArgument("lz4 compression level must be in 0..12");
   }
-  return true;
+  return Status::Ok();
 }
 
 ShardWriter::ShardWriter(std::string path, Schema schema, WriterOptions options)
@@ -34,8 +31,7 @@ ShardWriter::ShardWriter(std::string path, Schema schema, WriterOptions options)
 ShardWriter::~ShardWriter() = default;
 
 Result<std::unique_ptr<ShardWriter>> ShardWriter::Open(const std::string& path, Schema schema, WriterOptions options) {
-  std::string why;
-  if (!options.Check(&why)) return Status::InvalidArgument("{}: {}", path, why);
+  if (Status st = options.Check(); !st.ok()) return Status::InvalidArgument("{}: {}", path, st.message());
   if (schema.fields.empty()) return Status::InvalidArgument("{}: a shard needs at least one column", path);
   std::unique_ptr<ShardWriter> w(new ShardWriter(path, std::move(schema), options));
   ASSIGN_OR_RETURN(w->file_, AtomicFile::Create(path));

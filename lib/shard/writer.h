@@ -19,7 +19,7 @@ struct WriterOptions {
   int64_t batch_rows = 65536;
   Compression compression = Compression::kNone;
   int compression_level = -1;  // -1: the codec's default (zstd 3, lz4 0 = fast); zstd 1..19, lz4 0..12
-  bool Check(std::string* why) const;
+  Status Check() const;
 };
 
 class ShardWriter {

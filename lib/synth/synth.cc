@@ -521,24 +521,23 @@ struct Writer {
 
 }  // namespace
 
-bool SynthOptions::Check(std::string* why) const {
-  if (out_dir.empty()) return *why = "--out is required", false;
-  if (preset != "mini" && preset != "trainval") return *why = "--preset must be mini or trainval", false;
-  if (num_scenes == 0 || num_scenes < -1 || num_scenes > 100000) return *why = "--scenes must be 1..100000", false;
+Status SynthOptions::Check() const {
+  if (out_dir.empty()) return Status::InvalidArgument("--out is required");
+  if (preset != "mini" && preset != "trainval") return Status::InvalidArgument("--preset must be mini or trainval");
+  if (num_scenes == 0 || num_scenes < -1 || num_scenes > 100000) return Status::InvalidArgument("--scenes must be 1..100000");
   if (samples_per_scene < 17 || samples_per_scene > 400) {
-    return *why = "--samples-per-scene must be 17..400 (a clip needs 17 keyframes)", false;
+    return Status::InvalidArgument("--samples-per-scene must be 17..400 (a clip needs 17 keyframes)");
   }
-  if (agents_per_scene < -1 || agents_per_scene > 500) return *why = "--agents must be 0..500", false;
+  if (agents_per_scene < -1 || agents_per_scene > 500) return Status::InvalidArgument("--agents must be 0..500");
   if (image_width < 32 || image_height < 32 || image_width > 4000 || image_height > 4000) {
-    return *why = "--image-size must be within 32..4000 pixels", false;
+    return Status::InvalidArgument("--image-size must be within 32..4000 pixels");
   }
-  if (jpeg_quality < 1 || jpeg_quality > 100) return *why = "--jpeg-quality must be 1..100", false;
-  return true;
+  if (jpeg_quality < 1 || jpeg_quality > 100) return Status::InvalidArgument("--jpeg-quality must be 1..100");
+  return Status::Ok();
 }
 
 Status RunSynth(const SynthOptions& options, SynthStats* stats_out) {
-  std::string why;
-  if (!options.Check(&why)) return Status::InvalidArgument("{}", why);
+  RETURN_IF_ERROR(options.Check());
   SynthOptions o = options;
   const bool trainval = o.preset == "trainval";
   if (o.agents_per_scene < 0) o.agents_per_scene = trainval ? 76 : 14;

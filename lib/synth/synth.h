@@ -29,7 +29,7 @@ struct SynthOptions {
   bool sweeps = true;            // non-keyframe sample_data rows at the sensors' rates
   bool can_bus = true;
   bool overwrite = false;
-  bool Check(std::string* why) const;
+  Status Check() const;
 };
 
 struct SynthStats {

@@ -35,15 +35,6 @@ struct ShardSpec {
   std::string ToString() const;
 };
 
-// Option structs have `bool Check(std::string* why) const`; this turns a failed check into a
-// usage error.
-template <typename Options>
-Status CheckOptions(const Options& options) {
-  std::string why;
-  if (!options.Check(&why)) return Status::InvalidArgument("{}", why);
-  return Status::Ok();
-}
-
 class Tool {
  public:
   // Tools whose CLI contract gives --version another meaning (nusc-slice: the nuScenes table

@@ -592,13 +592,13 @@ TEST(Slice, CanFileWithoutNearbyMessages) {
 
 TEST(Slice, OptionsCheck) {
   SliceOptions o;
-  std::string why;
-  EXPECT_FALSE(o.Check(&why));
+  EXPECT_EQ(o.Check().message(), "--dataroot is required");
   o.dataroot = "x";
   o.out_path = "y";
-  EXPECT_TRUE(o.Check(&why)) << why;
+  EXPECT_TRUE(o.Check().ok()) << o.Check().message();
   o.split = "nope";
-  EXPECT_FALSE(o.Check(&why));
+  EXPECT_EQ(o.Check().code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(o.Check().message().find("--split must be one of"), std::string::npos) << o.Check().message();
 }
 
 TEST(Jsonl, FormatsLikeTheReleasedRecords) {

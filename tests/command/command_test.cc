@@ -33,9 +33,8 @@ TEST(Command, RuleByHand) {
   EXPECT_EQ(ClassifyEndpoint(20, -2.5, t), Command::kKeepStraight);
   EXPECT_EQ(*ParseCommand("<Hard_Left>"), Command::kHardLeft);
   EXPECT_FALSE(ParseCommand("Left").ok());
-  std::string why;
   t.hard_y_m = 1;
-  EXPECT_FALSE(t.Check(&why));
+  EXPECT_EQ(t.Check().message(), "command thresholds: need 0 <= slight_y_m <= hard_y_m");
 }
 
 TEST(Command, PastHeadingByHand) {

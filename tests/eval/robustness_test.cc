@@ -273,13 +273,20 @@ TEST_F(RobustnessTest, KilledRunLeavesNoPartialReport) {
     ::waitpid(pid, &status, 0);
     return status;
   };
+  // Kill offsets are fractions of one whole run on this machine, so that they fall inside the run
+  // however fast the machine is.
+  const auto start = std::chrono::steady_clock::now();
+  ASSERT_EQ(run_for(0), 0);
+  const double run_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  fs::remove_all(out);
   int killed_mid_run = 0;
   for (int with_earlier = 0; with_earlier < 2; ++with_earlier) {
     if (with_earlier) {
       ASSERT_EQ(run_for(0), 0);
       ASSERT_TRUE(ReportComplete(out));
     }
-    for (double t = 0.1; t < 1.05; t += 0.1) {
+    for (int tenth = 1; tenth <= 9; ++tenth) {
+      const double t = run_s * tenth / 10;
       const int status = run_for(t);
       killed_mid_run += WIFSIGNALED(status);
       if (with_earlier || fs::exists(out)) {
