@@ -1,6 +1,6 @@
 #!/bin/sh
 # Sampling throughput of driver-sft predict, side by side in one run: a pre-change binary
-# (BEFORE, e.g. /work/baseline/build/bin/driver-sft), this build's --decoder reference (the same
+# (BEFORE, e.g. a checkout of the previous commit built into old/: old/driver-sft), this build's --decoder reference (the same
 # arithmetic, byte-identical outputs) and its default --decoder shared-prefix, at --k 6 and at the
 # README's --samples 96 recipe, on the same model and clips; each configuration REPS times,
 # interleaved, so that load from other processes hits all of them alike. Prints one line per run

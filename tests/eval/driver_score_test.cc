@@ -10,20 +10,11 @@ namespace navidrive::eval {
 namespace {
 
 using nlohmann::ordered_json;
+using testing::Ramp;
 using testing::Straight;
 using testing::TestClip;
 using testing::TestPrediction;
 
-// Off the straight ground truth laterally by s (i + 1) at waypoint i (as in report_test.cc).
-std::vector<double> Ramp(double s) {
-  std::vector<double> v(24);
-  const auto g = Straight(2.0);
-  for (int i = 0; i < 12; ++i) {
-    v[2 * i] = g[2 * i];
-    v[2 * i + 1] = s * (i + 1);
-  }
-  return v;
-}
 
 class DriverScoreTest : public ::testing::Test {
  protected:

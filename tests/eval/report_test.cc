@@ -22,6 +22,7 @@ namespace navidrive::eval {
 namespace {
 
 using nlohmann::json;
+using testing::Ramp;
 using testing::Straight;
 using testing::TestClip;
 using testing::TestPrediction;
@@ -89,21 +90,12 @@ class ReportTest : public ::testing::Test {
   std::string dir_;
 };
 
-// Candidates off the straight ground truth laterally by s (i + 1) at waypoint i, so every metric
+// Candidates testing::Ramp(s), off the straight truth laterally by s (i + 1) at waypoint i: every metric
 // has its own value: with mean scale S over the clips, the at-time L2 at t (waypoint 2t - 1) is
 // 2 S t, the averaged L2 up to waypoint k is S (k + 2) / 2, ADE = 6.5 S and FDE = 12 S.
 //   a: cand0 s = 0.2 (ADE 1.3), cand1 s = 0.1 (ADE 0.65) -> min-ADE picks cand1
 //   b: cand0 s = 0.3 (ADE 1.95), cand1 s = 0.4 (ADE 2.6) -> min-ADE picks cand0
 // min-ADE: S = (0.1 + 0.3) / 2 = 0.2; single: S = (0.2 + 0.3) / 2 = 0.25.
-std::vector<double> Ramp(double s) {
-  std::vector<double> v(24);
-  const auto g = Straight(2.0);
-  for (int i = 0; i < 12; ++i) {
-    v[2 * i] = g[2 * i];
-    v[2 * i + 1] = s * (i + 1);
-  }
-  return v;
-}
 
 TEST_F(ReportTest, MetricsJsonHasTheDesignKeysAndHandValues) {
   ASSERT_TRUE(testing::WriteTestPredictions(dir_ + "/ramp.arrow", {{"a", {Ramp(0.2), Ramp(0.1)}},

@@ -27,6 +27,7 @@ namespace {
 
 namespace fs = std::filesystem;
 using nlohmann::json;
+using testing::Ramp;
 using testing::Straight;
 using testing::TestClip;
 using testing::TestPrediction;
@@ -47,16 +48,6 @@ std::string Read(const std::string& path) {
   return s.ok() ? *s : std::string();
 }
 
-// Off the straight 2 m/s ground truth laterally by s (i + 1) at waypoint i: ADE 6.5 s, FDE 12 s.
-std::vector<double> Ramp(double s) {
-  std::vector<double> v(24);
-  const auto g = Straight(2.0);
-  for (int i = 0; i < 12; ++i) {
-    v[2 * i] = g[2 * i];
-    v[2 * i + 1] = s * (i + 1);
-  }
-  return v;
-}
 
 Status WriteCommands(const std::string& path, const std::vector<std::pair<std::string, std::string>>& rows) {
   ASSIGN_OR_RETURN(const shard::DeclaredSchema* d, shard::FindDeclaredSchema("commands"));

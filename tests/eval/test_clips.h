@@ -133,6 +133,17 @@ inline std::array<double, 24> Straight(double speed) {
 }
 
 // One directory per test process: ctest -j runs the tests of one binary in parallel processes.
+// Off the straight 2 m/s ground truth laterally by s (i + 1) at waypoint i: ADE 6.5 s, FDE 12 s.
+inline std::vector<double> Ramp(double s) {
+  std::vector<double> v(24);
+  const auto g = Straight(2.0);
+  for (int i = 0; i < 12; ++i) {
+    v[2 * i] = g[2 * i];
+    v[2 * i + 1] = s * (i + 1);
+  }
+  return v;
+}
+
 inline std::string TempDir(const std::string& name) {
   const std::string dir = std::string(NAVIDRIVE_BINARY_DIR) + "/test-tmp/" + name + "-" + std::to_string(::getpid());
   std::error_code ec;
