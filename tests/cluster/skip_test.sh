@@ -22,7 +22,10 @@ echo "without Slurm: skips saying: $(cat "$work/err")"
 rc=0
 if [ "$(id -u)" -eq 0 ]; then
   command -v setpriv >/dev/null || { echo "setpriv (util-linux) missing: the non-root case is not checked"; exit 0; }
-  setpriv --reuid=65534 --regid=65534 --clear-groups env HOME=/ bash "$here/slurm_local.sh" run true 2> "$work/err" || rc=$?
+  # A copy in the world-readable temp dir: the checkout itself may sit in a directory only root can
+  # enter (a mktemp -d clone), and what is tested is the script's own refusal, not that.
+  cp "$here/slurm_local.sh" "$work/slurm_local.sh" && chmod 755 "$work/slurm_local.sh"
+  setpriv --reuid=65534 --regid=65534 --clear-groups env HOME=/ bash "$work/slurm_local.sh" run true 2> "$work/err" || rc=$?
 else
   bash "$here/slurm_local.sh" run true 2> "$work/err" || rc=$?
 fi
