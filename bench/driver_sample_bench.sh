@@ -6,11 +6,12 @@
 # and at the README's --samples 96 recipe, on the same model and clips; each configuration REPS
 # times, interleaved, so that load from other processes hits all of them alike. Prints one line
 # per run (sampled trajectories/s: clips x rows decoded per clip / seconds) and the median ratios
-# to the first configuration. The lanes need at least two --batch-size batches of clips: the
-# strides leave 60 clips at --k 6 and 16 at --samples 96 of the 2,399 traj-train hold-out clips.
+# to the first configuration. The rate counts the whole predict (model load and prompt encoding
+# too), so the strides leave enough clips for the decode to dominate: 120 clips at --k 6 and 32 at
+# --samples 96 of the 2,399 traj-train hold-out clips.
 #   BEFORE=old/driver-sft [REPS=3] bench/driver_sample_bench.sh MODEL_DIR CLIPS COMMANDS [STRIDE_K6] [STRIDE_96]
 set -eu
-MODEL=$1 CLIPS=$2 COMMANDS=$3 STRIDE6=${4:-40} STRIDE96=${5:-150}
+MODEL=$1 CLIPS=$2 COMMANDS=$3 STRIDE6=${4:-20} STRIDE96=${5:-75}
 NEW=${NEW:-build/bin/driver-sft}
 BEFORE=${BEFORE:-}
 REPS=${REPS:-3}

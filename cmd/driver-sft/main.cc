@@ -207,7 +207,12 @@ int main(int argc, char** argv) {
       "again among those that do not, and the greedy row takes the best of those. Default: the model's "
       "(config.json decode.max_step_m; none for a model trained before the bound, with a warning). Hits are "
       "counted on stderr, in the JSON line and per clip in the shard's bound_hits column");
-  p->add_option("--batch-size", pred.batch_size, "Clips per decoding batch")->capture_default_str();
+  p->add_option("--batch-size", pred.batch_size,
+                "Clips per decoding batch (0: about 96 decoded rows on the CPU, e.g. 16 clips at --k 6 and one at "
+                "--samples 96, so that a batch's keys / values stay in cache; about 768 on a GPU). Any size draws the "
+                "same way; the padding of a batch's prompts moves the logits in their last bits, which once in a "
+                "while changes a draw")
+      ->capture_default_str();
   p->add_option("--stride", pred.stride, "Predict every n-th clip")->capture_default_str();
   p->add_option("--seed", pred.seed, "Sampling seed")->capture_default_str();
   p->add_option("--threads", pred.threads,

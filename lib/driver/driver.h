@@ -96,7 +96,7 @@ struct PredictOptions {
   double temperature = 0.7;
   double top_p = 0.8;
   bool constrained = true;  // grammar-constrained decoding
-  int batch_size = 8;       // clips per decoding batch (x k rows)
+  int batch_size = 0;       // clips per decoding batch (x k or samples rows); 0: ClipsPerBatch()
   int64_t stride = 1;       // predict every stride-th clip
   uint64_t seed = 0;
   // Decoding threads (0: one per core): that many clip batches decode at once, each on one core
@@ -109,6 +109,12 @@ struct PredictOptions {
   // trained before the bound, with a warning).
   std::optional<double> max_step_m;
   Status Check() const;
+  // --batch-size, or when 0 enough clips for about kAutoBatchRows decoded rows: on the CPU a
+  // batch's generated keys / values then stay in cache, which is worth more than larger matrix
+  // products (at --samples 96, one clip per batch samples 1.7x faster on 2 cores than 8 clips).
+  int ClipsPerBatch() const;
+  static constexpr int kAutoBatchRows = 96;
+  static constexpr int kAutoBatchRowsGpu = 768;
 };
 
 struct PredictSummary {

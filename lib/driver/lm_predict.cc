@@ -87,7 +87,7 @@ class LmPredictor {
  private:
   Target target() const { return saved_.prompt.target; }
   size_t batches() const { return (prompts_.size() + BatchSize() - 1) / BatchSize(); }
-  size_t BatchSize() const { return static_cast<size_t>(o_.batch_size); }
+  size_t BatchSize() const { return static_cast<size_t>(o_.ClipsPerBatch()); }
   size_t BatchBegin(size_t t) const { return std::min(prompts_.size(), t * BatchSize()); }
 
   // --threads lanes on the CPU (no more than there are batches), one on a GPU.

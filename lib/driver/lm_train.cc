@@ -136,16 +136,19 @@ class LmTraining {
     return Status::Ok();
   }
 
-  // config.json; on --resume it must be the one the checkpoints were written under.
+  // config.json; on --resume its weights' part (Fingerprint: all but the decode options) must
+  // be the one the checkpoints were written under. The decode bound is this run's: a model
+  // trained before there was one, or with another, resumes and gets it.
   Status WriteConfig() {
     const std::string cfg_path = OutPath("config.json");
     const std::string cfg = ConfigJson(mc_, data_.prompt, HashBytes(tok_.ToJson()));
     if (o_.resume && fs::exists(cfg_path)) {
       ASSIGN_OR_RETURN(const std::string old, ReadFileToString(cfg_path));
-      if (old != cfg) {
+      if (Fingerprint(old) != Fingerprint(cfg)) {
         return Status::InvalidArgument("--resume: {} was written with other model or prompt options than these",
                                        cfg_path);
       }
+      if (old != cfg) log::Info("--resume: {}: the decode options are this run's (--max-step-m {})", cfg_path, mc_.max_step_m);
     }
     // the tokenizer each rank trained or read is in it
     RETURN_IF_ERROR(ranks_.Agree("config.json", HashBytes(cfg)));

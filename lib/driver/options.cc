@@ -1,6 +1,7 @@
 // Validation of the train / predict options (what the flags can get wrong, named by flag).
 #include "driver/driver.h"
 
+#include <algorithm>
 #include <cmath>
 
 namespace navidrive::driver {
@@ -79,7 +80,10 @@ Status PredictOptions::Check() const {
   if (!(temperature > 0) || !(top_p > 0) || top_p > 1) {
     return Status::InvalidArgument("--temperature must be > 0 and --top-p in (0, 1]");
   }
-  if (batch_size < 1 || stride < 1) return Status::InvalidArgument("--batch-size and --stride must be >= 1");
+  if (batch_size < 0 || stride < 1) {
+    return Status::InvalidArgument("--batch-size must be >= 0 (0: about {} rows per batch) and --stride >= 1",
+                                   kAutoBatchRows);
+  }
   if (threads < 0) return Status::InvalidArgument("--threads must be >= 0 (0: one per core)");
   if (max_step_m.has_value()) {
     RETURN_IF_ERROR(CheckMaxStep(*max_step_m));
@@ -88,6 +92,12 @@ Status PredictOptions::Check() const {
     }
   }
   return Status::Ok();
+}
+
+int PredictOptions::ClipsPerBatch() const {
+  if (batch_size > 0) return batch_size;
+  const int rows = device == Device::kCpu ? kAutoBatchRows : kAutoBatchRowsGpu;
+  return std::max(1, rows / (samples > 0 ? samples : k));
 }
 
 }  // namespace navidrive::driver

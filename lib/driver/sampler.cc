@@ -1,4 +1,5 @@
 #include <cmath>
+#include <cstring>
 
 // after the navidrive headers (see internal/model.h)
 #include "driver/internal/sampler.h"
@@ -12,43 +13,88 @@ namespace {
 // Rows per task of the parallel loops: enough work per task to cover the hand-off.
 constexpr int64_t kGrain = 16;
 
-// The generated part of the attention, per query row n (row = prompt row x head): its own keys /
-// values so far, kept in one [N, capacity, hd] buffer each so that a row's are contiguous. Rows
-// [n0, n1); cloned for AVX2 with runtime dispatch (the library is built for the baseline x86-64,
-// and these loops are most of the shared-prefix step's own time).
-struct GeneratedPart {
+// Prompts with fewer rows than this have their prompt attention done by the loops below rather
+// than by batched matrix products: at --k 6 a product per prompt and head is too small for BLAS
+// (the batched products were a sixth of the step), at --samples 96 BLAS is faster.
+constexpr int64_t kBlasPromptRows = 32;
+
+// One part of the attention, per query row n (row = prompt row x head): G keys / values of
+// `block` floats apart, row n's at keys + (n / share) * block. The generated part: every row's
+// own, kept in one [N, capacity, hd] buffer each so that a row's are contiguous (share 1); the
+// prompt part: the prompt's, shared by its rows (share = rows per prompt). Rows [n0, n1); cloned
+// for AVX2 with runtime dispatch (the library is built for the baseline x86-64, and these loops
+// are most of the shared-prefix step's own time).
+struct AttentionPart {
   const float* keys;  // or values
-  int64_t G, cap, hd;
+  int64_t G, block, hd;
   float* att;  // scores / weights, row stride `stride`
   int64_t stride;
+  int64_t share = 1;
 };
 
-__attribute__((target_clones("avx2", "default"))) void GeneratedScores(const GeneratedPart& p, const float* q,
-                                                                       float scale, int64_t n0, int64_t n1) {
-  for (int64_t n = n0; n < n1; ++n) {
-    const float* qn = q + n * p.hd;
-    const float* kn = p.keys + n * p.cap * p.hd;
-    for (int64_t j = 0; j < p.G; ++j, kn += p.hd) {
-      float acc[8] = {};
-      int64_t d = 0;
-      for (; d + 8 <= p.hd; d += 8) {
-        for (int i = 0; i < 8; ++i) acc[i] += qn[d + i] * kn[d + i];
-      }
-      for (; d < p.hd; ++d) acc[0] += qn[d] * kn[d];
-      p.att[n * p.stride + j] = scale * (((acc[0] + acc[1]) + (acc[2] + acc[3])) + ((acc[4] + acc[5]) + (acc[6] + acc[7])));
+// Eight floats, a vector register under AVX2 (two under the baseline's SSE).
+typedef float Float8 __attribute__((vector_size(32)));
+
+// Row n's scores: q . k in eight partial sums, then scaled.
+__attribute__((always_inline)) inline void RowScores(const AttentionPart& p, const float* qn, const float* kn,
+                                                     float scale, float* att) {
+  const int64_t hd = p.hd;
+  for (int64_t j = 0; j < p.G; ++j, kn += hd) {
+    Float8 acc = {};
+    int64_t d = 0;
+    for (; d + 8 <= hd; d += 8) {
+      Float8 qv, kv;
+      std::memcpy(&qv, qn + d, sizeof qv);
+      std::memcpy(&kv, kn + d, sizeof kv);
+      acc += qv * kv;
+    }
+    for (; d < hd; ++d) acc[0] += qn[d] * kn[d];
+    att[j] = scale * (((acc[0] + acc[1]) + (acc[2] + acc[3])) + ((acc[4] + acc[5]) + (acc[6] + acc[7])));
+  }
+}
+
+// Row n's y += sum_j att[j] * values[j], the sum kept in registers (a local array, which cannot
+// alias the values) and added in the same order as into y itself.
+template <int HD>
+__attribute__((always_inline)) inline void RowValues(const AttentionPart& p, const float* att, const float* vn,
+                                                     float* yn) {
+  if constexpr (HD > 0) {
+    float acc[HD];
+    for (int d = 0; d < HD; ++d) acc[d] = yn[d];
+    for (int64_t j = 0; j < p.G; ++j, vn += HD) {
+      const float a = att[j];
+      for (int d = 0; d < HD; ++d) acc[d] += a * vn[d];
+    }
+    for (int d = 0; d < HD; ++d) yn[d] = acc[d];
+  } else {
+    for (int64_t j = 0; j < p.G; ++j, vn += p.hd) {
+      const float a = att[j];
+      for (int64_t d = 0; d < p.hd; ++d) yn[d] += a * vn[d];
     }
   }
 }
 
+__attribute__((target_clones("avx2", "default"))) void PartScores(const AttentionPart& p, const float* q, float scale,
+                                                                  int64_t n0, int64_t n1) {
+  for (int64_t n = n0; n < n1; ++n) {
+    const float* qn = q + n * p.hd;
+    const float* kn = p.keys + (n / p.share) * p.block;
+    float* att = p.att + n * p.stride;
+    RowScores(p, qn, kn, scale, att);
+  }
+}
+
 // y [N, hd] += sum_j att[n, j] * values[n, j, :].
-__attribute__((target_clones("avx2", "default"))) void AddGeneratedValues(const GeneratedPart& p, float* y, int64_t n0,
-                                                                          int64_t n1) {
+__attribute__((target_clones("avx2", "default"))) void AddPartValues(const AttentionPart& p, float* y, int64_t n0,
+                                                                     int64_t n1) {
   for (int64_t n = n0; n < n1; ++n) {
     float* yn = y + n * p.hd;
-    const float* vn = p.keys + n * p.cap * p.hd;
-    for (int64_t j = 0; j < p.G; ++j, vn += p.hd) {
-      const float a = p.att[n * p.stride + j];
-      for (int64_t d = 0; d < p.hd; ++d) yn[d] += a * vn[d];
+    const float* vn = p.keys + (n / p.share) * p.block;
+    const float* att = p.att + n * p.stride;
+    if (p.hd == 32) {
+      RowValues<32>(p, att, vn, yn);
+    } else {
+      RowValues<0>(p, att, vn, yn);
     }
   }
 }
@@ -78,9 +124,10 @@ Sampler::Step Sampler::Prefill(const Batch& b, const std::vector<int64_t>& promp
   s.logits = model_->Logits(h.select(1, T - 1)).repeat_interleave(S, 0);  // [R, V]
   for (int64_t len : prompt_len) s.next_pos.insert(s.next_pos.end(), S, len);
   if (shared) {
-    for (auto& c : s.cache) s.prompt_k.push_back(c.k), s.prompt_v.push_back(c.v);
+    for (auto& c : s.cache) s.prompt_k.push_back(c.k.contiguous()), s.prompt_v.push_back(c.v.contiguous());
     s.cache.clear();
     s.prompt_pad = b.valid.logical_not().view({b.valid.size(0), 1, 1, T});
+    s.padded = s.prompt_pad.any().item<bool>();
     const int64_t B = b.ids.size(0), H = model_->config.n_heads, hd = model_->config.d_model / H;
     for (size_t l = 0; l < s.prompt_k.size(); ++l) {
       s.gen_k.push_back(torch::empty({B * H * S, max_new_, hd}, s.prompt_k[l].options()));
@@ -170,6 +217,7 @@ void Sampler::Advance(const std::vector<int64_t>& next, Step* s) {
 torch::Tensor Sampler::SharedBlock(size_t layer, const torch::Tensor& x, Step* s) {
   auto& blk = model_->blocks[layer];
   const torch::Tensor& pk = s->prompt_k[layer];
+  const torch::Tensor& pv = s->prompt_v[layer];
   const int64_t B = pk.size(0), H = pk.size(1), T = pk.size(2), hd = pk.size(3);
   const int64_t R = x.size(0), S = R / B, D = H * hd;
   auto qkv = blk->qkv(blk->ln1(x)).view({B, S, 3, H, hd}).permute({2, 0, 3, 1, 4});  // [3, B, H, S, hd]
@@ -179,16 +227,32 @@ torch::Tensor Sampler::SharedBlock(size_t layer, const torch::Tensor& x, Step* s
   s->gen_k[layer].select(1, G - 1).view({B, H, S, hd}).copy_(qkv[1]);
   s->gen_v[layer].select(1, G - 1).view({B, H, S, hd}).copy_(qkv[2]);
   const float scale = static_cast<float>(1.0 / std::sqrt(static_cast<double>(hd)));
-  auto scores = torch::empty({B, H, S, T + G}, q.options());
-  scores.narrow(3, 0, T).copy_((torch::matmul(q, pk.transpose(-2, -1)) * scale).masked_fill(s->prompt_pad, -1e9));
-  const GeneratedPart keys{s->gen_k[layer].data_ptr<float>(), G, cap, hd, scores.data_ptr<float>() + T, T + G};
   const float* qp = q.data_ptr<float>();
-  at::parallel_for(0, N, kGrain, [&](int64_t n0, int64_t n1) { GeneratedScores(keys, qp, scale, n0, n1); });
+  const bool loops = S < kBlasPromptRows;
+  auto scores = torch::empty({B, H, S, T + G}, q.options());
+  auto prompt_scores = scores.narrow(3, 0, T);
+  if (loops) {
+    const AttentionPart keys{pk.data_ptr<float>(), T, T * hd, hd, scores.data_ptr<float>(), T + G, S};
+    at::parallel_for(0, N, kGrain, [&](int64_t n0, int64_t n1) { PartScores(keys, qp, scale, n0, n1); });
+    if (s->padded) prompt_scores.masked_fill_(s->prompt_pad, -1e9);
+  } else {
+    auto raw = torch::matmul(q, pk.transpose(-2, -1)) * scale;
+    prompt_scores.copy_(s->padded ? raw.masked_fill(s->prompt_pad, -1e9) : raw);
+  }
+  const AttentionPart keys{s->gen_k[layer].data_ptr<float>(), G, cap * hd, hd, scores.data_ptr<float>() + T, T + G};
+  at::parallel_for(0, N, kGrain, [&](int64_t n0, int64_t n1) { PartScores(keys, qp, scale, n0, n1); });
   auto att = torch::softmax(scores, -1);
-  auto y = torch::matmul(att.narrow(3, 0, T), s->prompt_v[layer]).contiguous();  // [B, H, S, hd]
-  const GeneratedPart values{s->gen_v[layer].data_ptr<float>(), G, cap, hd, att.data_ptr<float>() + T, T + G};
+  torch::Tensor y;
+  if (loops) {
+    y = torch::zeros({B, H, S, hd}, q.options());
+    const AttentionPart values{pv.data_ptr<float>(), T, T * hd, hd, att.data_ptr<float>(), T + G, S};
+    at::parallel_for(0, N, kGrain, [&](int64_t n0, int64_t n1) { AddPartValues(values, y.data_ptr<float>(), n0, n1); });
+  } else {
+    y = torch::matmul(att.narrow(3, 0, T), pv).contiguous();  // [B, H, S, hd]
+  }
+  const AttentionPart values{s->gen_v[layer].data_ptr<float>(), G, cap * hd, hd, att.data_ptr<float>() + T, T + G};
   float* yp = y.data_ptr<float>();
-  at::parallel_for(0, N, kGrain, [&](int64_t n0, int64_t n1) { AddGeneratedValues(values, yp, n0, n1); });
+  at::parallel_for(0, N, kGrain, [&](int64_t n0, int64_t n1) { AddPartValues(values, yp, n0, n1); });
   y = y.permute({0, 2, 1, 3}).reshape({R, 1, D});
   auto h = x + blk->proj(y);
   return h + blk->fc2(torch::gelu(blk->fc1(blk->ln2(h))));

@@ -74,6 +74,35 @@ TEST(Train, SameLossCurveTwiceAndResumeMatches) {
   EXPECT_NEAR(losses[1].second, r->step_losses[0], 1e-5);
 }
 
+// A model trained before the step bound (its config.json has no "decode") resumes, and its
+// config gets this run's bound; another model option is still refused.
+TEST(Train, ResumesAModelWrittenBeforeTheStepBound) {
+  const fs::path data = TempDir("resume_old_data");
+  WriteShards(data, FourRows());
+  const fs::path dir = TempDir("resume_old");
+  TrainOptions first = TinyTrain(data, dir);
+  first.epochs = 1;
+  ASSERT_TRUE(Train(first).ok());
+  auto cfg = nlohmann::ordered_json::parse(*ReadFileToString((dir / "config.json").string()));
+  ASSERT_TRUE(cfg.contains("decode"));
+  cfg.erase("decode");
+  ASSERT_TRUE(WriteFileAtomic((dir / "config.json").string(), cfg.dump(2) + "\n").ok());
+  TrainOptions second = TinyTrain(data, dir);
+  second.resume = true;
+  auto r = Train(second);
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  EXPECT_EQ(r->start_epoch, 1);
+  const auto after = nlohmann::json::parse(*ReadFileToString((dir / "config.json").string()));
+  EXPECT_EQ(after["decode"]["max_step_m"], 25);
+  TrainOptions other = TinyTrain(data, dir);
+  other.resume = true;
+  other.epochs = 3;
+  other.model.d_ff *= 2;
+  auto refused = Train(other);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_NE(refused.status().message().find("other model or prompt options"), std::string::npos);
+}
+
 TEST(Train, OverfitsFourExamplesAndPredictsTheirWaypoints) {
   const fs::path data = TempDir("overfit_data");
   const auto rows = FourRows();

@@ -12,8 +12,9 @@
 //     is its own matrix-vector product over them (the first implementation; its outputs are the
 //     recorded ones, byte for byte).
 //   shared_prefix: the prompt's keys / values are kept once per prompt, so the attention of all
-//     the prompt's rows to them is one matrix product; only the generated keys / values are per
-//     row. The same model and the same random draws; the logits differ from the reference in
+//     the prompt's rows to them is one matrix product (with fewer rows per prompt than make that
+//     product worth a BLAS call, as at --k 6, a loop over them); only the generated keys / values
+//     are per row. The same model and the same random draws; the logits differ from the reference in
 //     their last bits (another summation order), which once in a while flips a draw.
 #pragma once
 
@@ -69,6 +70,7 @@ class Sampler {
     // written.
     std::vector<torch::Tensor> prompt_k, prompt_v;
     torch::Tensor prompt_pad;
+    bool padded = false;  // any prompt_pad
     std::vector<torch::Tensor> gen_k, gen_v;
     int64_t generated = 0;
   };
