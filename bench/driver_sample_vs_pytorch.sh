@@ -28,15 +28,17 @@ OUT=$(mktemp -d)
 trap 'rm -rf "$OUT"' EXIT
 set -- --clips "$CLIPS" --commands "$COMMANDS"
 [ -n "${REASONS:-}" ] && set -- "$@" --reasons "$REASONS"
-[ -n "${ACTIONS:-}" ] && set -- "$@" --actions "$ACTIONS"
 SHARDS="$*"
+# the action targets are export's (the assistant turn); predict writes its own
+[ -n "${ACTIONS:-}" ] && set -- "$@" --actions "$ACTIONS"
+EXPORT_SHARDS="$*"
 # the prompt the model was trained on, as export flags
 PROMPT_FLAGS=$("$PY" -c "
 import json, sys
 p = json.load(open(sys.argv[1]))['prompt']
 print('--reason' if p['reason'] else '--no-reason', '--command' if p['command'] else '--no-command', '--target', p['target'])
 " "$MODEL/config.json")
-"$BIN/driver-sft" -q export $SHARDS $PROMPT_FLAGS --out "$OUT/prompts.jsonl"
+"$BIN/driver-sft" -q export $EXPORT_SHARDS $PROMPT_FLAGS --out "$OUT/prompts.jsonl"
 echo "load: $(cut -d' ' -f1-3 /proc/loadavg); $(nproc) cores; $THREADS thread(s) per side"
 
 ours() {  # name rows stride predict-args...
