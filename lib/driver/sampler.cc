@@ -242,17 +242,17 @@ torch::Tensor Sampler::SharedBlock(size_t layer, const torch::Tensor& x, Step* s
   const AttentionPart keys{s->gen_k[layer].data_ptr<float>(), G, cap * hd, hd, scores.data_ptr<float>() + T, T + G};
   at::parallel_for(0, N, kGrain, [&](int64_t n0, int64_t n1) { PartScores(keys, qp, scale, n0, n1); });
   auto att = torch::softmax(scores, -1);
-  torch::Tensor y;
-  if (loops) {
-    y = torch::zeros({B, H, S, hd}, q.options());
-    const AttentionPart values{pv.data_ptr<float>(), T, T * hd, hd, att.data_ptr<float>(), T + G, S};
-    at::parallel_for(0, N, kGrain, [&](int64_t n0, int64_t n1) { AddPartValues(values, y.data_ptr<float>(), n0, n1); });
-  } else {
-    y = torch::matmul(att.narrow(3, 0, T), pv).contiguous();  // [B, H, S, hd]
-  }
-  const AttentionPart values{s->gen_v[layer].data_ptr<float>(), G, cap * hd, hd, att.data_ptr<float>() + T, T + G};
+  // y [B, H, S, hd]: the prompt part by BLAS (or zeros for the loops to add it to), then the
+  // generated part added to it
+  auto y = loops ? torch::zeros({B, H, S, hd}, q.options()) : torch::matmul(att.narrow(3, 0, T), pv).contiguous();
+  float* ap = att.data_ptr<float>();
+  std::vector<AttentionPart> values;
+  if (loops) values.push_back({pv.data_ptr<float>(), T, T * hd, hd, ap, T + G, S});
+  values.push_back({s->gen_v[layer].data_ptr<float>(), G, cap * hd, hd, ap + T, T + G});
   float* yp = y.data_ptr<float>();
-  at::parallel_for(0, N, kGrain, [&](int64_t n0, int64_t n1) { AddPartValues(values, yp, n0, n1); });
+  for (const AttentionPart& part : values) {
+    at::parallel_for(0, N, kGrain, [&](int64_t n0, int64_t n1) { AddPartValues(part, yp, n0, n1); });
+  }
   y = y.permute({0, 2, 1, 3}).reshape({R, 1, D});
   auto h = x + blk->proj(y);
   return h + blk->fc2(torch::gelu(blk->fc1(blk->ln2(h))));
