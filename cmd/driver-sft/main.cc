@@ -208,7 +208,7 @@ int main(int argc, char** argv) {
       "(config.json decode.max_step_m; none for a model trained before the bound, with a warning). Hits are "
       "counted on stderr, in the JSON line and per clip in the shard's bound_hits column");
   p->add_option("--batch-size", pred.batch_size,
-                "Clips per decoding batch (0: about 96 decoded rows on the CPU, e.g. 16 clips at --k 6 and one at "
+                "Clips per decoding batch (0: about 48 decoded rows on the CPU, e.g. 8 clips at --k 6 and one at "
                 "--samples 96, so that a batch's keys / values stay in cache; about 768 on a GPU). Any size draws the "
                 "same way; the padding of a batch's prompts moves the logits in their last bits, which once in a "
                 "while changes a draw")

@@ -109,11 +109,12 @@ struct PredictOptions {
   // trained before the bound, with a warning).
   std::optional<double> max_step_m;
   Status Check() const;
-  // --batch-size, or when 0 enough clips for about kAutoBatchRows decoded rows: on the CPU a
-  // batch's generated keys / values then stay in cache, which is worth more than larger matrix
-  // products (at --samples 96, one clip per batch samples 1.7x faster on 2 cores than 8 clips).
+  // --batch-size, or when 0 enough clips for about kAutoBatchRows decoded rows (at least one): on
+  // the CPU a batch's keys / values then stay in cache, which is worth more than larger matrix
+  // products (at --samples 96, one clip per batch samples 1.7x faster on 2 cores than 8 clips; at
+  // --k 6, 8 clips 1.17x faster than 16).
   int ClipsPerBatch() const;
-  static constexpr int kAutoBatchRows = 96;
+  static constexpr int kAutoBatchRows = 48;
   static constexpr int kAutoBatchRowsGpu = 768;
 };
 

@@ -4,6 +4,9 @@
 // after the navidrive headers (see internal/model.h)
 #include "driver/internal/sampler.h"
 
+#include "driver/internal/attention_loops.h"
+#include "driver/internal/cpu_gemm.h"
+
 #include <ATen/Parallel.h>
 
 namespace navidrive::driver {
@@ -13,91 +16,27 @@ namespace {
 // Rows per task of the parallel loops: enough work per task to cover the hand-off.
 constexpr int64_t kGrain = 16;
 
-// Prompts with fewer rows than this have their prompt attention done by the loops below rather
-// than by batched matrix products: at --k 6 a product per prompt and head is too small for BLAS
-// (the batched products were a sixth of the step), at --samples 96 BLAS is faster.
+// Prompts with fewer rows than this have their prompt attention done by the loops
+// (attention_loops.h) rather than by batched matrix products: at --k 6 a product per prompt and
+// head is too small for BLAS, at --samples 96 BLAS is faster.
 constexpr int64_t kBlasPromptRows = 32;
 
-// One part of the attention, per query row n (row = prompt row x head): G keys / values of
-// `block` floats apart, row n's at keys + (n / share) * block. The generated part: every row's
-// own, kept in one [N, capacity, hd] buffer each so that a row's are contiguous (share 1); the
-// prompt part: the prompt's, shared by its rows (share = rows per prompt). Rows [n0, n1); cloned
-// for AVX2 with runtime dispatch (the library is built for the baseline x86-64, and these loops
-// are most of the shared-prefix step's own time).
-struct AttentionPart {
-  const float* keys;  // or values
-  int64_t G, block, hd;
-  float* att;  // scores / weights, row stride `stride`
-  int64_t stride;
-  int64_t share = 1;
-};
-
-// Eight floats, a vector register under AVX2 (two under the baseline's SSE).
-typedef float Float8 __attribute__((vector_size(32)));
-
-// Row n's scores: q . k in eight partial sums, then scaled.
-__attribute__((always_inline)) inline void RowScores(const AttentionPart& p, const float* qn, const float* kn,
-                                                     float scale, float* att) {
-  const int64_t hd = p.hd;
-  for (int64_t j = 0; j < p.G; ++j, kn += hd) {
-    Float8 acc = {};
-    int64_t d = 0;
-    for (; d + 8 <= hd; d += 8) {
-      Float8 qv, kv;
-      std::memcpy(&qv, qn + d, sizeof qv);
-      std::memcpy(&kv, kn + d, sizeof kv);
-      acc += qv * kv;
-    }
-    for (; d < hd; ++d) acc[0] += qn[d] * kn[d];
-    att[j] = scale * (((acc[0] + acc[1]) + (acc[2] + acc[3])) + ((acc[4] + acc[5]) + (acc[6] + acc[7])));
+// x [..., in] times weight [out, in] transposed, plus bias (if defined): the decode step's
+// products by CpuGemmNT (cpu_gemm.h) where it is there, torch's otherwise.
+torch::Tensor StepLinear(const torch::Tensor& x, const torch::Tensor& weight, const torch::Tensor& bias) {
+  const int64_t out = weight.size(0), in = weight.size(1), M = x.numel() / in;
+  const auto xc = x.contiguous();
+  auto y = bias.defined() ? bias.expand({M, out}).contiguous() : torch::empty({M, out}, x.options());
+  if (!CpuGemmNT(M, out, in, xc.data_ptr<float>(), weight.data_ptr<float>(), bias.defined() ? 1.0f : 0.0f,
+                 y.data_ptr<float>())) {
+    return torch::linear(x, weight, bias);
   }
+  std::vector<int64_t> shape = x.sizes().vec();
+  shape.back() = out;
+  return y.view(shape);
 }
 
-// Row n's y += sum_j att[j] * values[j], the sum kept in registers (a local array, which cannot
-// alias the values) and added in the same order as into y itself.
-template <int HD>
-__attribute__((always_inline)) inline void RowValues(const AttentionPart& p, const float* att, const float* vn,
-                                                     float* yn) {
-  if constexpr (HD > 0) {
-    float acc[HD];
-    for (int d = 0; d < HD; ++d) acc[d] = yn[d];
-    for (int64_t j = 0; j < p.G; ++j, vn += HD) {
-      const float a = att[j];
-      for (int d = 0; d < HD; ++d) acc[d] += a * vn[d];
-    }
-    for (int d = 0; d < HD; ++d) yn[d] = acc[d];
-  } else {
-    for (int64_t j = 0; j < p.G; ++j, vn += p.hd) {
-      const float a = att[j];
-      for (int64_t d = 0; d < p.hd; ++d) yn[d] += a * vn[d];
-    }
-  }
-}
-
-__attribute__((target_clones("avx2", "default"))) void PartScores(const AttentionPart& p, const float* q, float scale,
-                                                                  int64_t n0, int64_t n1) {
-  for (int64_t n = n0; n < n1; ++n) {
-    const float* qn = q + n * p.hd;
-    const float* kn = p.keys + (n / p.share) * p.block;
-    float* att = p.att + n * p.stride;
-    RowScores(p, qn, kn, scale, att);
-  }
-}
-
-// y [N, hd] += sum_j att[n, j] * values[n, j, :].
-__attribute__((target_clones("avx2", "default"))) void AddPartValues(const AttentionPart& p, float* y, int64_t n0,
-                                                                     int64_t n1) {
-  for (int64_t n = n0; n < n1; ++n) {
-    float* yn = y + n * p.hd;
-    const float* vn = p.keys + (n / p.share) * p.block;
-    const float* att = p.att + n * p.stride;
-    if (p.hd == 32) {
-      RowValues<32>(p, att, vn, yn);
-    } else {
-      RowValues<0>(p, att, vn, yn);
-    }
-  }
-}
+torch::Tensor StepLinear(const torch::Tensor& x, const torch::nn::Linear& l) { return StepLinear(x, l->weight, l->bias); }
 
 }  // namespace
 
@@ -124,15 +63,19 @@ Sampler::Step Sampler::Prefill(const Batch& b, const std::vector<int64_t>& promp
   s.logits = model_->Logits(h.select(1, T - 1)).repeat_interleave(S, 0);  // [R, V]
   for (int64_t len : prompt_len) s.next_pos.insert(s.next_pos.end(), S, len);
   if (shared) {
-    for (auto& c : s.cache) s.prompt_k.push_back(c.k.contiguous()), s.prompt_v.push_back(c.v.contiguous());
+    const int64_t B = b.ids.size(0), H = model_->config.n_heads, hd = model_->config.d_model / H;
+    const int64_t cap = RoundUpToKeyBlock(max_new_);
+    for (auto& c : s.cache) {  // c.k, c.v [B, H, T, hd]
+      auto kt = torch::zeros({B, H, hd, RoundUpToKeyBlock(T)}, c.k.options());
+      kt.narrow(3, 0, T).copy_(c.k.transpose(-2, -1));
+      s.prompt_kt.push_back(kt);
+      s.prompt_v.push_back(c.v.contiguous());
+      s.gen_kt.push_back(torch::zeros({B * H * S, cap / kKeyBlock, hd, kKeyBlock}, kt.options()));
+      s.gen_v.push_back(torch::empty({B * H * S, cap, hd}, kt.options()));
+    }
     s.cache.clear();
     s.prompt_pad = b.valid.logical_not().view({b.valid.size(0), 1, 1, T});
     s.padded = s.prompt_pad.any().item<bool>();
-    const int64_t B = b.ids.size(0), H = model_->config.n_heads, hd = model_->config.d_model / H;
-    for (size_t l = 0; l < s.prompt_k.size(); ++l) {
-      s.gen_k.push_back(torch::empty({B * H * S, max_new_, hd}, s.prompt_k[l].options()));
-      s.gen_v.push_back(torch::empty({B * H * S, max_new_, hd}, s.prompt_k[l].options()));
-    }
     return s;
   }
   for (auto& c : s.cache) c.k = c.k.repeat_interleave(S, 0), c.v = c.v.repeat_interleave(S, 0);
@@ -157,6 +100,8 @@ std::vector<DecodeRow> Sampler::StartRows(const std::vector<std::string>& tokens
 bool Sampler::PickStep(const torch::Tensor& logits, std::vector<DecodeRow>* rows, std::vector<int64_t>* next) {
   auto lcpu = logits.to(torch::kCPU).to(torch::kFloat32).contiguous();
   const float* L = lcpu.data_ptr<float>();
+  const torch::Tensor norm = options_.pick.logprob ? torch::logsumexp(lcpu, 1).contiguous() : torch::Tensor();
+  const float* Z = norm.defined() ? norm.data_ptr<float>() : nullptr;
   const int V = tok_.vocab_size();
   const int64_t R = static_cast<int64_t>(rows->size());
   next->assign(rows->size(), Tokenizer::kEos);
@@ -177,7 +122,7 @@ bool Sampler::PickStep(const torch::Tensor& logits, std::vector<DecodeRow>* rows
       DecodeRow& row = (*rows)[r];
       if (row.done) continue;
       double lp = 0;
-      const int t = PickToken(L + r * V, V, allowed[r], &row, options_.pick, &lp, bound);
+      const int t = PickToken(L + r * V, V, allowed[r], &row, options_.pick, &lp, bound, Z != nullptr ? Z + r : nullptr);
       row.logprob += lp;
       if (t == Tokenizer::kEos) {
         row.done = true;
@@ -204,7 +149,7 @@ void Sampler::Advance(const std::vector<int64_t>& next, Step* s) {
     auto x = model_->tok_emb(ids) + model_->pos_emb(pos);
     for (size_t l = 0; l < model_->blocks.size(); ++l) x = SharedBlock(l, x, s);
     ++s->generated;
-    s->logits = model_->Logits(model_->ln_f(x).select(1, 0));
+    s->logits = StepLinear(model_->ln_f(x).select(1, 0), model_->tok_emb->weight, torch::Tensor());
     return;
   }
   s->valid = torch::cat({s->valid, torch::ones({R, 1}, torch::TensorOptions().dtype(torch::kBool).device(device_))}, 1);
@@ -216,46 +161,49 @@ void Sampler::Advance(const std::vector<int64_t>& next, Step* s) {
 // with the attention split into the shared prompt part and the rows' own generated part).
 torch::Tensor Sampler::SharedBlock(size_t layer, const torch::Tensor& x, Step* s) {
   auto& blk = model_->blocks[layer];
-  const torch::Tensor& pk = s->prompt_k[layer];
-  const torch::Tensor& pv = s->prompt_v[layer];
-  const int64_t B = pk.size(0), H = pk.size(1), T = pk.size(2), hd = pk.size(3);
+  const torch::Tensor& pkt = s->prompt_kt[layer];  // [B, H, hd, Tp]
+  const torch::Tensor& pv = s->prompt_v[layer];    // [B, H, T, hd]
+  const int64_t B = pkt.size(0), H = pkt.size(1), hd = pkt.size(2), T = pv.size(2);
   const int64_t R = x.size(0), S = R / B, D = H * hd;
-  auto qkv = blk->qkv(blk->ln1(x)).view({B, S, 3, H, hd}).permute({2, 0, 3, 1, 4});  // [3, B, H, S, hd]
-  auto q = qkv[0].contiguous();
-  const int64_t N = B * H * S, G = s->generated + 1, cap = s->gen_k[layer].size(1);
-  // this step's keys / values at position G - 1 of every row
-  s->gen_k[layer].select(1, G - 1).view({B, H, S, hd}).copy_(qkv[1]);
-  s->gen_v[layer].select(1, G - 1).view({B, H, S, hd}).copy_(qkv[2]);
+  const AttentionLayout L{B * H, S, T, pkt.size(3), s->generated + 1, s->gen_v[layer].size(1), hd};
+  const int64_t N = L.rows(), groups_grain = std::max<int64_t>(1, kGrain / S);
+  // [3, B, H, S, hd]: q, then this step's keys / values, stored at position G - 1 of every row
+  auto qkv = StepLinear(blk->ln1(x), blk->qkv).view({B, S, 3, H, hd}).permute({2, 0, 3, 1, 4}).contiguous();
+  const float* qp = qkv.data_ptr<float>();
+  float* gkt = s->gen_kt[layer].data_ptr<float>();
+  float* gv = s->gen_v[layer].data_ptr<float>();
+  at::parallel_for(0, N, kGrain, [&](int64_t n0, int64_t n1) { AppendGenerated(L, qp + N * hd, qp + 2 * N * hd, gkt, gv, n0, n1); });
   const float scale = static_cast<float>(1.0 / std::sqrt(static_cast<double>(hd)));
-  const float* qp = q.data_ptr<float>();
   const bool loops = S < kBlasPromptRows;
-  auto scores = torch::empty({B, H, S, T + G}, q.options());
+  auto scores = torch::empty({B, H, S, L.width()}, qkv.options());
+  float* sp = scores.data_ptr<float>();
   auto prompt_scores = scores.narrow(3, 0, T);
   if (loops) {
-    const AttentionPart keys{pk.data_ptr<float>(), T, T * hd, hd, scores.data_ptr<float>(), T + G, S};
-    at::parallel_for(0, N, kGrain, [&](int64_t n0, int64_t n1) { PartScores(keys, qp, scale, n0, n1); });
+    const float* kp = pkt.data_ptr<float>();
+    at::parallel_for(0, L.groups, groups_grain, [&](int64_t g0, int64_t g1) { PromptScores(L, qp, kp, scale, sp, g0, g1); });
     if (s->padded) prompt_scores.masked_fill_(s->prompt_pad, -1e9);
   } else {
-    auto raw = torch::matmul(q, pk.transpose(-2, -1)) * scale;
+    auto raw = torch::matmul(qkv[0], pkt).narrow(3, 0, T) * scale;
     prompt_scores.copy_(s->padded ? raw.masked_fill(s->prompt_pad, -1e9) : raw);
   }
-  const AttentionPart keys{s->gen_k[layer].data_ptr<float>(), G, cap * hd, hd, scores.data_ptr<float>() + T, T + G};
-  at::parallel_for(0, N, kGrain, [&](int64_t n0, int64_t n1) { PartScores(keys, qp, scale, n0, n1); });
+  at::parallel_for(0, N, kGrain, [&](int64_t n0, int64_t n1) { GeneratedScores(L, qp, gkt, scale, sp, n0, n1); });
   auto att = torch::softmax(scores, -1);
-  // y [B, H, S, hd]: the prompt part by BLAS (or zeros for the loops to add it to), then the
-  // generated part added to it
-  auto y = loops ? torch::zeros({B, H, S, hd}, q.options()) : torch::matmul(att.narrow(3, 0, T), pv).contiguous();
-  float* ap = att.data_ptr<float>();
-  std::vector<AttentionPart> values;
-  if (loops) values.push_back({pv.data_ptr<float>(), T, T * hd, hd, ap, T + G, S});
-  values.push_back({s->gen_v[layer].data_ptr<float>(), G, cap * hd, hd, ap + T, T + G});
-  float* yp = y.data_ptr<float>();
-  for (const AttentionPart& part : values) {
-    at::parallel_for(0, N, kGrain, [&](int64_t n0, int64_t n1) { AddPartValues(part, yp, n0, n1); });
+  const float* ap = att.data_ptr<float>();
+  // y [B, H, S, hd]: the prompt part, then the generated part added to it
+  torch::Tensor y;
+  if (loops) {
+    y = torch::empty({B, H, S, hd}, qkv.options());
+    const float* vp = pv.data_ptr<float>();
+    float* yp = y.data_ptr<float>();
+    at::parallel_for(0, L.groups, groups_grain, [&](int64_t g0, int64_t g1) { PromptValues(L, ap, vp, yp, g0, g1); });
+  } else {
+    y = torch::matmul(att.narrow(3, 0, T), pv).contiguous();
   }
+  float* yp = y.data_ptr<float>();
+  at::parallel_for(0, N, kGrain, [&](int64_t n0, int64_t n1) { AddGeneratedValues(L, ap, gv, yp, n0, n1); });
   y = y.permute({0, 2, 1, 3}).reshape({R, 1, D});
-  auto h = x + blk->proj(y);
-  return h + blk->fc2(torch::gelu(blk->fc1(blk->ln2(h))));
+  auto h = x + StepLinear(y, blk->proj);
+  return h + StepLinear(torch::gelu(StepLinear(blk->ln2(h), blk->fc1)), blk->fc2);
 }
 
 std::vector<DecodeRow> Sampler::Decode(const Batch& b, const std::vector<int64_t>& prompt_len,

@@ -108,10 +108,13 @@ int KeepWithinBound(int pick, const float* logits, int vocab, const std::vector<
 }  // namespace
 
 int PickToken(const float* logits, int vocab, const std::vector<int>* allowed_ids, DecodeRow* row,
-              const PickOptions& options, double* logprob_raw, const PickBound& bound) {
+              const PickOptions& options, double* logprob_raw, const PickBound& bound, const float* log_normalizer) {
   int pick = Choose(AllowedTokens(logits, vocab, allowed_ids), row, options);
   if (bound.bound != nullptr) pick = KeepWithinBound(pick, logits, vocab, allowed_ids, row, options, bound);
-  *logprob_raw = options.logprob ? logits[pick] - LogNormalizer(logits, vocab) : 0.0;
+  *logprob_raw = 0.0;
+  if (options.logprob) {
+    *logprob_raw = logits[pick] - (log_normalizer != nullptr ? *log_normalizer : LogNormalizer(logits, vocab));
+  }
   return pick;
 }
 

@@ -65,13 +65,14 @@ class Sampler {
     torch::Tensor logits;           // [R, V] of the rows' next token
     torch::Tensor valid;            // reference: [R, keys so far]
     std::vector<int64_t> next_pos;
-    // shared_prefix, per layer: the prompts' keys / values [B, H, T, hd] and which of them are
-    // left padding [B, 1, 1, T]; the generated ones [B * H * S, max_new, hd], `generated` of them
-    // written.
-    std::vector<torch::Tensor> prompt_k, prompt_v;
+    // shared_prefix, per layer, in the layouts of attention_loops.h: the prompts' keys
+    // transposed [B, H, hd, Tp] and values [B, H, T, hd], and which of them are left padding
+    // [B, 1, 1, T]; the rows' generated keys transposed [B * H * S, cap / 16, hd, 16] and values
+    // [B * H * S, cap, hd], `generated` of them written.
+    std::vector<torch::Tensor> prompt_kt, prompt_v;
     torch::Tensor prompt_pad;
     bool padded = false;  // any prompt_pad
-    std::vector<torch::Tensor> gen_k, gen_v;
+    std::vector<torch::Tensor> gen_kt, gen_v;
     int64_t generated = 0;
   };
   Step Prefill(const Batch& b, const std::vector<int64_t>& prompt_len);

@@ -50,8 +50,11 @@ struct PickBound {
 // renormalizing without it until one stays within ends. Only a crossing pick draws again, so a
 // decode that never reaches the bound draws exactly what the unbounded one does. When no allowed
 // token stays within (a clip faster than the bound can follow), the pick stands.
-// *logprob_raw: the pick's log-prob under the raw (unmasked, temperature 1) distribution.
+// *logprob_raw: the pick's log-prob under the raw (unmasked, temperature 1) distribution; its
+// normalizer log sum exp(logits) is *log_normalizer where given (the sampler computes all rows'
+// at once, vectorized), else computed here.
 int PickToken(const float* logits, int vocab, const std::vector<int>* allowed_ids, DecodeRow* row,
-              const PickOptions& options, double* logprob_raw, const PickBound& bound = {});
+              const PickOptions& options, double* logprob_raw, const PickBound& bound = {},
+              const float* log_normalizer = nullptr);
 
 }  // namespace navidrive::driver
