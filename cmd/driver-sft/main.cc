@@ -222,8 +222,8 @@ int main(int argc, char** argv) {
   p->add_option("--device", pred_device, "cpu or cuda")->capture_default_str();
   p->add_option("--decoder", decoder_name,
                 "shared-prefix: a prompt's keys / values attended to once for all its rows; reference: repeated "
-                "for every row (the first implementation's outputs byte for byte, several times slower; also "
-                "what --device cuda runs)")
+                "for every row, the model's own forward pass (the first implementation's way, several times slower; "
+                "also what --device cuda runs)")
       ->capture_default_str();
 
   // export

@@ -40,6 +40,7 @@ add_library(navidrive_driver STATIC
   ${CMAKE_CURRENT_SOURCE_DIR}/schedule.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/lm_train.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/sampler.cc
+  ${CMAKE_CURRENT_SOURCE_DIR}/shared_step.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/lm_predict.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/mlp.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/bench.cc

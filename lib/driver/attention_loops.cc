@@ -38,8 +38,8 @@ NAVI_INLINE void PromptScoreRows(const AttentionLayout& L, const float* q, const
   const int64_t hd = L.hd;
   for (int64_t j = 0; j < L.T; j += kKeyBlock) {
     F16 acc[RB] = {};
-    const float* k = kt + j;
-    for (int64_t d = 0; d < hd; ++d, k += L.Tp) {
+    const float* k = kt + j * hd;  // the block of keys j .. j + 15
+    for (int64_t d = 0; d < hd; ++d, k += kKeyBlock) {
       const F16 kv = Load(k);
       for (int r = 0; r < RB; ++r) acc[r] += q[r * hd + d] * kv;
     }

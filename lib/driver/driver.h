@@ -76,7 +76,7 @@ Result<TrainSummary> Train(const TrainOptions& options);
 
 // How predict runs the model step over the rows of one prompt (internal/sampler.h): kSharedPrefix
 // attends to the prompt's keys / values once for all its rows; kReference repeats them for every
-// row, as the first implementation did (its outputs byte for byte, several times slower).
+// row: the model's own forward pass, as the first implementation (several times slower).
 enum class Decoder { kSharedPrefix, kReference };
 const char* DecoderName(Decoder decoder);
 Result<Decoder> ParseDecoder(std::string_view name);  // "shared-prefix" | "reference"

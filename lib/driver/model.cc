@@ -1,11 +1,30 @@
 #include <cmath>
 
+#include "driver/internal/cpu_gemm.h"
 // after the navidrive headers (see internal/model.h)
 #include "driver/internal/model.h"
 
 namespace navidrive::driver {
 
 namespace nn = torch::nn;
+
+namespace {
+
+// l(x), with the product by CpuGemmNT (cpu_gemm.h: oneDNN's kernels for this CPU, twice the
+// BLAS's rate on the decoder's products here) when nothing needs its gradient and x is float on
+// the CPU; torch's otherwise (training, a GPU).
+torch::Tensor Apply(nn::Linear& l, const torch::Tensor& x) {
+  if (torch::GradMode::is_enabled() || !x.is_cpu() || x.scalar_type() != torch::kFloat || !HaveCpuGemm()) return l(x);
+  const int64_t out = l->weight.size(0), in = l->weight.size(1), M = x.numel() / in;
+  const auto xc = x.contiguous();
+  auto y = l->bias.expand({M, out}).contiguous();
+  if (!CpuGemmNT(M, out, in, xc.data_ptr<float>(), l->weight.data_ptr<float>(), 1.0f, y.data_ptr<float>())) return l(x);
+  std::vector<int64_t> shape = x.sizes().vec();
+  shape.back() = out;
+  return y.view(shape);
+}
+
+}  // namespace
 
 ImageEncoderImpl::ImageEncoderImpl(const ModelConfig& c) {
   c1 = register_module("c1", nn::Conv2d(nn::Conv2dOptions(3, 16, 5).stride(2).padding(2)));
@@ -59,7 +78,7 @@ BlockImpl::BlockImpl(const ModelConfig& c) : n_heads(c.n_heads) {
 
 torch::Tensor BlockImpl::forward(const torch::Tensor& x, const torch::Tensor& mask, LayerCache* cache) {
   const int64_t B = x.size(0), T = x.size(1), D = x.size(2), hd = D / n_heads;
-  auto qkv_out = qkv(ln1(x)).view({B, T, 3, n_heads, hd}).permute({2, 0, 3, 1, 4});  // [3, B, H, T, hd]
+  auto qkv_out = Apply(qkv, ln1(x)).view({B, T, 3, n_heads, hd}).permute({2, 0, 3, 1, 4});  // [3, B, H, T, hd]
   auto q = qkv_out[0], k = qkv_out[1], v = qkv_out[2];
   if (cache != nullptr && cache->capacity > 0) {
     if (!cache->k.defined()) {
@@ -88,8 +107,8 @@ torch::Tensor BlockImpl::forward(const torch::Tensor& x, const torch::Tensor& ma
   att = att.masked_fill(mask.logical_not(), -1e9);
   att = torch::softmax(att, -1);
   auto y = torch::matmul(att, v).transpose(1, 2).reshape({B, T, D});
-  auto h = x + proj(y);
-  return h + fc2(torch::gelu(fc1(ln2(h))));
+  auto h = x + Apply(proj, y);
+  return h + Apply(fc2, torch::gelu(Apply(fc1, ln2(h))));
 }
 
 DriverLMImpl::DriverLMImpl(const ModelConfig& c) : config(c) {

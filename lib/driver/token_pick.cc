@@ -44,13 +44,27 @@ Scored AllowedTokens(const float* logits, int vocab, const std::vector<int>* all
   return cand;
 }
 
+// One draw in proportion to the weights, walking them in the order given.
+int Draw(const Scored& cand, size_t keep, double kept, std::mt19937_64* rng) {
+  const double u = std::uniform_real_distribution<double>(0, kept)(*rng);
+  double acc = 0;
+  for (size_t i = 0; i < keep; ++i) {
+    acc += cand[i].first;
+    if (u < acc) return cand[i].second;
+  }
+  return cand[keep - 1].second;
+}
+
 // Top-p sampling over the tempered weights: the most likely tokens (ties: the lower id) up to
-// mass top_p, then one draw in proportion to their weights.
+// mass top_p, then one draw in proportion to their weights. With top_p 1 every token is kept,
+// and the draw walks them in the grammar's order: the same distribution without a sort per row
+// and step (the sort was a tenth of predict's time at --top-p 1).
 int SampleNucleus(Scored cand, const PickOptions& o, std::mt19937_64* rng) {
   double cmx = -INFINITY;
   for (auto& [l, i] : cand) cmx = std::max(cmx, l);
   double total = 0;
   for (auto& [l, i] : cand) total += (l = std::exp((l - cmx) / o.temperature));
+  if (o.top_p >= 1) return Draw(cand, cand.size(), total, rng);
   std::sort(cand.begin(), cand.end(),
             [](const auto& a, const auto& b) { return a.first > b.first || (a.first == b.first && a.second < b.second); });
   double cum = 0;
@@ -62,13 +76,7 @@ int SampleNucleus(Scored cand, const PickOptions& o, std::mt19937_64* rng) {
   }
   double kept = 0;
   for (size_t i = 0; i < keep; ++i) kept += cand[i].first;
-  const double u = std::uniform_real_distribution<double>(0, kept)(*rng);
-  double acc = 0;
-  for (size_t i = 0; i < keep; ++i) {
-    acc += cand[i].first;
-    if (u < acc) return cand[i].second;
-  }
-  return cand[keep - 1].second;
+  return Draw(cand, keep, kept, rng);
 }
 
 int Choose(Scored cand, DecodeRow* row, const PickOptions& options) {

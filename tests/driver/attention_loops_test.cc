@@ -37,15 +37,17 @@ struct Inputs {
     fill(&gk, N * c.G * c.hd);
     fill(&gv, N * c.G * c.hd);
     fill(&att, N * L.width());
-    // [groups, hd, Tp], zero past T
-    pkt.assign(c.groups * c.hd * L.Tp, 0.0f);
+    // [groups, Tp / 16, hd, 16]; NaN past T, which no score may take up
+    pkt.assign(c.groups * c.hd * L.Tp, std::numeric_limits<float>::quiet_NaN());
     for (int64_t g = 0; g < c.groups; ++g) {
       for (int64_t j = 0; j < c.T; ++j) {
-        for (int64_t d = 0; d < c.hd; ++d) pkt[(g * c.hd + d) * L.Tp + j] = pk[(g * c.T + j) * c.hd + d];
+        for (int64_t d = 0; d < c.hd; ++d) {
+          pkt[((g * (L.Tp / 16) + j / 16) * c.hd + d) * 16 + j % 16] = pk[(g * c.T + j) * c.hd + d];
+        }
       }
     }
     // the generated keys / values stored one step at a time, as the decoder does
-    gkt.assign(N * c.hd * L.cap, 0.0f);
+    gkt.assign(N * c.hd * L.cap, std::numeric_limits<float>::quiet_NaN());
     gvc.assign(N * L.cap * c.hd, std::numeric_limits<float>::quiet_NaN());
     for (int64_t j = 0; j < c.G; ++j) {
       std::vector<float> k(N * c.hd), v(N * c.hd);

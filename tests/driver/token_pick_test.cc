@@ -61,5 +61,30 @@ TEST(TokenPick, NucleusKeepsTheTopMassOnlyAndSeedsArePerRow) {
   EXPECT_NE(SeedFor(0, "tok-a", 0), SeedFor(1, "tok-a", 0));
 }
 
+// At top_p 1 the draws follow the tempered softmax over the allowed tokens, computed here by
+// hand: 40,000 draws, each frequency within 4 standard errors of its probability.
+TEST(TokenPick, TopPOneDrawsInProportionToTheTemperedSoftmax) {
+  const std::vector<float> l = Logits();
+  const std::vector<int> allowed = {2, 4, 5, 6, 7};
+  for (double temperature : {1.0, 0.7}) {
+    std::vector<double> p(8, 0.0);
+    double z = 0;
+    for (int i : allowed) z += (p[i] = std::exp(l[i] / temperature));
+    for (double& x : p) x /= z;
+    std::vector<int> seen(8, 0);
+    const int draws = 40000;
+    for (int seed = 0; seed < draws; ++seed) {
+      DecodeRow row;
+      row.rng.seed(seed);
+      double lp = 0;
+      ++seen[PickToken(l.data(), 8, &allowed, &row, {temperature, 1.0}, &lp)];
+    }
+    for (int i = 0; i < 8; ++i) {
+      const double f = static_cast<double>(seen[i]) / draws, se = std::sqrt(p[i] * (1 - p[i]) / draws);
+      EXPECT_NEAR(f, p[i], 4 * se + 1e-12) << "token " << i << " at temperature " << temperature;
+    }
+  }
+}
+
 }  // namespace
 }  // namespace navidrive::driver

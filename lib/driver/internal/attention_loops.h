@@ -1,14 +1,18 @@
 // Internal to lib/driver (torch-free): the attention of one step of the shared-prefix decoder
 // (sampler.h) over host memory, as register-blocked loops. Rows n = (group g, sample s), g = (prompt,
 // head), N = groups * S; row n's query is q[n * hd, ...]. The keys are stored transposed, so that
-// a vector register holds one dimension of 16 consecutive keys and a score needs no horizontal sum,
+// a vector register holds one dimension of 16 consecutive keys and a score needs no horizontal sum
+// (in blocks of 16 keys, each block's floats contiguous, so that a block streams from memory),
 // and the S rows of a group read each of the prompt's keys / values once per block of up to 8 rows.
 //
 // Layouts (floats, row-major):
-//   prompt keys, transposed:    [groups, hd, Tp], Tp = T rounded up to kKeyBlock, zero past T
+//   prompt keys, transposed by blocks of 16: [groups, Tp / kKeyBlock, hd, kKeyBlock] (key j at
+//                               [j / 16, d, j % 16]), Tp = T rounded up to kKeyBlock
+//                               (past T: anything, read into vector lanes that are not stored)
 //   prompt values:              [groups, T, hd]
 //   generated keys, transposed by blocks of 16: [N, cap / kKeyBlock, hd, kKeyBlock] (key j of a row
-//                               at [j / 16, d, j % 16]), cap a multiple of kKeyBlock, zero where unwritten
+//                               at [j / 16, d, j % 16]), cap a multiple of kKeyBlock (unwritten:
+//                               anything, as past T above)
 //   generated values:           [N, cap, hd]
 //   scores / weights:           [N, W], W = T + G: the prompt's T keys, then the row's G generated
 //   y:                          [N, hd]

@@ -9,16 +9,18 @@
 // Two ways to run the step over the rows_per_prompt rows of one prompt, which share its keys and
 // values:
 //   reference: the prompt's keys / values are repeated for every row, and each row's attention
-//     is its own matrix-vector product over them (the first implementation; its outputs are the
-//     recorded ones, byte for byte).
-//   shared_prefix: the prompt's keys / values are kept once per prompt, so the attention of all
-//     the prompt's rows to them is one matrix product (with fewer rows per prompt than make that
-//     product worth a BLAS call, as at --k 6, a loop over them); only the generated keys / values
-//     are per row. The same model and the same random draws; the logits differ from the reference in
-//     their last bits (another summation order), which once in a while flips a draw.
+//     is its own matrix-vector product over them: the model's own forward pass (the first
+//     implementation, kept as the check of the other).
+//   shared_prefix (CPU): the prompt's keys / values are kept once per prompt, and the step is
+//     written out by hand over buffers allocated once per batch (shared_step.h): the attention of
+//     a prompt's rows reads each of its keys once per block of rows (attention_loops.h); only the
+//     generated keys / values are per row. The same model and the same random draws; the logits
+//     differ from the reference in their last bits (another summation order), which once in a
+//     while flips a draw.
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -26,6 +28,7 @@
 // navidrive headers first (see internal/model.h)
 #include "driver/grammar.h"
 #include "driver/internal/batch.h"
+#include "driver/internal/shared_step.h"
 #include "driver/internal/token_pick.h"
 
 namespace navidrive::driver {
@@ -65,15 +68,7 @@ class Sampler {
     torch::Tensor logits;           // [R, V] of the rows' next token
     torch::Tensor valid;            // reference: [R, keys so far]
     std::vector<int64_t> next_pos;
-    // shared_prefix, per layer, in the layouts of attention_loops.h: the prompts' keys
-    // transposed [B, H, hd, Tp] and values [B, H, T, hd], and which of them are left padding
-    // [B, 1, 1, T]; the rows' generated keys transposed [B * H * S, cap / 16, hd, 16] and values
-    // [B * H * S, cap, hd], `generated` of them written.
-    std::vector<torch::Tensor> prompt_kt, prompt_v;
-    torch::Tensor prompt_pad;
-    bool padded = false;  // any prompt_pad
-    std::vector<torch::Tensor> gen_kt, gen_v;
-    int64_t generated = 0;
+    SharedStep* shared = nullptr;  // shared_prefix: the sampler's shared_, started on this batch
   };
   Step Prefill(const Batch& b, const std::vector<int64_t>& prompt_len);
   std::vector<DecodeRow> StartRows(const std::vector<std::string>& tokens, const std::vector<double>& speeds_mps) const;
@@ -82,8 +77,6 @@ class Sampler {
   bool PickStep(const torch::Tensor& logits, std::vector<DecodeRow>* rows, std::vector<int64_t>* next);
   // The model step over the picked tokens.
   void Advance(const std::vector<int64_t>& next, Step* s);
-  void AdvanceShared(const std::vector<int64_t>& next, Step* s);
-  torch::Tensor SharedBlock(size_t layer, const torch::Tensor& x, Step* s);
 
   DriverLM model_;
   const Tokenizer& tok_;
@@ -93,6 +86,7 @@ class Sampler {
   torch::Device device_;
   int max_new_;
   int64_t generated_ = 0;
+  std::unique_ptr<SharedStep> shared_;  // its buffers kept from batch to batch
 };
 
 }  // namespace navidrive::driver
