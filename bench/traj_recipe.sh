@@ -1,0 +1,42 @@
+#!/bin/sh
+# The README's action-target recipe on the 700 real train scenes, end to end, with the wall time
+# of every stage and of the whole: slice, label, split (100 hold-out scenes, seed 1), the two
+# action fits, the 8-epoch Driver, the ego-MLP, both predictions (the Driver's with 128 samples
+# per clip) and eval-l2 with the paired comparison of the single trajectories.
+#   bench/traj_recipe.sh [BIN] [OUT]     (BIN: build/bin; OUT: a new directory, default traj-recipe)
+# Needs ../shared/data/nuscenes-traj-train (ego poses of the trainval scenes).
+set -eu
+BIN=$(cd "${1:-build/bin}" && pwd)
+OUT=${2:-traj-recipe}
+DATA=$(cd "$(dirname "$0")/../../shared/data/nuscenes-traj-train" 2>/dev/null && pwd) ||
+  { echo "traj_recipe: ../shared/data/nuscenes-traj-train is not there" >&2; exit 2; }
+mkdir -p "$OUT" && cd "$OUT"
+start=$(date +%s)
+stage() {  # name command...
+  s_name=$1
+  shift
+  s0=$(date +%s)
+  "$@" > "$s_name.log" 2>&1 || { echo "traj_recipe: $s_name failed (see $OUT/$s_name.log)" >&2; tail -5 "$s_name.log" >&2; exit 1; }
+  awk -v n="$s_name" -v s="$(($(date +%s) - s0))" 'BEGIN { printf "%-14s %6.1f min\n", n, s / 60 }'
+}
+LM="--val-clips split/val_clips.arrow --val-commands split/val_commands.arrow --no-reason --width 128 --layers 4
+  --heads 4 --vocab-size 768 --batch-size 16 --grad-accum 1 --lr 1.5e-3 --threads 1"
+stage slice "$BIN/nusc-slice" --dataroot "$DATA" --version v1.0-trainval --split train --drop-heading-jumps \
+  --out clips.arrow
+stage label "$BIN/command-labeler" --clips clips.arrow --out commands.arrow
+stage split "$BIN/driver-sft" split clips.arrow commands.arrow --val-scenes 100 --seed 1 --out-dir split
+stage fit-train "$BIN/action-fit" --clips split/train_clips.arrow --out split/train_actions.arrow
+stage fit-val "$BIN/action-fit" --clips split/val_clips.arrow --out split/val_actions.arrow
+# shellcheck disable=SC2086
+stage train "$BIN/driver-sft" train --clips split/train_clips.arrow --commands split/train_commands.arrow $LM \
+  --target actions --actions split/train_actions.arrow --val-actions split/val_actions.arrow --epochs 8 --out traj-act
+stage train-mlp "$BIN/driver-sft" train --clips split/train_clips.arrow --commands split/train_commands.arrow \
+  --no-reason --model mlp --epochs 30 --batch-size 32 --grad-accum 1 --lr 2e-3 --threads 1 --out traj-mlp
+stage predict-mlp "$BIN/driver-sft" predict --model traj-mlp --clips split/val_clips.arrow \
+  --commands split/val_commands.arrow --out mlp.arrow
+stage predict "$BIN/driver-sft" predict --model traj-act --clips split/val_clips.arrow \
+  --commands split/val_commands.arrow --k 6 --samples 128 --temperature 1 --top-p 1 --max-step-m 25 --out pred-act.arrow
+stage eval "$BIN/eval-l2" --clips split/val_clips.arrow --commands split/val_commands.arrow \
+  --predictions pred-act.arrow --predictions mlp.arrow --out report
+awk -v s="$(($(date +%s) - start))" 'BEGIN { printf "%-14s %6.1f min\n", "whole", s / 60 }'
+grep -E '^\| (pred-act|mlp)' report/report.md | head -8
