@@ -159,35 +159,16 @@ void SharedStep::Attention(size_t layer) {
   Product(h_, blk->qkv->weight, 1.0f, qkv_);
   const AttentionLayout& L = layout_;
   const int64_t N = L.rows(), W = L.width(), groups_grain = std::max<int64_t>(1, kGrain / S_);
-  float *qkv = F(qkv_), *q = F(q_), *k = F(k_), *v = F(v_);
-  // row r's [3, H, hd] to rows n = (b, h, s)
-  for (int64_t r = 0; r < R_; ++r) {
-    const int64_t b = r / S_, s = r % S_;
-    for (int64_t h = 0; h < H_; ++h) {
-      const int64_t n = (b * H_ + h) * S_ + s;
-      const float* src = qkv + r * 3 * D_ + h * hd_;
-      const size_t bytes = static_cast<size_t>(hd_) * sizeof(float);
-      std::memcpy(q + n * hd_, src, bytes);
-      std::memcpy(k + n * hd_, src + D_, bytes);
-      std::memcpy(v + n * hd_, src + 2 * D_, bytes);
-    }
-  }
+  float *q = F(q_), *k = F(k_), *v = F(v_);
+  ToHeadRows(q, k, v);
   float* gkt = F(gen_kt_[layer]);
   float* gv = F(gen_v_[layer]);
   AppendGenerated(L, k, v, gkt, gv, 0, N);
   const float scale = static_cast<float>(1.0 / std::sqrt(static_cast<double>(hd_)));
   float* sp = F(scores_);  // [N, W] in the buffer's first N * W floats, as att_
-
   const float* kp = F(prompt_kt_[layer]);
   at::parallel_for(0, L.groups, groups_grain, [&](int64_t g0, int64_t g1) { PromptScores(L, q, kp, scale, sp, g0, g1); });
-  if (padded_) {
-    for (int64_t n = 0; n < N; ++n) {
-      const uint8_t* ok = valid_.data() + (n / (H_ * S_)) * T_;
-      for (int64_t j = 0; j < T_; ++j) {
-        if (ok[j] == 0) sp[n * W + j] = -1e9f;
-      }
-    }
-  }
+  MaskPadding(sp);
   at::parallel_for(0, N, kGrain, [&](int64_t n0, int64_t n1) { GeneratedScores(L, q, gkt, scale, sp, n0, n1); });
   auto att = att_.view({-1}).narrow(0, 0, N * W).view({N, W});
   at::_softmax_out(att, torch::from_blob(sp, {N, W}), 1, false);
@@ -196,12 +177,44 @@ void SharedStep::Attention(size_t layer) {
   float* y = F(y_);
   at::parallel_for(0, L.groups, groups_grain, [&](int64_t g0, int64_t g1) { PromptValues(L, ap, vp, y, g0, g1); });
   at::parallel_for(0, N, kGrain, [&](int64_t n0, int64_t n1) { AddGeneratedValues(L, ap, gv, y, n0, n1); });
-  float* yr = F(y_rows_);
+  ToTokenRows(y);
+}
+
+// Row r = (b, s) of qkv_ ([3, H, hd] each) to the attention rows n = (b, h, s) of q, k, v.
+void SharedStep::ToHeadRows(float* q, float* k, float* v) const {
+  const float* qkv = F(qkv_);
+  const size_t bytes = static_cast<size_t>(hd_) * sizeof(float);
   for (int64_t r = 0; r < R_; ++r) {
     const int64_t b = r / S_, s = r % S_;
     for (int64_t h = 0; h < H_; ++h) {
-      std::memcpy(yr + r * D_ + h * hd_, y + ((b * H_ + h) * S_ + s) * hd_, static_cast<size_t>(hd_) * sizeof(float));
+      const int64_t n = (b * H_ + h) * S_ + s;
+      const float* src = qkv + r * 3 * D_ + h * hd_;
+      std::memcpy(q + n * hd_, src, bytes);
+      std::memcpy(k + n * hd_, src + D_, bytes);
+      std::memcpy(v + n * hd_, src + 2 * D_, bytes);
     }
+  }
+}
+
+// The prompt scores of padded positions to -1e9, as the model's masked_fill (scores: rows W apart).
+void SharedStep::MaskPadding(float* scores) const {
+  if (!padded_) return;
+  const int64_t W = layout_.width();
+  for (int64_t n = 0; n < layout_.rows(); ++n) {
+    const uint8_t* ok = valid_.data() + (n / (H_ * S_)) * T_;
+    for (int64_t j = 0; j < T_; ++j) {
+      if (ok[j] == 0) scores[n * W + j] = -1e9f;
+    }
+  }
+}
+
+// The attention rows n = (b, h, s) of y back to the heads of row r = (b, s) of y_rows_.
+void SharedStep::ToTokenRows(const float* y) {
+  float* yr = F(y_rows_);
+  const size_t bytes = static_cast<size_t>(hd_) * sizeof(float);
+  for (int64_t r = 0; r < R_; ++r) {
+    const int64_t b = r / S_, s = r % S_;
+    for (int64_t h = 0; h < H_; ++h) std::memcpy(yr + r * D_ + h * hd_, y + ((b * H_ + h) * S_ + s) * hd_, bytes);
   }
 }
 

@@ -38,6 +38,9 @@ class SharedStep {
   void Block(size_t layer);
   // h_ (normalized) -> y_rows_ [R, D], the attention output before the projection.
   void Attention(size_t layer);
+  void ToHeadRows(float* q, float* k, float* v) const;
+  void MaskPadding(float* scores) const;
+  void ToTokenRows(const float* y);
 
   DriverLM model_;
   int64_t S_, H_, hd_, D_, F_, V_, cap_;
