@@ -8,17 +8,23 @@ namespace navidrive::driver {
 
 namespace nn = torch::nn;
 
+void ProductInto(const torch::Tensor& a, const torch::Tensor& w, float beta, const torch::Tensor& c) {
+  if (CpuGemmNT(a.size(0), w.size(0), a.size(1), a.data_ptr<float>(), w.data_ptr<float>(), beta, c.data_ptr<float>())) {
+    return;
+  }
+  c.addmm_(a, w.t(), beta, 1.0);
+}
+
 namespace {
 
-// l(x), with the product by CpuGemmNT (cpu_gemm.h: oneDNN's kernels for this CPU, twice the
-// BLAS's rate on the decoder's products here) when nothing needs its gradient and x is float on
-// the CPU; torch's otherwise (training, a GPU).
+// l(x), with the product by ProductInto (twice the BLAS's rate on the decoder's products here)
+// when nothing needs its gradient, x is float on the CPU and oneDNN is there; l(x) otherwise
+// (training, a GPU).
 torch::Tensor Apply(nn::Linear& l, const torch::Tensor& x) {
   if (torch::GradMode::is_enabled() || !x.is_cpu() || x.scalar_type() != torch::kFloat || !HaveCpuGemm()) return l(x);
   const int64_t out = l->weight.size(0), in = l->weight.size(1), M = x.numel() / in;
-  const auto xc = x.contiguous();
   auto y = l->bias.expand({M, out}).contiguous();
-  if (!CpuGemmNT(M, out, in, xc.data_ptr<float>(), l->weight.data_ptr<float>(), 1.0f, y.data_ptr<float>())) return l(x);
+  ProductInto(x.contiguous().view({M, in}), l->weight, 1.0f, y);
   std::vector<int64_t> shape = x.sizes().vec();
   shape.back() = out;
   return y.view(shape);

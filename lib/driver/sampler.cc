@@ -7,12 +7,6 @@
 
 namespace navidrive::driver {
 
-namespace {
-
-// Rows per task of the parallel loops: enough work per task to cover the hand-off.
-constexpr int64_t kGrain = 16;
-
-}  // namespace
 
 Sampler::Sampler(DriverLM model, const Tokenizer& tok, OutputGrammar* grammar, SamplerOptions options,
                  torch::Device device)
@@ -39,7 +33,6 @@ Sampler::Step Sampler::Prefill(const Batch& b, const std::vector<int64_t>& promp
   if (shared) {
     if (!shared_) shared_ = std::make_unique<SharedStep>(model_, S, max_new_);
     shared_->Start(s.cache, b.valid);
-    s.shared = shared_.get();
     s.cache.clear();
     return s;
   }
@@ -82,7 +75,7 @@ bool Sampler::PickStep(const torch::Tensor& logits, std::vector<DecodeRow>* rows
     transitions[r] = &grammar_->TokenTransitions(row.state, tok_);
     allowed[r] = &grammar_->AllowedIds(row.state, tok_);
   }
-  at::parallel_for(0, R, kGrain, [&](int64_t r0, int64_t r1) {
+  at::parallel_for(0, R, kRowsPerTask, [&](int64_t r0, int64_t r1) {
     for (int64_t r = r0; r < r1; ++r) {
       DecodeRow& row = (*rows)[r];
       if (row.done) continue;
@@ -106,8 +99,8 @@ bool Sampler::PickStep(const torch::Tensor& logits, std::vector<DecodeRow>* rows
 }
 
 void Sampler::Advance(const std::vector<int64_t>& next, Step* s) {
-  if (s->shared) {
-    s->logits = s->shared->Forward(next, s->next_pos);
+  if (options_.shared_prefix) {
+    s->logits = shared_->Forward(next, s->next_pos);
     for (auto& p : s->next_pos) ++p;
     return;
   }

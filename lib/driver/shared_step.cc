@@ -3,7 +3,6 @@
 #include <initializer_list>
 
 // after the navidrive headers (see internal/model.h)
-#include "driver/internal/cpu_gemm.h"
 #include "driver/internal/shared_step.h"
 
 #include <ATen/Parallel.h>
@@ -12,16 +11,7 @@ namespace navidrive::driver {
 
 namespace {
 
-// Rows per task of the parallel loops: enough work per task to cover the hand-off.
-constexpr int64_t kGrain = 16;
-
 float* F(const torch::Tensor& t) { return t.data_ptr<float>(); }
-
-// c [M, N] = a [M, K] * w [N, K]^T + beta * c, by CpuGemmNT or else by torch.
-void Product(const torch::Tensor& a, const torch::Tensor& w, float beta, const torch::Tensor& c) {
-  if (CpuGemmNT(a.size(0), w.size(0), a.size(1), F(a), F(w), beta, F(c))) return;
-  c.addmm_(a, w.t(), beta, 1.0);
-}
 
 // out [R, D] = bias broadcast over the rows, the C of a product with beta 1.
 void RowsOf(const torch::Tensor& bias, const torch::Tensor& out) {
@@ -123,7 +113,7 @@ torch::Tensor SharedStep::Forward(const std::vector<int64_t>& ids, const std::ve
   Embed(ids, pos);
   for (size_t l = 0; l < model_->blocks.size(); ++l) Block(l);
   Normalize(x_, model_->ln_f, h_);
-  Product(h_, model_->tok_emb->weight, 0.0f, logits_);
+  ProductInto(h_, model_->tok_emb->weight, 0.0f, logits_);
   return logits_;
 }
 
@@ -144,21 +134,21 @@ void SharedStep::Block(size_t layer) {
   Normalize(x_, blk->ln1, h_);
   Attention(layer);
   AddRows(blk->proj->bias, x_);
-  Product(y_rows_, blk->proj->weight, 1.0f, x_);
+  ProductInto(y_rows_, blk->proj->weight, 1.0f, x_);
   Normalize(x_, blk->ln2, h_);
   RowsOf(blk->fc1->bias, f_);
-  Product(h_, blk->fc1->weight, 1.0f, f_);
+  ProductInto(h_, blk->fc1->weight, 1.0f, f_);
   torch::gelu_(f_);
   AddRows(blk->fc2->bias, x_);
-  Product(f_, blk->fc2->weight, 1.0f, x_);
+  ProductInto(f_, blk->fc2->weight, 1.0f, x_);
 }
 
 void SharedStep::Attention(size_t layer) {
   auto& blk = model_->blocks[layer];
   RowsOf(blk->qkv->bias, qkv_);
-  Product(h_, blk->qkv->weight, 1.0f, qkv_);
+  ProductInto(h_, blk->qkv->weight, 1.0f, qkv_);
   const AttentionLayout& L = layout_;
-  const int64_t N = L.rows(), W = L.width(), groups_grain = std::max<int64_t>(1, kGrain / S_);
+  const int64_t N = L.rows(), W = L.width(), groups_grain = std::max<int64_t>(1, kRowsPerTask / S_);
   float *q = F(q_), *k = F(k_), *v = F(v_);
   ToHeadRows(q, k, v);
   float* gkt = F(gen_kt_[layer]);
@@ -169,14 +159,14 @@ void SharedStep::Attention(size_t layer) {
   const float* kp = F(prompt_kt_[layer]);
   at::parallel_for(0, L.groups, groups_grain, [&](int64_t g0, int64_t g1) { PromptScores(L, q, kp, scale, sp, g0, g1); });
   MaskPadding(sp);
-  at::parallel_for(0, N, kGrain, [&](int64_t n0, int64_t n1) { GeneratedScores(L, q, gkt, scale, sp, n0, n1); });
+  at::parallel_for(0, N, kRowsPerTask, [&](int64_t n0, int64_t n1) { GeneratedScores(L, q, gkt, scale, sp, n0, n1); });
   auto att = att_.view({-1}).narrow(0, 0, N * W).view({N, W});
   at::_softmax_out(att, torch::from_blob(sp, {N, W}), 1, false);
   const float* ap = F(att);
   const float* vp = F(prompt_v_[layer]);
   float* y = F(y_);
   at::parallel_for(0, L.groups, groups_grain, [&](int64_t g0, int64_t g1) { PromptValues(L, ap, vp, y, g0, g1); });
-  at::parallel_for(0, N, kGrain, [&](int64_t n0, int64_t n1) { AddGeneratedValues(L, ap, gv, y, n0, n1); });
+  at::parallel_for(0, N, kRowsPerTask, [&](int64_t n0, int64_t n1) { AddGeneratedValues(L, ap, gv, y, n0, n1); });
   ToTokenRows(y);
 }
 

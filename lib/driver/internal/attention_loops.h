@@ -26,6 +26,8 @@
 namespace navidrive::driver {
 
 constexpr int64_t kKeyBlock = 16;
+// Rows per task of the callers' parallel loops over rows: enough work to cover the hand-off.
+constexpr int64_t kRowsPerTask = 16;
 inline int64_t RoundUpToKeyBlock(int64_t n) { return (n + kKeyBlock - 1) / kKeyBlock * kKeyBlock; }
 
 struct AttentionLayout {

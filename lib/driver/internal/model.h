@@ -60,6 +60,10 @@ struct BlockImpl : torch::nn::Module {
 };
 TORCH_MODULE(Block);
 
+// c [M, N] = a [M, K] * w [N, K]^T + beta * c (contiguous float on the CPU): by CpuGemmNT
+// (cpu_gemm.h, oneDNN's kernels for this CPU) where it is there, else torch's addmm_.
+void ProductInto(const torch::Tensor& a, const torch::Tensor& w, float beta, const torch::Tensor& c);
+
 // Decoder-only pre-norm transformer; the output head is tied to the token embedding.
 struct DriverLMImpl : torch::nn::Module {
   DriverLMImpl(const ModelConfig& c);

@@ -68,7 +68,6 @@ class Sampler {
     torch::Tensor logits;           // [R, V] of the rows' next token
     torch::Tensor valid;            // reference: [R, keys so far]
     std::vector<int64_t> next_pos;
-    SharedStep* shared = nullptr;  // shared_prefix: the sampler's shared_, started on this batch
   };
   Step Prefill(const Batch& b, const std::vector<int64_t>& prompt_len);
   std::vector<DecodeRow> StartRows(const std::vector<std::string>& tokens, const std::vector<double>& speeds_mps) const;
@@ -86,7 +85,7 @@ class Sampler {
   torch::Device device_;
   int max_new_;
   int64_t generated_ = 0;
-  std::unique_ptr<SharedStep> shared_;  // its buffers kept from batch to batch
+  std::unique_ptr<SharedStep> shared_;  // shared_prefix: the step, started on each batch by Prefill
 };
 
 }  // namespace navidrive::driver

@@ -1,9 +1,9 @@
 // Internal to lib/driver (includes libtorch): the shared-prefix decoder's model step on the CPU
 // (sampler.h). The LM's arithmetic (BlockImpl::forward: pre-norm attention and GELU MLP, then
-// ln_f and the tied head) over the rows' new tokens, written out over buffers allocated once per
-// batch: the products by CpuGemmNT (cpu_gemm.h), the attention by the loops of
+// ln_f and the tied head) over the rows' new tokens, written out over buffers that a lane keeps
+// from batch to batch: the products by ProductInto (model.h), the attention by the loops of
 // attention_loops.h, the layer norms and the embedding sums by hand, the softmax and the GELU by
-// torch into those buffers, which a lane keeps from batch to batch. Written with torch operators, a step was ~60 of them on 48 x 128
+// torch into those buffers. Written with torch operators, a step was ~60 of them on 48 x 128
 // tensors, each allocating its output; over these buffers predict samples 1.1x faster at --k 6
 // and 1.2x at --samples 96.
 //
