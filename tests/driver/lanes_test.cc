@@ -23,7 +23,8 @@ namespace {
 TEST(Lanes, ConsumesInTaskOrderWhateverFinishesFirst) {
   for (int lanes : {1, 2, 3, 8}) {
     std::vector<size_t> seen;
-    std::vector<int> lane_of(7, -1);
+    std::vector<std::atomic<int>> lane_of(7);
+    for (auto& l : lane_of) l = -1;
     const Status st = RunInLanes<size_t>(
         7, lanes,
         [&](int lane, size_t t) -> Result<size_t> {
@@ -38,8 +39,51 @@ TEST(Lanes, ConsumesInTaskOrderWhateverFinishesFirst) {
         });
     ASSERT_TRUE(st.ok()) << st.ToString();
     EXPECT_EQ(seen, (std::vector<size_t>{0, 1, 2, 3, 4, 5, 6})) << lanes << " lanes";
-    for (size_t t = 0; t < 7; ++t) EXPECT_EQ(lane_of[t], static_cast<int>(t % static_cast<size_t>(lanes)));
+    for (size_t t = 0; t < 7; ++t) {
+      EXPECT_GE(lane_of[t].load(), 0);
+      EXPECT_LT(lane_of[t].load(), std::min(lanes, 7));
+    }
   }
+}
+
+// One slow task does not hold the other lane: while task 0 runs, lane 1 takes every task the
+// window allows (kLaneWindow per lane ahead of the consumer, which waits for task 0).
+TEST(Lanes, ALaneTakesTheNextTaskWithoutWaitingForTheOther) {
+  std::vector<std::atomic<int>> lane_of(6);
+  std::atomic<int> started{0};
+  const Status st = RunInLanes<int>(
+      6, 2,
+      [&](int lane, size_t t) -> Result<int> {
+        ++started;
+        for (int ms = 0; t == 0 && started.load() < 6 && ms < 2000; ++ms) {
+          std::this_thread::sleep_for(std::chrono::milliseconds(1));
+        }
+        lane_of[t] = lane;
+        return 0;
+      },
+      [](size_t, int) { return Status::Ok(); });
+  ASSERT_TRUE(st.ok());
+  for (size_t t = 1; t < 6; ++t) EXPECT_NE(lane_of[t].load(), lane_of[0].load()) << "task " << t;
+}
+
+// The consumer bounds how far the lanes run ahead: with task 0 held, no more than the window's
+// tasks start.
+TEST(Lanes, LanesRunNoFurtherAheadThanTheWindow) {
+  std::atomic<int> started{0};
+  const size_t n = 4 * kLaneWindow * 2;
+  const Status st = RunInLanes<int>(
+      n, 2,
+      [&](int, size_t t) -> Result<int> {
+        ++started;
+        if (t == 0) {
+          std::this_thread::sleep_for(std::chrono::milliseconds(50));
+          EXPECT_EQ(started.load(), static_cast<int>(kLaneWindow * 2));
+        }
+        return 0;
+      },
+      [](size_t, int) { return Status::Ok(); });
+  ASSERT_TRUE(st.ok());
+  EXPECT_EQ(started.load(), static_cast<int>(n));
 }
 
 TEST(Lanes, RunsTheLanesAtOnce) {
@@ -67,6 +111,7 @@ TEST(Lanes, FirstErrorStopsTheRunAndIsReturned) {
       [&](int, size_t t) -> Result<int> {
         ++computed;
         if (t == 3) return Status::InvalidArgument("clip {} is bad", t);
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
         return static_cast<int>(t);
       },
       [&](size_t t, int) {
@@ -75,8 +120,8 @@ TEST(Lanes, FirstErrorStopsTheRunAndIsReturned) {
       });
   EXPECT_FALSE(st.ok());
   EXPECT_NE(st.ToString().find("clip 3 is bad"), std::string::npos) << st.ToString();
-  EXPECT_EQ(consumed, (std::vector<size_t>{0, 1, 2}));  // task 2, the good one beside 3, is written
-  EXPECT_EQ(computed.load(), 4);                        // nothing after the failing round
+  EXPECT_EQ(consumed, (std::vector<size_t>{0, 1, 2}));  // the tasks before the failing one are written
+  EXPECT_LE(computed.load(), 5);                        // at most the one in flight beside it after it
 }
 
 TEST(Lanes, AnExceptionBecomesAnErrorNamingTheBatch) {
