@@ -105,7 +105,19 @@ NAVI_INLINE void PromptValueGroup(const AttentionLayout& L, const float* att, co
   const int64_t W = L.width(), hd = L.hd;
   int64_t r = 0;
   for (; r + kRows <= L.S; r += kRows) PromptValueRows<kRows, HDV>(L, att + r * W, W, pv, y + r * hd);
-  for (; r < L.S; ++r) PromptValueRows<1, HDV>(L, att + r * W, W, pv, y + r * hd);
+  // the rest in one block too (at --k 6 and a head size of 32, all 6 rows): each value read once
+  const float* a = att + r * W;
+  float* yr = y + r * hd;
+  switch (L.S - r) {
+    case 7: PromptValueRows<7, HDV>(L, a, W, pv, yr); break;
+    case 6: PromptValueRows<6, HDV>(L, a, W, pv, yr); break;
+    case 5: PromptValueRows<5, HDV>(L, a, W, pv, yr); break;
+    case 4: PromptValueRows<4, HDV>(L, a, W, pv, yr); break;
+    case 3: PromptValueRows<3, HDV>(L, a, W, pv, yr); break;
+    case 2: PromptValueRows<2, HDV>(L, a, W, pv, yr); break;
+    case 1: PromptValueRows<1, HDV>(L, a, W, pv, yr); break;
+    default: break;
+  }
 }
 
 }  // namespace
