@@ -45,6 +45,7 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(LZ4 REQUIRED IMPORTED_TARGET liblz4)
 pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET libxxhash)
 pkg_check_modules(ISAL REQUIRED IMPORTED_TARGET libisal)  # CRC-32C of TensorBoard event files
+pkg_check_modules(SLEEF REQUIRED IMPORTED_TARGET sleef)   # exponentials of the decoder's softmax
 find_path(CLI11_INCLUDE_DIR CLI/CLI.hpp REQUIRED)
 find_program(FLATC flatc REQUIRED)
 

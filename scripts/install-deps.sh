@@ -9,7 +9,7 @@ packages=(
   libzstd-dev liblz4-dev
   libcli11-dev libfmt-dev
   libsimdjson-dev nlohmann-json3-dev
-  libxxhash-dev libisal-dev
+  libxxhash-dev libisal-dev libsleef-dev
   libeigen3-dev libsuitesparse-dev
   libopencv-dev libassimp-dev
   libtorch-dev libopenblas0-pthread libgloo-dev

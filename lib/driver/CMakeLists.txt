@@ -22,10 +22,11 @@ add_library(navidrive_driver_data STATIC
   ${CMAKE_CURRENT_SOURCE_DIR}/candidates.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/predictions_writer.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/attention_loops.cc
+  ${CMAKE_CURRENT_SOURCE_DIR}/softmax_rows.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/cpu_gemm.cc)
 target_include_directories(navidrive_driver_data PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_link_libraries(navidrive_driver_data PUBLIC navidrive_clips_shard navidrive_shard navidrive_action navidrive_command navidrive_eval
-  PRIVATE nlohmann_json::nlohmann_json PkgConfig::ISAL)
+  PRIVATE nlohmann_json::nlohmann_json PkgConfig::ISAL PkgConfig::SLEEF)
 
 # The torch part (each torch translation unit costs ~30 s to compile): the modules, checkpoints,
 # batches, the trainers, the sampler and the benchmarks. train.cc, predict.cc, lm.cc and

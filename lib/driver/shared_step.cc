@@ -5,6 +5,8 @@
 // after the navidrive headers (see internal/model.h)
 #include "driver/internal/shared_step.h"
 
+#include "driver/internal/softmax_rows.h"
+
 #include <ATen/Parallel.h>
 
 namespace navidrive::driver {
@@ -104,7 +106,7 @@ void SharedStep::Start(const std::vector<LayerCache>& cache, const torch::Tensor
   x_ = Fit(store++, {R_, D_}), h_ = Fit(store++, {R_, D_}), qkv_ = Fit(store++, {R_, 3 * D_});
   q_ = Fit(store++, {N, hd_}), k_ = Fit(store++, {N, hd_}), v_ = Fit(store++, {N, hd_});
   y_ = Fit(store++, {N, hd_}), y_rows_ = Fit(store++, {R_, D_});
-  scores_ = Fit(store++, {N, T_ + cap_}), att_ = Fit(store++, {N, T_ + cap_});
+  scores_ = Fit(store++, {N, T_ + cap_});
   f_ = Fit(store++, {R_, F_}), logits_ = Fit(store++, {R_, V_});
 }
 
@@ -155,14 +157,13 @@ void SharedStep::Attention(size_t layer) {
   float* gv = F(gen_v_[layer]);
   AppendGenerated(L, k, v, gkt, gv, 0, N);
   const float scale = static_cast<float>(1.0 / std::sqrt(static_cast<double>(hd_)));
-  float* sp = F(scores_);  // [N, W] in the buffer's first N * W floats, as att_
+  float* sp = F(scores_);  // [N, W] in the buffer's first N * W floats
   const float* kp = F(prompt_kt_[layer]);
   at::parallel_for(0, L.groups, groups_grain, [&](int64_t g0, int64_t g1) { PromptScores(L, q, kp, scale, sp, g0, g1); });
   MaskPadding(sp);
   at::parallel_for(0, N, kRowsPerTask, [&](int64_t n0, int64_t n1) { GeneratedScores(L, q, gkt, scale, sp, n0, n1); });
-  auto att = att_.view({-1}).narrow(0, 0, N * W).view({N, W});
-  at::_softmax_out(att, torch::from_blob(sp, {N, W}), 1, false);
-  const float* ap = F(att);
+  at::parallel_for(0, N, kRowsPerTask, [&](int64_t n0, int64_t n1) { SoftmaxRows(sp, W, n0, n1); });
+  const float* ap = sp;  // the weights, in place of the scores
   const float* vp = F(prompt_v_[layer]);
   float* y = F(y_);
   at::parallel_for(0, L.groups, groups_grain, [&](int64_t g0, int64_t g1) { PromptValues(L, ap, vp, y, g0, g1); });

@@ -2,8 +2,8 @@
 // (sampler.h). The LM's arithmetic (BlockImpl::forward: pre-norm attention and GELU MLP, then
 // ln_f and the tied head) over the rows' new tokens, written out over buffers that a lane keeps
 // from batch to batch: the products by ProductInto (model.h), the attention by the loops of
-// attention_loops.h, the layer norms and the embedding sums by hand, the softmax and the GELU by
-// torch into those buffers. Written with torch operators, a step was ~60 of them on 48 x 128
+// attention_loops.h, the softmax by softmax_rows.h, the layer norms and the embedding sums by
+// hand, the GELU by torch into those buffers. Written with torch operators, a step was ~60 of them on 48 x 128
 // tensors, each allocating its output; over these buffers predict samples 1.1x faster at --k 6
 // and 1.2x at --samples 96.
 //
@@ -50,10 +50,10 @@ class SharedStep {
   std::vector<uint8_t> valid_;  // [B, T]: 0 at the prompts' padding
   bool padded_ = false;
   // [R, D] the residual stream and the normalized input of a sublayer; [R, 3D]; [N, hd] x 4;
-  // [R, D]; [N, T + cap] x 2; [R, F]; [R, V]: views of store_, kept from batch to batch, as
-  // the per-layer ones of layer_store_.
-  torch::Tensor x_, h_, qkv_, q_, k_, v_, y_, y_rows_, scores_, att_, f_, logits_;
-  torch::Tensor store_[12];
+  // [R, D]; [N, T + cap] (the scores, then in place their softmax); [R, F]; [R, V]: views of
+  // store_, kept from batch to batch, as the per-layer ones of layer_store_.
+  torch::Tensor x_, h_, qkv_, q_, k_, v_, y_, y_rows_, scores_, f_, logits_;
+  torch::Tensor store_[11];
   std::vector<torch::Tensor> layer_store_;
 };
 
