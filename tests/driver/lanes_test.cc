@@ -75,9 +75,13 @@ TEST(Lanes, LanesRunNoFurtherAheadThanTheWindow) {
       n, 2,
       [&](int, size_t t) -> Result<int> {
         ++started;
-        if (t == 0) {
-          std::this_thread::sleep_for(std::chrono::milliseconds(50));
-          EXPECT_EQ(started.load(), static_cast<int>(kLaneWindow * 2));
+        if (t == 0) {  // until the other lane has taken what the window allows (2 s at most), then a while more
+          const int window = static_cast<int>(kLaneWindow * 2);
+          for (int ms = 0; started.load() < window && ms < 2000; ++ms) {
+            std::this_thread::sleep_for(std::chrono::milliseconds(1));
+          }
+          std::this_thread::sleep_for(std::chrono::milliseconds(30));
+          EXPECT_EQ(started.load(), window);
         }
         return 0;
       },
