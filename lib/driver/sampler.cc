@@ -7,7 +7,6 @@
 
 namespace navidrive::driver {
 
-
 Sampler::Sampler(DriverLM model, const Tokenizer& tok, OutputGrammar* grammar, SamplerOptions options,
                  torch::Device device)
     : model_(std::move(model)),

@@ -32,6 +32,10 @@ struct Tail {
   int64_t n;
 };
 
+// RowsAvx512 and RowsAvx2 are one algorithm in two instruction sets. They stay two functions: a
+// template over the vector width would call the intrinsics from a function of no target, which
+// GCC 12 refuses ("inlining failed in call to 'always_inline' ...: target specific option
+// mismatch").
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"  // GCC 12 on _mm512_reduce_*
 __attribute__((target("arch=x86-64-v4"))) void RowsAvx512(float* rows, int64_t W, int64_t n0, int64_t n1) {

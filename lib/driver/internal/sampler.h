@@ -12,9 +12,9 @@
 //     is its own matrix-vector product over them: the model's own forward pass (the first
 //     implementation, kept as the check of the other).
 //   shared_prefix (CPU): the prompt's keys / values are kept once per prompt, and the step is
-//     written out by hand over buffers allocated once per batch (shared_step.h): the attention of
-//     a prompt's rows reads each of its keys once per block of rows (attention_loops.h); only the
-//     generated keys / values are per row. The same model and the same random draws; the logits
+//     written out by hand over buffers the sampler keeps from batch to batch (shared_step.h):
+//     the attention of a prompt's rows reads each of its keys once per block of rows
+//     (attention_loops.h); only the generated keys / values are per row. The same model and the same random draws; the logits
 //     differ from the reference in their last bits (another summation order), which once in a
 //     while flips a draw.
 #pragma once
