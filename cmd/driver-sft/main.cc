@@ -162,13 +162,19 @@ int main(int argc, char** argv) {
   std::string select_name = "risk", pred_device = "cpu", decoder_name = "shared-prefix";
   double pred_max_step_m = 0;
   CLI::Option* pred_max_step = nullptr;
+  std::vector<std::string> pred_models;
   CLI::App* p = tool.AddSubcommand("predict", "Sample K trajectories per clip into a predictions shard", [&]() -> Status {
+    if (!pred_models.empty()) {
+      pred.model_dir = pred_models.front();
+      pred.ensemble.assign(pred_models.begin() + 1, pred_models.end());
+    }
     ASSIGN_OR_RETURN(pred.select, driver::ParseSelection(select_name));
     ASSIGN_OR_RETURN(pred.device, driver::ParseDevice(pred_device));
     ASSIGN_OR_RETURN(pred.decoder, driver::ParseDecoder(decoder_name));
     if (pred_max_step->count() > 0) pred.max_step_m = pred_max_step_m;
     RETURN_IF_ERROR(pred.Check());
-    std::vector<FlagPath> pred_inputs = {{"--model", pred.model_dir}};
+    std::vector<FlagPath> pred_inputs;
+    for (const std::string& m : pred_models) pred_inputs.push_back({"--model", m});
     AddInputs(pred.shards, "--", &pred_inputs);
     RETURN_IF_ERROR(CheckOutputsDistinct({{"--out", pred.out_path}}, pred_inputs));
     ASSIGN_OR_RETURN(driver::PredictSummary s, driver::Predict(pred));
@@ -181,7 +187,10 @@ int main(int argc, char** argv) {
                 static_cast<long long>(s.bound_hit_rows), static_cast<long long>(s.bound_redraws));
     return Status::Ok();
   });
-  p->add_option("--model", pred.model_dir, "Model directory");
+  p->add_option("--model", pred_models,
+                "Model directory. Given more than once (with --samples): an ensemble of the same recipe trained with "
+                "other --seed, whose models each decode their share of a clip's samples; the candidates are chosen "
+                "from them all and scored under the mixture (log of the models' mean probability)");
   AddShardFlags(p, &pred.shards, false);
   p->add_option("--out", pred.out_path, "Predictions shard to write");
   p->add_option("--k", pred.k, "Candidates per clip")->capture_default_str();

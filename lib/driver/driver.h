@@ -83,6 +83,13 @@ Result<Decoder> ParseDecoder(std::string_view name);  // "shared-prefix" | "refe
 
 struct PredictOptions {
   std::string model_dir;
+  // More models whose samples pool with model_dir's (--model given more than once): the same
+  // recipe trained with other --seed (the same config.json but for "decode": architecture,
+  // tokenizer, prompt). With --samples only: each model decodes its share of a clip's samples
+  // (the first ones one more when they do not divide evenly), drawn as those rows of a clip's
+  // samples would be by one model, and the candidates are chosen from them all; the step bound
+  // is model_dir's (or --max-step-m).
+  std::vector<std::string> ensemble;
   ShardPaths shards;  // clips (+ commands / reasons / dataroot as the model's prompt needs)
   std::string out_path;
   int k = 6;

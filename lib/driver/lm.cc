@@ -15,9 +15,9 @@ class LmModel final : public DriverModel {
   Result<TrainSummary> Train(const TrainOptions& o, const TrainingSet& data, Collective& ranks) override {
     return TrainLm(o, data, ranks);
   }
-  Status Predict(const PredictOptions& o, const ModelDir& saved, const std::vector<Example>& examples,
+  Status Predict(const PredictOptions& o, std::span<const ModelDir> models, const std::vector<Example>& examples,
                  PredictionsWriter* out, PredictSummary* summary) override {
-    return PredictLm(o, saved, examples, out, summary);
+    return PredictLm(o, models, examples, out, summary);
   }
 };
 

@@ -1,7 +1,12 @@
 // Prediction with the Driver LM: the prompts encoded with room for the longest answer, then per
 // batch of clips the KV-cached sampler's rows (sampler.h), parsed; with --samples, the consensus
-// candidates written back as text and scored under the model by teacher forcing.
+// candidates written back as text and scored under the model by teacher forcing. An ensemble
+// (--model given more than once) shares the tokenizer and prompts; each of its models decodes
+// its share of a clip's samples, pooled before the consensus, which is scored under the mixture.
 #include <algorithm>
+#include <cmath>
+#include <iterator>
+#include <span>
 
 #include "driver/internal/candidates.h"
 #include "driver/internal/lanes.h"
@@ -28,26 +33,30 @@ struct ClipBatch {
 };
 
 // What one decoding lane (lanes.h) owns: the tokenizer's and the grammar's caches fill as they
-// are used, so every lane has its own; the model is shared, read only.
+// are used, so every lane has its own; the models are shared, read only. One sampler per model
+// (they run one after the other on the lane, sharing its tokenizer and grammar).
 struct Lane {
   Lane(const Tokenizer& t, Target target) : tok(t), grammar(2, target == Target::kActions ? 3 : 2) {}
   Tokenizer tok;
   OutputGrammar grammar;
-  std::unique_ptr<Sampler> sampler;
+  std::vector<std::unique_ptr<Sampler>> samplers;
 };
 
 class LmPredictor {
  public:
-  LmPredictor(const PredictOptions& o, const ModelDir& saved, const std::vector<Example>& ex)
-      : o_(o), saved_(saved), ex_(ex), mc_(saved.model), device_(TorchDevice(o.device)), model_(nullptr) {}
+  LmPredictor(const PredictOptions& o, std::span<const ModelDir> models, const std::vector<Example>& ex)
+      : o_(o), dirs_(models), saved_(models.front()), ex_(ex), mc_(saved_.model), device_(TorchDevice(o.device)) {}
 
   Status Prepare(PredictSummary* sum) {
     ASSIGN_OR_RETURN(tok_, LoadTokenizer(saved_));
     mc_.vocab_size = tok_.vocab_size();
-    model_ = DriverLM(mc_);
-    RETURN_IF_ERROR(LoadWeights(saved_.WeightsPath(), *model_, Fingerprint(saved_.config_json)));
-    model_->to(device_);
-    model_->eval();
+    for (const ModelDir& dir : dirs_) {
+      DriverLM model(mc_);
+      RETURN_IF_ERROR(LoadWeights(dir.WeightsPath(), *model, Fingerprint(dir.config_json)));
+      model->to(device_);
+      model->eval();
+      models_.push_back(model);
+    }
     MakeLanes();
     RETURN_IF_ERROR(EncodePrompts(sum));
     ego_all_ = EgoFeatures(ex_, saved_.prompt.command);
@@ -71,7 +80,9 @@ class LmPredictor {
     };
     RETURN_IF_ERROR(RunInLanes<std::vector<ClipCandidates>>(batches(), static_cast<int>(lanes_.size()), decode, write));
     progress.Finish();
-    for (const auto& lane : lanes_) sum->generated_tokens += lane->sampler->generated_tokens();
+    for (const auto& lane : lanes_) {
+      for (const auto& sampler : lane->samplers) sum->generated_tokens += sampler->generated_tokens();
+    }
     return Status::Ok();
   }
 
@@ -97,17 +108,26 @@ class LmPredictor {
     for (int i = 0; i < lanes; ++i) {
       lanes_.push_back(std::make_unique<Lane>(tok_, target()));
       Lane& l = *lanes_.back();
-      l.sampler = std::make_unique<Sampler>(model_, l.tok, &l.grammar, SamplingOptions(), device_);
+      for (size_t m = 0; m < models_.size(); ++m) {
+        l.samplers.push_back(std::make_unique<Sampler>(models_[m], l.tok, &l.grammar, SamplingOptions(m), device_));
+      }
     }
     if (lanes > 1) log::Info("decoding on {} threads", lanes);
   }
 
   int rows_per_clip() const { return o_.samples > 0 ? o_.samples : o_.k; }
-  bool ego_slots() const { return mc_.ego_tokens > 0; }
+  // Model m's share of a clip's rows: all of them without an ensemble.
+  int RowsOf(size_t m) const {
+    const int n = static_cast<int>(models_.size()), rows = rows_per_clip();
+    return rows / n + (static_cast<int>(m) < rows % n ? 1 : 0);
+  }  bool ego_slots() const { return mc_.ego_tokens > 0; }
 
-  SamplerOptions SamplingOptions() const {
+  // Model m's sampler: its share of the rows, which draw with the RNGs of the rows they are in the
+  // clip's samples (so an ensemble of one model given twice samples what the model does alone).
+  SamplerOptions SamplingOptions(size_t m) const {
     SamplerOptions s;
-    s.rows_per_prompt = rows_per_clip();
+    s.rows_per_prompt = RowsOf(m);
+    for (size_t j = 0; j < m; ++j) s.first_row += RowsOf(j);
     s.greedy_first = o_.samples == 0 && o_.greedy_first;
     s.constrained = o_.constrained;
     s.shared_prefix = o_.decoder == Decoder::kSharedPrefix;
@@ -137,7 +157,7 @@ class LmPredictor {
   }
 
   Status EncodePrompts(PredictSummary* sum) {
-    const int max_new = lanes_[0]->sampler->max_new_tokens();
+    const int max_new = lanes_[0]->samplers[0]->max_new_tokens();
     PromptEncoder enc(tok_, mc_, saved_.prompt.image);
     ASSIGN_OR_RETURN(prompts_, enc.PromptAll(ex_, max_new));
     sum->truncated_prompts = enc.truncated();
@@ -152,6 +172,10 @@ class LmPredictor {
   void LogSelection() const {
     if (o_.samples == 0) return;
     const int S = o_.samples, K = o_.k;
+    if (models_.size() > 1) {
+      log::Info("an ensemble of {} models: each decodes {}{} of a clip's samples, pooled", models_.size(), RowsOf(0),
+                RowsOf(0) == RowsOf(models_.size() - 1) ? "" : " or one fewer");
+    }
     if (o_.select == Selection::kRisk) {
       log::Info("{} samples per clip; candidate 0 is their median, 1..{} chosen from the cluster means and the "
                 "samples to lower the at-time error the samples expect{}", S, K - 1,
@@ -175,7 +199,8 @@ class LmPredictor {
     return cb;
   }
 
-  std::vector<DecodeRow> Decode(Lane& lane, const ClipBatch& cb) {
+  // Each model's rows (rows_per_prompt = RowsOf(m) per clip), one after the other.
+  std::vector<std::vector<DecodeRow>> Decode(Lane& lane, const ClipBatch& cb) {
     Batch b = MakeBatch(RowPointers(cb.prompts), cb.Inputs(saved_.prompt.image, ego_slots()), false);
     ToDevice(&b, device_);
     std::vector<int64_t> prompt_len;
@@ -186,7 +211,26 @@ class LmPredictor {
       tokens.push_back(ex_[cb.begin + e.example].token);
       speeds.push_back(ex_[cb.begin + e.example].speed_mps);
     }
-    return lane.sampler->Decode(b, prompt_len, tokens, speeds);
+    std::vector<std::vector<DecodeRow>> rows;
+    for (const auto& sampler : lane.samplers) rows.push_back(sampler->Decode(b, prompt_len, tokens, speeds));
+    return rows;
+  }
+
+  // The candidates' log-probabilities under the model, or under an ensemble's mixture: the log of
+  // its models' mean probability (the pooled samples are the mixture's).
+  std::vector<double> ScoreRows(const Batch& b) {
+    std::vector<double> lp = RowLogprobs(models_[0], b);
+    if (models_.size() == 1) return lp;
+    std::vector<std::vector<double>> each = {lp};
+    for (size_t m = 1; m < models_.size(); ++m) each.push_back(RowLogprobs(models_[m], b));
+    for (size_t i = 0; i < lp.size(); ++i) {
+      double top = each[0][i];
+      for (const auto& e : each) top = std::max(top, e[i]);
+      double sum = 0;
+      for (const auto& e : each) sum += std::exp(e[i] - top);
+      lp[i] = top + std::log(sum / static_cast<double>(each.size()));
+    }
+    return lp;
   }
 
   // --samples: each clip's candidates become the consensus ones, written back as text with the
@@ -218,7 +262,7 @@ class LmPredictor {
     if (scored.empty()) return Status::Ok();
     Batch sb = MakeBatch(RowPointers(scored), cb.Inputs(saved_.prompt.image, ego_slots()), true);
     ToDevice(&sb, device_);
-    const std::vector<double> lp = RowLogprobs(model_, sb);
+    const std::vector<double> lp = ScoreRows(sb);
     for (size_t i = 0; i < lp.size(); ++i) (*clips)[owner[i]].logprobs.push_back(lp[i]);
     return Status::Ok();
   }
@@ -226,11 +270,15 @@ class LmPredictor {
   // Clips [b0, b1): their candidates (on a lane's thread).
   Result<std::vector<ClipCandidates>> DecodeBatch(Lane& lane, size_t b0, size_t b1) {
     ASSIGN_OR_RETURN(const ClipBatch cb, MakeClipBatch(b0, b1));
-    const std::vector<DecodeRow> rows = Decode(lane, cb);
-    const int S = rows_per_clip();
+    std::vector<std::vector<DecodeRow>> rows = Decode(lane, cb);
     std::vector<ClipCandidates> clips;
     for (size_t ci = 0; ci < cb.prompts.size(); ++ci) {
-      clips.push_back(ParseRows(rows.data() + ci * S, S, lane.tok, target(), o_.samples == 0));
+      std::vector<DecodeRow> own;  // the clip's rows of every model, in model order
+      for (size_t m = 0; m < rows.size(); ++m) {
+        const size_t n = static_cast<size_t>(RowsOf(m));
+        std::move(rows[m].begin() + ci * n, rows[m].begin() + (ci + 1) * n, std::back_inserter(own));
+      }
+      clips.push_back(ParseRows(own.data(), static_cast<int>(own.size()), lane.tok, target(), o_.samples == 0));
     }
     if (o_.samples > 0) RETURN_IF_ERROR(ReplaceByConsensus(lane.tok, cb, &clips));
     return clips;
@@ -255,12 +303,13 @@ class LmPredictor {
   }
 
   const PredictOptions& o_;
-  const ModelDir& saved_;
+  const std::span<const ModelDir> dirs_;
+  const ModelDir& saved_;  // dirs_[0]: its prompt, tokenizer and step bound are every model's
   const std::vector<Example>& ex_;
   ModelConfig mc_;
   const torch::Device device_;
   Tokenizer tok_;
-  DriverLM model_;
+  std::vector<DriverLM> models_;
   std::vector<std::unique_ptr<Lane>> lanes_;
   std::vector<Encoded> prompts_;
   torch::Tensor ego_all_;
@@ -268,9 +317,9 @@ class LmPredictor {
 
 }  // namespace
 
-Status PredictLm(const PredictOptions& o, const ModelDir& saved, const std::vector<Example>& examples,
+Status PredictLm(const PredictOptions& o, std::span<const ModelDir> models, const std::vector<Example>& examples,
                  PredictionsWriter* out, PredictSummary* summary) {
-  LmPredictor predictor(o, saved, examples);
+  LmPredictor predictor(o, models, examples);
   RETURN_IF_ERROR(predictor.Prepare(summary));
   RETURN_IF_ERROR(predictor.Run(out, summary));
   predictor.LogBoundHits(*summary);

@@ -165,8 +165,9 @@ class MlpModel final : public DriverModel {
     return training.summary();
   }
 
-  Status Predict(const PredictOptions&, const ModelDir& saved, const std::vector<Example>& ex, PredictionsWriter* out,
-                 PredictSummary* sum) override {
+  Status Predict(const PredictOptions&, std::span<const ModelDir> models, const std::vector<Example>& ex,
+                 PredictionsWriter* out, PredictSummary* sum) override {
+    const ModelDir& saved = models.front();  // predict.cc refuses an ensemble of MLPs
     EgoMlp model(saved.model);
     RETURN_IF_ERROR(LoadWeights(saved.WeightsPath(), *model, Fingerprint(saved.config_json)));
     torch::NoGradGuard g;

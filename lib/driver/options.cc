@@ -77,6 +77,10 @@ Status PredictOptions::Check() const {
   if (out_path.empty()) return Status::InvalidArgument("--out is required");
   if (k < 1 || k > 64) return Status::InvalidArgument("--k must be in [1, 64]");
   if (samples != 0 && (samples < k || samples > 256)) return Status::InvalidArgument("--samples must be 0 or in [--k, 256]");
+  if (!ensemble.empty() && samples < static_cast<int>(ensemble.size()) + 1) {
+    return Status::InvalidArgument("--model given {} times: an ensemble pools its models' samples, so --samples must "
+                                   "be at least {} (it is {})", ensemble.size() + 1, ensemble.size() + 1, samples);
+  }
   if (!(temperature > 0) || !(top_p > 0) || top_p > 1) {
     return Status::InvalidArgument("--temperature must be > 0 and --top-p in (0, 1]");
   }

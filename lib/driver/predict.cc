@@ -1,5 +1,5 @@
 // driver-sft predict: what every model kind shares — the options, the runtime, the saved model
-// directory, the examples and the predictions shard — around the kind's own prediction.
+// directories, the examples and the predictions shard — around the kind's own prediction.
 #include <chrono>
 #include <memory>
 
@@ -20,18 +20,40 @@ Result<std::vector<Example>> StridedExamples(const PredictOptions& o, const Prom
   return ex;
 }
 
+// --model and the ensemble's others, read; the others must be the first one's recipe with other
+// weights: an LM with the same config.json but for "decode" (which the fingerprint leaves out).
+Result<std::vector<ModelDir>> ReadModels(const PredictOptions& o) {
+  std::vector<ModelDir> models;
+  ASSIGN_OR_RETURN(ModelDir first, ReadModelDir(o.model_dir));
+  models.push_back(std::move(first));
+  for (const std::string& dir : o.ensemble) {
+    ASSIGN_OR_RETURN(ModelDir m, ReadModelDir(dir));
+    if (models[0].model.kind != ModelKind::kLm) {
+      return Status::InvalidArgument("--model {}: an ensemble pools the samples of Driver LMs; {} is an ego-MLP",
+                                     dir, o.model_dir);
+    }
+    if (Fingerprint(m.config_json) != Fingerprint(models[0].config_json)) {
+      return Status::InvalidArgument("--model {}: its config.json is not {}'s (an ensemble's models share the "
+                                     "architecture, tokenizer and prompt: one recipe trained with other --seed)",
+                                     dir, o.model_dir);
+    }
+    models.push_back(std::move(m));
+  }
+  return models;
+}
+
 }  // namespace
 
 Result<PredictSummary> Predict(const PredictOptions& o) {
   RETURN_IF_ERROR(o.Check());
   // One torch / BLAS thread: predict's parallelism is its decoding lanes (--threads, lanes.h).
   RETURN_IF_ERROR(PrepareRuntime(o.device, 1));
-  ASSIGN_OR_RETURN(const ModelDir saved, ReadModelDir(o.model_dir));
-  ASSIGN_OR_RETURN(const std::vector<Example> ex, StridedExamples(o, saved.prompt));
-  ASSIGN_OR_RETURN(const std::unique_ptr<PredictionsWriter> out, PredictionsWriter::Open(o, saved));
+  ASSIGN_OR_RETURN(const std::vector<ModelDir> models, ReadModels(o));
+  ASSIGN_OR_RETURN(const std::vector<Example> ex, StridedExamples(o, models[0].prompt));
+  ASSIGN_OR_RETURN(const std::unique_ptr<PredictionsWriter> out, PredictionsWriter::Open(o, models));
   PredictSummary sum;
   const auto t0 = std::chrono::steady_clock::now();
-  RETURN_IF_ERROR(MakeDriverModel(saved.model.kind)->Predict(o, saved, ex, out.get(), &sum));
+  RETURN_IF_ERROR(MakeDriverModel(models[0].model.kind)->Predict(o, models, ex, out.get(), &sum));
   RETURN_IF_ERROR(out->Finish());
   sum.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   sum.trajectories_per_s = sum.candidates / std::max(1e-9, sum.seconds);

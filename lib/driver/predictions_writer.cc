@@ -2,6 +2,7 @@
 
 #include <cmath>
 
+#include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
 #include "shard/declared.h"
@@ -46,11 +47,14 @@ std::string PredictParamsJson(const PredictOptions& o, const ModelConfig& model,
   j["stride"] = o.stride;
   j["seed"] = o.seed;
   j["model"] = PresetName(model.preset);
+  if (!o.ensemble.empty()) j["ensemble"] = o.ensemble.size() + 1;
   if (max_step_m > 0) j["max_step_m"] = ShortestNumber(max_step_m);
   return j.dump();
 }
 
-Result<std::unique_ptr<PredictionsWriter>> PredictionsWriter::Open(const PredictOptions& o, const ModelDir& saved) {
+Result<std::unique_ptr<PredictionsWriter>> PredictionsWriter::Open(const PredictOptions& o,
+                                                                    std::span<const ModelDir> models) {
+  const ModelDir& saved = models.front();
   ASSIGN_OR_RETURN(const shard::DeclaredSchema* declared, shard::FindDeclaredSchema("predictions"));
   const double max_step_m = DecodeMaxStepM(o, saved);
   shard::Schema schema = PredictionsSchema(*declared, max_step_m > 0);
@@ -58,6 +62,9 @@ Result<std::unique_ptr<PredictionsWriter>> PredictionsWriter::Open(const Predict
   meta.params_json = PredictParamsJson(o, saved.model, max_step_m);
   ASSIGN_OR_RETURN(const std::string clips_hash, HashFile(o.shards.clips));
   meta.input_hashes = {{"clips", clips_hash}, {"model", HashBytes(saved.config_json)}};
+  for (size_t m = 1; m < models.size(); ++m) {
+    meta.input_hashes.push_back({fmt::format("model_{}", m + 1), HashBytes(models[m].config_json)});
+  }
   meta.StampOnto(&schema);
   ASSIGN_OR_RETURN(auto writer, shard::ShardWriter::Open(o.out_path, schema));
   return std::unique_ptr<PredictionsWriter>(new PredictionsWriter(std::move(writer)));

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <memory>
+#include <span>
 #include <vector>
 
 #include "driver/dataset.h"
@@ -32,9 +33,10 @@ class DriverModel {
   // Trains into o.out_dir (which exists): config.json, the weights and metrics.csv, written by
   // rank 0 of `ranks` alone (collective.h; world size 1 without data parallelism).
   virtual Result<TrainSummary> Train(const TrainOptions& o, const TrainingSet& data, Collective& ranks) = 0;
-  // Appends one row per example to `out`; fills the summary's counts.
-  virtual Status Predict(const PredictOptions& o, const ModelDir& saved, const std::vector<Example>& examples,
-                         PredictionsWriter* out, PredictSummary* summary) = 0;
+  // Appends one row per example to `out`; fills the summary's counts. models[0] is --model, the
+  // others an ensemble's (PredictOptions::ensemble; the same config but for "decode").
+  virtual Status Predict(const PredictOptions& o, std::span<const ModelDir> models,
+                         const std::vector<Example>& examples, PredictionsWriter* out, PredictSummary* summary) = 0;
 };
 
 std::unique_ptr<DriverModel> MakeDriverModel(ModelKind kind);

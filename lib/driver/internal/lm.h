@@ -10,7 +10,7 @@ namespace navidrive::driver {
 Result<TrainSummary> TrainLm(const TrainOptions& o, const TrainingSet& data, Collective& ranks);
 
 // Grammar-constrained sampling of K (or --samples) rows per clip, then the candidates written.
-Status PredictLm(const PredictOptions& o, const ModelDir& saved, const std::vector<Example>& examples,
+Status PredictLm(const PredictOptions& o, std::span<const ModelDir> models, const std::vector<Example>& examples,
                  PredictionsWriter* out, PredictSummary* summary);
 
 }  // namespace navidrive::driver

@@ -7,6 +7,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -19,13 +20,16 @@
 
 namespace navidrive::driver {
 
-// The "params" metadata of a predictions shard: {"subcommand":"predict","k":..,...,"model":preset}
-// and, when max_step_m > 0, "max_step_m" last.
+// The "params" metadata of a predictions shard: {"subcommand":"predict","k":..,...,"model":preset},
+// then "ensemble" (the number of models) when there are several, and, when max_step_m > 0,
+// "max_step_m" last.
 std::string PredictParamsJson(const PredictOptions& o, const ModelConfig& model, double max_step_m = 0);
 
 class PredictionsWriter {
  public:
-  static Result<std::unique_ptr<PredictionsWriter>> Open(const PredictOptions& o, const ModelDir& saved);
+  // models[0] is --model (its config's hash is the input hash "model"), the others an ensemble's
+  // ("model_2", "model_3", ...).
+  static Result<std::unique_ptr<PredictionsWriter>> Open(const PredictOptions& o, std::span<const ModelDir> models);
 
   // One clip: the candidates' texts and log-probs (none for a model that writes no text) and
   // their waypoints; bound_hits is written when the shard has the column.

@@ -40,6 +40,9 @@ struct SamplerOptions {
   bool shared_prefix = true;  // the prompt's keys / values once per prompt (see above)
   PickOptions pick;
   uint64_t seed = 0;
+  // The index of a prompt's first row in its clip's samples (row k draws with the RNG of index
+  // first_row + k): an ensemble's models take consecutive ranges (lm_predict.cc).
+  int first_row = 0;
   double max_step_m = 0;  // > 0: the step bound (constrained decodes only) over the target's numbers
   Target target = Target::kWaypoints;
 };
