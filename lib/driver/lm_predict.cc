@@ -120,7 +120,8 @@ class LmPredictor {
   int RowsOf(size_t m) const {
     const int n = static_cast<int>(models_.size()), rows = rows_per_clip();
     return rows / n + (static_cast<int>(m) < rows % n ? 1 : 0);
-  }  bool ego_slots() const { return mc_.ego_tokens > 0; }
+  }
+  bool ego_slots() const { return mc_.ego_tokens > 0; }
 
   // Model m's sampler: its share of the rows, which draw with the RNGs of the rows they are in the
   // clip's samples (so an ensemble of one model given twice samples what the model does alone).
