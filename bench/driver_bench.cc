@@ -13,11 +13,11 @@
 #include <cstdlib>
 #include <random>
 
-#include "driver/bench.h"
-#include "driver/consensus.h"
-#include "driver/dataset.h"
-#include "driver/grammar.h"
-#include "driver/tokenizer.h"
+#include "driver_train_step.h"
+#include "driver/sample/consensus.h"
+#include "driver/data/dataset.h"
+#include "driver/data/grammar.h"
+#include "driver/data/tokenizer.h"
 
 using namespace navidrive::driver;
 

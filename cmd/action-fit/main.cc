@@ -52,7 +52,7 @@ int main(int argc, char** argv) {
   action::TimeOptions time_options;
   CLI::App* time_cmd = tool.AddSubcommand(
       "time", "Windows/s of the fit alone (all rows in memory first, nothing written)", [&]() -> Status {
-        ASSIGN_OR_RETURN(const std::string text, action::RunTime(time_options));
+        NAVI_ASSIGN_OR_RETURN(const std::string text, action::RunTime(time_options));
         std::fputs(text.c_str(), stdout);
         return Status::Ok();
       });
@@ -72,7 +72,7 @@ int main(int argc, char** argv) {
   action::ReportOptions report;
   CLI::App* report_cmd = tool.AddSubcommand(
       "report", "Print the round-trip error distribution (mean, p50, p90, max) and smoothness", [&]() -> Status {
-        ASSIGN_OR_RETURN(const std::string text, action::RunReport(report));
+        NAVI_ASSIGN_OR_RETURN(const std::string text, action::RunReport(report));
         std::fputs(text.c_str(), stdout);
         return Status::Ok();
       });

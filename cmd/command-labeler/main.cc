@@ -25,8 +25,8 @@ int main(int argc, char** argv) {
                  "Round the endpoint as the released records do (-1: exact values)")
       ->capture_default_str();
   tool.SetMainBody([&]() -> Status {
-    ASSIGN_OR_RETURN(o.source, command::ParseSource(source));
-    RETURN_IF_ERROR(CheckOutputsDistinct({{"--out", o.out_path}}, {{"--clips", o.clips_path}}));
+    NAVI_ASSIGN_OR_RETURN(o.source, command::ParseSource(source));
+    NAVI_RETURN_IF_ERROR(CheckOutputsDistinct({{"--out", o.out_path}}, {{"--clips", o.clips_path}}));
     return command::RunLabeler(o);
   });
   return tool.Run(argc, argv);

@@ -6,8 +6,9 @@
 #include <vector>
 
 #include "driver/driver.h"
-#include "driver/score.h"
-#include "driver/tokenizer.h"
+#include "driver/data/score.h"
+#include "driver/data/tokenizer.h"
+#include "clip/scene_split.h"
 #include "util/cli.h"
 #include "util/file.h"
 #include "util/logging.h"
@@ -48,7 +49,7 @@ Status CheckTrainPaths(const driver::TrainOptions& o) {
 }
 
 // split writes OUT/train_<name> and OUT/val_<name> for each shard.
-Status CheckSplitPaths(const driver::SplitOptions& o) {
+Status CheckSplitPaths(const clip::SceneSplitOptions& o) {
   std::vector<FlagPath> inputs, outputs;
   for (const std::string& shard : o.shards) {
     inputs.push_back({"shard", shard});
@@ -75,11 +76,11 @@ int main(int argc, char** argv) {
   int vocab = 0, layers = 0, width = 0, heads = 0, context = 0, ego_tokens = -1, dist_timeout_s = 60;
   double train_max_step_m = driver::kDefaultMaxStepM;
   CLI::App* t = tool.AddSubcommand("train", "Train a Driver model into --out", [&]() -> Status {
-    ASSIGN_OR_RETURN(const driver::Preset preset_choice, driver::ParsePreset(preset));
+    NAVI_ASSIGN_OR_RETURN(const driver::Preset preset_choice, driver::ParsePreset(preset));
     train.model = driver::PresetConfig(preset_choice);
-    ASSIGN_OR_RETURN(train.model.kind, driver::ParseModelKind(model_kind));
+    NAVI_ASSIGN_OR_RETURN(train.model.kind, driver::ParseModelKind(model_kind));
     if (vocab > 0) train.model.vocab_size = vocab;
-    ASSIGN_OR_RETURN(train.model.numbers, driver::ParseNumberTokens(numbers));
+    NAVI_ASSIGN_OR_RETURN(train.model.numbers, driver::ParseNumberTokens(numbers));
     if (layers > 0) train.model.n_layers = layers;
     if (width > 0) train.model.d_model = width, train.model.d_ff = 4 * width;
     if (heads > 0) train.model.n_heads = heads;
@@ -87,13 +88,13 @@ int main(int argc, char** argv) {
     if (ego_tokens >= 0) train.model.ego_tokens = ego_tokens;
     train.model.image = train.prompt.image;
     train.model.max_step_m = train_max_step_m;
-    ASSIGN_OR_RETURN(train.prompt.target, driver::ParseTarget(train_target));
-    ASSIGN_OR_RETURN(train.device, driver::ParseDevice(train_device));
-    ASSIGN_OR_RETURN(train.dist, driver::DistributedFromEnvironment());
+    NAVI_ASSIGN_OR_RETURN(train.prompt.target, driver::ParseTarget(train_target));
+    NAVI_ASSIGN_OR_RETURN(train.device, driver::ParseDevice(train_device));
+    NAVI_ASSIGN_OR_RETURN(train.dist, driver::DistributedFromEnvironment());
     train.dist.timeout_s = dist_timeout_s;
-    RETURN_IF_ERROR(train.Check());
-    RETURN_IF_ERROR(CheckTrainPaths(train));
-    ASSIGN_OR_RETURN(driver::TrainSummary s, driver::Train(train));
+    NAVI_RETURN_IF_ERROR(train.Check());
+    NAVI_RETURN_IF_ERROR(CheckTrainPaths(train));
+    NAVI_ASSIGN_OR_RETURN(driver::TrainSummary s, driver::Train(train));
     if (train.dist.rank != 0) return Status::Ok();
     if (train.dist.enabled()) {
       std::printf("{\"world_size\": %d, \"allreduce_seconds\": %.3f}\n", train.dist.world_size, s.gradient_sum_seconds);
@@ -168,16 +169,16 @@ int main(int argc, char** argv) {
       pred.model_dir = pred_models.front();
       pred.ensemble.assign(pred_models.begin() + 1, pred_models.end());
     }
-    ASSIGN_OR_RETURN(pred.select, driver::ParseSelection(select_name));
-    ASSIGN_OR_RETURN(pred.device, driver::ParseDevice(pred_device));
-    ASSIGN_OR_RETURN(pred.decoder, driver::ParseDecoder(decoder_name));
+    NAVI_ASSIGN_OR_RETURN(pred.select, driver::ParseSelection(select_name));
+    NAVI_ASSIGN_OR_RETURN(pred.device, driver::ParseDevice(pred_device));
+    NAVI_ASSIGN_OR_RETURN(pred.decoder, driver::ParseDecoder(decoder_name));
     if (pred_max_step->count() > 0) pred.max_step_m = pred_max_step_m;
-    RETURN_IF_ERROR(pred.Check());
+    NAVI_RETURN_IF_ERROR(pred.Check());
     std::vector<FlagPath> pred_inputs;
     for (const std::string& m : pred_models) pred_inputs.push_back({"--model", m});
     AddInputs(pred.shards, "--", &pred_inputs);
-    RETURN_IF_ERROR(CheckOutputsDistinct({{"--out", pred.out_path}}, pred_inputs));
-    ASSIGN_OR_RETURN(driver::PredictSummary s, driver::Predict(pred));
+    NAVI_RETURN_IF_ERROR(CheckOutputsDistinct({{"--out", pred.out_path}}, pred_inputs));
+    NAVI_ASSIGN_OR_RETURN(driver::PredictSummary s, driver::Predict(pred));
     std::printf("{\"rows\": %lld, \"candidates\": %lld, \"parse_failures\": %lld, \"seconds\": %.2f, "
                 "\"trajectories_per_s\": %.2f, \"generated_tokens_per_s\": %.1f, \"truncated_prompts\": %lld, "
                 "\"max_step_m\": %g, \"decoded_rows\": %lld, \"bound_hit_rows\": %lld, \"bound_redraws\": %lld}\n",
@@ -240,13 +241,13 @@ int main(int argc, char** argv) {
   driver::PromptOptions ex_prompt;
   std::string ex_target = "waypoints", ex_out;
   CLI::App* e = tool.AddSubcommand("export", "Write the examples as chat-format JSONL (system / user / assistant)", [&]() -> Status {
-    ASSIGN_OR_RETURN(ex_prompt.target, driver::ParseTarget(ex_target));
+    NAVI_ASSIGN_OR_RETURN(ex_prompt.target, driver::ParseTarget(ex_target));
     if (ex_out.empty()) return Status::InvalidArgument("--out is required");
     std::vector<FlagPath> ex_inputs;
     AddInputs(ex_paths, "--", &ex_inputs);
-    RETURN_IF_ERROR(CheckOutputsDistinct({{"--out", ex_out}}, ex_inputs));
-    ASSIGN_OR_RETURN(auto examples, driver::AssembleExamples(ex_paths, ex_prompt, true));
-    RETURN_IF_ERROR(driver::WriteChatJsonl(examples, ex_out));
+    NAVI_RETURN_IF_ERROR(CheckOutputsDistinct({{"--out", ex_out}}, ex_inputs));
+    NAVI_ASSIGN_OR_RETURN(auto examples, driver::AssembleExamples(ex_paths, ex_prompt, true));
+    NAVI_RETURN_IF_ERROR(driver::WriteChatJsonl(examples, ex_out));
     log::Info("wrote {} examples to {}", examples.size(), ex_out);
     return Status::Ok();
   });
@@ -255,11 +256,11 @@ int main(int argc, char** argv) {
   e->add_option("--out", ex_out, "JSONL file to write");
 
   // split
-  driver::SplitOptions split;
+  clip::SceneSplitOptions split;
   CLI::App* sp = tool.AddSubcommand("split", "Split row-aligned shards by scene into OUT/train_* and OUT/val_*",
                                     [&]() -> Status {
-                                      RETURN_IF_ERROR(CheckSplitPaths(split));
-                                      return driver::SplitByScene(split);
+                                      NAVI_RETURN_IF_ERROR(CheckSplitPaths(split));
+                                      return clip::SplitByScene(split);
                                     });
   sp->add_option("shards", split.shards, "Shards, the clips shard first")->required();
   sp->add_option("--out-dir", split.out_dir, "Output directory")->required();
@@ -269,9 +270,9 @@ int main(int argc, char** argv) {
   // score
   driver::ScoreOptions score;
   CLI::App* sc = tool.AddSubcommand("score", "L2 of a predictions shard (single and min-of-K, both conventions) and CV", [&]() -> Status {
-    RETURN_IF_ERROR(CheckOutputsDistinct({{"--out", score.out_path}},
+    NAVI_RETURN_IF_ERROR(CheckOutputsDistinct({{"--out", score.out_path}},
                                          {{"--clips", score.clips_path}, {"--predictions", score.predictions_path}}));
-    ASSIGN_OR_RETURN(const std::string text, driver::ScorePredictions(score));
+    NAVI_ASSIGN_OR_RETURN(const std::string text, driver::ScorePredictions(score));
     std::fputs(text.c_str(), stdout);
     return Status::Ok();
   });

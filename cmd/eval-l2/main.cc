@@ -15,8 +15,8 @@ void AddImportPaper(cli::Tool& tool, eval::PaperImportOptions* io) {
   CLI::App* imp = tool.AddSubcommand(
       "import-paper", "The NaviDriveVLM code's inference JSONL (gt_waypoints, pred_waypoints [6][N][2]) -> shards",
       [io]() -> Status {
-        RETURN_IF_ERROR(io->Check());
-        RETURN_IF_ERROR(CheckOutputsDistinct({{"--out", io->out_path}, {"--clips-out", io->clips_out_path}},
+        NAVI_RETURN_IF_ERROR(io->Check());
+        NAVI_RETURN_IF_ERROR(CheckOutputsDistinct({{"--out", io->out_path}, {"--clips-out", io->clips_out_path}},
                                              {{"file", io->input_path}}));
         return eval::ImportPaperLayout(*io);
       });
@@ -78,14 +78,14 @@ int main(int argc, char** argv) {
                "Print a short summary to stdout: at-time and averaged L2 per entry, the sanity verdict, index.html");
   tool.SetMainBody([&]() -> Status {
     if (!baselines.empty()) {
-      ASSIGN_OR_RETURN(o.baselines, eval::ParseBaselines(baselines));
+      NAVI_ASSIGN_OR_RETURN(o.baselines, eval::ParseBaselines(baselines));
     }
-    ASSIGN_OR_RETURN(o.min_by, eval::ParseMinRule(min_by));
+    NAVI_ASSIGN_OR_RETURN(o.min_by, eval::ParseMinRule(min_by));
     o.figures = !no_figures;
-    RETURN_IF_ERROR(o.Check());
-    RETURN_IF_ERROR(CheckReportPaths(o));
+    NAVI_RETURN_IF_ERROR(o.Check());
+    NAVI_RETURN_IF_ERROR(CheckReportPaths(o));
     eval::EvalResult result;
-    RETURN_IF_ERROR(eval::RunEval(o, &result));
+    NAVI_RETURN_IF_ERROR(eval::RunEval(o, &result));
     std::fputs(result.summary.c_str(), stdout);
     return Status::Ok();
   });

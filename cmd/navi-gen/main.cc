@@ -69,7 +69,7 @@ int main(int argc, char** argv) {
   CLI::App* score_cmd = tool.AddSubcommand(
       "score", "Agreement of the Navigator's Action with the ground-truth motion (the command), with a confusion matrix",
       [&]() -> Status {
-        ASSIGN_OR_RETURN(const navi::ScoreReport report, navi::RunScore(score));
+        NAVI_ASSIGN_OR_RETURN(const navi::ScoreReport report, navi::RunScore(score));
         std::fputs(report.ToText().c_str(), stdout);
         return Status::Ok();
       });

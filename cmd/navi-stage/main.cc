@@ -36,10 +36,10 @@ int main(int argc, char** argv) {
   constexpr int kWouldRun = 3;
   tool.SetMainBody([&]() -> Status {
     if (spec.name.empty() && !spec.command.empty()) spec.name = spec.command[0];
-    RETURN_IF_ERROR(spec.Check());
+    NAVI_RETURN_IF_ERROR(spec.Check());
     if (check_only) {
       std::string reason;
-      ASSIGN_OR_RETURN(const bool fresh, pipeline::IsUpToDate(spec, &reason));
+      NAVI_ASSIGN_OR_RETURN(const bool fresh, pipeline::IsUpToDate(spec, &reason));
       std::printf("%s\n", spec.force ? "forced" : reason.c_str());
       if (spec.force || !fresh) exit_code = kWouldRun;
       return Status::Ok();

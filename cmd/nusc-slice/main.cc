@@ -82,8 +82,8 @@ int main(int argc, char** argv) {
   app.add_option("--min-visibility", o.min_visibility, "Agents with at least this visibility level (1-4)")
       ->capture_default_str();
   tool.SetMainBody([&]() -> Status {
-    ASSIGN_OR_RETURN(o.ego_state, clip::ParseEgoStateMode(ego_state));
-    RETURN_IF_ERROR(CheckOutputsDistinct({{"--out", o.out_path}, {"--navidrive-jsonl", o.navidrive_jsonl}}, {}));
+    NAVI_ASSIGN_OR_RETURN(o.ego_state, clip::ParseEgoStateMode(ego_state));
+    NAVI_RETURN_IF_ERROR(CheckOutputsDistinct({{"--out", o.out_path}, {"--navidrive-jsonl", o.navidrive_jsonl}}, {}));
     return clip::RunSlice(o);
   });
 
@@ -95,7 +95,7 @@ int main(int argc, char** argv) {
         for (const char* name : {"clips.arrow", "commands.arrow", "reasons.arrow", "actions.arrow"}) {
           outputs.push_back({"--out", (std::filesystem::path(import.out_dir) / name).string()});
         }
-        RETURN_IF_ERROR(CheckOutputsDistinct(outputs, {{"jsonl", import.jsonl_path}}));
+        NAVI_RETURN_IF_ERROR(CheckOutputsDistinct(outputs, {{"jsonl", import.jsonl_path}}));
         return clip::ImportNavidrive(import);
       });
   import_cmd->add_option("jsonl", import.jsonl_path, "Released records (JSON Lines)")->required();
@@ -106,7 +106,7 @@ int main(int argc, char** argv) {
       "export-navidrive", "A run's shards -> the released JSONL layout (command, reasons, action_future when given)",
       [&]() -> Status {
         const clip::ExportOptions& e = export_options;
-        RETURN_IF_ERROR(CheckOutputsDistinct({{"--out", e.out_path}}, {{"--clips", e.clips_path},
+        NAVI_RETURN_IF_ERROR(CheckOutputsDistinct({{"--out", e.out_path}}, {{"--clips", e.clips_path},
                                                                       {"--commands", e.commands_path},
                                                                       {"--reasons", e.reasons_path},
                                                                       {"--actions", e.actions_path}}));
@@ -125,7 +125,7 @@ int main(int argc, char** argv) {
   CLI::App* scenes_cmd = tool.AddSubcommand(
       "scenes", "Print an official split's scene names, comma-separated (optionally every N-th from an offset)",
       [&]() -> Status {
-        ASSIGN_OR_RETURN(std::vector<std::string> names, nusc::SplitScenes(list_split));
+        NAVI_ASSIGN_OR_RETURN(std::vector<std::string> names, nusc::SplitScenes(list_split));
         std::string out;
         for (size_t i = 0; i < names.size(); ++i) {
           const bool every = list_every <= 0 || static_cast<int>(i) % list_every == list_offset;

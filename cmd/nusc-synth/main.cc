@@ -35,7 +35,7 @@ int main(int argc, char** argv) {
   app.add_flag("--can-bus,!--no-can-bus", o.can_bus, "Write CAN bus pose and vehicle_monitor files")->capture_default_str();
   app.add_flag("--overwrite", o.overwrite, "Replace --out if it exists");
   tool.SetMainBody([&]() -> Status {
-    RETURN_IF_ERROR(o.Check());
+    NAVI_RETURN_IF_ERROR(o.Check());
     return synth::RunSynth(o);
   });
   return tool.Run(argc, argv);

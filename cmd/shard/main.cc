@@ -39,7 +39,7 @@ int main(int argc, char** argv) {
   std::string declared_kind;
   CLI::App* schema_cmd = tool.AddSubcommand("schema", "Print columns, types and metadata of a shard", [&]() -> Status {
     if (!declared_kind.empty()) {
-      ASSIGN_OR_RETURN(const DeclaredSchema* d, FindDeclaredSchema(declared_kind));
+      NAVI_ASSIGN_OR_RETURN(const DeclaredSchema* d, FindDeclaredSchema(declared_kind));
       std::printf("%s v%d: %s\n", d->name.c_str(), d->version, d->description.c_str());
       for (const DeclaredColumn& c : d->columns) {
         std::printf("  %-18s %-36s%s%s%s\n      %s\n", c.name.c_str(), c.type.ToString().c_str(),
@@ -49,7 +49,7 @@ int main(int argc, char** argv) {
       return Status::Ok();
     }
     if (path.empty()) return Status::InvalidArgument("schema: give a shard file or --declared KIND");
-    ASSIGN_OR_RETURN(auto reader, ShardReader::Open(path));
+    NAVI_ASSIGN_OR_RETURN(auto reader, ShardReader::Open(path));
     std::printf("%s", reader->schema().ToString().c_str());
     for (const auto& [k, v] : reader->schema().metadata) std::printf("# %s = %s\n", k.c_str(), v.c_str());
     return Status::Ok();
@@ -65,7 +65,7 @@ int main(int argc, char** argv) {
   ReaderOptions text_rows;
   text_rows.check_utf8 = true;
   CLI::App* head_cmd = tool.AddSubcommand("head", "Print the first rows", [&]() -> Status {
-    ASSIGN_OR_RETURN(auto reader, ShardReader::Open(path, text_rows));
+    NAVI_ASSIGN_OR_RETURN(auto reader, ShardReader::Open(path, text_rows));
     DumpOptions o;
     o.format = head_format == "csv" ? RowFormat::kCsv : RowFormat::kJsonl;
     o.limit = head_rows;
@@ -92,11 +92,11 @@ int main(int argc, char** argv) {
           }
           std::vector<FlagPath> inputs;
           for (const std::string& f : cat_files) inputs.push_back({"input", f});
-          RETURN_IF_ERROR(CheckOutputsDistinct({{"--out", cat_out}}, inputs));
+          NAVI_RETURN_IF_ERROR(CheckOutputsDistinct({{"--out", cat_out}}, inputs));
           WriterOptions o;
           o.batch_rows = cat_batch_rows;
-          ASSIGN_OR_RETURN(o.compression, ParseCompression(cat_compression));
-          RETURN_IF_ERROR(cat_union ? UnionShards(cat_files, cat_out, o) : ConcatShards(cat_files, cat_out, o));
+          NAVI_ASSIGN_OR_RETURN(o.compression, ParseCompression(cat_compression));
+          NAVI_RETURN_IF_ERROR(cat_union ? UnionShards(cat_files, cat_out, o) : ConcatShards(cat_files, cat_out, o));
           log::Info("wrote {} from {} shards", cat_out, cat_files.size());
           return Status::Ok();
         }
@@ -105,9 +105,9 @@ int main(int argc, char** argv) {
         o.offset = cat_offset;
         o.limit = cat_limit;
         for (size_t i = 0; i < cat_files.size(); ++i) {
-          ASSIGN_OR_RETURN(auto reader, ShardReader::Open(cat_files[i], text_rows));
+          NAVI_ASSIGN_OR_RETURN(auto reader, ShardReader::Open(cat_files[i], text_rows));
           o.header = i == 0;
-          RETURN_IF_ERROR(DumpRows(*reader, o, stdout));
+          NAVI_RETURN_IF_ERROR(DumpRows(*reader, o, stdout));
         }
         return Status::Ok();
       });
@@ -123,8 +123,8 @@ int main(int argc, char** argv) {
   cat_cmd->add_option("--batch-rows", cat_batch_rows, "With --out: rows per record batch")->capture_default_str();
 
   CLI::App* stats_cmd = tool.AddSubcommand("stats", "Rows, per-column nulls and min/max", [&]() -> Status {
-    ASSIGN_OR_RETURN(auto reader, ShardReader::Open(path));
-    ASSIGN_OR_RETURN(std::string text, ComputeStats(*reader));
+    NAVI_ASSIGN_OR_RETURN(auto reader, ShardReader::Open(path));
+    NAVI_ASSIGN_OR_RETURN(std::string text, ComputeStats(*reader));
     std::printf("%s", text.c_str());
     return Status::Ok();
   });
@@ -134,7 +134,7 @@ int main(int argc, char** argv) {
   CLI::App* validate_cmd = tool.AddSubcommand(
       "validate", "Check every offset, length, UTF-8 string and null count, and the declared schema", [&]() -> Status {
         for (const std::string& f : validate_files) {
-          ASSIGN_OR_RETURN(std::string line, ValidateShard(f));
+          NAVI_ASSIGN_OR_RETURN(std::string line, ValidateShard(f));
           std::printf("%s\n", line.c_str());
         }
         return Status::Ok();
@@ -146,9 +146,9 @@ int main(int argc, char** argv) {
   int diff_exit = 0;
   CLI::App* diff_cmd = tool.AddSubcommand("diff", "Row- and column-level differences (exit 1 when they differ)",
                                           [&]() -> Status {
-                                            ASSIGN_OR_RETURN(auto a, ShardReader::Open(diff_a));
-                                            ASSIGN_OR_RETURN(auto b, ShardReader::Open(diff_b));
-                                            ASSIGN_OR_RETURN(DiffResult d, DiffShards(*a, *b, diff_options));
+                                            NAVI_ASSIGN_OR_RETURN(auto a, ShardReader::Open(diff_a));
+                                            NAVI_ASSIGN_OR_RETURN(auto b, ShardReader::Open(diff_b));
+                                            NAVI_ASSIGN_OR_RETURN(DiffResult d, DiffShards(*a, *b, diff_options));
                                             std::printf("%s", d.report.c_str());
                                             diff_exit = d.equal ? 0 : 1;
                                             return Status::Ok();

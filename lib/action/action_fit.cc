@@ -53,7 +53,7 @@ ConsistentFitOptions ActionFitOptions::consistent() const {
 Status ActionFitOptions::Check() const {
   if (clips_path.empty()) return Status::InvalidArgument("--clips is required");
   if (out_path.empty()) return Status::InvalidArgument("--out is required");
-  RETURN_IF_ERROR(CheckOutputsDistinct({{"--out", out_path}}, {{"--clips", clips_path}}));
+  NAVI_RETURN_IF_ERROR(CheckOutputsDistinct({{"--out", out_path}}, {{"--clips", clips_path}}));
   return mode == FitMode::kPaper ? paper().Check() : consistent().Check();
 }
 
@@ -210,14 +210,14 @@ void AppendControls(std::span<const Control> controls, FixedSizeListBuilder& pai
 
 Status ActionFitter::AppendFuture(const RowFit& r, int64_t row, std::string_view tok) {
   columns_.actions.Append();
-  RETURN_IF_ERROR(columns_.status.Append(FitStatusName(r.fit.status)));
+  NAVI_RETURN_IF_ERROR(columns_.status.Append(FitStatusName(r.fit.status)));
   if (r.fit.status == FitStatus::kInvalidInput) {
     const std::string why = r.has_nulls ? std::string("null waypoints or ego state") : r.fit.detail;
     if (options_.strict) return Status::InvalidData("{}: row {} (token {}): {}", options_.clips_path, row, tok, why);
     log::Warn("{}: row {} (token {}): {}; written with status invalid_input and no actions", options_.clips_path,
               row, tok, why);
     ++num_invalid_;
-    RETURN_IF_ERROR(columns_.detail.Append(why));
+    NAVI_RETURN_IF_ERROR(columns_.detail.Append(why));
     columns_.ade.AppendNull();
     columns_.final_m.AppendNull();
     return Status::Ok();
@@ -225,7 +225,7 @@ Status ActionFitter::AppendFuture(const RowFit& r, int64_t row, std::string_view
   AppendControls(r.fit.controls, columns_.pairs);
   // The round trip a user of these actions gets: from the current pose, heading 0.
   const RoundTripError e = ComputeRoundTripError(r.fit.controls, r.input.wp_future, r.input.speed_mps);
-  RETURN_IF_ERROR(columns_.detail.Append(r.fit.detail));
+  NAVI_RETURN_IF_ERROR(columns_.detail.Append(r.fit.detail));
   columns_.ade.Append(e.ade_m);
   columns_.final_m.Append(e.final_m);
   ades_.push_back(e.ade_m);
@@ -234,7 +234,7 @@ Status ActionFitter::AppendFuture(const RowFit& r, int64_t row, std::string_view
 
 Status ActionFitter::AppendPast(const RowFit& r, int64_t row, std::string_view tok) {
   columns_.past.Append();
-  RETURN_IF_ERROR(columns_.past_status.Append(FitStatusName(r.past.status)));
+  NAVI_RETURN_IF_ERROR(columns_.past_status.Append(FitStatusName(r.past.status)));
   if (r.past.status != FitStatus::kInvalidInput) {
     AppendControls(r.past.controls, columns_.past_pairs);
     columns_.past_ade.Append(PastRoundTripAde(r.past.controls, r.past_input.wp_past, r.input.speed_mps));
@@ -256,18 +256,18 @@ Status ActionFitter::AppendPast(const RowFit& r, int64_t row, std::string_view t
 Status ActionFitter::AppendRow(const clip::ClipsBatch& batch, int64_t i, int64_t row) {
   const RowFit r = Fit(batch, i);
   const std::string_view tok = batch.token.IsValid(i) ? batch.token[i] : std::string_view("<null>");
-  RETURN_IF_ERROR(columns_.token.Append(tok));
-  RETURN_IF_ERROR(AppendFuture(r, row, tok));
+  NAVI_RETURN_IF_ERROR(columns_.token.Append(tok));
+  NAVI_RETURN_IF_ERROR(AppendFuture(r, row, tok));
   return AppendPast(r, row, tok);
 }
 
 }  // namespace
 
 Status RunActionFit(const ActionFitOptions& options) {
-  RETURN_IF_ERROR(options.Check());
-  ASSIGN_OR_RETURN(auto reader, clip::ClipsReader::Open(options.clips_path));
-  ASSIGN_OR_RETURN(const std::string clips_hash, HashFile(options.clips_path));
-  ASSIGN_OR_RETURN(auto writer, ShardWriter::Open(options.out_path, ActionsSchema(options, clips_hash)));
+  NAVI_RETURN_IF_ERROR(options.Check());
+  NAVI_ASSIGN_OR_RETURN(auto reader, clip::ClipsReader::Open(options.clips_path));
+  NAVI_ASSIGN_OR_RETURN(const std::string clips_hash, HashFile(options.clips_path));
+  NAVI_ASSIGN_OR_RETURN(auto writer, ShardWriter::Open(options.out_path, ActionsSchema(options, clips_hash)));
   ActionColumns columns(*writer);
   ActionFitter fitter(options, columns);
 
@@ -278,16 +278,16 @@ Status RunActionFit(const ActionFitOptions& options) {
     const int64_t batch_rows = reader->batch_rows(b);
     const int64_t lo = std::max(row_begin, batch_base), hi = std::min(row_end, batch_base + batch_rows);
     if (lo < hi) {
-      ASSIGN_OR_RETURN(clip::ClipsBatch batch, reader->ReadBatch(b));
+      NAVI_ASSIGN_OR_RETURN(clip::ClipsBatch batch, reader->ReadBatch(b));
       for (int64_t row = lo; row < hi; ++row) {
-        RETURN_IF_ERROR(fitter.AppendRow(batch, row - batch_base, row));
-        RETURN_IF_ERROR(writer->EndRows());
+        NAVI_RETURN_IF_ERROR(fitter.AppendRow(batch, row - batch_base, row));
+        NAVI_RETURN_IF_ERROR(writer->EndRows());
         progress.Add();
       }
     }
     batch_base += batch_rows;
   }
-  RETURN_IF_ERROR(writer->Finish());
+  NAVI_RETURN_IF_ERROR(writer->Finish());
   progress.Finish();
   const Distribution d = Summarize(fitter.ades());
   log::Info("wrote {} rows to {} ({} mode): round-trip ADE mean {:.3f} m, p50 {:.3f}, p90 {:.3f}, max {:.3f}; {} invalid",
@@ -303,11 +303,11 @@ Status TimeOptions::Check() const {
 }
 
 Result<std::string> RunTime(const TimeOptions& options) {
-  RETURN_IF_ERROR(options.Check());
-  ASSIGN_OR_RETURN(auto reader, clip::ClipsReader::Open(options.clips_path));
+  NAVI_RETURN_IF_ERROR(options.Check());
+  NAVI_ASSIGN_OR_RETURN(auto reader, clip::ClipsReader::Open(options.clips_path));
   std::vector<double> wp_future, wp_past, speed, accel;
   for (int b = 0; b < reader->num_batches(); ++b) {
-    ASSIGN_OR_RETURN(clip::ClipsBatch batch, reader->ReadBatch(b));
+    NAVI_ASSIGN_OR_RETURN(clip::ClipsBatch batch, reader->ReadBatch(b));
     const int64_t n = batch.num_rows;
     wp_future.insert(wp_future.end(), batch.wp_future.values, batch.wp_future.values + n * clip::kFutureWidth);
     wp_past.insert(wp_past.end(), batch.wp_past.values, batch.wp_past.values + n * clip::kPastWidth);
@@ -375,15 +375,15 @@ struct ActionsTable {
 };
 
 Result<ActionsTable> ReadActionsTable(const std::string& path) {
-  ASSIGN_OR_RETURN(clip::ActionRows rows, clip::ReadActions(path));
-  ASSIGN_OR_RETURN(auto reader, ShardReader::Open(path));
+  NAVI_ASSIGN_OR_RETURN(clip::ActionRows rows, clip::ReadActions(path));
+  NAVI_ASSIGN_OR_RETURN(auto reader, ShardReader::Open(path));
   const int col_status = reader->schema().FieldIndex(kColFitStatus);
   const int col_ade = reader->schema().FieldIndex(kColFitAde);
   const int col_final = reader->schema().FieldIndex(kColFitFinal);
   ActionsTable t;
   // Null strings read as empty ones.
   auto strings = [&](std::string_view column) -> Result<std::vector<std::string>> {
-    ASSIGN_OR_RETURN(auto values, ReadStringColumn(*reader, column));
+    NAVI_ASSIGN_OR_RETURN(auto values, ReadStringColumn(*reader, column));
     std::vector<std::string> out;
     out.reserve(values.size());
     for (auto& v : values) out.push_back(v ? std::move(*v) : std::string());
@@ -396,13 +396,13 @@ Result<ActionsTable> ReadActionsTable(const std::string& path) {
     t.actions.push_back(std::move(row));
   }
   if (col_status >= 0) {
-    ASSIGN_OR_RETURN(t.status, strings(kColFitStatus));
+    NAVI_ASSIGN_OR_RETURN(t.status, strings(kColFitStatus));
   }
   for (int b = 0; b < reader->num_batches(); ++b) {
-    ASSIGN_OR_RETURN(RecordBatch batch, reader->ReadBatch(b));
+    NAVI_ASSIGN_OR_RETURN(RecordBatch batch, reader->ReadBatch(b));
     for (auto [col, out] : {std::pair{col_ade, &t.ade_m}, std::pair{col_final, &t.final_m}}) {
       if (col < 0) continue;
-      ASSIGN_OR_RETURN(NumericView<double> v, AsNumeric<double>(batch.column(col)));
+      NAVI_ASSIGN_OR_RETURN(NumericView<double> v, AsNumeric<double>(batch.column(col)));
       for (int64_t i = 0; i < batch.num_rows; ++i) {
         if (v.IsValid(i)) out->push_back(v[i]);
       }
@@ -423,29 +423,29 @@ bool Plausible(const double* xy) {
 }  // namespace
 
 Status RunIntegrate(const IntegrateOptions& options) {
-  RETURN_IF_ERROR(options.Check());
-  ASSIGN_OR_RETURN(ActionsTable actions, ReadActionsTable(options.actions_path));
-  ASSIGN_OR_RETURN(auto clips, clip::ClipsReader::Open(options.clips_path));
+  NAVI_RETURN_IF_ERROR(options.Check());
+  NAVI_ASSIGN_OR_RETURN(ActionsTable actions, ReadActionsTable(options.actions_path));
+  NAVI_ASSIGN_OR_RETURN(auto clips, clip::ClipsReader::Open(options.clips_path));
   if (clips->num_rows() != static_cast<int64_t>(actions.tokens.size())) {
     return Status::InvalidData("{} has {} rows but {} has {}: shards of one run must be row-aligned",
                                options.actions_path, actions.tokens.size(), options.clips_path, clips->num_rows());
   }
-  ASSIGN_OR_RETURN(const DeclaredSchema* declared, FindDeclaredSchema("predictions"));
+  NAVI_ASSIGN_OR_RETURN(const DeclaredSchema* declared, FindDeclaredSchema("predictions"));
   Schema schema = declared->ToSchema();
   ShardMetadata meta = declared->BaseMetadata("action-fit");
   meta.params_json = nlohmann::ordered_json{{"subcommand", "integrate"}, {"dt_s", kDtS}}.dump();
-  ASSIGN_OR_RETURN(const std::string actions_hash, HashFile(options.actions_path));
-  ASSIGN_OR_RETURN(const std::string clips_hash, HashFile(options.clips_path));
+  NAVI_ASSIGN_OR_RETURN(const std::string actions_hash, HashFile(options.actions_path));
+  NAVI_ASSIGN_OR_RETURN(const std::string clips_hash, HashFile(options.clips_path));
   meta.input_hashes = {{"actions", actions_hash}, {"clips", clips_hash}};
   meta.StampOnto(&schema);
-  ASSIGN_OR_RETURN(auto writer, ShardWriter::Open(options.out_path, schema));
+  NAVI_ASSIGN_OR_RETURN(auto writer, ShardWriter::Open(options.out_path, schema));
   auto& out_token = writer->column<StringBuilder>("token");
   auto& out_wp = writer->column<ListBuilder>("waypoints");
   auto& out_candidates = out_wp.child_as<FixedSizeListBuilder>();
   int64_t row = 0, extended = 0, unusable = 0;
   std::string first_unusable;
   for (int b = 0; b < clips->num_batches(); ++b) {
-    ASSIGN_OR_RETURN(clip::ClipsBatch batch, clips->ReadBatch(b));
+    NAVI_ASSIGN_OR_RETURN(clip::ClipsBatch batch, clips->ReadBatch(b));
     const StringView& token = batch.token;
     const NumericView<double>& speed = batch.speed_mps;
     for (int64_t i = 0; i < batch.num_rows; ++i, ++row) {
@@ -453,7 +453,7 @@ Status RunIntegrate(const IntegrateOptions& options) {
         return Status::InvalidData("row {}: token {} in {} but {} in {}: shards are not row-aligned", row,
                                    actions.tokens[row], options.actions_path, token[i], options.clips_path);
       }
-      RETURN_IF_ERROR(out_token.Append(token[i]));
+      NAVI_RETURN_IF_ERROR(out_token.Append(token[i]));
       out_wp.Append();
       std::vector<Control> controls = actions.actions[row];
       if (!controls.empty() && std::isfinite(speed[i])) {
@@ -468,10 +468,10 @@ Status RunIntegrate(const IntegrateOptions& options) {
           first_unusable = fmt::format("row {} (token {})", row, token[i]);
         }
       }
-      RETURN_IF_ERROR(writer->EndRows());
+      NAVI_RETURN_IF_ERROR(writer->EndRows());
     }
   }
-  RETURN_IF_ERROR(writer->Finish());
+  NAVI_RETURN_IF_ERROR(writer->Finish());
   if (unusable > 0) {
     log::Warn("{}: {} rows integrate to a waypoint that is not finite or beyond {} m (first: {}); they are written "
               "with no candidate, which eval-l2 excludes as no_candidates",
@@ -483,8 +483,8 @@ Status RunIntegrate(const IntegrateOptions& options) {
 }
 
 Result<std::string> RunReport(const ReportOptions& options) {
-  RETURN_IF_ERROR(options.Check());
-  ASSIGN_OR_RETURN(ActionsTable t, ReadActionsTable(options.actions_path));
+  NAVI_RETURN_IF_ERROR(options.Check());
+  NAVI_ASSIGN_OR_RETURN(ActionsTable t, ReadActionsTable(options.actions_path));
   std::vector<double> jerk, curvature_rate;
   for (const auto& row : t.actions) {
     if (row.size() < 2) continue;

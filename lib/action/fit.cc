@@ -31,7 +31,7 @@ Status CheckPositiveDt(double dt_s) {
 }  // namespace
 
 Status PaperFitOptions::Check() const {
-  RETURN_IF_ERROR(CheckPositiveDt(dt_s));
+  NAVI_RETURN_IF_ERROR(CheckPositiveDt(dt_s));
   if (!(lambda_jerk >= 0) || !std::isfinite(lambda_jerk)) {
     return Status::InvalidArgument("lambda_jerk must be >= 0, got {}", lambda_jerk);
   }
@@ -42,7 +42,7 @@ Status PaperFitOptions::Check() const {
 }
 
 Status ConsistentFitOptions::Check() const {
-  RETURN_IF_ERROR(CheckPositiveDt(dt_s));
+  NAVI_RETURN_IF_ERROR(CheckPositiveDt(dt_s));
   const std::pair<double, const char*> weights[] = {{heading_weight_m_per_rad, "heading_weight_m_per_rad"},
                                                     {lambda_jerk, "lambda_jerk"},
                                                     {lambda_curvature_rate, "lambda_curvature_rate"},

@@ -54,7 +54,7 @@ Result<ImagePathsView> AsImagePaths(const shard::ArrayData& column, const std::s
   } else {
     v.offsets = reinterpret_cast<const int32_t*>(column.values.data);
   }
-  ASSIGN_OR_RETURN(v.paths, AsStrings(column.children.at(0), path));
+  NAVI_ASSIGN_OR_RETURN(v.paths, AsStrings(column.children.at(0), path));
   return v;
 }
 
@@ -66,17 +66,17 @@ Result<AgentsView> AsAgents(const shard::ArrayData& column, const std::string& p
   const std::vector<shard::ArrayData>& f = a.list.child->children;
   auto doubles = [&](AgentField k) { return shard::AsNumeric<double>(f.at(k)); };
   auto status = [&]() -> Status {
-    ASSIGN_OR_RETURN(a.frame, shard::AsNumeric<int8_t>(f.at(kFrame)));
-    ASSIGN_OR_RETURN(a.instance_token, shard::AsString(f.at(kInstance)));
-    ASSIGN_OR_RETURN(a.category, shard::AsString(f.at(kCategory)));
-    ASSIGN_OR_RETURN(a.x, doubles(kX));
-    ASSIGN_OR_RETURN(a.y, doubles(kY));
-    ASSIGN_OR_RETURN(a.z, doubles(kZ));
-    ASSIGN_OR_RETURN(a.width, doubles(kWidth));
-    ASSIGN_OR_RETURN(a.length, doubles(kLength));
-    ASSIGN_OR_RETURN(a.height, doubles(kHeight));
-    ASSIGN_OR_RETURN(a.yaw, doubles(kYaw));
-    ASSIGN_OR_RETURN(a.visibility, shard::AsNumeric<int8_t>(f.at(kVisibility)));
+    NAVI_ASSIGN_OR_RETURN(a.frame, shard::AsNumeric<int8_t>(f.at(kFrame)));
+    NAVI_ASSIGN_OR_RETURN(a.instance_token, shard::AsString(f.at(kInstance)));
+    NAVI_ASSIGN_OR_RETURN(a.category, shard::AsString(f.at(kCategory)));
+    NAVI_ASSIGN_OR_RETURN(a.x, doubles(kX));
+    NAVI_ASSIGN_OR_RETURN(a.y, doubles(kY));
+    NAVI_ASSIGN_OR_RETURN(a.z, doubles(kZ));
+    NAVI_ASSIGN_OR_RETURN(a.width, doubles(kWidth));
+    NAVI_ASSIGN_OR_RETURN(a.length, doubles(kLength));
+    NAVI_ASSIGN_OR_RETURN(a.height, doubles(kHeight));
+    NAVI_ASSIGN_OR_RETURN(a.yaw, doubles(kYaw));
+    NAVI_ASSIGN_OR_RETURN(a.visibility, shard::AsNumeric<int8_t>(f.at(kVisibility)));
     return Status::Ok();
   }();
   if (!status.ok()) return status.WithContext(path);
@@ -130,10 +130,10 @@ Status CheckRequiredValues(const RequiredValues& r, int64_t index, std::string_v
     }
     return Status::Ok();
   };
-  RETURN_IF_ERROR(check("wp_past", r.wp_past, kPastWidth, true));
-  RETURN_IF_ERROR(check("wp_future", r.wp_future, kFutureWidth, true));
-  RETURN_IF_ERROR(check("speed_mps", &r.speed_mps, 1, false));
-  RETURN_IF_ERROR(check("accel_mps2", r.accel_mps2, kAccelWidth, false));
+  NAVI_RETURN_IF_ERROR(check("wp_past", r.wp_past, kPastWidth, true));
+  NAVI_RETURN_IF_ERROR(check("wp_future", r.wp_future, kFutureWidth, true));
+  NAVI_RETURN_IF_ERROR(check("speed_mps", &r.speed_mps, 1, false));
+  NAVI_RETURN_IF_ERROR(check("accel_mps2", r.accel_mps2, kAccelWidth, false));
   return check("yaw_rate_rps", &r.yaw_rate_rps, 1, false);
 }
 
@@ -160,9 +160,9 @@ std::optional<std::string_view> ImagePathsView::camera(int64_t i, int k) const {
 Result<std::unique_ptr<ClipsReader>> ClipsReader::Open(const std::string& path, shard::ReaderOptions options) {
   std::unique_ptr<ClipsReader> r(new ClipsReader());
   options.check_utf8 = true;
-  ASSIGN_OR_RETURN(r->shard_, shard::ShardReader::Open(path, options));
-  RETURN_IF_ERROR(shard::CheckDeclared(r->shard_->schema(), path, kKind));
-  RETURN_IF_ERROR(r->ResolveColumns());
+  NAVI_ASSIGN_OR_RETURN(r->shard_, shard::ShardReader::Open(path, options));
+  NAVI_RETURN_IF_ERROR(shard::CheckDeclared(r->shard_->schema(), path, kKind));
+  NAVI_RETURN_IF_ERROR(r->ResolveColumns());
   int64_t first = 0;
   for (int b = 0; b < r->num_batches(); ++b) {
     r->first_rows_.push_back(first);
@@ -173,16 +173,16 @@ Result<std::unique_ptr<ClipsReader>> ClipsReader::Open(const std::string& path, 
 
 Status ClipsReader::ResolveColumns() {
   for (int c = 0; c < kNumRequiredColumns; ++c) {
-    ASSIGN_OR_RETURN(required_index_[c], shard_->ColumnIndex(kRequiredNames[c]));
+    NAVI_ASSIGN_OR_RETURN(required_index_[c], shard_->ColumnIndex(kRequiredNames[c]));
   }
-  ASSIGN_OR_RETURN(const shard::DeclaredSchema* declared, Declared());
+  NAVI_ASSIGN_OR_RETURN(const shard::DeclaredSchema* declared, Declared());
   const shard::Schema& schema = shard_->schema();
   for (int c = 0; c < kNumOptionalColumns; ++c) {
     const int i = schema.FieldIndex(kOptionalNames[c]);
     optional_index_[c] = i;
     if (i < 0) continue;
     const shard::DeclaredColumn* want = declared->FindColumn(kOptionalNames[c]);
-    CHECK_MSG(want != nullptr, std::string("schemas/clips.json does not declare ") + kOptionalNames[c]);
+    NAVI_CHECK_MSG(want != nullptr, std::string("schemas/clips.json does not declare ") + kOptionalNames[c]);
     const shard::DataType& type = schema.fields[i].type;
     if (type.Equals(want->type)) continue;
     const bool image_paths = static_cast<ClipsColumn>(c) == ClipsColumn::kImagePaths;
@@ -195,11 +195,11 @@ Status ClipsReader::ResolveColumns() {
 
 Result<ClipsBatch> ClipsReader::ReadBatch(int b) const {
   ClipsBatch out;
-  ASSIGN_OR_RETURN(out.batch, shard_->ReadBatch(b));
+  NAVI_ASSIGN_OR_RETURN(out.batch, shard_->ReadBatch(b));
   out.first_row = first_rows_.at(b);
   out.num_rows = out.batch.num_rows;
-  RETURN_IF_ERROR(ReadRequired(&out));
-  RETURN_IF_ERROR(ReadOptional(&out));
+  NAVI_RETURN_IF_ERROR(ReadRequired(&out));
+  NAVI_RETURN_IF_ERROR(ReadOptional(&out));
   return out;
 }
 
@@ -211,17 +211,17 @@ Status ClipsReader::ReadRequired(ClipsBatch* out) const {
     if (!v.ok()) return v.status().WithContext(p);
     return v;
   };
-  ASSIGN_OR_RETURN(out->token, AsStrings(column(kToken), p));
-  ASSIGN_OR_RETURN(out->scene_name, AsStrings(column(kSceneName), p));
+  NAVI_ASSIGN_OR_RETURN(out->token, AsStrings(column(kToken), p));
+  NAVI_ASSIGN_OR_RETURN(out->scene_name, AsStrings(column(kSceneName), p));
   auto ts = shard::AsNumeric<int64_t>(column(kTimestamp));
   if (!ts.ok()) return ts.status().WithContext(p);
   out->timestamp_us = *ts;
-  ASSIGN_OR_RETURN(out->wp_past, AsRows(column(kWpPast), kPastWidth, p));
-  ASSIGN_OR_RETURN(out->wp_future, AsRows(column(kWpFuture), kFutureWidth, p));
-  ASSIGN_OR_RETURN(out->speed_mps, numeric(kSpeed));
-  ASSIGN_OR_RETURN(out->accel_mps2, AsRows(column(kAccel), kAccelWidth, p));
-  ASSIGN_OR_RETURN(out->yaw_rate_rps, numeric(kYawRate));
-  ASSIGN_OR_RETURN(out->ego_state_source, AsStrings(column(kEgoStateSource), p));
+  NAVI_ASSIGN_OR_RETURN(out->wp_past, AsRows(column(kWpPast), kPastWidth, p));
+  NAVI_ASSIGN_OR_RETURN(out->wp_future, AsRows(column(kWpFuture), kFutureWidth, p));
+  NAVI_ASSIGN_OR_RETURN(out->speed_mps, numeric(kSpeed));
+  NAVI_ASSIGN_OR_RETURN(out->accel_mps2, AsRows(column(kAccel), kAccelWidth, p));
+  NAVI_ASSIGN_OR_RETURN(out->yaw_rate_rps, numeric(kYawRate));
+  NAVI_ASSIGN_OR_RETURN(out->ego_state_source, AsStrings(column(kEgoStateSource), p));
   return Status::Ok();
 }
 
@@ -234,27 +234,27 @@ Status ClipsReader::ReadOptional(ClipsBatch* out) const {
   auto strings = [&](ClipsColumn c, std::optional<shard::StringView>* view) -> Status {
     const shard::ArrayData* a = column(c);
     if (a == nullptr) return Status::Ok();
-    ASSIGN_OR_RETURN(*view, AsStrings(*a, p));
+    NAVI_ASSIGN_OR_RETURN(*view, AsStrings(*a, p));
     return Status::Ok();
   };
   auto rows = [&](ClipsColumn c, int width, std::optional<Float64Rows>* view) -> Status {
     const shard::ArrayData* a = column(c);
     if (a == nullptr) return Status::Ok();
-    ASSIGN_OR_RETURN(*view, AsRows(*a, width, p));
+    NAVI_ASSIGN_OR_RETURN(*view, AsRows(*a, width, p));
     return Status::Ok();
   };
-  RETURN_IF_ERROR(strings(ClipsColumn::kSceneToken, &out->scene_token));
-  RETURN_IF_ERROR(strings(ClipsColumn::kLocation, &out->location));
-  RETURN_IF_ERROR(rows(ClipsColumn::kEgoPoseWorld, kPoseWidth, &out->ego_pose_world));
-  RETURN_IF_ERROR(strings(ClipsColumn::kLidarPath, &out->lidar_path));
-  RETURN_IF_ERROR(rows(ClipsColumn::kKeyframeTimeS, kKeyframeTimeWidth, &out->keyframe_time_s));
+  NAVI_RETURN_IF_ERROR(strings(ClipsColumn::kSceneToken, &out->scene_token));
+  NAVI_RETURN_IF_ERROR(strings(ClipsColumn::kLocation, &out->location));
+  NAVI_RETURN_IF_ERROR(rows(ClipsColumn::kEgoPoseWorld, kPoseWidth, &out->ego_pose_world));
+  NAVI_RETURN_IF_ERROR(strings(ClipsColumn::kLidarPath, &out->lidar_path));
+  NAVI_RETURN_IF_ERROR(rows(ClipsColumn::kKeyframeTimeS, kKeyframeTimeWidth, &out->keyframe_time_s));
   if (const shard::ArrayData* a = column(ClipsColumn::kImagePaths)) {
-    ASSIGN_OR_RETURN(out->image_paths, AsImagePaths(*a, p));
+    NAVI_ASSIGN_OR_RETURN(out->image_paths, AsImagePaths(*a, p));
   }
-  RETURN_IF_ERROR(rows(ClipsColumn::kCamIntrinsic, kIntrinsicWidth, &out->cam_intrinsic));
-  RETURN_IF_ERROR(rows(ClipsColumn::kCamExtrinsic, kExtrinsicWidth, &out->cam_extrinsic));
+  NAVI_RETURN_IF_ERROR(rows(ClipsColumn::kCamIntrinsic, kIntrinsicWidth, &out->cam_intrinsic));
+  NAVI_RETURN_IF_ERROR(rows(ClipsColumn::kCamExtrinsic, kExtrinsicWidth, &out->cam_extrinsic));
   if (const shard::ArrayData* a = column(ClipsColumn::kAgents)) {
-    ASSIGN_OR_RETURN(out->agents, AsAgents(*a, p));
+    NAVI_ASSIGN_OR_RETURN(out->agents, AsAgents(*a, p));
   }
   return Status::Ok();
 }
@@ -278,7 +278,7 @@ Result<std::vector<std::string>> ClipsReader::ReadTokens() const {
   // 2^40 (std::bad_alloc before any batch is checked against its buffers).
   std::vector<std::string> out;
   for (int b = 0; b < num_batches(); ++b) {
-    ASSIGN_OR_RETURN(ClipsBatch batch, ReadBatch(b));
+    NAVI_ASSIGN_OR_RETURN(ClipsBatch batch, ReadBatch(b));
     for (int64_t i = 0; i < batch.num_rows; ++i) out.emplace_back(batch.token[i]);
   }
   return out;
@@ -287,18 +287,18 @@ Result<std::vector<std::string>> ClipsReader::ReadTokens() const {
 // ---- writing ----
 
 Result<shard::ShardMetadata> ClipsWriter::Metadata(const std::string& producer) {
-  ASSIGN_OR_RETURN(const shard::DeclaredSchema* declared, Declared());
+  NAVI_ASSIGN_OR_RETURN(const shard::DeclaredSchema* declared, Declared());
   return declared->BaseMetadata(producer);
 }
 
 Result<shard::Schema> ClipsWriter::MakeSchema(const ClipsWriterOptions& options, const shard::ShardMetadata& metadata) {
-  ASSIGN_OR_RETURN(const shard::DeclaredSchema* declared, Declared());
+  NAVI_ASSIGN_OR_RETURN(const shard::DeclaredSchema* declared, Declared());
   shard::Schema schema = declared->ToSchema();
   for (int c = 0; c < kNumOptionalColumns; ++c) {
     const auto column = static_cast<ClipsColumn>(c);
     if (std::find(options.columns.begin(), options.columns.end(), column) == options.columns.end()) continue;
     const shard::DeclaredColumn* declared_column = declared->FindColumn(kOptionalNames[c]);
-    CHECK_MSG(declared_column != nullptr, std::string("schemas/clips.json does not declare ") + kOptionalNames[c]);
+    NAVI_CHECK_MSG(declared_column != nullptr, std::string("schemas/clips.json does not declare ") + kOptionalNames[c]);
     schema.fields.push_back(OptionalField(*declared_column, column, options.image_paths_layout));
   }
   metadata.StampOnto(&schema);
@@ -307,8 +307,8 @@ Result<shard::Schema> ClipsWriter::MakeSchema(const ClipsWriterOptions& options,
 
 Result<std::unique_ptr<ClipsWriter>> ClipsWriter::Open(const std::string& path, const ClipsWriterOptions& options,
                                                        shard::ShardMetadata metadata) {
-  ASSIGN_OR_RETURN(shard::Schema schema, MakeSchema(options, metadata));
-  ASSIGN_OR_RETURN(auto writer, shard::ShardWriter::Open(path, std::move(schema), options.writer));
+  NAVI_ASSIGN_OR_RETURN(shard::Schema schema, MakeSchema(options, metadata));
+  NAVI_ASSIGN_OR_RETURN(auto writer, shard::ShardWriter::Open(path, std::move(schema), options.writer));
   return std::unique_ptr<ClipsWriter>(new ClipsWriter(std::move(writer)));
 }
 
@@ -324,14 +324,14 @@ ClipsWriter::ClipsWriter(std::unique_ptr<shard::ShardWriter> writer) : writer_(s
 }
 
 Status ClipsWriter::Append(const ClipsRow& row) {
-  RETURN_IF_ERROR(AppendRequired(row));
-  RETURN_IF_ERROR(AppendOptional(row));
+  NAVI_RETURN_IF_ERROR(AppendRequired(row));
+  NAVI_RETURN_IF_ERROR(AppendOptional(row));
   return writer_->EndRows(1);
 }
 
 Status ClipsWriter::AppendRequired(const ClipsRow& row) {
-  CHECK(row.wp_past != nullptr && row.wp_future != nullptr && row.accel_mps2 != nullptr);
-  RETURN_IF_ERROR(CheckRequiredValues({row.wp_past, row.wp_future, row.speed_mps, row.accel_mps2, row.yaw_rate_rps},
+  NAVI_CHECK(row.wp_past != nullptr && row.wp_future != nullptr && row.accel_mps2 != nullptr);
+  NAVI_RETURN_IF_ERROR(CheckRequiredValues({row.wp_past, row.wp_future, row.speed_mps, row.accel_mps2, row.yaw_rate_rps},
                                       writer_->rows_written(), row.token));
   auto strings = [&](Required c) -> shard::StringBuilder& { return Column<shard::StringBuilder>(required_[c]); };
   auto doubles = [&](Required c) -> shard::NumericBuilder<double>& {
@@ -340,8 +340,8 @@ Status ClipsWriter::AppendRequired(const ClipsRow& row) {
   auto lists = [&](Required c) -> shard::FixedSizeListBuilder& {
     return Column<shard::FixedSizeListBuilder>(required_[c]);
   };
-  RETURN_IF_ERROR(strings(kToken).Append(row.token));
-  RETURN_IF_ERROR(strings(kSceneName).Append(row.scene_name));
+  NAVI_RETURN_IF_ERROR(strings(kToken).Append(row.token));
+  NAVI_RETURN_IF_ERROR(strings(kSceneName).Append(row.scene_name));
   Column<shard::NumericBuilder<int64_t>>(required_[kTimestamp]).Append(row.timestamp_us);
   lists(kWpPast).AppendValues(row.wp_past);
   lists(kWpFuture).AppendValues(row.wp_future);
@@ -355,7 +355,7 @@ Status ClipsWriter::AppendOptional(const ClipsRow& row) {
   auto has = [&](ClipsColumn c) { return optional_[Index(c)] != nullptr; };
   auto values = [&](ClipsColumn c, const double* v) {
     if (!has(c)) return;
-    CHECK_MSG(v != nullptr, std::string("ClipsRow has no ") + ClipsColumnName(c));
+    NAVI_CHECK_MSG(v != nullptr, std::string("ClipsRow has no ") + ClipsColumnName(c));
     Column<shard::FixedSizeListBuilder>(optional_[Index(c)]).AppendValues(v);
   };
   auto string = [&](ClipsColumn c, std::optional<std::string_view> v) -> Status {
@@ -367,15 +367,15 @@ Status ClipsWriter::AppendOptional(const ClipsRow& row) {
     }
     return s.Append(*v);
   };
-  RETURN_IF_ERROR(string(ClipsColumn::kSceneToken, row.scene_token));
-  RETURN_IF_ERROR(string(ClipsColumn::kLocation, row.location));
+  NAVI_RETURN_IF_ERROR(string(ClipsColumn::kSceneToken, row.scene_token));
+  NAVI_RETURN_IF_ERROR(string(ClipsColumn::kLocation, row.location));
   values(ClipsColumn::kEgoPoseWorld, row.ego_pose_world);
-  RETURN_IF_ERROR(string(ClipsColumn::kLidarPath, row.lidar_path));
+  NAVI_RETURN_IF_ERROR(string(ClipsColumn::kLidarPath, row.lidar_path));
   values(ClipsColumn::kKeyframeTimeS, row.keyframe_time_s);
-  if (has(ClipsColumn::kImagePaths)) RETURN_IF_ERROR(AppendImagePaths(row.image_paths));
+  if (has(ClipsColumn::kImagePaths)) NAVI_RETURN_IF_ERROR(AppendImagePaths(row.image_paths));
   values(ClipsColumn::kCamIntrinsic, row.cam_intrinsic);
   values(ClipsColumn::kCamExtrinsic, row.cam_extrinsic);
-  if (has(ClipsColumn::kAgents)) RETURN_IF_ERROR(AppendAgents(row.agents));
+  if (has(ClipsColumn::kAgents)) NAVI_RETURN_IF_ERROR(AppendAgents(row.agents));
   return Status::Ok();
 }
 
@@ -383,7 +383,7 @@ Status ClipsWriter::AppendImagePaths(std::span<const std::optional<std::string_v
   shard::ArrayBuilder& column = *optional_[Index(ClipsColumn::kImagePaths)];
   shard::StringBuilder* items = nullptr;
   if (auto* fixed = dynamic_cast<shard::FixedSizeListBuilder*>(&column)) {
-    CHECK_MSG(paths.size() == static_cast<size_t>(kNumCameras), "image_paths: one entry per camera expected");
+    NAVI_CHECK_MSG(paths.size() == static_cast<size_t>(kNumCameras), "image_paths: one entry per camera expected");
     fixed->Append();
     items = &fixed->child_as<shard::StringBuilder>();
   } else {
@@ -396,7 +396,7 @@ Status ClipsWriter::AppendImagePaths(std::span<const std::optional<std::string_v
       items->AppendNull();
       continue;
     }
-    RETURN_IF_ERROR(items->Append(*p));
+    NAVI_RETURN_IF_ERROR(items->Append(*p));
   }
   return Status::Ok();
 }
@@ -441,8 +441,8 @@ Status ClipsWriter::AppendAgents(std::span<const ClipsAgent> agents) {
   for (const ClipsAgent& a : agents) {
     b.box.Append();
     b.frame.Append(a.frame);
-    RETURN_IF_ERROR(b.instance.Append(a.instance_token));
-    RETURN_IF_ERROR(b.category.Append(a.category));
+    NAVI_RETURN_IF_ERROR(b.instance.Append(a.instance_token));
+    NAVI_RETURN_IF_ERROR(b.category.Append(a.category));
     b.x.Append(a.x);
     b.y.Append(a.y);
     b.z.Append(a.z);
@@ -469,8 +469,8 @@ Status ClipsWriter::ReserveAgents(int64_t boxes, int64_t instance_bytes, int64_t
     d->AppendValues(reinterpret_cast<const double*>(zeros.data()), boxes);
   }
   for (auto [s, bytes] : {std::pair{&b.instance, instance_bytes}, std::pair{&b.category, category_bytes}}) {
-    RETURN_IF_ERROR(s->Append(std::string_view(zeros.data(), static_cast<size_t>(bytes))));
-    for (int64_t i = 1; i < boxes; ++i) RETURN_IF_ERROR(s->Append({}));
+    NAVI_RETURN_IF_ERROR(s->Append(std::string_view(zeros.data(), static_cast<size_t>(bytes))));
+    for (int64_t i = 1; i < boxes; ++i) NAVI_RETURN_IF_ERROR(s->Append({}));
   }
   b.list.Reset();
   return Status::Ok();

@@ -151,8 +151,8 @@ namespace {
 Result<std::vector<std::vector<std::array<double, 2>>>> ReadActionLists(const std::string& path,
                                                                          const std::vector<std::string>& clip_tokens,
                                                                          const std::string& clips_path) {
-  ASSIGN_OR_RETURN(ActionRows rows, ReadActions(path));
-  RETURN_IF_ERROR(CheckRowAligned(clip_tokens, clips_path, rows.tokens, path));
+  NAVI_ASSIGN_OR_RETURN(ActionRows rows, ReadActions(path));
+  NAVI_RETURN_IF_ERROR(CheckRowAligned(clip_tokens, clips_path, rows.tokens, path));
   return std::move(rows.pairs);
 }
 
@@ -162,8 +162,8 @@ Result<std::vector<std::optional<std::string>>> ReadAligned(const std::string& p
                                                             const std::vector<std::string>& clip_tokens,
                                                             const std::string& clips_path) {
   if (path.empty()) return std::vector<std::optional<std::string>>{};
-  ASSIGN_OR_RETURN(TokenStrings t, ReadTokenStrings(path, kind, column));
-  RETURN_IF_ERROR(CheckRowAligned(clip_tokens, clips_path, t.tokens, path));
+  NAVI_ASSIGN_OR_RETURN(TokenStrings t, ReadTokenStrings(path, kind, column));
+  NAVI_RETURN_IF_ERROR(CheckRowAligned(clip_tokens, clips_path, t.tokens, path));
   return std::move(t.values);
 }
 
@@ -185,20 +185,20 @@ ExportRecord ClipRecord(const ClipsBatch& batch, int64_t i) {
 }  // namespace
 
 Status ExportNavidrive(const ExportOptions& o) {
-  RETURN_IF_ERROR(o.Check());
-  ASSIGN_OR_RETURN(auto clips, ClipsReader::Open(o.clips_path));
-  ASSIGN_OR_RETURN(const std::vector<std::string> tokens, clips->ReadTokens());
-  ASSIGN_OR_RETURN(auto commands, ReadAligned(o.commands_path, "commands", "command", tokens, o.clips_path));
-  ASSIGN_OR_RETURN(auto reasons, ReadAligned(o.reasons_path, "reasons", "text", tokens, o.clips_path));
+  NAVI_RETURN_IF_ERROR(o.Check());
+  NAVI_ASSIGN_OR_RETURN(auto clips, ClipsReader::Open(o.clips_path));
+  NAVI_ASSIGN_OR_RETURN(const std::vector<std::string> tokens, clips->ReadTokens());
+  NAVI_ASSIGN_OR_RETURN(auto commands, ReadAligned(o.commands_path, "commands", "command", tokens, o.clips_path));
+  NAVI_ASSIGN_OR_RETURN(auto reasons, ReadAligned(o.reasons_path, "reasons", "text", tokens, o.clips_path));
   std::vector<std::vector<std::array<double, 2>>> actions;
   if (!o.actions_path.empty()) {
-    ASSIGN_OR_RETURN(actions, ReadActionLists(o.actions_path, tokens, o.clips_path));
+    NAVI_ASSIGN_OR_RETURN(actions, ReadActionLists(o.actions_path, tokens, o.clips_path));
   }
 
-  ASSIGN_OR_RETURN(auto file, AtomicFile::Create(o.out_path));
+  NAVI_ASSIGN_OR_RETURN(auto file, AtomicFile::Create(o.out_path));
   int64_t row = 0;
   for (int b = 0; b < clips->num_batches(); ++b) {
-    ASSIGN_OR_RETURN(ClipsBatch batch, clips->ReadBatch(b));
+    NAVI_ASSIGN_OR_RETURN(ClipsBatch batch, clips->ReadBatch(b));
     for (int64_t i = 0; i < batch.num_rows; ++i, ++row) {
       ExportRecord rec = ClipRecord(batch, i);
       if (!commands.empty()) {
@@ -209,10 +209,10 @@ Status ExportNavidrive(const ExportOptions& o) {
       }
       if (!actions.empty()) rec.action_future = actions[row];
       if (!reasons.empty()) rec.reason = reasons[row];
-      RETURN_IF_ERROR(file->Write(FormatRecordLine(rec)));
+      NAVI_RETURN_IF_ERROR(file->Write(FormatRecordLine(rec)));
     }
   }
-  RETURN_IF_ERROR(file->Commit());
+  NAVI_RETURN_IF_ERROR(file->Commit());
   log::Info("{}: {} records", o.out_path, row);
   return Status::Ok();
 }
@@ -265,7 +265,7 @@ Status ParseNavidriveLine(std::string_view line, NavidriveRecord* rec, std::stri
       std::string_view s;
       if (auto e = v.get_string().get(s)) return bad(e);
       *why = "unknown command";
-      ASSIGN_OR_RETURN(command::Command c, command::ParseCommand(s));
+      NAVI_ASSIGN_OR_RETURN(command::Command c, command::ParseCommand(s));
       rec->command = std::string(command::CommandName(c));
       has_command = true;
     } else if (key == "wp_past" || key == "wp_future") {
@@ -432,7 +432,7 @@ Status ImportWriters::Open(const std::string& out_dir, const std::string& input_
     meta->input_hashes = {{"navidrive_jsonl", input_hash}};
   };
   auto open = [&](const char* kind) -> Result<std::unique_ptr<shard::ShardWriter>> {
-    ASSIGN_OR_RETURN(const shard::DeclaredSchema* d, shard::FindDeclaredSchema(kind));
+    NAVI_ASSIGN_OR_RETURN(const shard::DeclaredSchema* d, shard::FindDeclaredSchema(kind));
     shard::Schema schema = d->ToSchema();
     shard::ShardMetadata meta = d->BaseMetadata("nusc-slice");
     stamp(&meta);
@@ -442,12 +442,12 @@ Status ImportWriters::Open(const std::string& out_dir, const std::string& input_
   ClipsWriterOptions options;
   options.columns = {ClipsColumn::kImagePaths};
   options.image_paths_layout = ImagePathsLayout::kAsListed;
-  ASSIGN_OR_RETURN(shard::ShardMetadata meta, ClipsWriter::Metadata("nusc-slice"));
+  NAVI_ASSIGN_OR_RETURN(shard::ShardMetadata meta, ClipsWriter::Metadata("nusc-slice"));
   stamp(&meta);
-  ASSIGN_OR_RETURN(clips, ClipsWriter::Open(out_dir + "/clips.arrow", options, std::move(meta)));
-  ASSIGN_OR_RETURN(commands, open("commands"));
-  ASSIGN_OR_RETURN(reasons, open("reasons"));
-  ASSIGN_OR_RETURN(actions, open("actions"));
+  NAVI_ASSIGN_OR_RETURN(clips, ClipsWriter::Open(out_dir + "/clips.arrow", options, std::move(meta)));
+  NAVI_ASSIGN_OR_RETURN(commands, open("commands"));
+  NAVI_ASSIGN_OR_RETURN(reasons, open("reasons"));
+  NAVI_ASSIGN_OR_RETURN(actions, open("actions"));
   return Status::Ok();
 }
 
@@ -464,21 +464,21 @@ Status ImportWriters::Append(const NavidriveRecord& r) {
   row.yaw_rate_rps = r.yr_val;
   row.ego_state_source = "can_bus";
   row.image_paths = paths;
-  RETURN_IF_ERROR(clips->Append(row));
+  NAVI_RETURN_IF_ERROR(clips->Append(row));
 
-  RETURN_IF_ERROR(commands->column<shard::StringBuilder>("token").Append(r.token));
-  RETURN_IF_ERROR(commands->column<shard::StringBuilder>("command").Append(r.command));
-  RETURN_IF_ERROR(commands->EndRows(1));
+  NAVI_RETURN_IF_ERROR(commands->column<shard::StringBuilder>("token").Append(r.token));
+  NAVI_RETURN_IF_ERROR(commands->column<shard::StringBuilder>("command").Append(r.command));
+  NAVI_RETURN_IF_ERROR(commands->EndRows(1));
 
-  RETURN_IF_ERROR(reasons->column<shard::StringBuilder>("token").Append(r.token));
+  NAVI_RETURN_IF_ERROR(reasons->column<shard::StringBuilder>("token").Append(r.token));
   if (r.reason) {
-    RETURN_IF_ERROR(reasons->column<shard::StringBuilder>("text").Append(*r.reason));
+    NAVI_RETURN_IF_ERROR(reasons->column<shard::StringBuilder>("text").Append(*r.reason));
   } else {
     reasons->column<shard::StringBuilder>("text").AppendNull();
   }
-  RETURN_IF_ERROR(reasons->EndRows(1));
+  NAVI_RETURN_IF_ERROR(reasons->EndRows(1));
 
-  RETURN_IF_ERROR(actions->column<shard::StringBuilder>("token").Append(r.token));
+  NAVI_RETURN_IF_ERROR(actions->column<shard::StringBuilder>("token").Append(r.token));
   auto& act = actions->column<shard::ListBuilder>("actions_future");
   act.Append();
   for (const auto& a : r.action_future) act.child_as<shard::FixedSizeListBuilder>().AppendValues(a.data());
@@ -486,20 +486,20 @@ Status ImportWriters::Append(const NavidriveRecord& r) {
 }
 
 Status ImportWriters::Finish() {
-  RETURN_IF_ERROR(clips->Finish());
-  RETURN_IF_ERROR(commands->Finish());
-  RETURN_IF_ERROR(reasons->Finish());
+  NAVI_RETURN_IF_ERROR(clips->Finish());
+  NAVI_RETURN_IF_ERROR(commands->Finish());
+  NAVI_RETURN_IF_ERROR(reasons->Finish());
   return actions->Finish();
 }
 
 }  // namespace
 
 Status ImportNavidrive(const ImportOptions& o, ImportStats* stats_out) {
-  RETURN_IF_ERROR(o.Check());
-  ASSIGN_OR_RETURN(std::string text, ReadFileToString(o.jsonl_path));
-  ASSIGN_OR_RETURN(std::string input_hash, HashFile(o.jsonl_path));
+  NAVI_RETURN_IF_ERROR(o.Check());
+  NAVI_ASSIGN_OR_RETURN(std::string text, ReadFileToString(o.jsonl_path));
+  NAVI_ASSIGN_OR_RETURN(std::string input_hash, HashFile(o.jsonl_path));
   ImportStats stats;
-  ASSIGN_OR_RETURN(const std::vector<NavidriveRecord> records, ReadRecords(o.jsonl_path, text, &stats));
+  NAVI_ASSIGN_OR_RETURN(const std::vector<NavidriveRecord> records, ReadRecords(o.jsonl_path, text, &stats));
   int64_t unusable = 0;
   const std::string reasons = UnusableSummary(stats, &unusable);
   if (records.empty()) {
@@ -508,16 +508,16 @@ Status ImportNavidrive(const ImportOptions& o, ImportStats* stats_out) {
   }
 
   // The four shards appear together or not at all: a failed or killed run leaves none of them.
-  ASSIGN_OR_RETURN(auto outputs, AtomicFileSet::Create(o.out_dir));
+  NAVI_ASSIGN_OR_RETURN(auto outputs, AtomicFileSet::Create(o.out_dir));
   ImportWriters writers;
-  RETURN_IF_ERROR(writers.Open(outputs->path(), input_hash));
+  NAVI_RETURN_IF_ERROR(writers.Open(outputs->path(), input_hash));
   Progress progress("importing records", stats.rows, "records");
   for (const NavidriveRecord& r : records) {
-    RETURN_IF_ERROR(writers.Append(r));
+    NAVI_RETURN_IF_ERROR(writers.Append(r));
     progress.Add(1);
   }
-  RETURN_IF_ERROR(writers.Finish());
-  RETURN_IF_ERROR(outputs->Commit());
+  NAVI_RETURN_IF_ERROR(writers.Finish());
+  NAVI_RETURN_IF_ERROR(outputs->Commit());
   progress.Finish();
   log::Info("imported {} of {} records from {} into {}/{{clips,commands,reasons,actions}}.arrow; {} unusable{}{}{}",
             stats.rows, stats.lines, o.jsonl_path, o.out_dir, unusable, unusable ? " (" : "", reasons,

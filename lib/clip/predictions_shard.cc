@@ -26,19 +26,19 @@ Result<FloatValues> AsFloat(const ArrayData& a, const std::string& what) {
 
 Result<CandidateLists> AsCandidateLists(const ArrayData& column, const std::string& path) {
   CandidateLists l;
-  ASSIGN_OR_RETURN(l.outer, shard::AsList(column));
+  NAVI_ASSIGN_OR_RETURN(l.outer, shard::AsList(column));
   l.candidates = l.outer.child;
   const ArrayData* values = nullptr;
   if (l.candidates->type().id == TypeId::kFixedSizeList) {
-    ASSIGN_OR_RETURN(auto v, shard::AsFixedSizeList(*l.candidates));
+    NAVI_ASSIGN_OR_RETURN(auto v, shard::AsFixedSizeList(*l.candidates));
     l.fixed_size = v.list_size;
     values = v.child;
   } else {
-    ASSIGN_OR_RETURN(auto v, shard::AsList(*l.candidates));
+    NAVI_ASSIGN_OR_RETURN(auto v, shard::AsList(*l.candidates));
     l.inner_offsets = v.offsets;
     values = v.child;
   }
-  ASSIGN_OR_RETURN(l.values, AsFloat(*values, path + ": waypoints"));
+  NAVI_ASSIGN_OR_RETURN(l.values, AsFloat(*values, path + ": waypoints"));
   return l;
 }
 
@@ -69,19 +69,19 @@ Result<std::unique_ptr<PredictionsReader>> PredictionsReader::Open(const std::st
   std::unique_ptr<PredictionsReader> r(new PredictionsReader());
   shard::ReaderOptions options;
   options.check_utf8 = true;  // tokens a stage copies into its output
-  ASSIGN_OR_RETURN(r->shard_, shard::ShardReader::Open(path, options));
-  ASSIGN_OR_RETURN(r->token_, r->shard_->ColumnIndex("token"));
-  ASSIGN_OR_RETURN(r->waypoints_, r->shard_->ColumnIndex("waypoints"));
-  RETURN_IF_ERROR(CheckSchema(r->shard_->schema(), path, r->token_, r->waypoints_));
+  NAVI_ASSIGN_OR_RETURN(r->shard_, shard::ShardReader::Open(path, options));
+  NAVI_ASSIGN_OR_RETURN(r->token_, r->shard_->ColumnIndex("token"));
+  NAVI_ASSIGN_OR_RETURN(r->waypoints_, r->shard_->ColumnIndex("waypoints"));
+  NAVI_RETURN_IF_ERROR(CheckSchema(r->shard_->schema(), path, r->token_, r->waypoints_));
   return r;
 }
 
 Result<PredictionsBatch> PredictionsReader::ReadBatch(int b) const {
   PredictionsBatch out;
-  ASSIGN_OR_RETURN(out.batch, shard_->ReadBatch(b));
+  NAVI_ASSIGN_OR_RETURN(out.batch, shard_->ReadBatch(b));
   out.num_rows = out.batch.num_rows;
-  ASSIGN_OR_RETURN(out.token, shard::AsString(out.batch.column(token_)));
-  ASSIGN_OR_RETURN(out.waypoints, AsCandidateLists(out.batch.column(waypoints_), path()));
+  NAVI_ASSIGN_OR_RETURN(out.token, shard::AsString(out.batch.column(token_)));
+  NAVI_ASSIGN_OR_RETURN(out.waypoints, AsCandidateLists(out.batch.column(waypoints_), path()));
   return out;
 }
 

@@ -18,38 +18,38 @@ shard::ReaderOptions Utf8Checked() {
 
 Result<TokenStrings> ReadTokenStrings(const std::string& path, std::string_view kind, std::string_view column,
                                       KindCheck check) {
-  ASSIGN_OR_RETURN(auto reader, shard::ShardReader::Open(path, Utf8Checked()));
+  NAVI_ASSIGN_OR_RETURN(auto reader, shard::ShardReader::Open(path, Utf8Checked()));
   if (check == KindCheck::kDeclared) {
-    RETURN_IF_ERROR(shard::CheckDeclared(reader->schema(), path, kind));
+    NAVI_RETURN_IF_ERROR(shard::CheckDeclared(reader->schema(), path, kind));
   } else if (auto declared = reader->schema().GetMetadata(shard::kMetaSchema); declared && *declared != kind) {
     log::Warn("{}: schema metadata says '{}', reading it as {}", path, *declared, kind);
   }
   TokenStrings out;
   out.path = path;
-  ASSIGN_OR_RETURN(out.tokens, shard::ReadStringColumn(*reader, "token"));
-  ASSIGN_OR_RETURN(out.values, shard::ReadStringColumn(*reader, column));
+  NAVI_ASSIGN_OR_RETURN(out.tokens, shard::ReadStringColumn(*reader, "token"));
+  NAVI_ASSIGN_OR_RETURN(out.values, shard::ReadStringColumn(*reader, column));
   return out;
 }
 
 Result<ReasonRows> ReadReasons(const std::string& path, KindCheck check) {
   ReasonRows out;
-  ASSIGN_OR_RETURN(out.text, ReadTokenStrings(path, "reasons", "text", check));
-  ASSIGN_OR_RETURN(auto reader, shard::ShardReader::Open(path, Utf8Checked()));
+  NAVI_ASSIGN_OR_RETURN(out.text, ReadTokenStrings(path, "reasons", "text", check));
+  NAVI_ASSIGN_OR_RETURN(auto reader, shard::ShardReader::Open(path, Utf8Checked()));
   if (reader->schema().FieldIndex("action") >= 0) {
-    ASSIGN_OR_RETURN(out.action, shard::ReadStringColumn(*reader, "action"));
+    NAVI_ASSIGN_OR_RETURN(out.action, shard::ReadStringColumn(*reader, "action"));
   }
   return out;
 }
 
 Result<ActionRows> ReadActions(const std::string& path) {
-  ASSIGN_OR_RETURN(auto reader, shard::ShardReader::Open(path, Utf8Checked()));
-  RETURN_IF_ERROR(shard::CheckDeclared(reader->schema(), path, "actions"));
+  NAVI_ASSIGN_OR_RETURN(auto reader, shard::ShardReader::Open(path, Utf8Checked()));
+  NAVI_RETURN_IF_ERROR(shard::CheckDeclared(reader->schema(), path, "actions"));
   ActionRows out;
   out.path = path;
-  ASSIGN_OR_RETURN(out.tokens, shard::ReadStringColumn(*reader, "token"));
-  ASSIGN_OR_RETURN(const int c, reader->ColumnIndex("actions_future"));
+  NAVI_ASSIGN_OR_RETURN(out.tokens, shard::ReadStringColumn(*reader, "token"));
+  NAVI_ASSIGN_OR_RETURN(const int c, reader->ColumnIndex("actions_future"));
   for (int b = 0; b < reader->num_batches(); ++b) {
-    ASSIGN_OR_RETURN(shard::RecordBatch batch, reader->ReadBatch(b));
+    NAVI_ASSIGN_OR_RETURN(shard::RecordBatch batch, reader->ReadBatch(b));
     auto list = shard::AsList(batch.column(c));
     if (!list.ok()) return list.status().WithContext(path);
     auto values = shard::AsFlatFixedSizeList<double>(*list->child, 2);

@@ -174,7 +174,7 @@ Result<std::string> HashTables(const Database& db) {
     if (file_hash.empty()) {
       std::error_code ec;
       if (!std::filesystem::exists(path, ec)) continue;
-      ASSIGN_OR_RETURN(file_hash, HashFile(path));
+      NAVI_ASSIGN_OR_RETURN(file_hash, HashFile(path));
     }
     h.Update(std::string(t) + "=" + file_hash + ";");
   }
@@ -298,14 +298,14 @@ class Slicer {
 Status Slicer::Open(Lap& lap) {
   ClipsWriterOptions options;
   for (int c = 0; c < kNumOptionalColumns; ++c) options.columns.push_back(static_cast<ClipsColumn>(c));
-  ASSIGN_OR_RETURN(shard::ShardMetadata meta, ClipsWriter::Metadata("nusc-slice"));
+  NAVI_ASSIGN_OR_RETURN(shard::ShardMetadata meta, ClipsWriter::Metadata("nusc-slice"));
   meta.params_json = ParamsJson(o_);
-  ASSIGN_OR_RETURN(std::string tables_hash, HashTables(db_));
+  NAVI_ASSIGN_OR_RETURN(std::string tables_hash, HashTables(db_));
   meta.input_hashes = {{"dataroot_tables", tables_hash}};
   log::Debug("timing: table hashes in {}", lap());
-  ASSIGN_OR_RETURN(writer_, ClipsWriter::Open(o_.out_path, options, std::move(meta)));
+  NAVI_ASSIGN_OR_RETURN(writer_, ClipsWriter::Open(o_.out_path, options, std::move(meta)));
   if (!o_.navidrive_jsonl.empty()) {
-    ASSIGN_OR_RETURN(jsonl_, AtomicFile::Create(o_.navidrive_jsonl));
+    NAVI_ASSIGN_OR_RETURN(jsonl_, AtomicFile::Create(o_.navidrive_jsonl));
   }
   return Status::Ok();
 }
@@ -421,7 +421,7 @@ void Slicer::FindCandidates(const SceneInputs& in) {
 Status Slicer::SliceScene(int32_t scene_id, CanPrefetcher* can_prefetch) {
   SceneInputs in;
   bool used = false;
-  RETURN_IF_ERROR(LoadScene(scene_id, can_prefetch, &in, &used));
+  NAVI_RETURN_IF_ERROR(LoadScene(scene_id, can_prefetch, &in, &used));
   if (!used) return Status::Ok();
   FindCandidates(in);
   const HeadingJumps jumps = FindHeadingJumps(in.poses, o_.max_heading_step_rad);
@@ -438,8 +438,8 @@ Status Slicer::SliceScene(int32_t scene_id, CanPrefetcher* can_prefetch) {
     }
     Window w;
     FillWaypoints(in, c, &w);
-    RETURN_IF_ERROR(EgoState(in, c, &w));
-    RETURN_IF_ERROR(WriteWindow(in, c, w));
+    NAVI_RETURN_IF_ERROR(EgoState(in, c, &w));
+    NAVI_RETURN_IF_ERROR(WriteWindow(in, c, w));
     ++stats_.windows;
     ++(w.from_can ? stats_.windows_can_bus : stats_.windows_ego_pose);
   }
@@ -497,9 +497,9 @@ Status Slicer::WriteWindow(const SceneInputs& in, int c, const Window& w) {
   row.cam_intrinsic = cameras.intrinsic;
   row.cam_extrinsic = cameras.extrinsic;
   row.agents = agents_;
-  RETURN_IF_ERROR(writer_->Append(row));
+  NAVI_RETURN_IF_ERROR(writer_->Append(row));
   stats_.agents += static_cast<int64_t>(agents_.size());
-  if (jsonl_) RETURN_IF_ERROR(ExportRecordLine(sample, w, cameras));
+  if (jsonl_) NAVI_RETURN_IF_ERROR(ExportRecordLine(sample, w, cameras));
   return Status::Ok();
 }
 
@@ -560,8 +560,8 @@ Status Slicer::Finish(Lap& lap) {
                                db_.TablePath("scene"), kWindow);
   }
   log::Debug("timing: slicing (CAN bus, windows, agents, column building) in {}", lap());
-  RETURN_IF_ERROR(writer_->Finish());
-  if (jsonl_) RETURN_IF_ERROR(jsonl_->Commit());
+  NAVI_RETURN_IF_ERROR(writer_->Finish());
+  if (jsonl_) NAVI_RETURN_IF_ERROR(jsonl_->Commit());
   log::Debug("timing: shard written in {}", lap());
   return Status::Ok();
 }
@@ -571,7 +571,7 @@ Result<std::vector<int32_t>> SelectScenes(const SliceOptions& o, const Database&
   std::vector<int32_t> scene_ids;
   std::vector<std::string> wanted = o.scenes;
   if (!o.split.empty()) {
-    ASSIGN_OR_RETURN(wanted, nusc::SplitScenes(o.split));
+    NAVI_ASSIGN_OR_RETURN(wanted, nusc::SplitScenes(o.split));
   }
   if (wanted.empty()) {
     for (size_t i = 0; i < db.scenes.size(); ++i) scene_ids.push_back(static_cast<int32_t>(i));
@@ -644,23 +644,23 @@ Status SliceOptions::Check() const {
 }
 
 Status RunSlice(const SliceOptions& o, SliceStats* stats_out) {
-  RETURN_IF_ERROR(o.Check());
+  NAVI_RETURN_IF_ERROR(o.Check());
   Lap lap;
   // With a split or a scene list, the CAN bus files are read while the tables load; without, the
   // scenes are known once they are loaded.
   std::unique_ptr<CanPrefetcher> can_prefetch;
   if (!o.split.empty()) {
-    ASSIGN_OR_RETURN(std::vector<std::string> names, nusc::SplitScenes(o.split));
+    NAVI_ASSIGN_OR_RETURN(std::vector<std::string> names, nusc::SplitScenes(o.split));
     can_prefetch = StartCanPrefetch(o, std::move(names));
   } else if (!o.scenes.empty()) {
     can_prefetch = StartCanPrefetch(o, o.scenes);
   }
   nusc::LoadOptions load;
   load.annotations = o.agents;
-  ASSIGN_OR_RETURN(auto db, Database::Load(o.dataroot, o.version, load));
+  NAVI_ASSIGN_OR_RETURN(auto db, Database::Load(o.dataroot, o.version, load));
   log::Debug("timing: tables loaded and indexed in {}", lap());
   SliceStats stats;
-  ASSIGN_OR_RETURN(const std::vector<int32_t> scene_ids, SelectScenes(o, *db, &stats));
+  NAVI_ASSIGN_OR_RETURN(const std::vector<int32_t> scene_ids, SelectScenes(o, *db, &stats));
   if (!can_prefetch) {
     std::vector<std::string> names;
     for (int32_t id : scene_ids) names.push_back(db->scenes[id].name);
@@ -668,14 +668,14 @@ Status RunSlice(const SliceOptions& o, SliceStats* stats_out) {
   }
 
   Slicer slicer(o, *db, &stats);
-  RETURN_IF_ERROR(slicer.Open(lap));
-  RETURN_IF_ERROR(slicer.ReserveAgents(scene_ids));
+  NAVI_RETURN_IF_ERROR(slicer.Open(lap));
+  NAVI_RETURN_IF_ERROR(slicer.ReserveAgents(scene_ids));
   Progress progress("slicing scenes", static_cast<int64_t>(scene_ids.size()), "scenes");
   for (int32_t scene_id : scene_ids) {
     progress.Add(1);
-    RETURN_IF_ERROR(slicer.SliceScene(scene_id, can_prefetch.get()));
+    NAVI_RETURN_IF_ERROR(slicer.SliceScene(scene_id, can_prefetch.get()));
   }
-  RETURN_IF_ERROR(slicer.Finish(lap));
+  NAVI_RETURN_IF_ERROR(slicer.Finish(lap));
   progress.Finish();
   LogSummary(o, stats);
   if (stats_out) *stats_out = stats;

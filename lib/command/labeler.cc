@@ -46,14 +46,14 @@ std::string FormatHistogram(const std::array<int64_t, kNumCommands>& h) {
 namespace {
 
 Result<std::unique_ptr<shard::ShardWriter>> OpenCommandsWriter(const LabelerOptions& o) {
-  ASSIGN_OR_RETURN(const shard::DeclaredSchema* declared, shard::FindDeclaredSchema("commands"));
+  NAVI_ASSIGN_OR_RETURN(const shard::DeclaredSchema* declared, shard::FindDeclaredSchema("commands"));
   shard::Schema schema = declared->ToSchema();
   shard::ShardMetadata meta = declared->BaseMetadata("command-labeler");
   meta.params_json = fmt::format(
       R"({{"source": "{}", "stop_x_m": {}, "slight_y_m": {}, "hard_y_m": {}, "round_decimals": {}}})",
       SourceName(o.source), o.thresholds.stop_x_m, o.thresholds.slight_y_m, o.thresholds.hard_y_m,
       o.thresholds.round_decimals);
-  ASSIGN_OR_RETURN(std::string clips_hash, HashFile(o.clips_path));
+  NAVI_ASSIGN_OR_RETURN(std::string clips_hash, HashFile(o.clips_path));
   meta.input_hashes = {{"clips", clips_hash}};
   meta.StampOnto(&schema);
   return shard::ShardWriter::Open(o.out_path, schema);
@@ -87,28 +87,28 @@ Status CheckRuleInputs(const LabelerOptions& o, const clip::ClipsBatch& batch, i
 }  // namespace
 
 Status RunLabeler(const LabelerOptions& o, LabelerStats* stats_out) {
-  RETURN_IF_ERROR(o.Check());
-  ASSIGN_OR_RETURN(auto reader, clip::ClipsReader::Open(o.clips_path));
-  ASSIGN_OR_RETURN(auto writer, OpenCommandsWriter(o));
+  NAVI_RETURN_IF_ERROR(o.Check());
+  NAVI_ASSIGN_OR_RETURN(auto reader, clip::ClipsReader::Open(o.clips_path));
+  NAVI_ASSIGN_OR_RETURN(auto writer, OpenCommandsWriter(o));
   auto& out_token = writer->column<shard::StringBuilder>("token");
   auto& out_command = writer->column<shard::StringBuilder>("command");
 
   LabelerStats stats;
   Progress progress("labeling clips", reader->num_rows(), "clips");
   for (int b = 0; b < reader->num_batches(); ++b) {
-    ASSIGN_OR_RETURN(clip::ClipsBatch batch, reader->ReadBatch(b));
+    NAVI_ASSIGN_OR_RETURN(clip::ClipsBatch batch, reader->ReadBatch(b));
     for (int64_t i = 0; i < batch.num_rows; ++i) {
-      RETURN_IF_ERROR(CheckRuleInputs(o, batch, i));
+      NAVI_RETURN_IF_ERROR(CheckRuleInputs(o, batch, i));
       const Command c = Classify(o, batch, i);
-      RETURN_IF_ERROR(out_token.Append(batch.token[i]));
-      RETURN_IF_ERROR(out_command.Append(CommandName(c)));
-      RETURN_IF_ERROR(writer->EndRows(1));
+      NAVI_RETURN_IF_ERROR(out_token.Append(batch.token[i]));
+      NAVI_RETURN_IF_ERROR(out_command.Append(CommandName(c)));
+      NAVI_RETURN_IF_ERROR(writer->EndRows(1));
       ++stats.histogram[static_cast<int>(c)];
       ++stats.rows;
     }
     progress.Add(batch.num_rows);
   }
-  RETURN_IF_ERROR(writer->Finish());
+  NAVI_RETURN_IF_ERROR(writer->Finish());
   progress.Finish();
   log::Info("wrote {} commands ({}) to {}; class histogram:\n{}", stats.rows, SourceName(o.source), o.out_path,
             FormatHistogram(stats.histogram));

@@ -1,63 +1,60 @@
-# driver: the Driver model of NaviDriveVLM — dataset assembly from shards, byte-level BPE
-# tokenizer, output grammar, and (the only place in navidrive that includes libtorch) the
-# transformer / ego-MLP, trainer and KV-cached constrained sampler.
+# driver: the Driver model of NaviDriveVLM, in layers, each a target that links only the ones below
+# it (tests/driver/layering_test.sh checks the includes follow):
+#   data/     torch-free: examples from shards, the tokenizer, the output grammar, model config
+#   kernels/  torch-free: the decoder's hand-written loops (attention, softmax, CPU products)
+#   options   torch-free: options.h, the plain types driver-sft's flags bind to
+#   model/    torch: the modules, batches, the loss, checkpoints, the model directory
+#   train/    torch: the trainer, its schedule, the collective (data-parallel) layer, metrics logs
+#   sample/   torch: the KV-cached constrained sampler, token picks, consensus, predictions shard
+#   top       driver.h's entry points (train.cc, predict.cc) and the model kinds (lm.cc, mlp.cc)
+# libtorch is the only heavy dependency (each torch translation unit costs ~30 s to compile) and
+# stays out of data, kernels and options, so the tools and tests that need only those skip it.
 find_package(Torch REQUIRED)
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgcodecs imgproc)
 
-# Torch-free part: what the tool, tests and pipelines link without paying for torch headers.
-add_library(navidrive_driver_data STATIC
-  ${CMAKE_CURRENT_SOURCE_DIR}/dataset.cc
-  ${CMAKE_CURRENT_SOURCE_DIR}/tokenizer.cc
-  ${CMAKE_CURRENT_SOURCE_DIR}/grammar.cc
-  ${CMAKE_CURRENT_SOURCE_DIR}/score.cc
-  ${CMAKE_CURRENT_SOURCE_DIR}/consensus.cc
-  ${CMAKE_CURRENT_SOURCE_DIR}/tfevents.cc
-  ${CMAKE_CURRENT_SOURCE_DIR}/model_config.cc
-  ${CMAKE_CURRENT_SOURCE_DIR}/options.cc
-  ${CMAKE_CURRENT_SOURCE_DIR}/distributed.cc
-  ${CMAKE_CURRENT_SOURCE_DIR}/model_dir.cc
-  ${CMAKE_CURRENT_SOURCE_DIR}/encode.cc
-  ${CMAKE_CURRENT_SOURCE_DIR}/metrics_log.cc
-  ${CMAKE_CURRENT_SOURCE_DIR}/token_pick.cc
-  ${CMAKE_CURRENT_SOURCE_DIR}/candidates.cc
-  ${CMAKE_CURRENT_SOURCE_DIR}/predictions_writer.cc
-  ${CMAKE_CURRENT_SOURCE_DIR}/attention_loops.cc
-  ${CMAKE_CURRENT_SOURCE_DIR}/softmax_rows.cc
-  ${CMAKE_CURRENT_SOURCE_DIR}/cpu_gemm.cc)
-target_include_directories(navidrive_driver_data PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
-target_link_libraries(navidrive_driver_data PUBLIC navidrive_clips_shard navidrive_shard navidrive_action navidrive_command navidrive_eval
-  PRIVATE nlohmann_json::nlohmann_json PkgConfig::ISAL PkgConfig::SLEEF)
+set(DRIVER_DIR ${CMAKE_CURRENT_SOURCE_DIR})
+function(navidrive_driver_layer name)
+  cmake_parse_arguments(L "TORCH" "" "SOURCES;PUBLIC;PRIVATE" ${ARGN})
+  list(TRANSFORM L_SOURCES PREPEND ${DRIVER_DIR}/)
+  add_library(${name} STATIC ${L_SOURCES})
+  target_include_directories(${name} PUBLIC ${DRIVER_DIR}/..)
+  target_link_libraries(${name} PUBLIC ${L_PUBLIC} PRIVATE ${L_PRIVATE} nlohmann_json::nlohmann_json)
+  if(L_TORCH)
+    target_include_directories(${name} SYSTEM PRIVATE ${TORCH_INCLUDE_DIRS} ${OpenCV_INCLUDE_DIRS})
+    target_link_libraries(${name} PRIVATE ${TORCH_LIBRARIES} ${OpenCV_LIBS} ${CMAKE_DL_LIBS})
+  endif()
+endfunction()
 
-# The torch part (each torch translation unit costs ~30 s to compile): the modules, checkpoints,
-# batches, the trainers, the sampler and the benchmarks. train.cc, predict.cc, lm.cc and
-# driver_model.cc are torch-free: what every model kind shares, and the kind registry.
-add_library(navidrive_driver STATIC
-  ${CMAKE_CURRENT_SOURCE_DIR}/model.cc
-  ${CMAKE_CURRENT_SOURCE_DIR}/checkpoint.cc
-  ${CMAKE_CURRENT_SOURCE_DIR}/runtime.cc
-  ${CMAKE_CURRENT_SOURCE_DIR}/collective.cc
-  ${CMAKE_CURRENT_SOURCE_DIR}/batch.cc
-  ${CMAKE_CURRENT_SOURCE_DIR}/lm_loss.cc
-  ${CMAKE_CURRENT_SOURCE_DIR}/schedule.cc
-  ${CMAKE_CURRENT_SOURCE_DIR}/lm_train.cc
-  ${CMAKE_CURRENT_SOURCE_DIR}/sampler.cc
-  ${CMAKE_CURRENT_SOURCE_DIR}/shared_step.cc
-  ${CMAKE_CURRENT_SOURCE_DIR}/lm_predict.cc
-  ${CMAKE_CURRENT_SOURCE_DIR}/mlp.cc
-  ${CMAKE_CURRENT_SOURCE_DIR}/bench.cc
-  ${CMAKE_CURRENT_SOURCE_DIR}/lm.cc
-  ${CMAKE_CURRENT_SOURCE_DIR}/driver_model.cc
-  ${CMAKE_CURRENT_SOURCE_DIR}/train.cc
-  ${CMAKE_CURRENT_SOURCE_DIR}/predict.cc)
-target_include_directories(navidrive_driver PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
-target_include_directories(navidrive_driver SYSTEM PRIVATE ${TORCH_INCLUDE_DIRS} ${OpenCV_INCLUDE_DIRS})
-target_link_libraries(navidrive_driver PUBLIC navidrive_driver_data
-  PRIVATE ${TORCH_LIBRARIES} ${OpenCV_LIBS} nlohmann_json::nlohmann_json ${CMAKE_DL_LIBS})
+navidrive_driver_layer(navidrive_driver_data
+  SOURCES data/dataset.cc data/tokenizer.cc data/encode.cc data/grammar.cc data/model_config.cc data/score.cc
+  PUBLIC navidrive_clips_shard navidrive_shard navidrive_action navidrive_command navidrive_eval)
+navidrive_driver_layer(navidrive_driver_kernels
+  SOURCES kernels/attention_loops.cc kernels/softmax_rows.cc kernels/cpu_gemm.cc
+  PUBLIC navidrive_util
+  PRIVATE PkgConfig::SLEEF ${CMAKE_DL_LIBS})
+navidrive_driver_layer(navidrive_driver_options
+  SOURCES options.cc
+  PUBLIC navidrive_driver_data)
+navidrive_driver_layer(navidrive_driver_model TORCH
+  SOURCES model/model.cc model/checkpoint.cc model/batch.cc model/lm_loss.cc model/runtime.cc model/model_dir.cc
+  PUBLIC navidrive_driver_options navidrive_driver_kernels)
+navidrive_driver_layer(navidrive_driver_train TORCH
+  SOURCES train/lm_train.cc train/schedule.cc train/collective_launch.cc train/collective.cc
+          train/metrics_log.cc train/tfevents.cc
+  PUBLIC navidrive_driver_model
+  PRIVATE PkgConfig::ISAL)
+navidrive_driver_layer(navidrive_driver_sample TORCH
+  SOURCES sample/lm_predict.cc sample/sampler.cc sample/shared_step.cc sample/token_pick.cc
+          sample/candidates.cc sample/consensus.cc sample/predictions_writer.cc
+  PUBLIC navidrive_driver_model)
+navidrive_driver_layer(navidrive_driver TORCH
+  SOURCES train.cc predict.cc driver_model.cc lm.cc mlp.cc
+  PUBLIC navidrive_driver_train navidrive_driver_sample)
 
 # Data-parallel training over c10d (collective.cc): libtorch exports ProcessGroupGloo, whose
 # header is behind USE_C10D_GLOO and includes Gloo's own (libgloo-dev). A CUDA libtorch also
 # takes NCCL for CUDA tensors.
-set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/collective.cc PROPERTIES COMPILE_DEFINITIONS USE_C10D_GLOO)
+set_source_files_properties(${DRIVER_DIR}/train/collective.cc PROPERTIES COMPILE_DEFINITIONS USE_C10D_GLOO)
 if(TORCH_CUDA_LIBRARIES AND EXISTS "${TORCH_INSTALL_PREFIX}/include/torch/csrc/distributed/c10d/ProcessGroupNCCL.hpp")
-  set_property(SOURCE ${CMAKE_CURRENT_SOURCE_DIR}/collective.cc APPEND PROPERTY COMPILE_DEFINITIONS USE_C10D_NCCL)
+  set_property(SOURCE ${DRIVER_DIR}/train/collective.cc APPEND PROPERTY COMPILE_DEFINITIONS USE_C10D_NCCL)
 endif()

@@ -1,12 +1,12 @@
 // driver-sft's library entry points: train the Driver (a decoder-only transformer over the
 // prompt tokens, or the ego-MLP baseline) and sample K trajectories from it. Torch stays behind
-// this header (the units under internal/), so tools and tests that include it compile without
-// libtorch.
+// this header (the units under model/, train/ and sample/), so tools and tests that include it
+// compile without libtorch. The options and summaries they take are in options.h.
 //
 // A model directory holds: config.json (model + prompt options + tokenizer hash), tokenizer.json,
 // model.pt (final weights), checkpoints/epoch-N.pt (weights + optimizer, one per epoch),
 // metrics.csv (one row per optimizer step and per epoch's validation) and the same rows as a
-// TensorBoard event file, events.out.tfevents.<start time>.driver-sft (tfevents.h).
+// TensorBoard event file, events.out.tfevents.<start time>.driver-sft (train/tfevents.h).
 #pragma once
 
 #include <cstdint>
@@ -15,132 +15,13 @@
 #include <string_view>
 #include <vector>
 
-#include "driver/consensus.h"
-#include "driver/dataset.h"
-#include "driver/distributed.h"
-#include "driver/model_config.h"
+#include "driver/options.h"
+#include "driver/train/collective_launch.h"  // torch-free: the launcher's environment
 #include "util/status.h"
 
 namespace navidrive::driver {
 
-enum class Device { kCpu, kCuda };
-const char* DeviceName(Device device);
-Result<Device> ParseDevice(std::string_view name);  // "cpu" | "cuda"
-
-struct TrainOptions {
-  ShardPaths train;
-  ShardPaths val;  // val.clips empty: no validation
-  PromptOptions prompt;
-  ModelConfig model;
-  std::string out_dir;
-  int epochs = 3;
-  int grad_accum = 16;
-  int batch_size = 1;  // sequences per micro-batch
-  double lr = 1e-3;
-  double warmup_frac = 0.05;
-  double min_lr_frac = 0.1;
-  double weight_decay = 0.01;
-  double clip_norm = 1.0;
-  uint64_t seed = 0;
-  bool resume = false;
-  // A trained Driver LM directory to start from (fine-tuning): its model config and tokenizer
-  // replace the preset's, its weights the random initialization; optimizer and schedule start
-  // fresh. The prompt options may differ (e.g. reasoning added), the image encoder may not.
-  std::string init_dir;
-  int threads = 0;  // 0: torch's default
-  Device device = Device::kCpu;
-  int64_t max_steps = -1;  // stop after this many optimizer steps (benchmarks); -1: all
-  std::string export_jsonl;  // also write the training examples as chat JSONL here
-  // model.max_step_m is the decode's step bound, saved in config.json (> 0 here); train warns when
-  // more than 1 % of the training clips' own truth takes a longer step.
-  // This process's rank among the processes of a data-parallel run (world size 1: alone). Each
-  // rank trains on its part of every optimizer step's sequences; rank 0 writes the directory.
-  DistributedOptions dist;
-  Status Check() const;
-};
-
-struct TrainSummary {
-  std::vector<double> step_losses;  // per optimizer step: mean NLL per target token
-  std::vector<double> val_losses;   // per epoch (empty without validation)
-  int64_t steps = 0;
-  int64_t tokens = 0;  // non-pad tokens through forward + backward
-  double seconds = 0;
-  double tokens_per_s = 0;
-  int64_t parameters = 0;
-  int64_t truncated_prompts = 0;
-  int64_t examples = 0;
-  int start_epoch = 0;  // first epoch trained by this call (> 0 after --resume)
-  double gradient_sum_seconds = 0;  // in the all-reduce of the gradients (world size > 1)
-};
 Result<TrainSummary> Train(const TrainOptions& options);
-
-// How predict runs the model step over the rows of one prompt (internal/sampler.h): kSharedPrefix
-// attends to the prompt's keys / values once for all its rows; kReference repeats them for every
-// row: the model's own forward pass, as the first implementation (several times slower).
-enum class Decoder { kSharedPrefix, kReference };
-const char* DecoderName(Decoder decoder);
-Result<Decoder> ParseDecoder(std::string_view name);  // "shared-prefix" | "reference"
-
-struct PredictOptions {
-  std::string model_dir;
-  // More models whose samples pool with model_dir's (--model given more than once): the same
-  // recipe trained with other --seed (the same config.json but for "decode": architecture,
-  // tokenizer, prompt). With --samples only: each model decodes its share of a clip's samples
-  // (the first ones one more when they do not divide evenly), drawn as those rows of a clip's
-  // samples would be by one model, and the candidates are chosen from them all; the step bound
-  // is model_dir's (or --max-step-m).
-  std::vector<std::string> ensemble;
-  ShardPaths shards;  // clips (+ commands / reasons / dataroot as the model's prompt needs)
-  std::string out_path;
-  int k = 6;
-  bool greedy_first = true;  // candidate 0 is the greedy decode, 1..k-1 sampled (without samples)
-  // > 0: decode this many samples per clip (>= k) and write k candidates chosen from them
-  // (consensus.h): candidate 0 their coordinate-wise median, 1..k-1 by `select` — risk selection
-  // from the cluster means and the samples, or the means of the k-means clusters around the
-  // median; greedy_first does not apply.
-  int samples = 0;
-  Selection select = Selection::kRisk;
-  double temperature = 0.7;
-  double top_p = 0.8;
-  bool constrained = true;  // grammar-constrained decoding
-  int batch_size = 0;       // clips per decoding batch (x k or samples rows); 0: ClipsPerBatch()
-  int64_t stride = 1;       // predict every stride-th clip
-  uint64_t seed = 0;
-  // Decoding threads (0: one per core): that many clip batches decode at once, each on one core
-  // (lanes.h); the candidates are the same whatever the count.
-  int threads = 0;
-  Device device = Device::kCpu;
-  Decoder decoder = Decoder::kSharedPrefix;
-  // The step bound of the grammar-constrained decode (grammar.h StepBound): no waypoint farther
-  // than this from the one before. Unset: the model's (config.json "decode"; none in a model
-  // trained before the bound, with a warning).
-  std::optional<double> max_step_m;
-  Status Check() const;
-  // --batch-size, or when 0 enough clips for about kAutoBatchRows decoded rows (at least one): on
-  // the CPU a batch's keys / values then stay in cache, which is worth more than larger matrix
-  // products (at --samples 96, one clip per batch samples 1.7x faster on 2 cores than 8 clips; at
-  // --k 6, 8 clips 1.17x faster than 16).
-  int ClipsPerBatch() const;
-  static constexpr int kAutoBatchRows = 48;
-  static constexpr int kAutoBatchRowsGpu = 768;
-};
-
-struct PredictSummary {
-  int64_t rows = 0;
-  int64_t candidates = 0;
-  int64_t parse_failures = 0;
-  int64_t truncated_prompts = 0;
-  int64_t generated_tokens = 0;
-  double seconds = 0;
-  double trajectories_per_s = 0;
-  double tokens_per_s = 0;  // generated tokens
-  // The step bound decoded under (0: none), the decoded rows (samples) where a drawn token would
-  // have crossed it at least once, and the tokens redrawn for it.
-  double max_step_m = 0;
-  int64_t decoded_rows = 0;
-  int64_t bound_hit_rows = 0;
-  int64_t bound_redraws = 0;
-};
 Result<PredictSummary> Predict(const PredictOptions& options);
 
 }  // namespace navidrive::driver

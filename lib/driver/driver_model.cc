@@ -1,4 +1,4 @@
-#include "driver/internal/driver_model.h"
+#include "driver/driver_model.h"
 
 namespace navidrive::driver {
 

@@ -1,5 +1,7 @@
 // The transformer Driver as a DriverModel.
-#include "driver/internal/lm.h"
+#include "driver/driver_model.h"
+#include "driver/sample/lm_predict.h"
+#include "driver/train/lm_train.h"
 
 namespace navidrive::driver {
 

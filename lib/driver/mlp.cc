@@ -7,16 +7,15 @@
 #include <numeric>
 #include <random>
 
-#include "driver/internal/collective.h"
-#include "driver/internal/driver_model.h"
-#include "driver/internal/metrics_log.h"
+#include "driver/train/collective.h"
+#include "driver/driver_model.h"
+#include "driver/train/metrics_log.h"
 #include "util/file.h"
 #include "util/logging.h"
-// after the navidrive headers (see internal/model.h)
-#include "driver/internal/batch.h"
-#include "driver/internal/checkpoint.h"
-#include "driver/internal/ego_norm.h"
-#include "driver/internal/schedule.h"
+#include "driver/model/batch.h"
+#include "driver/model/checkpoint.h"
+#include "driver/model/ego_norm.h"
+#include "driver/train/schedule.h"
 
 namespace navidrive::driver {
 
@@ -57,11 +56,11 @@ class MlpTraining {
   Status Run() {
     Setup();
     const auto t0 = std::chrono::steady_clock::now();
-    for (int epoch = 0; epoch < o_.epochs; ++epoch) RETURN_IF_ERROR(Epoch(epoch));
+    for (int epoch = 0; epoch < o_.epochs; ++epoch) NAVI_RETURN_IF_ERROR(Epoch(epoch));
     sum_.steps = step_;
     sum_.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     if (!root_) return Status::Ok();
-    RETURN_IF_ERROR(metrics_.Write(o_.out_dir));
+    NAVI_RETURN_IF_ERROR(metrics_.Write(o_.out_dir));
     return SaveCheckpoint((std::filesystem::path(o_.out_dir) / "model.pt").string(), *model_, Fingerprint(config_),
                           nullptr, o_.epochs, step_);
   }
@@ -95,7 +94,7 @@ class MlpTraining {
     auto idx = torch::from_blob(perm.data(), {n_}, torch::kLong).clone();
     double epoch_loss = 0;
     for (int64_t s = 0; s < steps_per_epoch_; ++s, ++step_) {
-      ASSIGN_OR_RETURN(const double l, Step(epoch, idx.slice(0, s * bs_, std::min(n_, (s + 1) * bs_))));
+      NAVI_ASSIGN_OR_RETURN(const double l, Step(epoch, idx.slice(0, s * bs_, std::min(n_, (s + 1) * bs_))));
       epoch_loss += l;
     }
     const std::string val_text = Validate(epoch);
@@ -158,10 +157,10 @@ class MlpModel final : public DriverModel {
   Result<TrainSummary> Train(const TrainOptions& o, const TrainingSet& data, Collective& ranks) override {
     const std::string config = ConfigJson(o.model, data.prompt, "");
     if (ranks.root()) {
-      RETURN_IF_ERROR(WriteFileAtomic((std::filesystem::path(o.out_dir) / "config.json").string(), config));
+      NAVI_RETURN_IF_ERROR(WriteFileAtomic((std::filesystem::path(o.out_dir) / "config.json").string(), config));
     }
     MlpTraining training(o, data, config, ranks.root());
-    RETURN_IF_ERROR(training.Run());
+    NAVI_RETURN_IF_ERROR(training.Run());
     return training.summary();
   }
 
@@ -169,7 +168,7 @@ class MlpModel final : public DriverModel {
                  PredictionsWriter* out, PredictSummary* sum) override {
     const ModelDir& saved = models.front();  // predict.cc refuses an ensemble of MLPs
     EgoMlp model(saved.model);
-    RETURN_IF_ERROR(LoadWeights(saved.WeightsPath(), *model, Fingerprint(saved.config_json)));
+    NAVI_RETURN_IF_ERROR(LoadWeights(saved.WeightsPath(), *model, Fingerprint(saved.config_json)));
     torch::NoGradGuard g;
     model->eval();
     auto pred = model->forward(EgoFeatures(ex)).to(torch::kFloat64).contiguous();
@@ -177,7 +176,7 @@ class MlpModel final : public DriverModel {
     for (size_t i = 0; i < ex.size(); ++i) {
       Pairs xy;
       std::copy(p + 24 * i, p + 24 * (i + 1), xy.begin());
-      RETURN_IF_ERROR(out->AppendRow(ex[i].token, {}, {}, {xy}, 0));
+      NAVI_RETURN_IF_ERROR(out->AppendRow(ex[i].token, {}, {}, {xy}, 0));
     }
     sum->rows = sum->candidates = static_cast<int64_t>(ex.size());
     return Status::Ok();

@@ -1,5 +1,5 @@
 // Validation of the train / predict options (what the flags can get wrong, named by flag).
-#include "driver/driver.h"
+#include "driver/options.h"
 
 #include <algorithm>
 #include <cmath>
@@ -20,6 +20,12 @@ Result<Decoder> ParseDecoder(std::string_view name) {
   if (name == "shared-prefix") return Decoder::kSharedPrefix;
   if (name == "reference") return Decoder::kReference;
   return Status::InvalidArgument("--decoder must be shared-prefix or reference, not '{}'", name);
+}
+
+Result<Selection> ParseSelection(std::string_view name) {
+  if (name == "clusters") return Selection::kClusters;
+  if (name == "risk") return Selection::kRisk;
+  return Status::InvalidArgument("--select '{}': expected risk or clusters", name);
 }
 
 namespace {
@@ -64,10 +70,10 @@ Status CheckMaxStep(double max_step_m) {
 Status TrainOptions::Check() const {
   if (train.clips.empty()) return Status::InvalidArgument("--clips is required");
   if (out_dir.empty()) return Status::InvalidArgument("--out is required");
-  RETURN_IF_ERROR(CheckMaxStep(model.max_step_m));
-  RETURN_IF_ERROR(CheckSchedule(*this));
-  RETURN_IF_ERROR(CheckInputs(*this));
-  RETURN_IF_ERROR(dist.Check());
+  NAVI_RETURN_IF_ERROR(CheckMaxStep(model.max_step_m));
+  NAVI_RETURN_IF_ERROR(CheckSchedule(*this));
+  NAVI_RETURN_IF_ERROR(CheckInputs(*this));
+  NAVI_RETURN_IF_ERROR(dist.Check());
   return model.Check();
 }
 
@@ -90,7 +96,7 @@ Status PredictOptions::Check() const {
   }
   if (threads < 0) return Status::InvalidArgument("--threads must be >= 0 (0: one per core)");
   if (max_step_m.has_value()) {
-    RETURN_IF_ERROR(CheckMaxStep(*max_step_m));
+    NAVI_RETURN_IF_ERROR(CheckMaxStep(*max_step_m));
     if (!constrained) {
       return Status::InvalidArgument("--max-step-m bounds the grammar-constrained decode; --unconstrained has none");
     }
@@ -102,6 +108,40 @@ int PredictOptions::ClipsPerBatch() const {
   if (batch_size > 0) return batch_size;
   const int rows = device == Device::kCpu ? kAutoBatchRows : kAutoBatchRowsGpu;
   return std::max(1, rows / (samples > 0 ? samples : k));
+}
+
+namespace {
+
+struct Names {
+  const char* rank;
+  const char* world;
+};
+
+Names VariableNames(const std::string& launcher) {
+  if (launcher == "srun") return {"SLURM_PROCID", "SLURM_NTASKS"};
+  return {"RANK", "WORLD_SIZE"};
+}
+
+}  // namespace
+
+Status DistributedOptions::Check() const {
+  const Names names = VariableNames(launcher);
+  if (world_size < 1) return Status::InvalidArgument("{}={} must be >= 1", names.world, world_size);
+  if (rank < 0 || rank >= world_size) {
+    return Status::InvalidArgument("{}={} must be in [0, {}={})", names.rank, rank, names.world, world_size);
+  }
+  if (timeout_s < 1) return Status::InvalidArgument("--dist-timeout must be >= 1 s");
+  if (!enabled()) return Status::Ok();
+  if (master_addr.empty()) {
+    return Status::InvalidArgument(
+        "{}={} but MASTER_ADDR is not set: give the host of rank 0 (torchrun and srun set it; by hand, "
+        "MASTER_ADDR=host MASTER_PORT=port)",
+        names.world, world_size);
+  }
+  if (master_port < 1 || master_port > 65535) {
+    return Status::InvalidArgument("MASTER_PORT={} must be in [1, 65535]", master_port);
+  }
+  return Status::Ok();
 }
 
 }  // namespace navidrive::driver

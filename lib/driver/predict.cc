@@ -4,8 +4,9 @@
 #include <memory>
 
 #include "driver/driver.h"
-#include "driver/internal/driver_model.h"
-#include "driver/internal/runtime.h"
+#include "driver/driver_model.h"
+#include "driver/model/runtime.h"
+#include "util/catch.h"
 #include "util/logging.h"
 
 namespace navidrive::driver {
@@ -14,7 +15,7 @@ namespace {
 
 // Every stride-th example, with the prompt the model was trained on.
 Result<std::vector<Example>> StridedExamples(const PredictOptions& o, const PromptOptions& prompt) {
-  ASSIGN_OR_RETURN(std::vector<Example> all, AssembleExamples(o.shards, prompt, false));
+  NAVI_ASSIGN_OR_RETURN(std::vector<Example> all, AssembleExamples(o.shards, prompt, false));
   std::vector<Example> ex;
   for (size_t i = 0; i < all.size(); i += static_cast<size_t>(o.stride)) ex.push_back(std::move(all[i]));
   return ex;
@@ -24,10 +25,10 @@ Result<std::vector<Example>> StridedExamples(const PredictOptions& o, const Prom
 // weights: an LM with the same config.json but for "decode" (which the fingerprint leaves out).
 Result<std::vector<ModelDir>> ReadModels(const PredictOptions& o) {
   std::vector<ModelDir> models;
-  ASSIGN_OR_RETURN(ModelDir first, ReadModelDir(o.model_dir));
+  NAVI_ASSIGN_OR_RETURN(ModelDir first, ReadModelDir(o.model_dir));
   models.push_back(std::move(first));
   for (const std::string& dir : o.ensemble) {
-    ASSIGN_OR_RETURN(ModelDir m, ReadModelDir(dir));
+    NAVI_ASSIGN_OR_RETURN(ModelDir m, ReadModelDir(dir));
     if (models[0].model.kind != ModelKind::kLm) {
       return Status::InvalidArgument("--model {}: an ensemble pools the samples of Driver LMs; {} is an ego-MLP",
                                      dir, o.model_dir);
@@ -42,25 +43,29 @@ Result<std::vector<ModelDir>> ReadModels(const PredictOptions& o) {
   return models;
 }
 
-}  // namespace
-
-Result<PredictSummary> Predict(const PredictOptions& o) {
-  RETURN_IF_ERROR(o.Check());
+Result<PredictSummary> PredictChecked(const PredictOptions& o) {
+  NAVI_RETURN_IF_ERROR(o.Check());
   // One torch / BLAS thread: predict's parallelism is its decoding lanes (--threads, lanes.h).
-  RETURN_IF_ERROR(PrepareRuntime(o.device, 1));
-  ASSIGN_OR_RETURN(const std::vector<ModelDir> models, ReadModels(o));
-  ASSIGN_OR_RETURN(const std::vector<Example> ex, StridedExamples(o, models[0].prompt));
-  ASSIGN_OR_RETURN(const std::unique_ptr<PredictionsWriter> out, PredictionsWriter::Open(o, models));
+  NAVI_RETURN_IF_ERROR(PrepareRuntime(o.device, 1));
+  NAVI_ASSIGN_OR_RETURN(const std::vector<ModelDir> models, ReadModels(o));
+  NAVI_ASSIGN_OR_RETURN(const std::vector<Example> ex, StridedExamples(o, models[0].prompt));
+  NAVI_ASSIGN_OR_RETURN(const std::unique_ptr<PredictionsWriter> out, PredictionsWriter::Open(o, models));
   PredictSummary sum;
   const auto t0 = std::chrono::steady_clock::now();
-  RETURN_IF_ERROR(MakeDriverModel(models[0].model.kind)->Predict(o, models, ex, out.get(), &sum));
-  RETURN_IF_ERROR(out->Finish());
+  NAVI_RETURN_IF_ERROR(MakeDriverModel(models[0].model.kind)->Predict(o, models, ex, out.get(), &sum));
+  NAVI_RETURN_IF_ERROR(out->Finish());
   sum.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   sum.trajectories_per_s = sum.candidates / std::max(1e-9, sum.seconds);
   sum.tokens_per_s = sum.generated_tokens / std::max(1e-9, sum.seconds);
   log::Info("predicted {} clips, {} candidates in {:.1f} s ({:.1f} trajectories/s); {} parse failures; wrote {}",
             sum.rows, sum.candidates, sum.seconds, sum.trajectories_per_s, sum.parse_failures, o.out_path);
   return sum;
+}
+
+}  // namespace
+
+Result<PredictSummary> Predict(const PredictOptions& o) {
+  return CatchExceptions("driver-sft predict", [&] { return PredictChecked(o); });
 }
 
 }  // namespace navidrive::driver

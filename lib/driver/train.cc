@@ -1,15 +1,16 @@
 // driver-sft train: what every model kind shares — the options, the runtime, the ranks of a
-// data-parallel run, the examples — then the kind's own training (internal/driver_model.h).
+// data-parallel run, the examples — then the kind's own training (driver_model.h).
 #include <filesystem>
 
 #include <fmt/format.h>
 
 #include "driver/driver.h"
-#include "driver/grammar.h"
-#include "driver/internal/collective.h"
-#include "driver/internal/driver_model.h"
-#include "driver/internal/model_dir.h"
-#include "driver/internal/runtime.h"
+#include "driver/data/grammar.h"
+#include "driver/train/collective.h"
+#include "driver/driver_model.h"
+#include "driver/model/model_dir.h"
+#include "driver/model/runtime.h"
+#include "util/catch.h"
 #include "util/hash.h"
 #include "util/logging.h"
 
@@ -21,16 +22,16 @@ namespace {
 Result<TrainingSet> LoadTrainingSet(const TrainOptions& o, const PromptOptions& prompt, bool root) {
   TrainingSet data;
   data.prompt = prompt;
-  ASSIGN_OR_RETURN(data.train, AssembleExamples(o.train, prompt, true));
+  NAVI_ASSIGN_OR_RETURN(data.train, AssembleExamples(o.train, prompt, true));
   if (!o.val.clips.empty()) {
     ShardPaths vp = o.val;
     if (vp.dataroot.empty()) vp.dataroot = o.train.dataroot;
-    ASSIGN_OR_RETURN(data.val, AssembleExamples(vp, prompt, true));
+    NAVI_ASSIGN_OR_RETURN(data.val, AssembleExamples(vp, prompt, true));
   }
   if (root) {
-    RETURN_IF_ERROR(CreateMarkedModelDir(o.out_dir));
+    NAVI_RETURN_IF_ERROR(CreateMarkedModelDir(o.out_dir));
   }
-  if (root && !o.export_jsonl.empty()) RETURN_IF_ERROR(WriteChatJsonl(data.train, o.export_jsonl));
+  if (root && !o.export_jsonl.empty()) NAVI_RETURN_IF_ERROR(WriteChatJsonl(data.train, o.export_jsonl));
   log::Info("{} training examples{}", data.train.size(),
             data.val.empty() ? "" : fmt::format(", {} validation", data.val.size()));
   return data;
@@ -62,19 +63,17 @@ Result<TrainSummary> TrainRank(const TrainOptions& o, Collective& ranks) {
               o.dist.master_addr, o.dist.master_port);
   }
   const std::unique_ptr<DriverModel> model = MakeDriverModel(o.model.kind);
-  ASSIGN_OR_RETURN(const TrainingSet data, LoadTrainingSet(o, model->TrainingPrompt(o), ranks.root()));
+  NAVI_ASSIGN_OR_RETURN(const TrainingSet data, LoadTrainingSet(o, model->TrainingPrompt(o), ranks.root()));
   if (ranks.root()) WarnOfTruthOverBound(o, data);
-  RETURN_IF_ERROR(ranks.Agree("training options and examples", TrainingFingerprint(o, data)));
-  ASSIGN_OR_RETURN(TrainSummary summary, model->Train(o, data, ranks));
-  if (ranks.root()) RETURN_IF_ERROR(MarkComplete(o.out_dir));
+  NAVI_RETURN_IF_ERROR(ranks.Agree("training options and examples", TrainingFingerprint(o, data)));
+  NAVI_ASSIGN_OR_RETURN(TrainSummary summary, model->Train(o, data, ranks));
+  if (ranks.root()) NAVI_RETURN_IF_ERROR(MarkComplete(o.out_dir));
   return summary;
 }
 
-}  // namespace
-
-Result<TrainSummary> Train(const TrainOptions& o) {
-  RETURN_IF_ERROR(o.Check());
-  RETURN_IF_ERROR(PrepareRuntime(o.device, o.threads));
+Result<TrainSummary> TrainChecked(const TrainOptions& o) {
+  NAVI_RETURN_IF_ERROR(o.Check());
+  NAVI_RETURN_IF_ERROR(PrepareRuntime(o.device, o.threads));
   Result<std::unique_ptr<Collective>> connected = Collective::Connect(o.dist, o.device);
   if (!connected.ok()) return connected.status().WithContext(fmt::format("rank {}", o.dist.rank));
   const std::unique_ptr<Collective> ranks = std::move(connected).value();
@@ -86,6 +85,12 @@ Result<TrainSummary> Train(const TrainOptions& o) {
   log::SetLevel(level);
   if (!summary.ok()) return summary.status().WithContext(fmt::format("rank {}", ranks->rank()));
   return summary;
+}
+
+}  // namespace
+
+Result<TrainSummary> Train(const TrainOptions& o) {
+  return CatchExceptions("driver-sft train", [&] { return TrainChecked(o); });
 }
 
 }  // namespace navidrive::driver

@@ -17,7 +17,7 @@ Result<std::vector<Baseline>> ParseBaselines(const std::vector<std::string>& nam
   std::vector<Baseline> out;
   for (const std::string& name : names) {
     if (name == "none") continue;
-    ASSIGN_OR_RETURN(const Baseline b, ParseBaseline(name));
+    NAVI_ASSIGN_OR_RETURN(const Baseline b, ParseBaseline(name));
     out.push_back(b);
   }
   return out;

@@ -136,13 +136,13 @@ void AddFrontCamera(const clip::ClipsBatch& b, int64_t i, int64_t row, ClipTable
 }  // namespace
 
 Result<ClipTable> LoadClips(const std::string& path) {
-  ASSIGN_OR_RETURN(auto reader, clip::ClipsReader::Open(path));
+  NAVI_ASSIGN_OR_RETURN(auto reader, clip::ClipsReader::Open(path));
   ClipTable t = EmptyClipTable(*reader);
   for (int b = 0; b < reader->num_batches(); ++b) {
-    ASSIGN_OR_RETURN(clip::ClipsBatch batch, reader->ReadBatch(b));
+    NAVI_ASSIGN_OR_RETURN(clip::ClipsBatch batch, reader->ReadBatch(b));
     for (int64_t i = 0; i < batch.num_rows; ++i) {
       const int64_t row = batch.first_row + i;
-      RETURN_IF_ERROR(AddTruthAndEgo(batch, i, row, &t));
+      NAVI_RETURN_IF_ERROR(AddTruthAndEgo(batch, i, row, &t));
       if (t.has_keyframe_times) AddKeyframeTimes(*batch.keyframe_time_s, i, row, &t);
       if (t.has_agents) AddAgents(*batch.agents, i, &t);
       if (t.has_cameras) AddFrontCamera(batch, i, row, &t);
@@ -273,16 +273,16 @@ void PredictionLoader::AddRow(const shard::StringView& tokens, const clip::Candi
 
 Result<PredictionSet> LoadPredictions(const std::string& path, const std::string& name, const ClipTable& clips,
                                       const LoadPredictionOptions& o) {
-  ASSIGN_OR_RETURN(auto reader, clip::PredictionsReader::Open(path));
+  NAVI_ASSIGN_OR_RETURN(auto reader, clip::PredictionsReader::Open(path));
   PredictionSet p;
   p.name = name;
   p.path = path;
   p.k = o.k;
   PredictionLoader loader(clips, o, &p);
-  ASSIGN_OR_RETURN(const auto all_tokens, reader->ReadTokens());
+  NAVI_ASSIGN_OR_RETURN(const auto all_tokens, reader->ReadTokens());
   loader.CountTokens(all_tokens);
   for (int b = 0; b < reader->num_batches(); ++b) {
-    ASSIGN_OR_RETURN(clip::PredictionsBatch batch, reader->ReadBatch(b));
+    NAVI_ASSIGN_OR_RETURN(clip::PredictionsBatch batch, reader->ReadBatch(b));
     for (int64_t i = 0; i < batch.num_rows; ++i) loader.AddRow(batch.token, batch.waypoints, i);
   }
   if (p.k == 0) p.k = o.k;
@@ -292,7 +292,7 @@ Result<PredictionSet> LoadPredictions(const std::string& path, const std::string
 Result<std::unordered_map<std::string, std::string>> LoadTokenStrings(const std::string& path,
                                                                       const std::string& kind,
                                                                       const std::string& column) {
-  ASSIGN_OR_RETURN(clip::TokenStrings t, clip::ReadTokenStrings(path, kind, column, clip::KindCheck::kWarn));
+  NAVI_ASSIGN_OR_RETURN(clip::TokenStrings t, clip::ReadTokenStrings(path, kind, column, clip::KindCheck::kWarn));
   std::unordered_map<std::string, std::string> out;
   for (size_t i = 0; i < t.tokens.size(); ++i) {
     if (t.tokens[i] && t.values[i]) out.emplace(std::move(*t.tokens[i]), std::move(*t.values[i]));

@@ -130,7 +130,7 @@ struct Provenance {
 
 Result<std::unique_ptr<shard::ShardWriter>> OpenShard(const std::string& kind, const std::string& path,
                                                       const Provenance& from) {
-  ASSIGN_OR_RETURN(const shard::DeclaredSchema* declared, shard::FindDeclaredSchema(kind));
+  NAVI_ASSIGN_OR_RETURN(const shard::DeclaredSchema* declared, shard::FindDeclaredSchema(kind));
   shard::Schema schema = declared->ToSchema();
   shard::ShardMetadata meta = declared->BaseMetadata("eval-l2 import-paper");
   meta.params_json = from.params_json;
@@ -140,17 +140,17 @@ Result<std::unique_ptr<shard::ShardWriter>> OpenShard(const std::string& kind, c
 }
 
 Status WritePredictions(const std::vector<Row>& rows, const std::string& path, const Provenance& from) {
-  ASSIGN_OR_RETURN(auto writer, OpenShard("predictions", path, from));
+  NAVI_ASSIGN_OR_RETURN(auto writer, OpenShard("predictions", path, from));
   auto& token = writer->column<shard::StringBuilder>("token");
   auto& wp = writer->column<shard::ListBuilder>("waypoints");
   auto& cand = wp.child_as<shard::FixedSizeListBuilder>();
   for (const Row& r : rows) {
-    RETURN_IF_ERROR(token.Append(r.token));
+    NAVI_RETURN_IF_ERROR(token.Append(r.token));
     wp.Append();
     for (size_t c = 0; c < r.candidates.size() / kValuesPerCandidate; ++c) {
       cand.AppendValues(r.candidates.data() + c * kValuesPerCandidate);
     }
-    RETURN_IF_ERROR(writer->EndRows(1));
+    NAVI_RETURN_IF_ERROR(writer->EndRows(1));
   }
   return writer->Finish();
 }
@@ -171,8 +171,8 @@ void FutureFromGt(const double* gt, double* future) {
 }
 
 Status AppendClip(shard::ShardWriter& w, const Row& r, const std::string& scene_name) {
-  RETURN_IF_ERROR(w.column<shard::StringBuilder>("token").Append(r.token));
-  RETURN_IF_ERROR(w.column<shard::StringBuilder>("scene_name").Append(scene_name));
+  NAVI_RETURN_IF_ERROR(w.column<shard::StringBuilder>("token").Append(r.token));
+  NAVI_RETURN_IF_ERROR(w.column<shard::StringBuilder>("scene_name").Append(scene_name));
   w.column<shard::NumericBuilder<int64_t>>("timestamp_us").Append(0);
   double past[12];
   std::fill(past, past + 12, kNaN);
@@ -184,16 +184,16 @@ Status AppendClip(shard::ShardWriter& w, const Row& r, const std::string& scene_
   const double accel[2] = {kNaN, kNaN};
   w.column<shard::FixedSizeListBuilder>("accel_mps2").AppendValues(accel);
   w.column<shard::NumericBuilder<double>>("yaw_rate_rps").Append(kNaN);
-  RETURN_IF_ERROR(w.column<shard::StringBuilder>("ego_state_source").Append("paper_layout_unknown"));
+  NAVI_RETURN_IF_ERROR(w.column<shard::StringBuilder>("ego_state_source").Append("paper_layout_unknown"));
   return w.EndRows(1);
 }
 
 Status WriteClips(const std::vector<Row>& rows, const PaperImportOptions& o, const Provenance& from) {
-  ASSIGN_OR_RETURN(auto writer, OpenShard("clips", o.clips_out_path, from));
+  NAVI_ASSIGN_OR_RETURN(auto writer, OpenShard("clips", o.clips_out_path, from));
   std::unordered_set<std::string> written;
   for (const Row& r : rows) {
     if (!written.insert(r.token).second) continue;  // a clips shard is keyed by token
-    RETURN_IF_ERROR(AppendClip(*writer, r, o.scene_name));
+    NAVI_RETURN_IF_ERROR(AppendClip(*writer, r, o.scene_name));
   }
   return writer->Finish();
 }
@@ -210,21 +210,21 @@ Status PaperImportOptions::Check() const {
 }
 
 Status ImportPaperLayout(const PaperImportOptions& o, PaperImportStats* stats_out) {
-  RETURN_IF_ERROR(o.Check());
+  NAVI_RETURN_IF_ERROR(o.Check());
   PaperImportStats st;
-  ASSIGN_OR_RETURN(const std::vector<Row> rows, ReadLines(o.input_path, &st));
+  NAVI_ASSIGN_OR_RETURN(const std::vector<Row> rows, ReadLines(o.input_path, &st));
   nlohmann::ordered_json params;
   params["source"] = "paper inference layout";
   params["unusable_candidates"] = st.candidates_unusable;
   Provenance from{ParamsJsonText(params), ""};
-  ASSIGN_OR_RETURN(from.input_hash, HashFile(o.input_path));
-  RETURN_IF_ERROR(WritePredictions(rows, o.out_path, from));
+  NAVI_ASSIGN_OR_RETURN(from.input_hash, HashFile(o.input_path));
+  NAVI_RETURN_IF_ERROR(WritePredictions(rows, o.out_path, from));
   if (!o.clips_out_path.empty()) {
     if (st.rows_with_gt != st.rows) {
       return Status::InvalidData("{}: --clips-out needs gt_waypoints on every line ({} of {} have it)", o.input_path,
                                  st.rows_with_gt, st.rows);
     }
-    RETURN_IF_ERROR(WriteClips(rows, o, from));
+    NAVI_RETURN_IF_ERROR(WriteClips(rows, o, from));
   }
   log::Info("import-paper: {} lines -> {} rows ({} with ground truth), {} candidates of which {} unusable (NaN)",
             st.lines, st.rows, st.rows_with_gt, st.candidates, st.candidates_unusable);

@@ -99,38 +99,38 @@ Status CheckEntryNamesDistinct(const ReportInputs& in) {
 
 Result<ReportInputs> LoadReportInputs(const EvalOptions& o) {
   ReportInputs in;
-  ASSIGN_OR_RETURN(in.clips, LoadClips(o.clips_path));
+  NAVI_ASSIGN_OR_RETURN(in.clips, LoadClips(o.clips_path));
   log::Info("clips: {} rows from {}{}{}", in.clips.num_rows, o.clips_path, in.clips.has_agents ? ", with agents" : "",
             in.clips.has_cameras ? ", with cameras" : "");
   if (!o.commands_path.empty()) {
-    ASSIGN_OR_RETURN(in.commands, LoadTokenStrings(o.commands_path, "commands", "command"));
-    RETURN_IF_ERROR(CheckCommandsMatch(in.clips, in.commands, o.commands_path));
+    NAVI_ASSIGN_OR_RETURN(in.commands, LoadTokenStrings(o.commands_path, "commands", "command"));
+    NAVI_RETURN_IF_ERROR(CheckCommandsMatch(in.clips, in.commands, o.commands_path));
   }
   if (!o.reasons_path.empty()) {
-    ASSIGN_OR_RETURN(in.reasons, LoadTokenStrings(o.reasons_path, "reasons", "text"));
+    NAVI_ASSIGN_OR_RETURN(in.reasons, LoadTokenStrings(o.reasons_path, "reasons", "text"));
   }
   LoadPredictionOptions lo;
   lo.k = o.k;
   lo.drop_invalid_candidates = o.drop_invalid_candidates;
   for (size_t p = 0; p < o.predictions_paths.size(); ++p) {
     const std::string& path = o.predictions_paths[p];
-    ASSIGN_OR_RETURN(PredictionSet set, LoadPredictions(path, o.PredictionName(p), in.clips, lo));
+    NAVI_ASSIGN_OR_RETURN(PredictionSet set, LoadPredictions(path, o.PredictionName(p), in.clips, lo));
     log::Info("{}: {} rows, {} scored, {} excluded, K = {}", path, set.bad.rows_total, set.bad.rows_scored,
               set.bad.total_excluded(), set.k);
     for (const auto& [reason, n] : set.bad.excluded) log::Warn("{}: excluded {} rows: {}", set.name, n, reason);
     in.sets.push_back(std::move(set));
   }
-  RETURN_IF_ERROR(CheckEntryNamesDistinct(in));
+  NAVI_RETURN_IF_ERROR(CheckEntryNamesDistinct(in));
   return in;
 }
 
 Status WriteReport(const ReportModel& model, const EvalOptions& o) {
-  RETURN_IF_ERROR(WriteMetricsJson(model, o));
-  RETURN_IF_ERROR(WriteReportJson(model, o));
-  RETURN_IF_ERROR(WritePerClip(model, o));
+  NAVI_RETURN_IF_ERROR(WriteMetricsJson(model, o));
+  NAVI_RETURN_IF_ERROR(WriteReportJson(model, o));
+  NAVI_RETURN_IF_ERROR(WritePerClip(model, o));
   const std::vector<Section> sections = ReportSections(model, o);
-  RETURN_IF_ERROR(WriteMarkdown(sections, model, o));
-  ASSIGN_OR_RETURN(const FigureIndex figures, WriteFigures(model, o));
+  NAVI_RETURN_IF_ERROR(WriteMarkdown(sections, model, o));
+  NAVI_ASSIGN_OR_RETURN(const FigureIndex figures, WriteFigures(model, o));
   return WriteHtml(sections, figures, model, o);
 }
 
@@ -157,16 +157,16 @@ EvalResult ResultOf(const ReportModel& model) {
 }  // namespace
 
 Status RunEval(const EvalOptions& o, EvalResult* result) {
-  RETURN_IF_ERROR(o.Check());
-  RETURN_IF_ERROR(CheckReplaceableReportDir(o.out_dir));
-  ASSIGN_OR_RETURN(ReportInputs inputs, LoadReportInputs(o));
+  NAVI_RETURN_IF_ERROR(o.Check());
+  NAVI_RETURN_IF_ERROR(CheckReplaceableReportDir(o.out_dir));
+  NAVI_ASSIGN_OR_RETURN(ReportInputs inputs, LoadReportInputs(o));
   const ReportModel model = ScoreReport(std::move(inputs), o);
   // Written beside --out and renamed into place whole: a failed or killed run leaves no report.
-  ASSIGN_OR_RETURN(const auto dir, CreateReportDir(o.out_dir));
+  NAVI_ASSIGN_OR_RETURN(const auto dir, CreateReportDir(o.out_dir));
   EvalOptions in_temp = o;
   in_temp.out_dir = dir->path();
-  RETURN_IF_ERROR(WriteReport(model, in_temp));
-  RETURN_IF_ERROR(dir->Commit());
+  NAVI_RETURN_IF_ERROR(WriteReport(model, in_temp));
+  NAVI_RETURN_IF_ERROR(dir->Commit());
   LogSummaries(model);
   log::Info("wrote report to {}", o.out_dir);
   if (result) {

@@ -10,11 +10,11 @@ namespace navidrive::eval {
 Result<ShardScore> ScorePredictionShard(const std::string& clips_path, const std::string& predictions_path,
                                         const ShardScoreOptions& o) {
   if (o.min_by == Selection::kSingle) return Status::InvalidArgument("min-of-K rule must be ade or fde");
-  ASSIGN_OR_RETURN(const ClipTable clips, LoadClips(clips_path));
+  NAVI_ASSIGN_OR_RETURN(const ClipTable clips, LoadClips(clips_path));
   LoadPredictionOptions lo;
   lo.k = o.k;
   const std::string name = std::filesystem::path(predictions_path).stem().string();
-  ASSIGN_OR_RETURN(const PredictionSet set, LoadPredictions(predictions_path, name, clips, lo));
+  NAVI_ASSIGN_OR_RETURN(const PredictionSet set, LoadPredictions(predictions_path, name, clips, lo));
   // A shard score has no collision rate: the entries' collision bits, unmasked here, go unused.
   const std::vector<uint16_t> no_collisions(clips.num_rows, 0);
   auto summary_of = [&](Selection rule) {

@@ -41,7 +41,7 @@ Result<Figure> WriteHorizonPlot(const ReportModel& model, const EvalOptions& o) 
     }
     series.push_back(std::move(s));
   }
-  RETURN_IF_ERROR(viz::WriteLinePlot(OutPath(o, "l2_vs_horizon.png"), "Mean L2 at each waypoint (at-time convention)",
+  NAVI_RETURN_IF_ERROR(viz::WriteLinePlot(OutPath(o, "l2_vs_horizon.png"), "Mean L2 at each waypoint (at-time convention)",
                                      "t (s)", "L2 (m)", series));
   return Figure{"l2_vs_horizon.png", "L2 vs horizon",
                 "Mean L2 error at each waypoint (at-time), per model entry and selection."};
@@ -66,7 +66,7 @@ Result<Figure> WritePerCommandPlot(const ReportModel& model, const EvalOptions& 
     }
     values.push_back(std::move(row));
   }
-  RETURN_IF_ERROR(viz::WriteBarChart(OutPath(o, "per_command.png"), "At-time Avg. L2 (1/2/3 s) per command", "L2 (m)",
+  NAVI_RETURN_IF_ERROR(viz::WriteBarChart(OutPath(o, "per_command.png"), "At-time Avg. L2 (1/2/3 s) per command", "L2 (m)",
                                      commands, names, values));
   return Figure{"per_command.png", "per command", "Mean of at-time L2 at 1/2/3 s per high-level command."};
 }
@@ -135,7 +135,7 @@ Result<Figure> WriteBev(const ReportModel& model, const Entry& focus, int64_t i,
     }
   }
   const std::string file = "bev_" + tag + ".png";
-  RETURN_IF_ERROR(viz::WriteBevPlot(OutPath(o, file), scene));
+  NAVI_RETURN_IF_ERROR(viz::WriteBevPlot(OutPath(o, file), scene));
   return Figure{file, "BEV " + token,
                 fmt::format("Bird's-eye view of clip `{}`: ground truth (green), the {} candidates (blue; the scored "
                             "one bold), agents now (dark) and at future keyframes (light red).",
@@ -166,7 +166,7 @@ Result<std::optional<Figure>> WriteCamera(const ReportModel& model, const Entry&
     log::Info("no camera overlay for {}: {}", token, st.message());
     return std::optional<Figure>();
   }
-  RETURN_IF_ERROR(st);
+  NAVI_RETURN_IF_ERROR(st);
   return std::optional<Figure>(Figure{
       file, "CAM_FRONT " + token,
       "CAM_FRONT with ground truth (green) and the scored trajectory (red) projected on the ground plane with the "
@@ -189,7 +189,7 @@ Status WriteGlb(const ReportModel& model, const Entry& focus, int64_t i, const E
     }
   }
   const std::string file = "clip_" + ShortToken(g.name) + ".glb";
-  RETURN_IF_ERROR(viz::ExportClipGlb(OutPath(o, file), g));
+  NAVI_RETURN_IF_ERROR(viz::ExportClipGlb(OutPath(o, file), g));
   index->glb_file = file;
   index->glb_clip = g.name;
   return Status::Ok();
@@ -198,22 +198,22 @@ Status WriteGlb(const ReportModel& model, const Entry& focus, int64_t i, const E
 // The sample clips of the first entry (a model's when there is one), then its first sample in 3D.
 Status WriteSamples(const ReportModel& model, const EvalOptions& o, FigureIndex* index) {
   const Entry& focus = model.entries.front();
-  ASSIGN_OR_RETURN(const std::vector<int64_t> picks, ChooseSamples(focus, model.inputs.clips, o));
+  NAVI_ASSIGN_OR_RETURN(const std::vector<int64_t> picks, ChooseSamples(focus, model.inputs.clips, o));
   int64_t overlays = 0;
   for (size_t s = 0; s < picks.size(); ++s) {
     const std::string tag = fmt::format("{}_{}", s, ShortToken(model.inputs.clips.tokens[focus.clip_rows[picks[s]]]));
     FigureBlock block;
     block.is_sample = true;
-    ASSIGN_OR_RETURN(Figure bev, WriteBev(model, focus, picks[s], tag, o));
+    NAVI_ASSIGN_OR_RETURN(Figure bev, WriteBev(model, focus, picks[s], tag, o));
     block.figures.push_back(std::move(bev));
-    ASSIGN_OR_RETURN(std::optional<Figure> cam, WriteCamera(model, focus, picks[s], tag, o));
+    NAVI_ASSIGN_OR_RETURN(std::optional<Figure> cam, WriteCamera(model, focus, picks[s], tag, o));
     if (cam) {
       block.figures.push_back(std::move(*cam));
       ++overlays;
     }
     index->blocks.push_back(std::move(block));
   }
-  if (!picks.empty()) RETURN_IF_ERROR(WriteGlb(model, focus, picks.front(), o, index));
+  if (!picks.empty()) NAVI_RETURN_IF_ERROR(WriteGlb(model, focus, picks.front(), o, index));
   log::Info("figures: {} samples, {} camera overlays", picks.size(), overlays);
   return Status::Ok();
 }
@@ -223,13 +223,13 @@ Status WriteSamples(const ReportModel& model, const EvalOptions& o, FigureIndex*
 Result<FigureIndex> WriteFigures(const ReportModel& model, const EvalOptions& o) {
   FigureIndex index;
   if (!o.figures || model.entries.empty()) return index;
-  ASSIGN_OR_RETURN(Figure horizon, WriteHorizonPlot(model, o));
+  NAVI_ASSIGN_OR_RETURN(Figure horizon, WriteHorizonPlot(model, o));
   index.blocks.push_back({{std::move(horizon)}, false});
   if (!model.inputs.commands.empty()) {
-    ASSIGN_OR_RETURN(Figure per_command, WritePerCommandPlot(model, o));
+    NAVI_ASSIGN_OR_RETURN(Figure per_command, WritePerCommandPlot(model, o));
     index.blocks.push_back({{std::move(per_command)}, false});
   }
-  RETURN_IF_ERROR(WriteSamples(model, o, &index));
+  NAVI_RETURN_IF_ERROR(WriteSamples(model, o, &index));
   return index;
 }
 

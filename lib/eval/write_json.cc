@@ -117,12 +117,12 @@ ordered_json BadInputJson(const BadInputCounts& bad) {
 
 Result<ordered_json> InputsJson(const ReportModel& model, const EvalOptions& o) {
   const ReportInputs& in = model.inputs;
-  ASSIGN_OR_RETURN(std::string clips_hash, HashFile(o.clips_path));
+  NAVI_ASSIGN_OR_RETURN(std::string clips_hash, HashFile(o.clips_path));
   ordered_json inputs;
   inputs["clips"] = {{"path", o.clips_path}, {"hash", clips_hash}, {"rows", in.clips.num_rows},
                      {"gt_non_finite", model.gt_non_finite}};
   for (const PredictionSet& s : in.sets) {
-    ASSIGN_OR_RETURN(std::string h, HashFile(s.path));
+    NAVI_ASSIGN_OR_RETURN(std::string h, HashFile(s.path));
     inputs["predictions"][s.name] = {{"path", s.path}, {"hash", h}, {"k", s.k}, {"bad_input", BadInputJson(s.bad)}};
   }
   if (!o.commands_path.empty()) inputs["commands"] = {{"path", o.commands_path}, {"tokens", in.commands.size()}};
@@ -202,7 +202,7 @@ Status WriteReportJson(const ReportModel& model, const EvalOptions& o) {
   report["keyframe_timing"] = KeyframeTimingJson(model.keyframe_timing);
   report["failure_threshold_m"] = o.failure_threshold_m;
   report["bootstrap"] = {{"resamples", o.bootstrap_resamples}, {"seed", o.seed}, {"interval", "percentile, 95 %"}};
-  ASSIGN_OR_RETURN(report["inputs"], InputsJson(model, o));
+  NAVI_ASSIGN_OR_RETURN(report["inputs"], InputsJson(model, o));
   report["sanity"] = SanityJson(model);
   ordered_json models = ordered_json::object();
   for (const Entry& e : model.entries) models[e.name] = EntryJson(e, model);

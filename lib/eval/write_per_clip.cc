@@ -13,7 +13,7 @@ namespace navidrive::eval {
 namespace {
 
 Result<shard::Schema> PerClipSchema(const EvalOptions& o) {
-  ASSIGN_OR_RETURN(const shard::DeclaredSchema* declared, shard::FindDeclaredSchema("metrics"));
+  NAVI_ASSIGN_OR_RETURN(const shard::DeclaredSchema* declared, shard::FindDeclaredSchema("metrics"));
   shard::Schema schema = declared->ToSchema();
   schema.fields.push_back({"selected_candidate", shard::DataType::Int32(), false,
                            {{"description", "index of the scored candidate (0 for single)"}}});
@@ -35,9 +35,9 @@ Result<shard::Schema> PerClipSchema(const EvalOptions& o) {
 
 Status AppendRow(shard::ShardWriter& w, const Entry& e, size_t i, const ReportModel& model) {
   const ClipTable& clips = model.inputs.clips;
-  RETURN_IF_ERROR(w.column<shard::StringBuilder>("token").Append(clips.tokens[e.clip_rows[i]]));
-  RETURN_IF_ERROR(w.column<shard::StringBuilder>("model").Append(e.name));
-  RETURN_IF_ERROR(w.column<shard::StringBuilder>("selection").Append(e.selection_label));
+  NAVI_RETURN_IF_ERROR(w.column<shard::StringBuilder>("token").Append(clips.tokens[e.clip_rows[i]]));
+  NAVI_RETURN_IF_ERROR(w.column<shard::StringBuilder>("model").Append(e.name));
+  NAVI_RETURN_IF_ERROR(w.column<shard::StringBuilder>("selection").Append(e.selection_label));
   w.column<shard::FixedSizeListBuilder>("l2_m").AppendValues(e.scores[i].l2_m.data());
   w.column<shard::NumericBuilder<double>>("ade_m").Append(e.scores[i].ade_m);
   w.column<shard::NumericBuilder<double>>("fde_m").Append(e.scores[i].fde_m);
@@ -57,11 +57,11 @@ Status AppendRow(shard::ShardWriter& w, const Entry& e, size_t i, const ReportMo
 }  // namespace
 
 Status WritePerClip(const ReportModel& model, const EvalOptions& o) {
-  ASSIGN_OR_RETURN(const shard::Schema schema, PerClipSchema(o));
+  NAVI_ASSIGN_OR_RETURN(const shard::Schema schema, PerClipSchema(o));
   const std::string path = (std::filesystem::path(o.out_dir) / "per_clip.arrow").string();
-  ASSIGN_OR_RETURN(auto writer, shard::ShardWriter::Open(path, schema));
+  NAVI_ASSIGN_OR_RETURN(auto writer, shard::ShardWriter::Open(path, schema));
   for (const Entry& e : model.entries) {
-    for (size_t i = 0; i < e.clip_rows.size(); ++i) RETURN_IF_ERROR(AppendRow(*writer, e, i, model));
+    for (size_t i = 0; i < e.clip_rows.size(); ++i) NAVI_RETURN_IF_ERROR(AppendRow(*writer, e, i, model));
   }
   return writer->Finish();
 }

@@ -47,7 +47,7 @@ Status ReadClip(const clip::ClipsBatch& b, int64_t i, const std::string& path, C
   c->speed_mps = b.speed_mps[i];
   c->accel_mps2 = {b.accel_mps2.at(i, 0), b.accel_mps2.at(i, 1)};
   c->yaw_rate_rps = b.yaw_rate_rps[i];
-  if (b.image_paths) RETURN_IF_ERROR(ReadImagePaths(b, i, path, c));
+  if (b.image_paths) NAVI_RETURN_IF_ERROR(ReadImagePaths(b, i, path, c));
   if (b.agents) ReadAgents(*b.agents, i, c);
   return Status::Ok();
 }
@@ -63,7 +63,7 @@ Status AssignCommands(const ClipLoadOptions& o, LoadedClips* out) {
     out->command_source = "endpoint rule";
     return Status::Ok();
   }
-  ASSIGN_OR_RETURN(CommandRows commands, LoadCommands(o.commands_path));
+  NAVI_ASSIGN_OR_RETURN(CommandRows commands, LoadCommands(o.commands_path));
   if (static_cast<int64_t>(commands.tokens.size()) != out->total_rows) {
     return Status::InvalidData("{} has {} rows but {} has {}: shards of one run must be row-aligned", o.commands_path,
                                commands.tokens.size(), o.clips_path, out->total_rows);
@@ -82,7 +82,7 @@ Status AssignCommands(const ClipLoadOptions& o, LoadedClips* out) {
 }  // namespace
 
 Result<CommandRows> LoadCommands(const std::string& path) {
-  ASSIGN_OR_RETURN(clip::TokenStrings rows, clip::ReadTokenStrings(path, "commands", "command"));
+  NAVI_ASSIGN_OR_RETURN(clip::TokenStrings rows, clip::ReadTokenStrings(path, "commands", "command"));
   CommandRows out;
   for (size_t row = 0; row < rows.tokens.size(); ++row) {
     const std::string token = rows.tokens[row].value_or("");
@@ -98,7 +98,7 @@ Result<CommandRows> LoadCommands(const std::string& path) {
 }
 
 Result<LoadedClips> LoadClips(const ClipLoadOptions& o) {
-  ASSIGN_OR_RETURN(auto reader, clip::ClipsReader::Open(o.clips_path));
+  NAVI_ASSIGN_OR_RETURN(auto reader, clip::ClipsReader::Open(o.clips_path));
   LoadedClips out;
   out.total_rows = reader->num_rows();
   const int64_t row_begin = std::min(o.row_begin, out.total_rows);
@@ -110,14 +110,14 @@ Result<LoadedClips> LoadClips(const ClipLoadOptions& o) {
     const bool outside = first + n <= row_begin || first >= row_end;
     first += n;
     if (outside) continue;
-    ASSIGN_OR_RETURN(clip::ClipsBatch batch, reader->ReadBatch(b));
+    NAVI_ASSIGN_OR_RETURN(clip::ClipsBatch batch, reader->ReadBatch(b));
     for (int64_t i = 0; i < n; ++i) {
       const int64_t row = batch.first_row + i;
       if (row < row_begin || row >= row_end) continue;
-      RETURN_IF_ERROR(ReadClip(batch, i, o.clips_path, &out.clips[row - row_begin]));
+      NAVI_RETURN_IF_ERROR(ReadClip(batch, i, o.clips_path, &out.clips[row - row_begin]));
     }
   }
-  RETURN_IF_ERROR(AssignCommands(o, &out));
+  NAVI_RETURN_IF_ERROR(AssignCommands(o, &out));
   return out;
 }
 

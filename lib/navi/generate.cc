@@ -22,7 +22,7 @@ Status NaviGenOptions::Check() const {
   if (backend != Backend::kReplay && !replay_path.empty()) {
     return Status::InvalidArgument("--replay is only used with --backend replay");
   }
-  RETURN_IF_ERROR(CheckOutputsDistinct(
+  NAVI_RETURN_IF_ERROR(CheckOutputsDistinct(
       {{"--out", out_path}},
       {{"--clips", clips_path}, {"--commands", commands_path}, {"--replay", replay_path}}));
   return NavigatorFor(backend).check(*this);
@@ -40,10 +40,10 @@ Result<LoadedClips> LoadShardClips(const NaviGenOptions& o) {
   load.commands_path = o.commands_path;
   {
     // The row range needs the row count; ShardSpec::Range is a pure function of it.
-    ASSIGN_OR_RETURN(LoadedClips probe, LoadClips({o.clips_path, "", 0, 0}));
+    NAVI_ASSIGN_OR_RETURN(LoadedClips probe, LoadClips({o.clips_path, "", 0, 0}));
     std::tie(load.row_begin, load.row_end) = o.shard.Range(probe.total_rows);
   }
-  ASSIGN_OR_RETURN(LoadedClips loaded, LoadClips(load));
+  NAVI_ASSIGN_OR_RETURN(LoadedClips loaded, LoadClips(load));
   log::Info("{}: rows [{}, {}) of {} ({}), command from the {}", o.clips_path, load.row_begin, load.row_end,
             loaded.total_rows, o.shard.ToString(), loaded.command_source);
   return loaded;
@@ -51,10 +51,10 @@ Result<LoadedClips> LoadShardClips(const NaviGenOptions& o) {
 
 Result<InputHashes> ShardInputHashes(const NaviGenOptions& o) {
   InputHashes inputs;
-  ASSIGN_OR_RETURN(std::string clips_hash, HashFile(o.clips_path));
+  NAVI_ASSIGN_OR_RETURN(std::string clips_hash, HashFile(o.clips_path));
   inputs.emplace_back("clips", clips_hash);
   if (!o.commands_path.empty()) {
-    ASSIGN_OR_RETURN(std::string h, HashFile(o.commands_path));
+    NAVI_ASSIGN_OR_RETURN(std::string h, HashFile(o.commands_path));
     inputs.emplace_back("commands", h);
   }
   return inputs;
@@ -83,7 +83,7 @@ std::string ParamsJson(Backend backend, const Navigator& navigator, const std::s
 
 Result<shard::Schema> ReasonsSchema(const std::string& params_json, const InputHashes& inputs) {
   using shard::DataType;
-  ASSIGN_OR_RETURN(const shard::DeclaredSchema* declared, shard::FindDeclaredSchema("reasons"));
+  NAVI_ASSIGN_OR_RETURN(const shard::DeclaredSchema* declared, shard::FindDeclaredSchema("reasons"));
   shard::Schema schema = declared->ToSchema();
   auto add = [&](std::string name, DataType type, bool nullable, std::string description) {
     schema.fields.push_back(shard::Field{std::move(name), std::move(type), nullable, {{"description", std::move(description)}}});
@@ -115,17 +115,17 @@ Status Put(shard::StringBuilder& b, const std::optional<std::string>& v) {
 
 Status AppendRow(shard::ShardWriter& writer, const std::string& token, const NaviRow& r, std::string_view backend) {
   auto text = [&](const char* name) -> shard::StringBuilder& { return writer.column<shard::StringBuilder>(name); };
-  RETURN_IF_ERROR(text("token").Append(token));
-  RETURN_IF_ERROR(Put(text("text"), r.text));
-  RETURN_IF_ERROR(Put(text("perception"), r.perception));
-  RETURN_IF_ERROR(Put(text("action"), r.action));
-  RETURN_IF_ERROR(Put(text("reasoning"), r.reasoning));
-  RETURN_IF_ERROR(Put(text("raw"), r.raw));
-  RETURN_IF_ERROR(text("backend").Append(backend));
-  RETURN_IF_ERROR(Put(text("error"), r.error.empty() ? std::nullopt : std::optional<std::string>(r.error)));
+  NAVI_RETURN_IF_ERROR(text("token").Append(token));
+  NAVI_RETURN_IF_ERROR(Put(text("text"), r.text));
+  NAVI_RETURN_IF_ERROR(Put(text("perception"), r.perception));
+  NAVI_RETURN_IF_ERROR(Put(text("action"), r.action));
+  NAVI_RETURN_IF_ERROR(Put(text("reasoning"), r.reasoning));
+  NAVI_RETURN_IF_ERROR(Put(text("raw"), r.raw));
+  NAVI_RETURN_IF_ERROR(text("backend").Append(backend));
+  NAVI_RETURN_IF_ERROR(Put(text("error"), r.error.empty() ? std::nullopt : std::optional<std::string>(r.error)));
   auto& samples = writer.column<shard::ListBuilder>("samples");
   samples.Append();
-  for (const auto& s : r.samples) RETURN_IF_ERROR(Put(samples.child_as<shard::StringBuilder>(), s));
+  for (const auto& s : r.samples) NAVI_RETURN_IF_ERROR(Put(samples.child_as<shard::StringBuilder>(), s));
   writer.column<shard::NumericBuilder<int64_t>>("prompt_tokens").Append(r.prompt_tokens);
   writer.column<shard::NumericBuilder<int64_t>>("completion_tokens").Append(r.completion_tokens);
   return writer.EndRows(1);
@@ -133,24 +133,24 @@ Status AppendRow(shard::ShardWriter& writer, const std::string& token, const Nav
 
 Status WriteReasons(const std::string& path, const shard::Schema& schema, const std::vector<ClipInput>& clips,
                     const std::vector<NaviRow>& rows, std::string_view backend) {
-  ASSIGN_OR_RETURN(auto writer, shard::ShardWriter::Open(path, schema));
-  for (size_t i = 0; i < rows.size(); ++i) RETURN_IF_ERROR(AppendRow(*writer, clips[i].token, rows[i], backend));
+  NAVI_ASSIGN_OR_RETURN(auto writer, shard::ShardWriter::Open(path, schema));
+  for (size_t i = 0; i < rows.size(); ++i) NAVI_RETURN_IF_ERROR(AppendRow(*writer, clips[i].token, rows[i], backend));
   return writer->Finish();
 }
 
 }  // namespace
 
 Status RunNaviGen(const NaviGenOptions& o, NaviGenStats* stats_out) {
-  RETURN_IF_ERROR(o.Check());
-  ASSIGN_OR_RETURN(LoadedClips loaded, LoadShardClips(o));
+  NAVI_RETURN_IF_ERROR(o.Check());
+  NAVI_ASSIGN_OR_RETURN(LoadedClips loaded, LoadShardClips(o));
   const std::vector<ClipInput>& clips = loaded.clips;
-  ASSIGN_OR_RETURN(InputHashes inputs, ShardInputHashes(o));
-  ASSIGN_OR_RETURN(std::unique_ptr<Navigator> navigator, NavigatorFor(o.backend).create(o));
+  NAVI_ASSIGN_OR_RETURN(InputHashes inputs, ShardInputHashes(o));
+  NAVI_ASSIGN_OR_RETURN(std::unique_ptr<Navigator> navigator, NavigatorFor(o.backend).create(o));
   for (auto& input : navigator->InputHashes()) inputs.push_back(std::move(input));
 
   NaviGenStats stats;
   stats.rows = static_cast<int64_t>(clips.size());
-  ASSIGN_OR_RETURN(std::vector<NaviRow> rows, navigator->Generate(clips, &stats));
+  NAVI_ASSIGN_OR_RETURN(std::vector<NaviRow> rows, navigator->Generate(clips, &stats));
   CountRows(clips, rows, &stats);
   if (stats_out) *stats_out = stats;
   if (o.strict && stats.rows_with_error > 0) {
@@ -159,9 +159,9 @@ Status RunNaviGen(const NaviGenOptions& o, NaviGenStats* stats_out) {
   }
 
   const std::string_view backend = BackendName(o.backend);
-  ASSIGN_OR_RETURN(const shard::Schema schema,
+  NAVI_ASSIGN_OR_RETURN(const shard::Schema schema,
                    ReasonsSchema(ParamsJson(o.backend, *navigator, loaded.command_source), inputs));
-  RETURN_IF_ERROR(WriteReasons(o.out_path, schema, clips, rows, backend));
+  NAVI_RETURN_IF_ERROR(WriteReasons(o.out_path, schema, clips, rows, backend));
   log::Info("wrote {} rows ({} backend) to {}: {} with text, {} with an error{}{}", stats.rows, backend, o.out_path,
             stats.rows_with_text, stats.rows_with_error, stats.first_errors.empty() ? "" : "; first: ",
             stats.first_errors.empty() ? "" : stats.first_errors.front());

@@ -32,7 +32,7 @@ Result<EncodedImage> EncodeImageFile(const std::string& path, const ImageEncodeO
     return Status::InvalidData("image {}: {} bytes, more than the {} byte limit", path, static_cast<int64_t>(st.st_size),
                                o.max_file_bytes);
   }
-  ASSIGN_OR_RETURN(const std::string bytes, ReadFileToString(path));
+  NAVI_ASSIGN_OR_RETURN(const std::string bytes, ReadFileToString(path));
   cv::Mat img;
   try {
     const cv::Mat raw(1, static_cast<int>(bytes.size()), CV_8UC1, const_cast<char*>(bytes.data()));

@@ -178,7 +178,7 @@ std::string OpenAiNavigator::CacheKey(const ClipWork& w, int sample) const {
 // missing image lands in w->prep; a template problem is the same for every row and is returned.
 Status OpenAiNavigator::PrepareClip(const ClipInput& clip, ClipWork* w) const {
   w->remaining = o_.samples;
-  ASSIGN_OR_RETURN(w->prompt, RenderPrompt(templates_, clip));
+  NAVI_ASSIGN_OR_RETURN(w->prompt, RenderPrompt(templates_, clip));
   for (size_t i = 0; i < w->prompt.image_paths.size(); ++i) {
     if (w->prompt.image_paths[i].empty()) {
       w->prep = Status::NotFound("no {} image in the clips shard", w->prompt.camera_names[i]);
@@ -377,7 +377,7 @@ Result<std::vector<NaviRow>> OpenAiNavigator::Generate(const std::vector<ClipInp
   work_.clear();
   for (const ClipInput& clip : clips) {
     work_.push_back(std::make_unique<ClipWork>());
-    RETURN_IF_ERROR(PrepareClip(clip, work_.back().get()));
+    NAVI_RETURN_IF_ERROR(PrepareClip(clip, work_.back().get()));
   }
   results_.assign(clips.size(), std::vector<SampleResult>(o_.samples));
   total_ = static_cast<int64_t>(clips.size()) * o_.samples;
@@ -417,8 +417,8 @@ Status CheckOpenAiOptions(const NaviGenOptions& o) {
   if (o.concurrency < 1 || o.concurrency > 256) {
     return Status::InvalidArgument("--concurrency {}: expected 1..256", o.concurrency);
   }
-  RETURN_IF_ERROR(o.sampling.Check());
-  RETURN_IF_ERROR(o.retry.Check());
+  NAVI_RETURN_IF_ERROR(o.sampling.Check());
+  NAVI_RETURN_IF_ERROR(o.retry.Check());
   return o.image.Check();
 }
 
@@ -459,7 +459,7 @@ void AddOpenAiFlags(CLI::App* app, NaviGenOptions* o) {
 }
 
 Result<std::unique_ptr<Navigator>> CreateOpenAiNavigator(const NaviGenOptions& o) {
-  ASSIGN_OR_RETURN(PromptTemplates templates, PromptTemplates::Load(o.prompts_dir));
+  NAVI_ASSIGN_OR_RETURN(PromptTemplates templates, PromptTemplates::Load(o.prompts_dir));
   auto navigator = std::make_unique<OpenAiNavigator>(o, std::move(templates), CacheDir(o));
   if (!o.api_key_env.empty()) {
     const char* v = std::getenv(o.api_key_env.c_str());

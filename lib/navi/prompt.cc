@@ -86,17 +86,17 @@ PromptTemplates PromptTemplates::Embedded() { return {embedded::kSystemPrompt, e
 
 Result<PromptTemplates> PromptTemplates::FromDir(const std::string& dir) {
   PromptTemplates t;
-  ASSIGN_OR_RETURN(t.system, ReadFileToString(dir + "/system.txt"));
-  ASSIGN_OR_RETURN(t.user, ReadFileToString(dir + "/user.txt"));
+  NAVI_ASSIGN_OR_RETURN(t.system, ReadFileToString(dir + "/system.txt"));
+  NAVI_ASSIGN_OR_RETURN(t.user, ReadFileToString(dir + "/user.txt"));
   t.source = dir;
-  RETURN_IF_ERROR(t.Validate());
+  NAVI_RETURN_IF_ERROR(t.Validate());
   return t;
 }
 
 Result<PromptTemplates> PromptTemplates::Load(const std::string& dir) {
   if (!dir.empty()) return FromDir(dir);
   PromptTemplates t = Embedded();
-  RETURN_IF_ERROR(t.Validate());
+  NAVI_RETURN_IF_ERROR(t.Validate());
   return t;
 }
 
@@ -151,8 +151,8 @@ Result<RenderedPrompt> RenderPrompt(const PromptTemplates& t, const ClipInput& c
       {"camera_order", order},
   };
   RenderedPrompt r;
-  ASSIGN_OR_RETURN(r.system, Substitute(t.system, values, "system"));
-  ASSIGN_OR_RETURN(std::string user, Substitute(t.user, values, "user"));
+  NAVI_ASSIGN_OR_RETURN(r.system, Substitute(t.system, values, "system"));
+  NAVI_ASSIGN_OR_RETURN(std::string user, Substitute(t.user, values, "user"));
   const size_t at = user.find(fmt::format("{}{}{}", kOpen, kImages, kClose));
   if (at == std::string::npos) {
     r.user_after_images = std::move(user);

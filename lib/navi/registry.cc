@@ -27,7 +27,7 @@ const NavigatorEntry& NavigatorFor(Backend backend) {
   for (const NavigatorEntry& e : kNavigators) {
     if (e.backend == backend) return e;
   }
-  CHECK_MSG(false, "a Backend without a registry entry");
+  NAVI_CHECK_MSG(false, "a Backend without a registry entry");
   return kNavigators[0];
 }
 

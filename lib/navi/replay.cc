@@ -58,7 +58,7 @@ void AddRecord(std::string_view line, ReplayTable* t) {
 }  // namespace
 
 Result<ReplayTable> LoadReplay(const std::string& path) {
-  ASSIGN_OR_RETURN(const std::string content, ReadFileToString(path));
+  NAVI_ASSIGN_OR_RETURN(const std::string content, ReadFileToString(path));
   ReplayTable t;
   t.path = path;
   size_t pos = 0;

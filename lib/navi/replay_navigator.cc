@@ -76,8 +76,8 @@ void AddReplayFlags(CLI::App* app, NaviGenOptions* o) {
 }
 
 Result<std::unique_ptr<Navigator>> CreateReplayNavigator(const NaviGenOptions& o) {
-  ASSIGN_OR_RETURN(ReplayTable table, LoadReplay(o.replay_path));
-  ASSIGN_OR_RETURN(std::string hash, HashFile(o.replay_path));
+  NAVI_ASSIGN_OR_RETURN(ReplayTable table, LoadReplay(o.replay_path));
+  NAVI_ASSIGN_OR_RETURN(std::string hash, HashFile(o.replay_path));
   if (!table.unusable.empty()) {
     log::Warn("{}: {} unusable lines, e.g. {}", o.replay_path, table.unusable.size(), table.unusable.front());
   }

@@ -188,12 +188,12 @@ std::string ScoreReport::ToJson() const {
 }
 
 Result<ScoreReport> RunScore(const ScoreOptions& o) {
-  RETURN_IF_ERROR(o.Check());
-  ASSIGN_OR_RETURN(CommandRows commands, LoadCommands(o.commands_path));
+  NAVI_RETURN_IF_ERROR(o.Check());
+  NAVI_ASSIGN_OR_RETURN(CommandRows commands, LoadCommands(o.commands_path));
   std::map<std::string, int> command_of;
   for (size_t i = 0; i < commands.tokens.size(); ++i) command_of[commands.tokens[i]] = CommandIndex(commands.commands[i]);
 
-  ASSIGN_OR_RETURN(clip::ReasonRows reasons, clip::ReadReasons(o.reasons_path));
+  NAVI_ASSIGN_OR_RETURN(clip::ReasonRows reasons, clip::ReadReasons(o.reasons_path));
   const clip::TokenStrings& texts = reasons.text;
 
   ScoreReport r;
@@ -227,7 +227,7 @@ Result<ScoreReport> RunScore(const ScoreOptions& o) {
   if (r.unmatched_tokens > 0) {
     log::Warn("{} rows of {} have no command in {}", r.unmatched_tokens, o.reasons_path, o.commands_path);
   }
-  if (!o.json_out.empty()) RETURN_IF_ERROR(WriteFileAtomic(o.json_out, r.ToJson()));
+  if (!o.json_out.empty()) NAVI_RETURN_IF_ERROR(WriteFileAtomic(o.json_out, r.ToJson()));
   return r;
 }
 

@@ -16,12 +16,12 @@ Result<std::vector<CanPose>> LoadCanPoses(const std::string& dataroot, const std
   const std::string path = CanPosePath(dataroot, scene_name);
   std::error_code ec;
   if (!std::filesystem::exists(path, ec)) return Status::NotFound("{}: no CAN bus pose file", path);
-  ASSIGN_OR_RETURN(simdjson::padded_string text, json::LoadFile(path));
+  NAVI_ASSIGN_OR_RETURN(simdjson::padded_string text, json::LoadFile(path));
   // One parser per thread for all the scenes' files: its buffers are allocated once.
   thread_local simdjson::ondemand::parser parser;
   std::vector<CanPose> out;
   out.reserve(text.size() / 200);  // a message is ~290 bytes of JSON
-  RETURN_IF_ERROR(json::ForEachObject(path, text, &parser, [&](int64_t row, json::Object& o) -> Status {
+  NAVI_RETURN_IF_ERROR(json::ForEachObject(path, text, &parser, [&](int64_t row, json::Object& o) -> Status {
     CanPose m;
     bool has_utime = false;
     for (auto field_result : o) {
@@ -38,17 +38,17 @@ Result<std::vector<CanPose>> LoadCanPoses(const std::string& dataroot, const std
       };
       if (is("utime")) {
         has_utime = true;
-        RETURN_IF_ERROR(json::GetInt64(v, w, &m.utime));
+        NAVI_RETURN_IF_ERROR(json::GetInt64(v, w, &m.utime));
       } else if (is("pos")) {
-        RETURN_IF_ERROR(json::GetDoubles(v, w, m.pos.data(), 3));
+        NAVI_RETURN_IF_ERROR(json::GetDoubles(v, w, m.pos.data(), 3));
       } else if (is("vel")) {
-        RETURN_IF_ERROR(json::GetDoubles(v, w, m.vel.data(), 3));
+        NAVI_RETURN_IF_ERROR(json::GetDoubles(v, w, m.vel.data(), 3));
       } else if (is("accel")) {
-        RETURN_IF_ERROR(json::GetDoubles(v, w, m.accel.data(), 3));
+        NAVI_RETURN_IF_ERROR(json::GetDoubles(v, w, m.accel.data(), 3));
       } else if (is("rotation_rate")) {
-        RETURN_IF_ERROR(json::GetDoubles(v, w, m.rotation_rate.data(), 3));
+        NAVI_RETURN_IF_ERROR(json::GetDoubles(v, w, m.rotation_rate.data(), 3));
       } else if (is("orientation")) {
-        RETURN_IF_ERROR(json::GetDoubles(v, w, m.orientation.data(), 4));
+        NAVI_RETURN_IF_ERROR(json::GetDoubles(v, w, m.orientation.data(), 4));
       }
     }
     if (!has_utime) return Status::InvalidData("{}: row {}: missing field 'utime'", path, row);

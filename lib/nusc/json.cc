@@ -32,7 +32,7 @@ Status ErrorAt(const Where& w, const std::string& what) { return Status::Invalid
 
 Status ForEachObject(const std::string& path, const simdjson::padded_string& text, simdjson::ondemand::parser* parser,
                      const std::function<Status(int64_t row, Object& object)>& fn) {
-  RETURN_IF_ERROR(ForEachObject(path, text.data(), text.size(), parser, fn));
+  NAVI_RETURN_IF_ERROR(ForEachObject(path, text.data(), text.size(), parser, fn));
   // Trailing garbage after the array is malformed JSON too.
   std::string_view view(text.data(), text.size());
   const size_t last = view.find_last_not_of(" \t\r\n");
@@ -57,7 +57,7 @@ Status ForEachObject(const std::string& path, const char* text, size_t len, simd
     where.row = row;
     Object object;
     if (auto e = element.get_object().get(object)) return ErrorAt(where, e);
-    RETURN_IF_ERROR(fn(row, object));
+    NAVI_RETURN_IF_ERROR(fn(row, object));
     ++row;
     if (rows_out) *rows_out = row - first_row;
   }
@@ -102,7 +102,7 @@ Status ForEachObjectInFile(const std::string& path, simdjson::ondemand::parser* 
   if (chunk_bytes < 4096) chunk_bytes = 4096;
   if (size <= 2 * chunk_bytes) {
     file.reset();
-    ASSIGN_OR_RETURN(simdjson::padded_string text, LoadFile(path));
+    NAVI_ASSIGN_OR_RETURN(simdjson::padded_string text, LoadFile(path));
     if (hash) *hash = HashBytes(std::string_view(text.data(), text.size()));
     return ForEachObject(path, text, parser, fn);
   }
@@ -138,7 +138,7 @@ Status ForEachObjectInFile(const std::string& path, simdjson::ondemand::parser* 
       if (i == have && !eof) continue;
       if (i == have || data[i] != '[') {
         // Not an array: the whole-file parser gives the precise message.
-        ASSIGN_OR_RETURN(simdjson::padded_string text, LoadFile(path));
+        NAVI_ASSIGN_OR_RETURN(simdjson::padded_string text, LoadFile(path));
         return ForEachObject(path, text, parser, fn);
       }
       std::memmove(data, data + i + 1, have - i - 1);
@@ -153,7 +153,7 @@ Status ForEachObjectInFile(const std::string& path, simdjson::ondemand::parser* 
       if (last == std::string_view::npos || rest[last] != ']') {
         return ErrorAt(where, "unexpected content after the top-level array (or the array is not closed)");
       }
-      RETURN_IF_ERROR(ForEachObject(path, buf.data(), 1 + last + 1, parser, fn, row));
+      NAVI_RETURN_IF_ERROR(ForEachObject(path, buf.data(), 1 + last + 1, parser, fn, row));
       break;
     }
     // The last cut "}<ws>,<ws>{" in the buffer whose prefix does not end inside a string.

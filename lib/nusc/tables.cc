@@ -59,7 +59,7 @@ class TableReader {
     const double cpu_start = ThreadCpuSeconds();
     int64_t rows = 0;
     std::string hash;
-    RETURN_IF_ERROR(json::ForEachObjectInFile(path, &parser_, [&](int64_t row, json::Object& object) {
+    NAVI_RETURN_IF_ERROR(json::ForEachObjectInFile(path, &parser_, [&](int64_t row, json::Object& object) {
       ++rows;
       return fn(row, object, path);
     }, &hash, kChunkBytes));
@@ -106,7 +106,7 @@ Status ForEachField(json::Object& object, Where& where, Fn&& fn) {
     simdjson::ondemand::field field;
     if (auto e = std::move(field_result).get(field)) return json::ErrorAt(where, e);
     where.field = {};
-    RETURN_IF_ERROR(fn(field.key(), field.value(), where));
+    NAVI_RETURN_IF_ERROR(fn(field.key(), field.value(), where));
   }
   where.field = {};
   return Status::Ok();
@@ -137,7 +137,7 @@ Status StrView(json::Value& v, const Where& w, std::string_view* out) {
 
 Status Str(json::Value& v, const Where& w, std::string* out) {
   std::string_view s;
-  RETURN_IF_ERROR(StrView(v, w, &s));
+  NAVI_RETURN_IF_ERROR(StrView(v, w, &s));
   out->assign(s);
   return Status::Ok();
 }
@@ -298,13 +298,13 @@ Status ReadSampleAnnotations(TableReader& reader, StringArena& strings, std::vec
   return reader.Read("sample_annotation", false, present, [&](int64_t row, json::Object& o, const std::string& path) {
     SampleAnnotation a;
     Where where{&path, row, {}, {}};
-    RETURN_IF_ERROR(ForEachField(o, where, [&](const RawKey& k, json::Value& v, Where& w) -> Status {
+    NAVI_RETURN_IF_ERROR(ForEachField(o, where, [&](const RawKey& k, json::Value& v, Where& w) -> Status {
       if (Is(k, "token", w)) return StrView(v, w, &a.token);
       if (Is(k, "sample_token", w)) return StrView(v, w, &a.sample_token);
       if (Is(k, "instance_token", w)) return StrView(v, w, &a.instance_token);
       if (Is(k, "visibility_token", w)) {
         std::string_view s;
-        RETURN_IF_ERROR(StrView(v, w, &s));
+        NAVI_RETURN_IF_ERROR(StrView(v, w, &s));
         a.visibility = ParseVisibility(s);
         return Status::Ok();
       }
@@ -314,7 +314,7 @@ Status ReadSampleAnnotations(TableReader& reader, StringArena& strings, std::vec
       return Status::Ok();
     }));
     if (a.token.empty()) return Missing(path, row, "", "token");
-    RETURN_IF_ERROR(CheckRowPose(path, row, a.token, Pose{a.translation, a.rotation}));
+    NAVI_RETURN_IF_ERROR(CheckRowPose(path, row, a.token, Pose{a.translation, a.rotation}));
     a.token = strings.Add(a.token);
     a.sample_token = strings.Add(a.sample_token);
     a.instance_token = strings.Add(a.instance_token);
@@ -328,7 +328,7 @@ Status ReadInstances(TableReader& reader, StringArena& strings, std::vector<Inst
   return reader.Read("instance", false, nullptr, [&](int64_t row, json::Object& o, const std::string& path) {
     Instance i;
     Where where{&path, row, {}, {}};
-    RETURN_IF_ERROR(ForEachField(o, where, [&](const RawKey& k, json::Value& v, Where& w) -> Status {
+    NAVI_RETURN_IF_ERROR(ForEachField(o, where, [&](const RawKey& k, json::Value& v, Where& w) -> Status {
       if (Is(k, "token", w)) return StrView(v, w, &i.token);
       if (Is(k, "category_token", w)) return StrView(v, w, &i.category_token);
       return Status::Ok();
@@ -344,7 +344,7 @@ Status ReadCategories(TableReader& reader, std::vector<Category>* out) {
   return reader.Read("category", false, nullptr, [&](int64_t row, json::Object& o, const std::string& path) {
     Category c;
     Where where{&path, row, {}, {}};
-    RETURN_IF_ERROR(ForEachField(o, where, [&](const RawKey& k, json::Value& v, Where& w) -> Status {
+    NAVI_RETURN_IF_ERROR(ForEachField(o, where, [&](const RawKey& k, json::Value& v, Where& w) -> Status {
       if (Is(k, "token", w)) return Str(v, w, &c.token);
       if (Is(k, "name", w)) return Str(v, w, &c.name);
       return Status::Ok();
@@ -358,7 +358,7 @@ Status ReadScenes(TableReader& reader, std::vector<Scene>* out) {
   return reader.Read("scene", true, nullptr, [&](int64_t row, json::Object& o, const std::string& path) {
     Scene s;
     Where where{&path, row, {}, {}};
-    RETURN_IF_ERROR(ForEachField(o, where, [&](const RawKey& k, json::Value& v, Where& w) -> Status {
+    NAVI_RETURN_IF_ERROR(ForEachField(o, where, [&](const RawKey& k, json::Value& v, Where& w) -> Status {
       if (Is(k, "token", w)) return Str(v, w, &s.token);
       if (Is(k, "name", w)) return Str(v, w, &s.name);
       if (Is(k, "description", w)) return Str(v, w, &s.description);
@@ -367,7 +367,7 @@ Status ReadScenes(TableReader& reader, std::vector<Scene>* out) {
       if (Is(k, "last_sample_token", w)) return Str(v, w, &s.last_sample_token);
       if (Is(k, "nbr_samples", w)) {
         int64_t n;
-        RETURN_IF_ERROR(json::GetInt64(v, w, &n));
+        NAVI_RETURN_IF_ERROR(json::GetInt64(v, w, &n));
         s.nbr_samples = static_cast<int>(n);
       }
       return Status::Ok();
@@ -385,7 +385,7 @@ Status ReadSamples(TableReader& reader, StringArena& strings, std::vector<Sample
     Sample s;
     bool has_ts = false;
     Where where{&path, row, {}, {}};
-    RETURN_IF_ERROR(ForEachField(o, where, [&](const RawKey& k, json::Value& v, Where& w) -> Status {
+    NAVI_RETURN_IF_ERROR(ForEachField(o, where, [&](const RawKey& k, json::Value& v, Where& w) -> Status {
       if (Is(k, "token", w)) return StrView(v, w, &s.token);
       if (Is(k, "scene_token", w)) return StrView(v, w, &s.scene_token);
       if (Is(k, "prev", w)) return StrView(v, w, &s.prev);
@@ -412,7 +412,7 @@ Status ReadSensors(TableReader& reader, std::vector<Sensor>* out) {
   return reader.Read("sensor", true, nullptr, [&](int64_t row, json::Object& o, const std::string& path) {
     Sensor s;
     Where where{&path, row, {}, {}};
-    RETURN_IF_ERROR(ForEachField(o, where, [&](const RawKey& k, json::Value& v, Where& w) -> Status {
+    NAVI_RETURN_IF_ERROR(ForEachField(o, where, [&](const RawKey& k, json::Value& v, Where& w) -> Status {
       if (Is(k, "token", w)) return Str(v, w, &s.token);
       if (Is(k, "channel", w)) return Str(v, w, &s.channel);
       if (Is(k, "modality", w)) return Str(v, w, &s.modality);
@@ -433,7 +433,7 @@ Status ReadIntrinsic(json::Value& v, Where& w, CalibratedSensor* c) {
     json::Value rv;
     if (auto e = std::move(row_value).get(rv)) return json::ErrorAt(w, e);
     if (r >= 3) return json::ErrorAt(w, "expected a 3x3 matrix");
-    RETURN_IF_ERROR(json::GetDoubles(rv, w, c->intrinsic.data() + 3 * r, 3));
+    NAVI_RETURN_IF_ERROR(json::GetDoubles(rv, w, c->intrinsic.data() + 3 * r, 3));
     ++r;
   }
   if (r != 0 && r != 3) return json::ErrorAt(w, "expected a 3x3 matrix");
@@ -445,9 +445,9 @@ Status ReadCalibratedSensors(TableReader& reader, std::vector<CalibratedSensor>*
   return reader.Read("calibrated_sensor", true, nullptr, [&](int64_t row, json::Object& o, const std::string& path) {
     CalibratedSensor c;
     Where where{&path, row, {}, {}};
-    RETURN_IF_ERROR(ForEachField(o, where, [&](const RawKey& k, json::Value& v, Where& w) -> Status {
+    NAVI_RETURN_IF_ERROR(ForEachField(o, where, [&](const RawKey& k, json::Value& v, Where& w) -> Status {
       bool handled;
-      RETURN_IF_ERROR(ReadPose(k, v, w, &c.pose, &handled));
+      NAVI_RETURN_IF_ERROR(ReadPose(k, v, w, &c.pose, &handled));
       if (handled) return Status::Ok();
       if (Is(k, "token", w)) return Str(v, w, &c.token);
       if (Is(k, "sensor_token", w)) return Str(v, w, &c.sensor_token);
@@ -455,7 +455,7 @@ Status ReadCalibratedSensors(TableReader& reader, std::vector<CalibratedSensor>*
       return Status::Ok();
     }));
     if (c.token.empty()) return Missing(path, row, "", "token");
-    RETURN_IF_ERROR(CheckRowPose(path, row, c.token, c.pose));
+    NAVI_RETURN_IF_ERROR(CheckRowPose(path, row, c.token, c.pose));
     out->push_back(std::move(c));
     return Status::Ok();
   });
@@ -470,7 +470,7 @@ Status ReadSampleData(TableReader& reader, StringArena& strings, bool keyframes_
     SampleData d;
     bool seen_key = false;
     Where where{&path, row, {}, {}};
-    RETURN_IF_ERROR(ForEachField(o, where, [&](const RawKey& k, json::Value& v, Where& w) -> Status {
+    NAVI_RETURN_IF_ERROR(ForEachField(o, where, [&](const RawKey& k, json::Value& v, Where& w) -> Status {
       if (Is(k, "token", w)) return StrView(v, w, &d.token);
       if (Is(k, "is_key_frame", w)) {
         seen_key = true;
@@ -507,23 +507,23 @@ Status ReadEgoPoses(TableReader& reader, StringArena& strings, const std::vector
     EgoPose p;
     bool checked = false, unneeded = false;  // the token came first; no kept sample_data row uses it
     Where where{&path, row, {}, {}};
-    RETURN_IF_ERROR(ForEachField(o, where, [&](const RawKey& k, json::Value& v, Where& w) -> Status {
+    NAVI_RETURN_IF_ERROR(ForEachField(o, where, [&](const RawKey& k, json::Value& v, Where& w) -> Status {
       if (Is(k, "token", w)) {
-        RETURN_IF_ERROR(StrView(v, w, &p.token));
+        NAVI_RETURN_IF_ERROR(StrView(v, w, &p.token));
         checked = true;
         unneeded = !needed_poses.MayContain(p.token);
         return Status::Ok();
       }
       if (unneeded) return Status::Ok();
       bool handled;
-      RETURN_IF_ERROR(ReadPose(k, v, w, &p.pose, &handled));
+      NAVI_RETURN_IF_ERROR(ReadPose(k, v, w, &p.pose, &handled));
       if (handled) return Status::Ok();
       if (Is(k, "timestamp", w)) return json::GetInt64(v, w, &p.timestamp);
       return Status::Ok();
     }));
     if (p.token.empty()) return Missing(path, row, "", "token");
     if (checked ? unneeded : !needed_poses.MayContain(p.token)) return Status::Ok();
-    RETURN_IF_ERROR(CheckRowPose(path, row, p.token, p.pose));
+    NAVI_RETURN_IF_ERROR(CheckRowPose(path, row, p.token, p.pose));
     p.token = strings.Add(p.token);
     out->push_back(p);
     return Status::Ok();
@@ -534,7 +534,7 @@ Status ReadLogs(TableReader& reader, std::vector<Log>* out) {
   return reader.Read("log", false, nullptr, [&](int64_t row, json::Object& o, const std::string& path) {
     Log l;
     Where where{&path, row, {}, {}};
-    RETURN_IF_ERROR(ForEachField(o, where, [&](const RawKey& k, json::Value& v, Where& w) -> Status {
+    NAVI_RETURN_IF_ERROR(ForEachField(o, where, [&](const RawKey& k, json::Value& v, Where& w) -> Status {
       if (Is(k, "token", w)) return Str(v, w, &l.token);
       if (Is(k, "logfile", w)) return Str(v, w, &l.logfile);
       if (Is(k, "location", w)) return Str(v, w, &l.location);
@@ -548,18 +548,18 @@ Status ReadLogs(TableReader& reader, std::vector<Log>* out) {
 }  // namespace
 
 Status Database::LoadAnnotationTables(internal::TableReader& reader) {
-  RETURN_IF_ERROR(ReadSampleAnnotations(reader, annotation_strings_, &annotations, &has_annotations_));
-  RETURN_IF_ERROR(ReadInstances(reader, annotation_strings_, &instances));
+  NAVI_RETURN_IF_ERROR(ReadSampleAnnotations(reader, annotation_strings_, &annotations, &has_annotations_));
+  NAVI_RETURN_IF_ERROR(ReadInstances(reader, annotation_strings_, &instances));
   return ReadCategories(reader, &categories);
 }
 
 Status Database::LoadTables(internal::TableReader& reader) {
-  RETURN_IF_ERROR(ReadScenes(reader, &scenes));
-  RETURN_IF_ERROR(ReadSamples(reader, strings_, &samples));
-  RETURN_IF_ERROR(ReadSensors(reader, &sensors));
-  RETURN_IF_ERROR(ReadCalibratedSensors(reader, &calibrated_sensors));
-  RETURN_IF_ERROR(ReadSampleData(reader, strings_, options_.keyframes_only, &sample_data));
-  RETURN_IF_ERROR(ReadEgoPoses(reader, strings_, sample_data, &ego_poses));
+  NAVI_RETURN_IF_ERROR(ReadScenes(reader, &scenes));
+  NAVI_RETURN_IF_ERROR(ReadSamples(reader, strings_, &samples));
+  NAVI_RETURN_IF_ERROR(ReadSensors(reader, &sensors));
+  NAVI_RETURN_IF_ERROR(ReadCalibratedSensors(reader, &calibrated_sensors));
+  NAVI_RETURN_IF_ERROR(ReadSampleData(reader, strings_, options_.keyframes_only, &sample_data));
+  NAVI_RETURN_IF_ERROR(ReadEgoPoses(reader, strings_, sample_data, &ego_poses));
   return ReadLogs(reader, &logs);
 }
 
@@ -585,12 +585,12 @@ Result<std::unique_ptr<Database>> Database::Load(const std::string& dataroot, co
   if (options.annotations) {
     annotations_thread = std::jthread([&] { annotations_status = db->LoadAnnotationTables(areader); });
   }
-  RETURN_IF_ERROR(db->LoadTables(reader));
+  NAVI_RETURN_IF_ERROR(db->LoadTables(reader));
   if (annotations_thread.joinable()) annotations_thread.join();
-  RETURN_IF_ERROR(annotations_status);
+  NAVI_RETURN_IF_ERROR(annotations_status);
   db->table_hashes_ = reader.TakeHashes();
   db->table_hashes_.merge(areader.TakeHashes());
-  RETURN_IF_ERROR(db->Resolve());
+  NAVI_RETURN_IF_ERROR(db->Resolve());
   return db;
 }
 
@@ -605,14 +605,14 @@ Status Database::Resolve() {
     return Status::Ok();
   };
   Index ego_index, cs_index, sensor_index, instance_index, category_index, log_index, sd_index;
-  RETURN_IF_ERROR(build(scenes, &scene_index_, "scene"));
-  RETURN_IF_ERROR(build(samples, &sample_index_, "sample"));
-  RETURN_IF_ERROR(build(ego_poses, &ego_index, "ego_pose"));
-  RETURN_IF_ERROR(build(calibrated_sensors, &cs_index, "calibrated_sensor"));
-  RETURN_IF_ERROR(build(sensors, &sensor_index, "sensor"));
-  RETURN_IF_ERROR(build(instances, &instance_index, "instance"));
-  RETURN_IF_ERROR(build(categories, &category_index, "category"));
-  RETURN_IF_ERROR(build(logs, &log_index, "log"));
+  NAVI_RETURN_IF_ERROR(build(scenes, &scene_index_, "scene"));
+  NAVI_RETURN_IF_ERROR(build(samples, &sample_index_, "sample"));
+  NAVI_RETURN_IF_ERROR(build(ego_poses, &ego_index, "ego_pose"));
+  NAVI_RETURN_IF_ERROR(build(calibrated_sensors, &cs_index, "calibrated_sensor"));
+  NAVI_RETURN_IF_ERROR(build(sensors, &sensor_index, "sensor"));
+  NAVI_RETURN_IF_ERROR(build(instances, &instance_index, "instance"));
+  NAVI_RETURN_IF_ERROR(build(categories, &category_index, "category"));
+  NAVI_RETURN_IF_ERROR(build(logs, &log_index, "log"));
   for (size_t i = 0; i < scenes.size(); ++i) {
     if (!scene_name_index_.Insert(scenes[i].name, static_cast<int32_t>(i))) {
       return Status::InvalidData("scene.json: scene name {} appears twice", scenes[i].name);

@@ -58,7 +58,7 @@ Result<std::string> HashPath(const std::string& path) {
   std::sort(files.begin(), files.end());
   Hasher h;
   for (const std::string& f : files) {
-    ASSIGN_OR_RETURN(const std::string fh, HashFile((fs::path(path) / f).string()));
+    NAVI_ASSIGN_OR_RETURN(const std::string fh, HashFile((fs::path(path) / f).string()));
     h.Update(f);
     h.Update(std::string_view("\0", 1));
     h.Update(fh);
@@ -118,7 +118,7 @@ Result<bool> IsUpToDate(const StageSpec& spec, std::string* reason) {
     *reason = "unreadable manifest";
     return false;
   }
-  ASSIGN_OR_RETURN(const json key, Key(spec));
+  NAVI_ASSIGN_OR_RETURN(const json key, Key(spec));
   for (const char* field : {"navidrive_version", "command", "tool_hash"}) {
     if (manifest.value(field, json()) != key[field]) {
       *reason = std::string(field == std::string("command") ? "command changed"
@@ -219,25 +219,25 @@ Status WriteManifest(const StageSpec& spec, json manifest) {
 }  // namespace
 
 Status RunStage(const StageSpec& spec, StageResult* result) {
-  RETURN_IF_ERROR(spec.Check());
+  NAVI_RETURN_IF_ERROR(spec.Check());
   *result = StageResult{};
   if (spec.force) {
     result->reason = "forced";
   } else {
-    ASSIGN_OR_RETURN(const bool fresh, IsUpToDate(spec, &result->reason));
+    NAVI_ASSIGN_OR_RETURN(const bool fresh, IsUpToDate(spec, &result->reason));
     if (fresh) {
       TouchOutputs(spec);
       log::Info("{}: up to date ({})", spec.name, spec.manifest_path);
       return Status::Ok();
     }
   }
-  ASSIGN_OR_RETURN(json key, Key(spec));
+  NAVI_ASSIGN_OR_RETURN(json key, Key(spec));
   log::Info("{}: running ({})", spec.name, result->reason);
   // A stale manifest must not survive a failed run.
   std::error_code ec;
   fs::remove(spec.manifest_path, ec);
   const auto start = std::chrono::steady_clock::now();
-  ASSIGN_OR_RETURN(const int wait_status, RunCommand(spec));
+  NAVI_ASSIGN_OR_RETURN(const int wait_status, RunCommand(spec));
   result->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   result->exit_code = WIFEXITED(wait_status) ? WEXITSTATUS(wait_status) : 128 + WTERMSIG(wait_status);
   result->ran = true;
@@ -245,7 +245,7 @@ Status RunStage(const StageSpec& spec, StageResult* result) {
     return Status(StatusCode::kAborted,
                   fmt::format("stage {}: `{}` {}", spec.name, spec.command[0], DescribeFailure(wait_status)));
   }
-  RETURN_IF_ERROR(WriteManifest(spec, std::move(key)));
+  NAVI_RETURN_IF_ERROR(WriteManifest(spec, std::move(key)));
   // The main job's summary reads this line for the stage's wall time (scripts/main-job.sh).
   log::Info("{}: done in {:.1f} s", spec.name, result->seconds);
   return Status::Ok();

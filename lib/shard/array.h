@@ -104,7 +104,7 @@ Result<FixedSizeListView> AsFixedSizeList(const ArrayData& array);
 // way stages read waypoints. Fails unless the child is T and has no nulls.
 template <typename T>
 Result<NumericView<T>> AsFlatFixedSizeList(const ArrayData& array, int32_t expected_list_size) {
-  ASSIGN_OR_RETURN(FixedSizeListView list, AsFixedSizeList(array));
+  NAVI_ASSIGN_OR_RETURN(FixedSizeListView list, AsFixedSizeList(array));
   if (list.list_size != expected_list_size) {
     return Status::InvalidData("column '{}' has {} values per row, expected {}", array.field->name, list.list_size,
                                expected_list_size);

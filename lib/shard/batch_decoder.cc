@@ -103,11 +103,11 @@ Status BatchDecoder::CheckShape(const std::vector<Field>& fields, const std::vec
 }
 
 Status BatchDecoder::Decode(const std::vector<Field>& fields, const std::vector<FieldLayout>& layouts) {
-  RETURN_IF_ERROR(CheckShape(fields, layouts));
+  NAVI_RETURN_IF_ERROR(CheckShape(fields, layouts));
   for (size_t i = 0; i < fields.size(); ++i) {
     const Field& f = fields[i];
     ArrayData a;
-    RETURN_IF_ERROR(DecodeArray(f, layouts[i], f.name, &a));
+    NAVI_RETURN_IF_ERROR(DecodeArray(f, layouts[i], f.name, &a));
     if (a.length != out_->num_rows) {
       return Error("column '{}' has {} rows, the batch has {}", f.name, a.length, out_->num_rows);
     }
@@ -201,7 +201,7 @@ Status BatchDecoder::CheckOffsets(const std::string& column, const BufferView& o
 Status BatchDecoder::NextOffsets(const std::string& column, Layout layout, int64_t length, BufferView* offsets,
                                  int64_t* last) {
   const int width = layout == Layout::kLarge ? 8 : 4;
-  RETURN_IF_ERROR(NextBuffer(column, "offsets", length > 0 ? Bytes(length + 1, width) : 0, offsets));
+  NAVI_RETURN_IF_ERROR(NextBuffer(column, "offsets", length > 0 ? Bytes(length + 1, width) : 0, offsets));
   if (layout == Layout::kLarge) {
     if (length > 0 && offsets->size / 8 < length + 1) {
       return Error("column '{}': 64-bit offsets buffer holds {} bytes, {} rows need {}", column, offsets->size,
@@ -215,7 +215,7 @@ Status BatchDecoder::NextOffsets(const std::string& column, Layout layout, int64
 }
 
 Status BatchDecoder::DecodeValidity(const std::string& column, ArrayData* a) {
-  RETURN_IF_ERROR(NextBuffer(column, "validity", (a->length + 7) / 8, &a->validity));
+  NAVI_RETURN_IF_ERROR(NextBuffer(column, "validity", (a->length + 7) / 8, &a->validity));
   if (a->null_count == 0) {
     a->validity = {};
   } else if (a->validity.size < (a->length + 7) / 8) {
@@ -246,19 +246,19 @@ Status BatchDecoder::DecodeArray(const Field& field, const FieldLayout& layout, 
   if (a->length < 0 || a->length > kMaxLength || a->null_count < 0 || a->null_count > a->length) {
     return Error("column '{}': invalid length {} / null count {}", column, a->length, a->null_count);
   }
-  RETURN_IF_ERROR(DecodeValidity(column, a));
+  NAVI_RETURN_IF_ERROR(DecodeValidity(column, a));
   if (layout.dictionary) {
-    RETURN_IF_ERROR(DecodeDictionary(layout, column, a));
+    NAVI_RETURN_IF_ERROR(DecodeDictionary(layout, column, a));
     --depth_;
     return Status::Ok();
   }
   switch (field.type.id) {
     case TypeId::kUtf8:
-    case TypeId::kBinary: RETURN_IF_ERROR(DecodeBinary(layout, column, a)); break;
-    case TypeId::kList: RETURN_IF_ERROR(DecodeList(field, layout, column, a)); break;
-    case TypeId::kFixedSizeList: RETURN_IF_ERROR(DecodeFixedSizeList(field, layout, column, a)); break;
-    case TypeId::kStruct: RETURN_IF_ERROR(DecodeStruct(field, layout, column, a)); break;
-    default: RETURN_IF_ERROR(DecodePrimitive(field, column, a)); break;
+    case TypeId::kBinary: NAVI_RETURN_IF_ERROR(DecodeBinary(layout, column, a)); break;
+    case TypeId::kList: NAVI_RETURN_IF_ERROR(DecodeList(field, layout, column, a)); break;
+    case TypeId::kFixedSizeList: NAVI_RETURN_IF_ERROR(DecodeFixedSizeList(field, layout, column, a)); break;
+    case TypeId::kStruct: NAVI_RETURN_IF_ERROR(DecodeStruct(field, layout, column, a)); break;
+    default: NAVI_RETURN_IF_ERROR(DecodePrimitive(field, column, a)); break;
   }
   --depth_;
   return Status::Ok();
@@ -267,8 +267,8 @@ Status BatchDecoder::DecodeArray(const Field& field, const FieldLayout& layout, 
 Status BatchDecoder::DecodeBinary(const FieldLayout& layout, const std::string& column, ArrayData* a) {
   if (layout.layout == Layout::kView) return DecodeViews(column, a);
   int64_t last = 0;
-  RETURN_IF_ERROR(NextOffsets(column, layout.layout, a->length, &a->values, &last));
-  RETURN_IF_ERROR(NextBuffer(column, "data", last, &a->data));
+  NAVI_RETURN_IF_ERROR(NextOffsets(column, layout.layout, a->length, &a->values, &last));
+  NAVI_RETURN_IF_ERROR(NextBuffer(column, "data", last, &a->data));
   if (last > a->data.size) {
     return Error("column '{}': last offset {} passes the end of the {}-byte data buffer", column, last, a->data.size);
   }
@@ -277,7 +277,7 @@ Status BatchDecoder::DecodeBinary(const FieldLayout& layout, const std::string& 
 
 Status BatchDecoder::DecodeViews(const std::string& column, ArrayData* a) {
   BufferView views;
-  RETURN_IF_ERROR(NextBuffer(column, "views", Bytes(a->length, 16), &views));
+  NAVI_RETURN_IF_ERROR(NextBuffer(column, "views", Bytes(a->length, 16), &views));
   if (views.size / 16 < a->length) {
     return Error("column '{}': views buffer holds {} bytes, {} rows need {}", column, views.size, a->length,
                  Bytes(a->length, 16));
@@ -287,7 +287,7 @@ Status BatchDecoder::DecodeViews(const std::string& column, ArrayData* a) {
   const std::vector<int64_t> extent = ViewExtents(*a, views, num_data);
   std::vector<BufferView> data(static_cast<size_t>(num_data));
   for (size_t i = 0; i < data.size(); ++i) {
-    RETURN_IF_ERROR(NextBuffer(column, "view data", extent[i], &data[i], /*prefix_only=*/true));
+    NAVI_RETURN_IF_ERROR(NextBuffer(column, "view data", extent[i], &data[i], /*prefix_only=*/true));
   }
   PlainBuffers plain;
   if (Status st = ViewsToPlain(*a, views, data, options_.full_validation, &plain); !st.ok()) {
@@ -301,7 +301,7 @@ Status BatchDecoder::DecodeViews(const std::string& column, ArrayData* a) {
 Status BatchDecoder::DecodeDictionary(const FieldLayout& layout, const std::string& column, ArrayData* a) {
   const int width = DataType{layout.index_type, 0, {}}.byte_width();
   BufferView indices;
-  RETURN_IF_ERROR(NextBuffer(column, "dictionary indices", Bytes(a->length, width), &indices));
+  NAVI_RETURN_IF_ERROR(NextBuffer(column, "dictionary indices", Bytes(a->length, width), &indices));
   if (indices.size / width < a->length) {
     return Error("column '{}': dictionary indices buffer holds {} bytes, {} rows need {}", column, indices.size,
                  a->length, Bytes(a->length, width));
@@ -329,9 +329,9 @@ Status BatchDecoder::DecodeDictionary(const FieldLayout& layout, const std::stri
 Status BatchDecoder::DecodeList(const Field& field, const FieldLayout& layout, const std::string& column,
                                 ArrayData* a) {
   int64_t last = 0;
-  RETURN_IF_ERROR(NextOffsets(column, layout.layout, a->length, &a->values, &last));
+  NAVI_RETURN_IF_ERROR(NextOffsets(column, layout.layout, a->length, &a->values, &last));
   a->children.emplace_back();
-  RETURN_IF_ERROR(DecodeArray(field.type.children[0], layout.children[0], column + ".item", &a->children[0]));
+  NAVI_RETURN_IF_ERROR(DecodeArray(field.type.children[0], layout.children[0], column + ".item", &a->children[0]));
   if (last > a->children[0].length) {
     return Error("column '{}': last offset {} passes the end of the {}-item array", column, last,
                  a->children[0].length);
@@ -343,7 +343,7 @@ Status BatchDecoder::DecodeFixedSizeList(const Field& field, const FieldLayout& 
                                          ArrayData* a) {
   const DataType& t = field.type;
   a->children.emplace_back();
-  RETURN_IF_ERROR(DecodeArray(t.children[0], layout.children[0], column + ".item", &a->children[0]));
+  NAVI_RETURN_IF_ERROR(DecodeArray(t.children[0], layout.children[0], column + ".item", &a->children[0]));
   if (t.list_size > 0 && a->children[0].length / t.list_size < a->length) {
     return Error("column '{}': {} rows of {} items need {} items, the item array has {}", column, a->length,
                  t.list_size, Bytes(a->length, t.list_size), a->children[0].length);
@@ -356,7 +356,7 @@ Status BatchDecoder::DecodeStruct(const Field& field, const FieldLayout& layout,
   const DataType& t = field.type;
   a->children.resize(t.children.size());
   for (size_t i = 0; i < t.children.size(); ++i) {
-    RETURN_IF_ERROR(DecodeArray(t.children[i], layout.children[i], column + "." + t.children[i].name,
+    NAVI_RETURN_IF_ERROR(DecodeArray(t.children[i], layout.children[i], column + "." + t.children[i].name,
                                 &a->children[i]));
     if (a->children[i].length < a->length) {
       return Error("column '{}': struct has {} rows, child '{}' has {}", column, a->length, t.children[i].name,
@@ -369,7 +369,7 @@ Status BatchDecoder::DecodeStruct(const Field& field, const FieldLayout& layout,
 Status BatchDecoder::DecodePrimitive(const Field& field, const std::string& column, ArrayData* a) {
   const DataType& t = field.type;
   if (t.id == TypeId::kBool) {
-    RETURN_IF_ERROR(NextBuffer(column, "values", (a->length + 7) / 8, &a->values));
+    NAVI_RETURN_IF_ERROR(NextBuffer(column, "values", (a->length + 7) / 8, &a->values));
     if (a->values.size < (a->length + 7) / 8) {
       return Error("column '{}': bool buffer holds {} bytes, {} rows need {}", column, a->values.size, a->length,
                    (a->length + 7) / 8);
@@ -377,7 +377,7 @@ Status BatchDecoder::DecodePrimitive(const Field& field, const std::string& colu
     return Status::Ok();
   }
   const int w = t.byte_width();
-  RETURN_IF_ERROR(NextBuffer(column, "values", Bytes(a->length, w), &a->values));
+  NAVI_RETURN_IF_ERROR(NextBuffer(column, "values", Bytes(a->length, w), &a->values));
   if (a->values.size / w < a->length) {
     return Error("column '{}': {} buffer holds {} bytes, {} rows need {}", column, t.ToString(), a->values.size,
                  a->length, a->length * w);

@@ -180,7 +180,7 @@ Status StructBuilder::Validate() const {
       return Status::Internal("column '{}': struct has {} rows but child '{}' has {}", field_->name, length_,
                               c->field().name, c->length());
     }
-    RETURN_IF_ERROR(c->Validate());
+    NAVI_RETURN_IF_ERROR(c->Validate());
   }
   return Status::Ok();
 }
@@ -204,7 +204,7 @@ std::unique_ptr<ArrayBuilder> MakeBuilder(const Field* field) {
     case TypeId::kFixedSizeList: return std::make_unique<FixedSizeListBuilder>(field);
     case TypeId::kStruct: return std::make_unique<StructBuilder>(field);
   }
-  CHECK_MSG(false, "unknown type id");
+  NAVI_CHECK_MSG(false, "unknown type id");
   return nullptr;
 }
 
@@ -262,7 +262,7 @@ Status AppendSlice(const ArrayData& src, int64_t begin, int64_t end, ArrayBuilde
       const auto* d = reinterpret_cast<const char*>(src.data.data);
       for (int64_t i = begin; i < end; ++i) {
         if (src.IsValid(i)) {
-          RETURN_IF_ERROR(b->Append(std::string_view(d + o[i], static_cast<size_t>(o[i + 1] - o[i]))));
+          NAVI_RETURN_IF_ERROR(b->Append(std::string_view(d + o[i], static_cast<size_t>(o[i + 1] - o[i]))));
         } else {
           b->AppendNull();
         }
@@ -275,7 +275,7 @@ Status AppendSlice(const ArrayData& src, int64_t begin, int64_t end, ArrayBuilde
       for (int64_t i = begin; i < end; ++i) {
         if (src.IsValid(i)) {
           b->Append();
-          RETURN_IF_ERROR(AppendSlice(src.children[0], o[i], o[i + 1], &b->child()));
+          NAVI_RETURN_IF_ERROR(AppendSlice(src.children[0], o[i], o[i + 1], &b->child()));
         } else {
           b->AppendNull();
         }
@@ -292,7 +292,7 @@ Status AppendSlice(const ArrayData& src, int64_t begin, int64_t end, ArrayBuilde
       for (int64_t i = begin; i < end; ++i) {
         if (src.IsValid(i)) {
           b->Append();
-          RETURN_IF_ERROR(AppendSlice(src.children[0], i * n, (i + 1) * n, &b->child()));
+          NAVI_RETURN_IF_ERROR(AppendSlice(src.children[0], i * n, (i + 1) * n, &b->child()));
         } else {
           b->AppendNull();
         }
@@ -304,7 +304,7 @@ Status AppendSlice(const ArrayData& src, int64_t begin, int64_t end, ArrayBuilde
       if (src.null_count == 0) {
         for (int64_t i = begin; i < end; ++i) b->Append();
         for (int c = 0; c < b->num_children(); ++c) {
-          RETURN_IF_ERROR(AppendSlice(src.children[c], begin, end, &b->child(c)));
+          NAVI_RETURN_IF_ERROR(AppendSlice(src.children[c], begin, end, &b->child(c)));
         }
         return Status::Ok();
       }
@@ -312,7 +312,7 @@ Status AppendSlice(const ArrayData& src, int64_t begin, int64_t end, ArrayBuilde
         if (src.IsValid(i)) {
           b->Append();
           for (int c = 0; c < b->num_children(); ++c) {
-            RETURN_IF_ERROR(AppendSlice(src.children[c], i, i + 1, &b->child(c)));
+            NAVI_RETURN_IF_ERROR(AppendSlice(src.children[c], i, i + 1, &b->child(c)));
           }
         } else {
           b->AppendNull();  // placeholder children
@@ -334,7 +334,7 @@ Status RecordBatchBuilder::Validate() const {
       return Status::Internal("column '{}' has {} rows, column '{}' has {}", c->field().name, c->length(),
                               columns_[0]->field().name, num_rows());
     }
-    RETURN_IF_ERROR(c->Validate());
+    NAVI_RETURN_IF_ERROR(c->Validate());
   }
   return Status::Ok();
 }

@@ -112,7 +112,7 @@ class ListBuilder final : public ArrayBuilder {
   template <typename B>
   B& child_as() {
     auto* b = dynamic_cast<B*>(child_.get());
-    CHECK_MSG(b != nullptr, "list item builder of '" + field_->name + "' is not the requested type");
+    NAVI_CHECK_MSG(b != nullptr, "list item builder of '" + field_->name + "' is not the requested type");
     return *b;
   }
   // Starts a list: append its items to child() afterwards.
@@ -134,7 +134,7 @@ class FixedSizeListBuilder final : public ArrayBuilder {
   template <typename B>
   B& child_as() {
     auto* b = dynamic_cast<B*>(child_.get());
-    CHECK_MSG(b != nullptr, "fixed_size_list item builder of '" + field_->name + "' is not the requested type");
+    NAVI_CHECK_MSG(b != nullptr, "fixed_size_list item builder of '" + field_->name + "' is not the requested type");
     return *b;
   }
   int32_t list_size() const { return field_->type.list_size; }
@@ -163,7 +163,7 @@ class StructBuilder final : public ArrayBuilder {
   template <typename B>
   B& child_as(int i) {
     auto* b = dynamic_cast<B*>(children_.at(i).get());
-    CHECK_MSG(b != nullptr, "struct child builder of '" + field_->name + "' is not the requested type");
+    NAVI_CHECK_MSG(b != nullptr, "struct child builder of '" + field_->name + "' is not the requested type");
     return *b;
   }
   // Marks a valid row: append one value to every child for it.
@@ -194,9 +194,9 @@ class RecordBatchBuilder {
   template <typename B>
   B& column(std::string_view name) {
     const int i = schema_->FieldIndex(name);
-    CHECK_MSG(i >= 0, "no column named '" + std::string(name) + "'");
+    NAVI_CHECK_MSG(i >= 0, "no column named '" + std::string(name) + "'");
     auto* b = dynamic_cast<B*>(columns_[i].get());
-    CHECK_MSG(b != nullptr, "column '" + std::string(name) + "' builder is not the requested type");
+    NAVI_CHECK_MSG(b != nullptr, "column '" + std::string(name) + "' builder is not the requested type");
     return *b;
   }
   int64_t num_rows() const { return columns_.empty() ? 0 : columns_[0]->length(); }

@@ -28,7 +28,7 @@ DeclaredSchema ParseDeclared(const EmbeddedSchemaFile& f) {
     DeclaredColumn col;
     col.name = c.at("name").get<std::string>();
     auto type = ParseDataType(c.at("type").get<std::string>());
-    CHECK_MSG(type.ok(), std::string(f.file) + ": " + type.status().ToString());
+    NAVI_CHECK_MSG(type.ok(), std::string(f.file) + ": " + type.status().ToString());
     col.type = std::move(type).value();
     col.nullable = c.value("nullable", true);
     col.optional = c.value("optional", false);
@@ -91,7 +91,7 @@ ShardMetadata DeclaredSchema::BaseMetadata(const std::string& producer) const {
 }
 
 Status CheckDeclared(const Schema& schema, const std::string& path, std::string_view kind) {
-  ASSIGN_OR_RETURN(const DeclaredSchema* declared, FindDeclaredSchema(kind));
+  NAVI_ASSIGN_OR_RETURN(const DeclaredSchema* declared, FindDeclaredSchema(kind));
   std::vector<std::string> problems;
   const std::string name = schema.GetMetadata(kMetaSchema).value_or("");
   const std::string version = schema.GetMetadata(kMetaSchemaVersion).value_or("");

@@ -91,11 +91,11 @@ Status ParseType(const fb::Field* f, const std::string& where, const std::string
   switch (f->type_type()) {
     case fb::Type::Bool: t->id = TypeId::kBool; return Status::Ok();
     case fb::Type::Int: {
-      ASSIGN_OR_RETURN(t->id, ParseIntType(f->type_as_Int(), where, path));
+      NAVI_ASSIGN_OR_RETURN(t->id, ParseIntType(f->type_as_Int(), where, path));
       return Status::Ok();
     }
     case fb::Type::FloatingPoint: {
-      ASSIGN_OR_RETURN(t->id, ParseFloatType(f->type_as_FloatingPoint(), where, path));
+      NAVI_ASSIGN_OR_RETURN(t->id, ParseFloatType(f->type_as_FloatingPoint(), where, path));
       return Status::Ok();
     }
     case fb::Type::Utf8: t->id = TypeId::kUtf8; return Status::Ok();
@@ -136,7 +136,7 @@ Status ParseDictionary(const fb::DictionaryEncoding* d, const DataType& values, 
   layout->dictionary_id = d->id();
   layout->index_type = TypeId::kInt32;  // what the format says a missing index type means
   if (d->index_type() != nullptr) {
-    ASSIGN_OR_RETURN(layout->index_type, ParseIntType(d->index_type(), where, path + " (dictionary indices)"));
+    NAVI_ASSIGN_OR_RETURN(layout->index_type, ParseIntType(d->index_type(), where, path + " (dictionary indices)"));
   }
   return Status::Ok();
 }
@@ -155,7 +155,7 @@ Result<Field> ParseField(const fb::Field* f, const std::string& where, const std
     }
   }
   DataType& t = out.type;
-  RETURN_IF_ERROR(ParseType(f, where, path, &t, layout));
+  NAVI_RETURN_IF_ERROR(ParseType(f, where, path, &t, layout));
   const auto* children = f->children();
   const size_t num_children = children ? children->size() : 0;
   const size_t want_children = t.id == TypeId::kList || t.id == TypeId::kFixedSizeList ? 1 : 0;
@@ -167,10 +167,10 @@ Result<Field> ParseField(const fb::Field* f, const std::string& where, const std
     const fb::Field* c = children->Get(static_cast<flatbuffers::uoffset_t>(i));
     if (c == nullptr) return Status::InvalidData("{}: column '{}' has a missing child field", where, path);
     layout->children.emplace_back();
-    ASSIGN_OR_RETURN(Field child, ParseField(c, where, path, depth + 1, &layout->children.back()));
+    NAVI_ASSIGN_OR_RETURN(Field child, ParseField(c, where, path, depth + 1, &layout->children.back()));
     t.children.push_back(std::move(child));
   }
-  if (f->dictionary() != nullptr) RETURN_IF_ERROR(ParseDictionary(f->dictionary(), t, where, path, layout));
+  if (f->dictionary() != nullptr) NAVI_RETURN_IF_ERROR(ParseDictionary(f->dictionary(), t, where, path, layout));
   return out;
 }
 
@@ -195,7 +195,7 @@ Result<Schema> ParseSchema(const fb::Schema* fbs, const std::string& where, std:
     for (const fb::Field* f : *fbs->fields()) {
       if (f == nullptr) return Status::InvalidData("{}: schema has a missing field", where);
       layouts->emplace_back();
-      ASSIGN_OR_RETURN(Field field, ParseField(f, where, "", 0, &layouts->back()));
+      NAVI_ASSIGN_OR_RETURN(Field field, ParseField(f, where, "", 0, &layouts->back()));
       schema.fields.push_back(std::move(field));
     }
   }

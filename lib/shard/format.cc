@@ -7,10 +7,10 @@ Status WriteMessageMetadata(AtomicFile* file, const uint8_t* flatbuffer, int64_t
   int64_t end = start + 8 + size;
   end = (end + kAlignment - 1) / kAlignment * kAlignment;
   const auto prefixed = static_cast<int32_t>(end - start - 8);  // flatbuffer + padding
-  RETURN_IF_ERROR(file->Write(&kContinuation, 4));
-  RETURN_IF_ERROR(file->Write(&prefixed, 4));
-  RETURN_IF_ERROR(file->Write(flatbuffer, size));
-  RETURN_IF_ERROR(file->WriteZeros(end - start - 8 - size));
+  NAVI_RETURN_IF_ERROR(file->Write(&kContinuation, 4));
+  NAVI_RETURN_IF_ERROR(file->Write(&prefixed, 4));
+  NAVI_RETURN_IF_ERROR(file->Write(flatbuffer, size));
+  NAVI_RETURN_IF_ERROR(file->WriteZeros(end - start - 8 - size));
   *meta_data_length = static_cast<int32_t>(end - start);
   return Status::Ok();
 }

@@ -159,7 +159,7 @@ Status DumpRows(const ShardReader& reader, const DumpOptions& options, std::FILE
       batch_start += n;
       continue;
     }
-    ASSIGN_OR_RETURN(RecordBatch batch, reader.ReadBatch(b));
+    NAVI_ASSIGN_OR_RETURN(RecordBatch batch, reader.ReadBatch(b));
     for (int64_t r = std::max<int64_t>(0, options.offset - batch_start); r < n && batch_start + r < end; ++r) {
       line.clear();
       if (options.format == RowFormat::kJsonl) {
@@ -290,7 +290,7 @@ Result<std::string> ComputeStats(const ShardReader& reader) {
   for (const Field& f : schema.fields) CollectColumns(f, f.name, &columns);
   std::vector<ColumnStats> stats(columns.size());
   for (int b = 0; b < reader.num_batches(); ++b) {
-    ASSIGN_OR_RETURN(RecordBatch batch, reader.ReadBatch(b));
+    NAVI_ASSIGN_OR_RETURN(RecordBatch batch, reader.ReadBatch(b));
     for (size_t c = 0; c < columns.size(); ++c) {
       const ArrayData* a = Resolve(batch, schema, columns[c].first);
       if (a == nullptr) continue;
@@ -345,7 +345,7 @@ bool LeafFloats(const ArrayData& a, int64_t lo, int64_t hi, const ArrayData** le
 Status CheckFinite(const ShardReader& reader, const DeclaredSchema& declared) {
   int64_t first_row = 0;
   for (int b = 0; b < reader.num_batches(); ++b) {
-    ASSIGN_OR_RETURN(RecordBatch batch, reader.ReadBatch(b));
+    NAVI_ASSIGN_OR_RETURN(RecordBatch batch, reader.ReadBatch(b));
     for (const DeclaredColumn& column : declared.columns) {
       if (column.nullable || column.optional) continue;
       const int c = reader.schema().FieldIndex(column.name);
@@ -374,16 +374,16 @@ Status CheckFinite(const ShardReader& reader, const DeclaredSchema& declared) {
 Result<std::string> ValidateShard(const std::string& path) {
   ReaderOptions options;
   options.full_validation = true;
-  ASSIGN_OR_RETURN(auto reader, ShardReader::Open(path, options));
+  NAVI_ASSIGN_OR_RETURN(auto reader, ShardReader::Open(path, options));
   for (int b = 0; b < reader->num_batches(); ++b) {
-    ASSIGN_OR_RETURN(RecordBatch batch, reader->ReadBatch(b));
+    NAVI_ASSIGN_OR_RETURN(RecordBatch batch, reader->ReadBatch(b));
     (void)batch;
   }
   std::string declared = "no declared schema named";
   if (auto name = reader->schema().GetMetadata(kMetaSchema); name && !name->empty()) {
     if (FindDeclaredSchema(*name).ok()) {
-      RETURN_IF_ERROR(CheckDeclared(reader->schema(), path, *name));
-      RETURN_IF_ERROR(CheckFinite(*reader, *FindDeclaredSchema(*name).value()));
+      NAVI_RETURN_IF_ERROR(CheckDeclared(reader->schema(), path, *name));
+      NAVI_RETURN_IF_ERROR(CheckFinite(*reader, *FindDeclaredSchema(*name).value()));
       declared = fmt::format("matches declared schema '{}'", *name);
     } else {
       declared = fmt::format("names schema '{}', which this build does not declare", *name);
@@ -404,7 +404,7 @@ class RowCursor {
     while (!loaded_ || row >= start_ + batch_.num_rows) {
       if (loaded_) start_ += batch_.num_rows;
       if (next_ >= reader_.num_batches()) return Status::OutOfRange("{}: row {} past the end", reader_.path(), row);
-      ASSIGN_OR_RETURN(batch_, reader_.ReadBatch(next_++));
+      NAVI_ASSIGN_OR_RETURN(batch_, reader_.ReadBatch(next_++));
       loaded_ = true;
     }
     return std::pair<const RecordBatch*, int64_t>(&batch_, row - start_);
@@ -532,8 +532,8 @@ Result<DiffResult> DiffShards(const ShardReader& a, const ShardReader& b, const 
   RowCursor ca(a), cb(b);
   const int64_t rows = std::min(a.num_rows(), b.num_rows());
   for (int64_t r = 0; r < rows; ++r) {
-    ASSIGN_OR_RETURN(auto pa, ca.Seek(r));
-    ASSIGN_OR_RETURN(auto pb, cb.Seek(r));
+    NAVI_ASSIGN_OR_RETURN(auto pa, ca.Seek(r));
+    NAVI_ASSIGN_OR_RETURN(auto pb, cb.Seek(r));
     for (const auto& [i, j] : common) {
       std::string where;
       if (SameValue(pa.first->columns[i], pa.second, pb.first->columns[j], pb.second, options, &where)) continue;
@@ -603,10 +603,10 @@ Status UnionShards(const std::vector<std::string>& inputs, const std::string& ou
   std::map<std::string, std::string> source_of_token;
   nlohmann::ordered_json sources = nlohmann::ordered_json::array();
   for (const std::string& path : inputs) {
-    ASSIGN_OR_RETURN(auto r, ShardReader::Open(path, read_options));
-    if (!readers.empty()) RETURN_IF_ERROR(CheckSameSchema(*readers[0], *r));
+    NAVI_ASSIGN_OR_RETURN(auto r, ShardReader::Open(path, read_options));
+    if (!readers.empty()) NAVI_RETURN_IF_ERROR(CheckSameSchema(*readers[0], *r));
     if (r->schema().FieldIndex("token") >= 0) {
-      ASSIGN_OR_RETURN(auto tokens, ReadStringColumn(*r, "token"));
+      NAVI_ASSIGN_OR_RETURN(auto tokens, ReadStringColumn(*r, "token"));
       for (const auto& t : tokens) {
         if (!t) continue;
         auto [it, added] = source_of_token.emplace(*t, path);
@@ -636,7 +636,7 @@ Status ConcatShards(const std::vector<std::string>& inputs, const std::string& o
   ReaderOptions read_options;
   read_options.check_utf8 = true;  // no invalid string is copied into the output
   for (const std::string& path : inputs) {
-    ASSIGN_OR_RETURN(auto r, ShardReader::Open(path, read_options));
+    NAVI_ASSIGN_OR_RETURN(auto r, ShardReader::Open(path, read_options));
     if (!readers.empty()) {
       const Schema& first = readers[0]->schema();
       const Schema& s = r->schema();
@@ -691,19 +691,19 @@ Status ConcatShards(const std::vector<std::string>& inputs, const std::string& o
 
 Status WriteConcatenation(const std::vector<std::unique_ptr<ShardReader>>& readers, const std::string& out_path,
                           Schema schema, const WriterOptions& options) {
-  ASSIGN_OR_RETURN(auto writer, ShardWriter::Open(out_path, std::move(schema), options));
+  NAVI_ASSIGN_OR_RETURN(auto writer, ShardWriter::Open(out_path, std::move(schema), options));
   RecordBatchBuilder& builder = writer->builder();
   for (const auto& r : readers) {
     for (int b = 0; b < r->num_batches(); ++b) {
-      ASSIGN_OR_RETURN(RecordBatch batch, r->ReadBatch(b));
+      NAVI_ASSIGN_OR_RETURN(RecordBatch batch, r->ReadBatch(b));
       int64_t row = 0;
       while (row < batch.num_rows) {
         const int64_t room = options.batch_rows - builder.num_rows();
         const int64_t n = std::min(room, batch.num_rows - row);
         for (int c = 0; c < builder.num_columns(); ++c) {
-          RETURN_IF_ERROR(AppendSlice(batch.columns[c], row, row + n, &builder.column(c)).WithContext(r->path()));
+          NAVI_RETURN_IF_ERROR(AppendSlice(batch.columns[c], row, row + n, &builder.column(c)).WithContext(r->path()));
         }
-        RETURN_IF_ERROR(writer->EndRows(n));
+        NAVI_RETURN_IF_ERROR(writer->EndRows(n));
         row += n;
       }
     }

@@ -122,7 +122,7 @@ Status ViewsToPlain(const ArrayData& array, const BufferView& views, const std::
   for (int64_t i = 0; i < array.length; ++i) {
     if (array.IsNull(i)) continue;
     const uint8_t* view = views.data + 16 * i;
-    RETURN_IF_ERROR(CheckView(view, i, data_buffers, check_prefix));
+    NAVI_RETURN_IF_ERROR(CheckView(view, i, data_buffers, check_prefix));
     total += LoadI32(view);
     if (total > kMaxOffset) return TooLong(i);
   }
@@ -182,7 +182,7 @@ Status ExpandDictionary(const ArrayData& array, const BufferView& indices, TypeI
 }
 
 Status AppendToDictionary(const ArrayData& values, Dictionary* dict) {
-  ASSIGN_OR_RETURN(const StringView v, AsString(values));
+  NAVI_ASSIGN_OR_RETURN(const StringView v, AsString(values));
   for (int64_t i = 0; i < v.length; ++i) {
     const bool valid = v.IsValid(i);
     if (valid) dict->data.append(v[i]);

@@ -126,7 +126,7 @@ Status CollectDictionaryFields(const Field& f, const internal::FieldLayout& layo
     }
   }
   for (size_t i = 0; i < f.type.children.size(); ++i) {
-    RETURN_IF_ERROR(CollectDictionaryFields(f.type.children[i], layout.children[i], path, out));
+    NAVI_RETURN_IF_ERROR(CollectDictionaryFields(f.type.children[i], layout.children[i], path, out));
   }
   return Status::Ok();
 }
@@ -140,8 +140,8 @@ Result<std::unique_ptr<ShardReader>> ShardReader::Open(const std::string& path, 
   r->path_ = path;
   r->options_ = options;
   r->state_ = std::make_unique<State>();
-  ASSIGN_OR_RETURN(r->file_, MappedFile::Open(path));
-  RETURN_IF_ERROR(r->Init());
+  NAVI_ASSIGN_OR_RETURN(r->file_, MappedFile::Open(path));
+  NAVI_RETURN_IF_ERROR(r->Init());
   return r;
 }
 
@@ -177,8 +177,8 @@ Status ShardReader::Init() {
                                footer_offset);
   }
   const fb::Footer* footer = fb::GetFooter(footer_bytes);
-  ASSIGN_OR_RETURN(schema_, internal::ParseSchema(footer->schema(), path_, &state_->layouts));
-  RETURN_IF_ERROR(ReadDictionaries(footer, bytes));
+  NAVI_ASSIGN_OR_RETURN(schema_, internal::ParseSchema(footer->schema(), path_, &state_->layouts));
+  NAVI_RETURN_IF_ERROR(ReadDictionaries(footer, bytes));
   return IndexRecordBatches(footer, bytes);
 }
 
@@ -188,14 +188,14 @@ Status ShardReader::IndexRecordBatches(const fb::Footer* footer, const FileBytes
   batches_.reserve(num_blocks);
   for (size_t i = 0; i < num_blocks; ++i) {
     const std::string what = fmt::format("record batch {}", i);
-    ASSIGN_OR_RETURN(const MessageRef m, ReadMessage(bytes, internal::LoadElement<fb::Block>(blocks, static_cast<int64_t>(i)), what));
+    NAVI_ASSIGN_OR_RETURN(const MessageRef m, ReadMessage(bytes, internal::LoadElement<fb::Block>(blocks, static_cast<int64_t>(i)), what));
     const fb::RecordBatch* rb = m.message->header_as_RecordBatch();
     if (rb == nullptr) {
       return Status::InvalidData("{}: {}: message is a {}, not a record batch", path_, what,
                                  fb::EnumNameMessageHeader(m.message->header_type()));
     }
-    RETURN_IF_ERROR(CheckRecordBatch(rb, path_, what));
-    ASSIGN_OR_RETURN(const Compression c, CompressionOf(rb, path_, what));
+    NAVI_RETURN_IF_ERROR(CheckRecordBatch(rb, path_, what));
+    NAVI_ASSIGN_OR_RETURN(const Compression c, CompressionOf(rb, path_, what));
     if (i == 0) compression_ = c;
     if (num_rows_ > std::numeric_limits<int64_t>::max() - rb->length()) {
       return Status::InvalidData("{}: row count overflows", path_);
@@ -211,13 +211,13 @@ Status ShardReader::IndexRecordBatches(const fb::Footer* footer, const FileBytes
 Status ShardReader::ReadDictionaries(const fb::Footer* footer, const FileBytes& bytes) {
   std::map<int64_t, DictionaryField> fields;
   for (size_t i = 0; i < schema_.fields.size(); ++i) {
-    RETURN_IF_ERROR(CollectDictionaryFields(schema_.fields[i], state_->layouts[i], path_, &fields));
+    NAVI_RETURN_IF_ERROR(CollectDictionaryFields(schema_.fields[i], state_->layouts[i], path_, &fields));
   }
   const auto* blocks = footer->dictionaries();
   const size_t num_blocks = blocks ? blocks->size() : 0;
   for (size_t i = 0; i < num_blocks; ++i) {
     const std::string what = fmt::format("dictionary batch {}", i);
-    ASSIGN_OR_RETURN(const MessageRef m, ReadMessage(bytes, internal::LoadElement<fb::Block>(blocks, static_cast<int64_t>(i)), what));
+    NAVI_ASSIGN_OR_RETURN(const MessageRef m, ReadMessage(bytes, internal::LoadElement<fb::Block>(blocks, static_cast<int64_t>(i)), what));
     const fb::DictionaryBatch* db = m.message->header_as_DictionaryBatch();
     if (db == nullptr || db->data() == nullptr) {
       return Status::InvalidData("{}: {}: message is a {}, not a dictionary batch", path_, what,
@@ -233,8 +233,8 @@ Status ShardReader::ReadDictionaries(const fb::Footer* footer, const FileBytes& 
                                  "delta dictionaries, not replacements)",
                                  path_, what, db->id());
     }
-    RETURN_IF_ERROR(CheckRecordBatch(db->data(), path_, what));
-    ASSIGN_OR_RETURN(const Compression c, CompressionOf(db->data(), path_, what));
+    NAVI_RETURN_IF_ERROR(CheckRecordBatch(db->data(), path_, what));
+    NAVI_ASSIGN_OR_RETURN(const Compression c, CompressionOf(db->data(), path_, what));
     RecordBatch values;
     values.num_rows = db->data()->length();
     const internal::BatchSource source{db->data(), m.body, m.message->body_length(), c};
@@ -242,8 +242,8 @@ Status ShardReader::ReadDictionaries(const fb::Footer* footer, const FileBytes& 
                                    state_->dictionaries, &values);
     decoder.SkipUtf8Check();
     const std::vector<Field> value_field{*field->second.field};  // outlives the decoded values
-    RETURN_IF_ERROR(decoder.Decode(value_field, {field->second.values}));
-    RETURN_IF_ERROR(internal::AppendToDictionary(values.columns[0], &state_->dictionaries[db->id()]));
+    NAVI_RETURN_IF_ERROR(decoder.Decode(value_field, {field->second.values}));
+    NAVI_RETURN_IF_ERROR(internal::AppendToDictionary(values.columns[0], &state_->dictionaries[db->id()]));
   }
   return Status::Ok();
 }
@@ -259,16 +259,16 @@ Result<RecordBatch> ShardReader::ReadBatch(int i) const {
                                      info.compression};
   internal::BatchDecoder decoder(fmt::format("{}: record batch {}", path_, i), source, options_,
                                  state_->dictionaries, &batch);
-  RETURN_IF_ERROR(decoder.Decode(schema_.fields, state_->layouts));
+  NAVI_RETURN_IF_ERROR(decoder.Decode(schema_.fields, state_->layouts));
   return batch;
 }
 
 Result<std::vector<std::optional<std::string>>> ReadStringColumn(const ShardReader& reader, std::string_view name) {
-  ASSIGN_OR_RETURN(const int c, reader.ColumnIndex(name));
+  NAVI_ASSIGN_OR_RETURN(const int c, reader.ColumnIndex(name));
   std::vector<std::optional<std::string>> out;
   for (int b = 0; b < reader.num_batches(); ++b) {
-    ASSIGN_OR_RETURN(RecordBatch batch, reader.ReadBatch(b));
-    ASSIGN_OR_RETURN(StringView v, AsString(batch.column(c)));
+    NAVI_ASSIGN_OR_RETURN(RecordBatch batch, reader.ReadBatch(b));
+    NAVI_ASSIGN_OR_RETURN(StringView v, AsString(batch.column(c)));
     // Row counts are only known to fit the file once a batch is decoded: a corrupt footer's
     // must not size an allocation.
     out.reserve(out.size() + static_cast<size_t>(v.length));

@@ -60,7 +60,7 @@ int DataType::byte_width() const {
 }
 
 const Field& DataType::item() const {
-  CHECK_MSG((id == TypeId::kList || id == TypeId::kFixedSizeList) && children.size() == 1, ToString());
+  NAVI_CHECK_MSG((id == TypeId::kList || id == TypeId::kFixedSizeList) && children.size() == 1, ToString());
   return children[0];
 }
 
@@ -129,7 +129,7 @@ class TypeParser {
   explicit TypeParser(std::string_view text) : text_(text) {}
 
   Result<DataType> ParseAll() {
-    ASSIGN_OR_RETURN(DataType t, ParseType());
+    NAVI_ASSIGN_OR_RETURN(DataType t, ParseType());
     SkipSpace();
     if (pos_ != text_.size()) return Error("unexpected trailing text");
     return t;
@@ -171,13 +171,13 @@ class TypeParser {
     }
     if (w == "list") {
       if (!Consume('<')) return Error("expected '<'");
-      ASSIGN_OR_RETURN(DataType item, ParseType());
+      NAVI_ASSIGN_OR_RETURN(DataType item, ParseType());
       if (!Consume('>')) return Error("expected '>'");
       return DataType::List(std::move(item));
     }
     if (w == "fixed_size_list") {
       if (!Consume('<')) return Error("expected '<'");
-      ASSIGN_OR_RETURN(DataType item, ParseType());
+      NAVI_ASSIGN_OR_RETURN(DataType item, ParseType());
       if (!Consume(',')) return Error("expected ','");
       const std::string_view n = Word();
       int32_t size = 0;
@@ -194,7 +194,7 @@ class TypeParser {
           const std::string_view name = Word();
           if (name.empty()) return Error("expected a field name");
           if (!Consume(':')) return Error("expected ':'");
-          ASSIGN_OR_RETURN(DataType t, ParseType());
+          NAVI_ASSIGN_OR_RETURN(DataType t, ParseType());
           fields.push_back(Field{std::string(name), std::move(t), true, {}});
         } while (Consume(','));
         if (!Consume('>')) return Error("expected '>' or ','");

@@ -34,15 +34,15 @@ Result<std::unique_ptr<ShardWriter>> ShardWriter::Open(const std::string& path, 
   if (Status st = options.Check(); !st.ok()) return Status::InvalidArgument("{}: {}", path, st.message());
   if (schema.fields.empty()) return Status::InvalidArgument("{}: a shard needs at least one column", path);
   std::unique_ptr<ShardWriter> w(new ShardWriter(path, std::move(schema), options));
-  ASSIGN_OR_RETURN(w->file_, AtomicFile::Create(path));
-  RETURN_IF_ERROR(w->file_->Write(format::kFileMagicPadded, sizeof(format::kFileMagicPadded)));
+  NAVI_ASSIGN_OR_RETURN(w->file_, AtomicFile::Create(path));
+  NAVI_RETURN_IF_ERROR(w->file_->Write(format::kFileMagicPadded, sizeof(format::kFileMagicPadded)));
 
   // The stream-format schema message, as Arrow writers put it at the start of a file.
   flatbuffers::FlatBufferBuilder fbb;
   const auto schema_fb = internal::BuildSchema(fbb, w->schema_);
   fbb.Finish(fb::CreateMessage(fbb, fb::MetadataVersion::V5, fb::MessageHeader::Schema, schema_fb.Union(), 0));
   int32_t meta_len = 0;
-  RETURN_IF_ERROR(format::WriteMessageMetadata(w->file_.get(), fbb.GetBufferPointer(), fbb.GetSize(), &meta_len));
+  NAVI_RETURN_IF_ERROR(format::WriteMessageMetadata(w->file_.get(), fbb.GetBufferPointer(), fbb.GetSize(), &meta_len));
   return w;
 }
 
@@ -57,13 +57,13 @@ Status ShardWriter::EndRows(int64_t n) {
 Status ShardWriter::Flush() {
   if (finished_) return Status::Internal("{}: write after Finish()", path_);
   if (builder_.num_rows() == 0 && pending_rows_ == 0) return Status::Ok();
-  RETURN_IF_ERROR(builder_.Validate().WithContext(path_));
+  NAVI_RETURN_IF_ERROR(builder_.Validate().WithContext(path_));
   if (builder_.num_rows() != pending_rows_) {
     return Status::Internal("{}: builders hold {} rows, EndRows() counted {}", path_, builder_.num_rows(),
                             pending_rows_);
   }
   const std::vector<ArrayData> columns = builder_.Finish();
-  RETURN_IF_ERROR(WriteBatch(pending_rows_, columns));
+  NAVI_RETURN_IF_ERROR(WriteBatch(pending_rows_, columns));
   builder_.Reset();
   pending_rows_ = 0;
   return Status::Ok();
@@ -109,7 +109,7 @@ Status ShardWriter::WriteBatch(int64_t num_rows, const std::vector<ArrayData>& c
       const int level = options_.compression_level != -1 ? options_.compression_level
                         : options_.compression == Compression::kZstd ? 3
                                                                      : 0;
-      RETURN_IF_ERROR(CompressFrame(options_.compression, buffers[i].data, buffers[i].size, level, &out)
+      NAVI_RETURN_IF_ERROR(CompressFrame(options_.compression, buffers[i].data, buffers[i].size, level, &out)
                           .WithContext(path_));
       int64_t prefix = buffers[i].size;
       if (static_cast<int64_t>(out.size()) - 8 >= buffers[i].size) {
@@ -143,11 +143,11 @@ Status ShardWriter::WriteBatch(int64_t num_rows, const std::vector<ArrayData>& c
                                body_length));
 
   Block block{file_->position(), 0, body_length};
-  RETURN_IF_ERROR(format::WriteMessageMetadata(file_.get(), fbb.GetBufferPointer(), fbb.GetSize(),
+  NAVI_RETURN_IF_ERROR(format::WriteMessageMetadata(file_.get(), fbb.GetBufferPointer(), fbb.GetSize(),
                                                &block.meta_data_length));
   for (const BufferView& b : buffers) {
-    RETURN_IF_ERROR(file_->Write(b.data, b.size));
-    RETURN_IF_ERROR(file_->WriteZeros(format::PaddedLength(b.size) - b.size));
+    NAVI_RETURN_IF_ERROR(file_->Write(b.data, b.size));
+    NAVI_RETURN_IF_ERROR(file_->WriteZeros(format::PaddedLength(b.size) - b.size));
   }
   blocks_.push_back(block);
   rows_written_ += num_rows;
@@ -156,11 +156,11 @@ Status ShardWriter::WriteBatch(int64_t num_rows, const std::vector<ArrayData>& c
 
 Status ShardWriter::Finish() {
   if (finished_) return Status::Internal("{}: Finish() called twice", path_);
-  RETURN_IF_ERROR(Flush());
+  NAVI_RETURN_IF_ERROR(Flush());
   finished_ = true;
   // End-of-stream marker, then the footer.
   static constexpr uint32_t kEos[2] = {format::kContinuation, 0};
-  RETURN_IF_ERROR(file_->Write(kEos, sizeof(kEos)));
+  NAVI_RETURN_IF_ERROR(file_->Write(kEos, sizeof(kEos)));
 
   flatbuffers::FlatBufferBuilder fbb;
   const auto schema_fb = internal::BuildSchema(fbb, schema_);
@@ -169,10 +169,10 @@ Status ShardWriter::Finish() {
   std::vector<fb::Block> no_dictionaries;
   fbb.Finish(fb::CreateFooter(fbb, fb::MetadataVersion::V5, schema_fb, fbb.CreateVectorOfStructs(no_dictionaries),
                               fbb.CreateVectorOfStructs(blocks)));
-  RETURN_IF_ERROR(file_->Write(fbb.GetBufferPointer(), fbb.GetSize()));
+  NAVI_RETURN_IF_ERROR(file_->Write(fbb.GetBufferPointer(), fbb.GetSize()));
   const auto footer_length = static_cast<int32_t>(fbb.GetSize());
-  RETURN_IF_ERROR(file_->Write(&footer_length, 4));
-  RETURN_IF_ERROR(file_->Write(format::kFileMagic, 6));
+  NAVI_RETURN_IF_ERROR(file_->Write(&footer_length, 4));
+  NAVI_RETURN_IF_ERROR(file_->Write(format::kFileMagic, 6));
   return file_->Commit();
 }
 

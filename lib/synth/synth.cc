@@ -129,7 +129,7 @@ class TableStream {
  public:
   static Result<std::unique_ptr<TableStream>> Open(const std::string& path) {
     auto t = std::unique_ptr<TableStream>(new TableStream());
-    ASSIGN_OR_RETURN(t->file_, AtomicFile::Create(path));
+    NAVI_ASSIGN_OR_RETURN(t->file_, AtomicFile::Create(path));
     t->buf_.append(std::string_view("[\n"));
     return t;
   }
@@ -139,13 +139,13 @@ class TableStream {
   }
   Status MaybeFlush() {
     if (buf_.size() < (1 << 20)) return Status::Ok();
-    RETURN_IF_ERROR(file_->Write(buf_.data(), static_cast<int64_t>(buf_.size())));
+    NAVI_RETURN_IF_ERROR(file_->Write(buf_.data(), static_cast<int64_t>(buf_.size())));
     buf_.clear();
     return Status::Ok();
   }
   Status Close() {
     buf_.append(std::string_view("\n]\n"));
-    RETURN_IF_ERROR(file_->Write(buf_.data(), static_cast<int64_t>(buf_.size())));
+    NAVI_RETURN_IF_ERROR(file_->Write(buf_.data(), static_cast<int64_t>(buf_.size())));
     return file_->Commit();
   }
   int64_t rows() const { return rows_; }
@@ -239,10 +239,10 @@ struct Writer {
     p.sample_tokens.resize(n);
     for (int k = 0; k < n; ++k) p.sample_tokens[k] = Token(kTSample, static_cast<uint64_t>(stats.samples + k));
 
-    RETURN_IF_ERROR(WriteSceneAndSamples(index, name, p));
-    for (int si = 0; si < kNumSensors; ++si) RETURN_IF_ERROR(WriteSensor(si, p));
-    RETURN_IF_ERROR(WriteAnnotations(p));
-    if (o.can_bus) RETURN_IF_ERROR(WriteCanBus(name, p.sc, t0_us));
+    NAVI_RETURN_IF_ERROR(WriteSceneAndSamples(index, name, p));
+    for (int si = 0; si < kNumSensors; ++si) NAVI_RETURN_IF_ERROR(WriteSensor(si, p));
+    NAVI_RETURN_IF_ERROR(WriteAnnotations(p));
+    if (o.can_bus) NAVI_RETURN_IF_ERROR(WriteCanBus(name, p.sc, t0_us));
     stats.samples += n;
     ++stats.scenes;
     return Status::Ok();
@@ -315,9 +315,9 @@ struct Writer {
                      camera ? "jpg" : "pcd", row.key ? "true" : "false", camera ? o.image_height : 0,
                      camera ? o.image_width : 0, filename, r > 0 ? tokens[r - 1] : "",
                      r + 1 < rows.size() ? tokens[r + 1] : "");
-      RETURN_IF_ERROR(sample_data->MaybeFlush());
-      RETURN_IF_ERROR(ego_pose->MaybeFlush());
-      if (camera && row.key && images) RETURN_IF_ERROR(WriteImage(p, e, cam, row.t_us, filename));
+      NAVI_RETURN_IF_ERROR(sample_data->MaybeFlush());
+      NAVI_RETURN_IF_ERROR(ego_pose->MaybeFlush());
+      if (camera && row.key && images) NAVI_RETURN_IF_ERROR(WriteImage(p, e, cam, row.t_us, filename));
     }
     stats.sample_data += static_cast<int64_t>(rows.size());
     return Status::Ok();
@@ -327,7 +327,7 @@ struct Writer {
     const cv::Mat img = RenderCamera(p.sc, e, cam, p.BoxesAt(t_us), o.image_width, o.image_height);
     std::vector<uchar> jpg;
     cv::imencode(".jpg", img, jpg, {cv::IMWRITE_JPEG_QUALITY, o.jpeg_quality});
-    RETURN_IF_ERROR(WriteFileAtomic(root + "/" + filename,
+    NAVI_RETURN_IF_ERROR(WriteFileAtomic(root + "/" + filename,
                                     std::string_view(reinterpret_cast<const char*>(jpg.data()), jpg.size())));
     ++stats.images;
     return Status::Ok();
@@ -359,7 +359,7 @@ struct Writer {
     const std::vector<std::vector<Sighting>> per_agent = Sightings(p);
     for (size_t a = 0; a < p.sc.agents.size(); ++a) {
       if (per_agent[a].empty()) continue;
-      RETURN_IF_ERROR(WriteInstance(p, p.sc.agents[a], per_agent[a]));
+      NAVI_RETURN_IF_ERROR(WriteInstance(p, p.sc.agents[a], per_agent[a]));
     }
     return instance->MaybeFlush();
   }
@@ -392,7 +392,7 @@ struct Writer {
                      Vec({s.x, s.y, agent.height_m / 2}), Vec({agent.width_m, agent.length_m, agent.height_m}),
                      Quat(YawQuat(s.yaw)), j > 0 ? ann_tokens[j - 1] : "", j + 1 < anns.size() ? ann_tokens[j + 1] : "",
                      lidar_pts, CategoryClass(agent.category) == 0 ? p.rng.Int(0, 6) : 0);
-      RETURN_IF_ERROR(annotation->MaybeFlush());
+      NAVI_RETURN_IF_ERROR(annotation->MaybeFlush());
     }
     stats.annotations += static_cast<int64_t>(anns.size());
     ++stats.instances;
@@ -429,7 +429,7 @@ struct Writer {
     pose.append(std::string_view("]\n"));
     monitor.append(std::string_view("]\n"));
     stats.can_messages += static_cast<int64_t>(sc.ego.size());
-    RETURN_IF_ERROR(WriteFileAtomic(root + "/can_bus/" + name + "_pose.json", std::string_view(pose.data(), pose.size())));
+    NAVI_RETURN_IF_ERROR(WriteFileAtomic(root + "/can_bus/" + name + "_pose.json", std::string_view(pose.data(), pose.size())));
     return WriteFileAtomic(root + "/can_bus/" + name + "_vehicle_monitor.json",
                            std::string_view(monitor.data(), monitor.size()));
   }
@@ -437,17 +437,17 @@ struct Writer {
   Status WriteStaticTables(int num_logs, const std::vector<int64_t>& log_t0) {
     const std::string dir = root + "/" + version + "/";
     auto write = [&](const std::string& table, const std::function<void(TableStream&)>& rows) -> Status {
-      ASSIGN_OR_RETURN(auto t, TableStream::Open(dir + table + ".json"));
+      NAVI_ASSIGN_OR_RETURN(auto t, TableStream::Open(dir + table + ".json"));
       rows(*t);
       return t->Close();
     };
-    RETURN_IF_ERROR(write("sensor", [&](TableStream& t) {
+    NAVI_RETURN_IF_ERROR(write("sensor", [&](TableStream& t) {
       for (int s = 0; s < kNumSensors; ++s) {
         fmt::format_to(std::back_inserter(t.Row()), "{{\"token\": \"{}\", \"channel\": \"{}\", \"modality\": \"{}\"}}",
                        Token(kTSensor, static_cast<uint64_t>(s)), kSensors[s].channel, kSensors[s].modality);
       }
     }));
-    RETURN_IF_ERROR(write("calibrated_sensor", [&](TableStream& t) {
+    NAVI_RETURN_IF_ERROR(write("calibrated_sensor", [&](TableStream& t) {
       for (int log = 0; log < num_logs; ++log) {
         Rng rng(Mix(o.seed + 7919ull * static_cast<uint64_t>(log)));
         for (int s = 0; s < kNumSensors; ++s) {
@@ -474,7 +474,7 @@ struct Writer {
         }
       }
     }));
-    RETURN_IF_ERROR(write("log", [&](TableStream& t) {
+    NAVI_RETURN_IF_ERROR(write("log", [&](TableStream& t) {
       for (int log = 0; log < num_logs; ++log) {
         const std::string logfile = LogFile(log, log_t0[log]);
         fmt::format_to(std::back_inserter(t.Row()),
@@ -484,7 +484,7 @@ struct Writer {
                        kLocations[log % 4]);
       }
     }));
-    RETURN_IF_ERROR(write("map", [&](TableStream& t) {
+    NAVI_RETURN_IF_ERROR(write("map", [&](TableStream& t) {
       for (int m = 0; m < 4; ++m) {
         std::string logs;
         for (int log = m; log < num_logs; log += 4) {
@@ -496,13 +496,13 @@ struct Writer {
                        Token(kTMap, static_cast<uint64_t>(m)), Token(kTMap, static_cast<uint64_t>(m)), logs);
       }
     }));
-    RETURN_IF_ERROR(write("category", [&](TableStream& t) {
+    NAVI_RETURN_IF_ERROR(write("category", [&](TableStream& t) {
       for (size_t c = 0; c < std::size(kCategories); ++c) {
         fmt::format_to(std::back_inserter(t.Row()), "{{\"token\": \"{}\", \"name\": \"{}\", \"description\": \"{}\"}}",
                        Token(kTCategory, c), kCategories[c], std::string("synthetic ") + kCategories[c]);
       }
     }));
-    RETURN_IF_ERROR(write("attribute", [&](TableStream& t) {
+    NAVI_RETURN_IF_ERROR(write("attribute", [&](TableStream& t) {
       for (size_t a = 0; a < std::size(kAttributes); ++a) {
         fmt::format_to(std::back_inserter(t.Row()), "{{\"token\": \"{}\", \"name\": \"{}\", \"description\": \"{}\"}}",
                        Token(kTAttribute, a), kAttributes[a], std::string("synthetic ") + kAttributes[a]);
@@ -537,14 +537,14 @@ Status SynthOptions::Check() const {
 }
 
 Status RunSynth(const SynthOptions& options, SynthStats* stats_out) {
-  RETURN_IF_ERROR(options.Check());
+  NAVI_RETURN_IF_ERROR(options.Check());
   SynthOptions o = options;
   const bool trainval = o.preset == "trainval";
   if (o.agents_per_scene < 0) o.agents_per_scene = trainval ? 76 : 14;
 
   std::vector<std::string> names;
   for (const char* split : trainval ? std::vector<const char*>{"train", "val"} : std::vector<const char*>{"mini_train", "mini_val"}) {
-    ASSIGN_OR_RETURN(auto part, nusc::SplitScenes(split));
+    NAVI_ASSIGN_OR_RETURN(auto part, nusc::SplitScenes(split));
     names.insert(names.end(), part.begin(), part.end());
   }
   std::sort(names.begin(), names.end());

@@ -104,7 +104,7 @@ void AtomicFile::Abandon() {
 
 Status AtomicFile::FlushBuffer() {
   if (buffered_ == 0) return Status::Ok();
-  RETURN_IF_ERROR(WriteAll(fd_, buffer_.get(), buffered_, temp_path_));
+  NAVI_RETURN_IF_ERROR(WriteAll(fd_, buffer_.get(), buffered_, temp_path_));
   buffered_ = 0;
   return Status::Ok();
 }
@@ -118,7 +118,7 @@ Status AtomicFile::Write(const void* data, int64_t size) {
     buffered_ += size;
     return Status::Ok();
   }
-  RETURN_IF_ERROR(FlushBuffer());
+  NAVI_RETURN_IF_ERROR(FlushBuffer());
   if (size >= kWriteBufferBytes) return WriteAll(fd_, bytes, size, temp_path_);
   std::memcpy(buffer_.get(), bytes, static_cast<size_t>(size));
   buffered_ = size;
@@ -129,7 +129,7 @@ Status AtomicFile::WriteZeros(int64_t count) {
   static const uint8_t kZeros[64] = {};
   while (count > 0) {
     const int64_t n = std::min<int64_t>(count, sizeof(kZeros));
-    RETURN_IF_ERROR(Write(kZeros, n));
+    NAVI_RETURN_IF_ERROR(Write(kZeros, n));
     count -= n;
   }
   return Status::Ok();
@@ -137,7 +137,7 @@ Status AtomicFile::WriteZeros(int64_t count) {
 
 Status AtomicFile::Commit() {
   if (done_) return Status::Internal("{}: committed twice", final_path_);
-  RETURN_IF_ERROR(FlushBuffer());
+  NAVI_RETURN_IF_ERROR(FlushBuffer());
   if (::fsync(fd_) != 0) return Status::IOError("{}: fsync failed: {}", temp_path_, ErrnoText());
   if (::close(fd_) != 0) {
     fd_ = -1;
@@ -159,13 +159,13 @@ Status AtomicFile::Commit() {
 }
 
 Result<std::string> ReadFileToString(const std::string& path) {
-  ASSIGN_OR_RETURN(auto file, MappedFile::Open(path));
+  NAVI_ASSIGN_OR_RETURN(auto file, MappedFile::Open(path));
   return std::string(file->view());
 }
 
 Status WriteFileAtomic(const std::string& path, std::string_view content) {
-  ASSIGN_OR_RETURN(auto file, AtomicFile::Create(path));
-  RETURN_IF_ERROR(file->Write(content));
+  NAVI_ASSIGN_OR_RETURN(auto file, AtomicFile::Create(path));
+  NAVI_RETURN_IF_ERROR(file->Write(content));
   return file->Commit();
 }
 
@@ -361,7 +361,7 @@ Result<std::unique_ptr<AtomicFileSet>> AtomicFileSet::Create(const std::string& 
   if (final_fs.has_parent_path()) fs::create_directories(final_fs.parent_path(), ec);
   if (ec) return Status::IOError("{}: cannot create its parent directory: {}", dir, ec.message());
   std::unique_ptr<AtomicFileSet> set(new AtomicFileSet());
-  ASSIGN_OR_RETURN(set->temp_, AtomicDirectory::Create(final_fs.string()));
+  NAVI_ASSIGN_OR_RETURN(set->temp_, AtomicDirectory::Create(final_fs.string()));
   return set;
 }
 

@@ -24,7 +24,7 @@ std::string Hasher::HexDigest() const { return ToHex(XXH3_128bits_digest(&state_
 std::string HashBytes(std::string_view bytes) { return ToHex(XXH3_128bits(bytes.data(), bytes.size())); }
 
 Result<std::string> HashFile(const std::string& path) {
-  ASSIGN_OR_RETURN(auto file, MappedFile::Open(path));
+  NAVI_ASSIGN_OR_RETURN(auto file, MappedFile::Open(path));
   return HashBytes(file->view());
 }
 

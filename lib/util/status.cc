@@ -34,6 +34,11 @@ void CheckFailed(const char* file, int line, const char* expr, const std::string
   std::fprintf(stderr, "CHECK failed at %s:%d: %s %s\n", file, line, expr, msg.c_str());
   std::abort();
 }
+
+void ValueOfError(const Status& status) {
+  std::fprintf(stderr, "the value of an error Result was asked for: %s\n", status.ToString().c_str());
+  std::abort();
+}
 }  // namespace internal
 
 }  // namespace navidrive

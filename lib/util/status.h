@@ -74,6 +74,11 @@ class [[nodiscard]] Status {
   std::string message_;
 };
 
+namespace internal {
+// Aborts with the status's message: the value of an error Result was asked for.
+[[noreturn]] void ValueOfError(const Status& status);
+}  // namespace internal
+
 // A value or the Status that explains why there is none.
 template <typename T>
 class [[nodiscard]] Result {
@@ -85,16 +90,30 @@ class [[nodiscard]] Result {
 
   bool ok() const { return value_.has_value(); }
   const Status& status() const { return status_; }
-  T& value() & { return *value_; }
-  const T& value() const& { return *value_; }
-  T&& value() && { return std::move(*value_); }
-  T* operator->() { return &*value_; }
-  const T* operator->() const { return &*value_; }
-  T& operator*() & { return *value_; }
-  const T& operator*() const& { return *value_; }
+  // The value; on an error Result these abort with the status (a bug in the caller, who should
+  // have tested ok() or used NAVI_ASSIGN_OR_RETURN), never read an empty optional.
+  T& value() & { return Checked(); }
+  const T& value() const& { return Checked(); }
+  T&& value() && { return std::move(Checked()); }
+  T& ValueOrDie() & { return Checked(); }
+  const T& ValueOrDie() const& { return Checked(); }
+  T&& ValueOrDie() && { return std::move(Checked()); }
+  T* operator->() { return &Checked(); }
+  const T* operator->() const { return &Checked(); }
+  T& operator*() & { return Checked(); }
+  const T& operator*() const& { return Checked(); }
   T ValueOr(T fallback) const& { return ok() ? *value_ : std::move(fallback); }
 
  private:
+  T& Checked() {
+    if (!value_.has_value()) internal::ValueOfError(status_);
+    return *value_;
+  }
+  const T& Checked() const {
+    if (!value_.has_value()) internal::ValueOfError(status_);
+    return *value_;
+  }
+
   std::optional<T> value_;
   Status status_;
 };
@@ -112,7 +131,7 @@ const Status& GetStatus(const Result<T>& r) { return r.status(); }
 #define NAVI_CONCAT(a, b) NAVI_CONCAT_IMPL(a, b)
 
 // `auto&&` keeps a temporary Status or Result alive for the whole block.
-#define RETURN_IF_ERROR(expr)                                                          \
+#define NAVI_RETURN_IF_ERROR(expr)                                                          \
   do {                                                                                 \
     auto&& _navi_value = (expr);                                                       \
     const ::navidrive::Status& _navi_st = ::navidrive::internal::GetStatus(_navi_value); \
@@ -124,15 +143,15 @@ const Status& GetStatus(const Result<T>& r) { return r.status(); }
   if (!tmp.ok()) return tmp.status();               \
   lhs = std::move(tmp).value()
 
-#define ASSIGN_OR_RETURN(lhs, rexpr) \
+#define NAVI_ASSIGN_OR_RETURN(lhs, rexpr) \
   NAVI_ASSIGN_OR_RETURN_IMPL(NAVI_CONCAT(_navi_result_, __LINE__), lhs, rexpr)
 
 // Invariants of our own code (not of input data): a failure is a bug, so abort with a message.
-#define CHECK(cond)                                                          \
+#define NAVI_CHECK(cond)                                                          \
   do {                                                                       \
     if (!(cond)) ::navidrive::internal::CheckFailed(__FILE__, __LINE__, #cond, ""); \
   } while (false)
-#define CHECK_MSG(cond, msg)                                                    \
+#define NAVI_CHECK_MSG(cond, msg)                                                    \
   do {                                                                          \
     if (!(cond)) ::navidrive::internal::CheckFailed(__FILE__, __LINE__, #cond, (msg)); \
   } while (false)

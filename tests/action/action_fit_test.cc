@@ -53,14 +53,14 @@ std::vector<double> WaypointsOf(const std::vector<Control>& controls, double v0)
 }
 
 Status WriteClips(const std::string& path, const std::vector<ClipRow>& rows) {
-  ASSIGN_OR_RETURN(const DeclaredSchema* declared, FindDeclaredSchema("clips"));
+  NAVI_ASSIGN_OR_RETURN(const DeclaredSchema* declared, FindDeclaredSchema("clips"));
   Schema schema = declared->ToSchema();
   declared->BaseMetadata("action_test").StampOnto(&schema);
-  ASSIGN_OR_RETURN(auto w, ShardWriter::Open(path, schema));
+  NAVI_ASSIGN_OR_RETURN(auto w, ShardWriter::Open(path, schema));
   for (size_t i = 0; i < rows.size(); ++i) {
     const ClipRow& r = rows[i];
-    RETURN_IF_ERROR(w->column<StringBuilder>("token").Append(r.token));
-    RETURN_IF_ERROR(w->column<StringBuilder>("scene_name").Append("scene-test"));
+    NAVI_RETURN_IF_ERROR(w->column<StringBuilder>("token").Append(r.token));
+    NAVI_RETURN_IF_ERROR(w->column<StringBuilder>("scene_name").Append("scene-test"));
     w->column<NumericBuilder<int64_t>>("timestamp_us").Append(1'000'000 * static_cast<int64_t>(i));
     w->column<FixedSizeListBuilder>("wp_past").AppendValues(r.wp_past.data());
     w->column<FixedSizeListBuilder>("wp_future").AppendValues(r.wp_future.data());
@@ -68,8 +68,8 @@ Status WriteClips(const std::string& path, const std::vector<ClipRow>& rows) {
     const double accel[2] = {r.accel_mps2, 0.0};
     w->column<FixedSizeListBuilder>("accel_mps2").AppendValues(accel);
     w->column<NumericBuilder<double>>("yaw_rate_rps").Append(0.0);
-    RETURN_IF_ERROR(w->column<StringBuilder>("ego_state_source").Append("synthetic"));
-    RETURN_IF_ERROR(w->EndRows());
+    NAVI_RETURN_IF_ERROR(w->column<StringBuilder>("ego_state_source").Append("synthetic"));
+    NAVI_RETURN_IF_ERROR(w->EndRows());
   }
   return w->Finish();
 }
@@ -316,22 +316,22 @@ struct HandActions {
 };
 
 Status WriteActions(const std::string& path, const std::vector<HandActions>& rows) {
-  ASSIGN_OR_RETURN(const DeclaredSchema* declared, FindDeclaredSchema("actions"));
+  NAVI_ASSIGN_OR_RETURN(const DeclaredSchema* declared, FindDeclaredSchema("actions"));
   Schema schema = declared->ToSchema();
   schema.fields.push_back({kColFitStatus, DataType::Utf8(), false, {}});
   schema.fields.push_back({kColFitAde, DataType::Float64(), true, {}});
   schema.fields.push_back({kColFitFinal, DataType::Float64(), true, {}});
   declared->BaseMetadata("action_test").StampOnto(&schema);
-  ASSIGN_OR_RETURN(auto w, ShardWriter::Open(path, schema));
+  NAVI_ASSIGN_OR_RETURN(auto w, ShardWriter::Open(path, schema));
   for (const HandActions& r : rows) {
-    RETURN_IF_ERROR(w->column<StringBuilder>("token").Append(r.token));
+    NAVI_RETURN_IF_ERROR(w->column<StringBuilder>("token").Append(r.token));
     auto& list = w->column<ListBuilder>("actions_future");
     list.Append();
     for (const Control& c : r.actions) {
       const double pair[2] = {c.accel_mps2, c.curvature_per_m};
       list.child_as<FixedSizeListBuilder>().AppendValues(pair);
     }
-    RETURN_IF_ERROR(w->column<StringBuilder>(kColFitStatus).Append(r.status));
+    NAVI_RETURN_IF_ERROR(w->column<StringBuilder>(kColFitStatus).Append(r.status));
     for (auto [name, v] : {std::pair{kColFitAde, r.ade_m}, std::pair{kColFitFinal, r.final_m}}) {
       auto& col = w->column<NumericBuilder<double>>(name);
       if (v < 0) {
@@ -340,7 +340,7 @@ Status WriteActions(const std::string& path, const std::vector<HandActions>& row
         col.Append(v);
       }
     }
-    RETURN_IF_ERROR(w->EndRows());
+    NAVI_RETURN_IF_ERROR(w->EndRows());
   }
   return w->Finish();
 }

@@ -8,7 +8,7 @@ namespace navidrive::test_common {
 Result<shard::Schema> ClipsShardSchema(const ClipsShardColumns& columns) {
   using shard::DataType;
   using shard::Field;
-  ASSIGN_OR_RETURN(const shard::DeclaredSchema* declared, shard::FindDeclaredSchema("clips"));
+  NAVI_ASSIGN_OR_RETURN(const shard::DeclaredSchema* declared, shard::FindDeclaredSchema("clips"));
   shard::Schema s = declared->ToSchema();
   if (columns.image_paths) {
     s.fields.push_back(Field{"image_paths", DataType::FixedSizeList(DataType::Utf8(), 6, true), false, {}});
@@ -39,15 +39,15 @@ Result<shard::Schema> ClipsShardSchema(const ClipsShardColumns& columns) {
 namespace {
 
 Status AppendRow(shard::ShardWriter& w, const ClipsShardRow& c, const ClipsShardColumns& columns) {
-  RETURN_IF_ERROR(w.column<shard::StringBuilder>("token").Append(c.token));
-  RETURN_IF_ERROR(w.column<shard::StringBuilder>("scene_name").Append(c.scene_name));
+  NAVI_RETURN_IF_ERROR(w.column<shard::StringBuilder>("token").Append(c.token));
+  NAVI_RETURN_IF_ERROR(w.column<shard::StringBuilder>("scene_name").Append(c.scene_name));
   w.column<shard::NumericBuilder<int64_t>>("timestamp_us").Append(c.timestamp_us);
   w.column<shard::FixedSizeListBuilder>("wp_past").AppendValues(c.wp_past.data());
   w.column<shard::FixedSizeListBuilder>("wp_future").AppendValues(c.wp_future.data());
   w.column<shard::NumericBuilder<double>>("speed_mps").Append(c.speed_mps);
   w.column<shard::FixedSizeListBuilder>("accel_mps2").AppendValues(c.accel_mps2.data());
   w.column<shard::NumericBuilder<double>>("yaw_rate_rps").Append(c.yaw_rate_rps);
-  RETURN_IF_ERROR(w.column<shard::StringBuilder>("ego_state_source").Append(c.ego_state_source));
+  NAVI_RETURN_IF_ERROR(w.column<shard::StringBuilder>("ego_state_source").Append(c.ego_state_source));
   if (columns.image_paths) {
     auto& images = w.column<shard::FixedSizeListBuilder>("image_paths");
     images.Append();
@@ -56,7 +56,7 @@ Status AppendRow(shard::ShardWriter& w, const ClipsShardRow& c, const ClipsShard
       if (p.empty()) {
         items.AppendNull();
       } else {
-        RETURN_IF_ERROR(items.Append(p));
+        NAVI_RETURN_IF_ERROR(items.Append(p));
       }
     }
   }
@@ -71,8 +71,8 @@ Status AppendRow(shard::ShardWriter& w, const ClipsShardRow& c, const ClipsShard
     for (const ClipsShardAgent& a : c.agents) {
       st.Append();
       st.child_as<shard::NumericBuilder<int8_t>>(0).Append(static_cast<int8_t>(a.frame));
-      RETURN_IF_ERROR(st.child_as<shard::StringBuilder>(1).Append(a.instance_token));
-      RETURN_IF_ERROR(st.child_as<shard::StringBuilder>(2).Append(a.category));
+      NAVI_RETURN_IF_ERROR(st.child_as<shard::StringBuilder>(1).Append(a.instance_token));
+      NAVI_RETURN_IF_ERROR(st.child_as<shard::StringBuilder>(2).Append(a.category));
       st.child_as<shard::NumericBuilder<double>>(3).Append(a.x);
       st.child_as<shard::NumericBuilder<double>>(4).Append(a.y);
       st.child_as<shard::NumericBuilder<double>>(5).Append(a.z);
@@ -93,8 +93,8 @@ Status AppendRow(shard::ShardWriter& w, const ClipsShardRow& c, const ClipsShard
 
 Status WriteClipsShard(const std::string& path, const std::vector<ClipsShardRow>& rows,
                        const ClipsShardColumns& columns) {
-  ASSIGN_OR_RETURN(shard::Schema schema, ClipsShardSchema(columns));
-  ASSIGN_OR_RETURN(auto w, shard::ShardWriter::Open(path, schema));
+  NAVI_ASSIGN_OR_RETURN(shard::Schema schema, ClipsShardSchema(columns));
+  NAVI_ASSIGN_OR_RETURN(auto w, shard::ShardWriter::Open(path, schema));
   for (size_t i = 0; i < rows.size(); ++i) {
     Status st = AppendRow(*w, rows[i], columns);
     if (!st.ok()) {

@@ -9,8 +9,8 @@
 #include <random>
 #include <vector>
 
-#include "driver/internal/attention_loops.h"
-#include "driver/internal/cpu_gemm.h"
+#include "driver/kernels/attention_loops.h"
+#include "driver/kernels/cpu_gemm.h"
 
 namespace navidrive::driver {
 namespace {

@@ -9,7 +9,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "driver/consensus.h"
+#include "driver/sample/consensus.h"
 
 namespace navidrive::driver {
 namespace {

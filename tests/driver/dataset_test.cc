@@ -9,8 +9,9 @@
 
 #include <nlohmann/json.hpp>
 
-#include "driver/dataset.h"
-#include "driver/grammar.h"
+#include "driver/data/dataset.h"
+#include "driver/data/grammar.h"
+#include "clip/scene_split.h"
 #include "driver_fixture.h"
 #include "shard/reader.h"
 
@@ -87,11 +88,11 @@ TEST(Dataset, BadInputIsAnError) {
 TEST(Dataset, SplitByScenePartitionsRowAlignedShards) {
   const fs::path dir = TempDir("split");
   WriteShards(dir, FourRows());  // rows alternate scene-0, scene-1
-  SplitOptions o;
+  clip::SceneSplitOptions o;
   o.shards = {(dir / "clips.arrow").string(), (dir / "commands.arrow").string()};
   o.out_dir = (dir / "out").string();
   o.num_val_scenes = 1;
-  ASSERT_TRUE(SplitByScene(o).ok());
+  ASSERT_TRUE(clip::SplitByScene(o).ok());
   ShardPaths tr, va;
   tr.clips = (dir / "out" / "train_clips.arrow").string();
   tr.commands = (dir / "out" / "train_commands.arrow").string();
@@ -108,7 +109,7 @@ TEST(Dataset, SplitByScenePartitionsRowAlignedShards) {
   EXPECT_EQ((*t)[0].scene_name, (*t)[1].scene_name);
   EXPECT_NE((*t)[0].scene_name, (*v)[0].scene_name);
   o.num_val_scenes = 2;  // all scenes: nothing left to train on
-  EXPECT_FALSE(SplitByScene(o).ok());
+  EXPECT_FALSE(clip::SplitByScene(o).ok());
 }
 
 TEST(SharedData, ReleasedMiniRecordsAssembleAndExport) {

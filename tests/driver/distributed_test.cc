@@ -5,7 +5,7 @@
 
 #include <gtest/gtest.h>
 
-#include "driver/distributed.h"
+#include "driver/train/collective_launch.h"
 
 namespace navidrive::driver {
 namespace {

@@ -9,8 +9,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "driver/dataset.h"
-#include "driver/grammar.h"
+#include "driver/data/dataset.h"
+#include "driver/data/grammar.h"
 
 namespace navidrive::driver {
 namespace {

@@ -1,4 +1,4 @@
-#include "driver/internal/lanes.h"
+#include "driver/sample/lanes.h"
 
 #include <gtest/gtest.h>
 

@@ -2,7 +2,7 @@
 #include <gtest/gtest.h>
 
 #include "driver/driver.h"
-#include "driver/model_config.h"
+#include "driver/data/model_config.h"
 
 namespace navidrive::driver {
 namespace {

@@ -1,4 +1,4 @@
-// A model directory (internal/model_dir.h): config.json and the checkpoint tied to it.
+// A model directory (model/model_dir.h): config.json and the checkpoint tied to it.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -10,7 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "driver/driver.h"
-#include "driver/internal/model_dir.h"
+#include "driver/model/model_dir.h"
 #include "util/file.h"
 #include "util/version.h"
 #include "driver_fixture.h"

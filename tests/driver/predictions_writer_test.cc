@@ -1,10 +1,10 @@
-// The predictions shard's params metadata (internal/predictions_writer.h): written through
+// The predictions shard's params metadata (sample/predictions_writer.h): written through
 // nlohmann, spelled as the fmt text earlier versions wrote, byte for byte.
 #include <gtest/gtest.h>
 
 #include <fmt/format.h>
 
-#include "driver/internal/predictions_writer.h"
+#include "driver/sample/predictions_writer.h"
 
 namespace navidrive::driver {
 namespace {

@@ -1,5 +1,5 @@
 // The decoder's softmax against the softmax computed here in double, on every way this CPU runs.
-#include "driver/internal/softmax_rows.h"
+#include "driver/kernels/softmax_rows.h"
 
 #include <gtest/gtest.h>
 

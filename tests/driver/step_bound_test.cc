@@ -9,11 +9,11 @@
 
 #include "action/kinematics.h"
 #include "driver/driver.h"
-#include "driver/grammar.h"
-#include "driver/internal/candidates.h"
-#include "driver/internal/model_dir.h"
-#include "driver/internal/token_pick.h"
-#include "driver/tokenizer.h"
+#include "driver/data/grammar.h"
+#include "driver/sample/candidates.h"
+#include "driver/model/model_dir.h"
+#include "driver/sample/token_pick.h"
+#include "driver/data/tokenizer.h"
 #include "util/hash.h"
 
 namespace navidrive::driver {

@@ -9,7 +9,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "driver/tfevents.h"
+#include "driver/train/tfevents.h"
 #include "event_file_reader.h"
 
 namespace navidrive::driver {

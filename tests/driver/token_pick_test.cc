@@ -1,11 +1,11 @@
-// The sampler's per-step pick (internal/token_pick.h), on logits written by hand.
+// The sampler's per-step pick (sample/token_pick.h), on logits written by hand.
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <vector>
 
-#include "driver/internal/token_pick.h"
-#include "driver/tokenizer.h"
+#include "driver/sample/token_pick.h"
+#include "driver/data/tokenizer.h"
 
 namespace navidrive::driver {
 namespace {

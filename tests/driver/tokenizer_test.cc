@@ -9,7 +9,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "driver/tokenizer.h"
+#include "driver/data/tokenizer.h"
 
 namespace navidrive::driver {
 namespace {

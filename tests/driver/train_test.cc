@@ -10,7 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "driver/driver.h"
-#include "driver/tfevents.h"
+#include "driver/train/tfevents.h"
 #include "event_file_reader.h"
 #include "shard/reader.h"
 #include "util/file.h"

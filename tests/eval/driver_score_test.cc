@@ -2,7 +2,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
-#include "driver/score.h"
+#include "driver/data/score.h"
 #include "eval/score_shard.h"
 #include "test_clips.h"
 

@@ -50,12 +50,12 @@ std::string Read(const std::string& path) {
 
 
 Status WriteCommands(const std::string& path, const std::vector<std::pair<std::string, std::string>>& rows) {
-  ASSIGN_OR_RETURN(const shard::DeclaredSchema* d, shard::FindDeclaredSchema("commands"));
-  ASSIGN_OR_RETURN(auto w, shard::ShardWriter::Open(path, d->ToSchema()));
+  NAVI_ASSIGN_OR_RETURN(const shard::DeclaredSchema* d, shard::FindDeclaredSchema("commands"));
+  NAVI_ASSIGN_OR_RETURN(auto w, shard::ShardWriter::Open(path, d->ToSchema()));
   for (const auto& [t, c] : rows) {
-    RETURN_IF_ERROR(w->column<shard::StringBuilder>("token").Append(t));
-    RETURN_IF_ERROR(w->column<shard::StringBuilder>("command").Append(c));
-    RETURN_IF_ERROR(w->EndRows(1));
+    NAVI_RETURN_IF_ERROR(w->column<shard::StringBuilder>("token").Append(t));
+    NAVI_RETURN_IF_ERROR(w->column<shard::StringBuilder>("command").Append(c));
+    NAVI_RETURN_IF_ERROR(w->EndRows(1));
   }
   return w->Finish();
 }

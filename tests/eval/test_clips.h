@@ -92,7 +92,7 @@ inline Status WriteTestPredictions(const std::string& path, const std::vector<Te
     for (const auto& c : r.candidates) ragged |= c.size() != 24;
   }
   shard::Schema s;
-  ASSIGN_OR_RETURN(const shard::DeclaredSchema* declared, shard::FindDeclaredSchema("predictions"));
+  NAVI_ASSIGN_OR_RETURN(const shard::DeclaredSchema* declared, shard::FindDeclaredSchema("predictions"));
   if (ragged) {
     s.fields.push_back({"token", DataType::Utf8(), true, {}});
     s.fields.push_back({"waypoints", DataType::List(DataType::List(DataType::Float64())), false, {}});
@@ -101,11 +101,11 @@ inline Status WriteTestPredictions(const std::string& path, const std::vector<Te
     s.fields[0].nullable = true;
   }
   declared->BaseMetadata("eval-test").StampOnto(&s);
-  ASSIGN_OR_RETURN(auto w, shard::ShardWriter::Open(path, s));
+  NAVI_ASSIGN_OR_RETURN(auto w, shard::ShardWriter::Open(path, s));
   for (const auto& r : rows) {
     auto& tok = w->column<shard::StringBuilder>("token");
     if (r.token) {
-      RETURN_IF_ERROR(tok.Append(*r.token));
+      NAVI_RETURN_IF_ERROR(tok.Append(*r.token));
     } else {
       tok.AppendNull();
     }
@@ -120,7 +120,7 @@ inline Status WriteTestPredictions(const std::string& path, const std::vector<Te
         wp.child_as<shard::FixedSizeListBuilder>().AppendValues(c.data());
       }
     }
-    RETURN_IF_ERROR(w->EndRows(1));
+    NAVI_RETURN_IF_ERROR(w->EndRows(1));
   }
   return w->Finish();
 }

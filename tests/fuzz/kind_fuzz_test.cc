@@ -99,7 +99,7 @@ Status WriteClips(const std::string& path, Compression) {
 
 Result<std::unique_ptr<ShardWriter>> OpenDeclared(const std::string& path, const std::string& kind, Compression c,
                                                   std::vector<Field> extra = {}) {
-  ASSIGN_OR_RETURN(const DeclaredSchema* declared, FindDeclaredSchema(kind));
+  NAVI_ASSIGN_OR_RETURN(const DeclaredSchema* declared, FindDeclaredSchema(kind));
   Schema schema = declared->ToSchema();
   for (Field& f : extra) schema.fields.push_back(std::move(f));
   declared->BaseMetadata("kind-fuzz").StampOnto(&schema);
@@ -110,34 +110,34 @@ Status WriteStrings(const std::string& path, const std::string& kind, const std:
   const bool reasons = kind == "reasons";
   std::vector<Field> extra;
   if (reasons) extra.push_back({"action", DataType::Utf8(), true, {}});
-  ASSIGN_OR_RETURN(auto w, OpenDeclared(path, kind, c, std::move(extra)));
+  NAVI_ASSIGN_OR_RETURN(auto w, OpenDeclared(path, kind, c, std::move(extra)));
   static const char* kCommands[] = {"Keep_Straight", "Slight_Left", "Hard_Right", "Decelerate_Stop"};
   for (int r = 0; r < kRows; ++r) {
-    RETURN_IF_ERROR(w->column<StringBuilder>("token").Append("tok" + std::to_string(r)));
+    NAVI_RETURN_IF_ERROR(w->column<StringBuilder>("token").Append("tok" + std::to_string(r)));
     auto& value = w->column<StringBuilder>(column);
     if (reasons && r == 2) {
       value.AppendNull();  // text is nullable: no reasoning could be produced
     } else {
-      RETURN_IF_ERROR(value.Append(reasons ? "Perception: a car ahead. Action: keep lane. Reasoning: clear road."
+      NAVI_RETURN_IF_ERROR(value.Append(reasons ? "Perception: a car ahead. Action: keep lane. Reasoning: clear road."
                                            : kCommands[r % 4]));
     }
-    if (reasons) RETURN_IF_ERROR(w->column<StringBuilder>("action").Append(kCommands[r % 4]));
-    RETURN_IF_ERROR(w->EndRows(1));
+    if (reasons) NAVI_RETURN_IF_ERROR(w->column<StringBuilder>("action").Append(kCommands[r % 4]));
+    NAVI_RETURN_IF_ERROR(w->EndRows(1));
   }
   return w->Finish();
 }
 
 Status WriteActions(const std::string& path, Compression c) {
-  ASSIGN_OR_RETURN(auto w, OpenDeclared(path, "actions", c));
+  NAVI_ASSIGN_OR_RETURN(auto w, OpenDeclared(path, "actions", c));
   for (int r = 0; r < kRows; ++r) {
-    RETURN_IF_ERROR(w->column<StringBuilder>("token").Append("tok" + std::to_string(r)));
+    NAVI_RETURN_IF_ERROR(w->column<StringBuilder>("token").Append("tok" + std::to_string(r)));
     auto& list = w->column<ListBuilder>("actions_future");
     list.Append();
     for (int k = 0; k < 11 + r % 2; ++k) {
       const double pair[2] = {0.1 * k, 0.001 * r};
       list.child_as<FixedSizeListBuilder>().AppendValues(pair);
     }
-    RETURN_IF_ERROR(w->EndRows(1));
+    NAVI_RETURN_IF_ERROR(w->EndRows(1));
   }
   return w->Finish();
 }
@@ -150,12 +150,12 @@ Status WritePredictions(const std::string& path, Compression c, bool float32_lis
     Schema s;
     s.fields.push_back({"token", DataType::Utf8(), true, {}});
     s.fields.push_back({"waypoints", DataType::List(DataType::List(DataType::Float32())), false, {}});
-    ASSIGN_OR_RETURN(w, ShardWriter::Open(path, std::move(s), WriterOptions{kBatchRows, c, -1}));
+    NAVI_ASSIGN_OR_RETURN(w, ShardWriter::Open(path, std::move(s), WriterOptions{kBatchRows, c, -1}));
   } else {
-    ASSIGN_OR_RETURN(w, OpenDeclared(path, "predictions", c));
+    NAVI_ASSIGN_OR_RETURN(w, OpenDeclared(path, "predictions", c));
   }
   for (int r = 0; r < kRows; ++r) {
-    RETURN_IF_ERROR(w->column<StringBuilder>("token").Append("tok" + std::to_string(r)));
+    NAVI_RETURN_IF_ERROR(w->column<StringBuilder>("token").Append("tok" + std::to_string(r)));
     auto& outer = w->column<ListBuilder>("waypoints");
     outer.Append();
     for (int k = 0; k < 3; ++k) {
@@ -169,24 +169,24 @@ Status WritePredictions(const std::string& path, Compression c, bool float32_lis
         outer.child_as<FixedSizeListBuilder>().AppendValues(xy);
       }
     }
-    RETURN_IF_ERROR(w->EndRows(1));
+    NAVI_RETURN_IF_ERROR(w->EndRows(1));
   }
   return w->Finish();
 }
 
 // eval-l2's per_clip.arrow.
 Status WriteMetrics(const std::string& path, Compression c) {
-  ASSIGN_OR_RETURN(auto w, OpenDeclared(path, "metrics", c));
+  NAVI_ASSIGN_OR_RETURN(auto w, OpenDeclared(path, "metrics", c));
   for (int r = 0; r < kRows; ++r) {
-    RETURN_IF_ERROR(w->column<StringBuilder>("token").Append("tok" + std::to_string(r / 2)));
-    RETURN_IF_ERROR(w->column<StringBuilder>("model").Append(r % 2 ? "cv" : "driver"));
-    RETURN_IF_ERROR(w->column<StringBuilder>("selection").Append("single"));
+    NAVI_RETURN_IF_ERROR(w->column<StringBuilder>("token").Append("tok" + std::to_string(r / 2)));
+    NAVI_RETURN_IF_ERROR(w->column<StringBuilder>("model").Append(r % 2 ? "cv" : "driver"));
+    NAVI_RETURN_IF_ERROR(w->column<StringBuilder>("selection").Append("single"));
     double l2[12];
     for (int i = 0; i < 12; ++i) l2[i] = 0.1 * (i + 1) * (r + 1);
     w->column<FixedSizeListBuilder>("l2_m").AppendValues(l2);
     w->column<NumericBuilder<double>>("ade_m").Append(0.65 * (r + 1));
     w->column<NumericBuilder<double>>("fde_m").Append(1.2 * (r + 1));
-    RETURN_IF_ERROR(w->EndRows(1));
+    NAVI_RETURN_IF_ERROR(w->EndRows(1));
   }
   return w->Finish();
 }
@@ -244,9 +244,9 @@ void TouchClipsBatch(const clip::ClipsBatch& b) {
 }
 
 Status ReadClips(const std::string& path, const std::string&) {
-  ASSIGN_OR_RETURN(auto reader, clip::ClipsReader::Open(path));
+  NAVI_ASSIGN_OR_RETURN(auto reader, clip::ClipsReader::Open(path));
   for (int b = 0; b < reader->num_batches(); ++b) {
-    ASSIGN_OR_RETURN(clip::ClipsBatch batch, reader->ReadBatch(b));
+    NAVI_ASSIGN_OR_RETURN(clip::ClipsBatch batch, reader->ReadBatch(b));
     TouchClipsBatch(batch);
   }
   const auto tokens = reader->ReadTokens();
@@ -254,9 +254,9 @@ Status ReadClips(const std::string& path, const std::string&) {
 }
 
 Status ReadPredictions(const std::string& path, const std::string&) {
-  ASSIGN_OR_RETURN(auto reader, clip::PredictionsReader::Open(path));
+  NAVI_ASSIGN_OR_RETURN(auto reader, clip::PredictionsReader::Open(path));
   for (int b = 0; b < reader->num_batches(); ++b) {
-    ASSIGN_OR_RETURN(clip::PredictionsBatch batch, reader->ReadBatch(b));
+    NAVI_ASSIGN_OR_RETURN(clip::PredictionsBatch batch, reader->ReadBatch(b));
     const clip::CandidateLists& w = batch.waypoints;
     for (int64_t i = 0; i < batch.num_rows; ++i) {
       g_sink += static_cast<double>(batch.token[i].size());
@@ -283,7 +283,7 @@ Status ReadReasons(const std::string& path, const std::string&) {
 }
 
 Status ReadActions(const std::string& path, const std::string&) {
-  ASSIGN_OR_RETURN(clip::ActionRows rows, clip::ReadActions(path));
+  NAVI_ASSIGN_OR_RETURN(clip::ActionRows rows, clip::ReadActions(path));
   for (const auto& pairs : rows.pairs) {
     for (const auto& p : pairs) g_sink += p[0] + p[1];
   }
@@ -299,7 +299,7 @@ Status EvalLoadClips(const std::string& path, const std::string&) {
 Status EvalLoadPredictions(const std::string& path, const std::string& seed_dir) {
   static const auto clips = eval::LoadClips(seed_dir + "/clips_none.arrow");
   if (!clips.ok()) return Status::Internal("seed clips: {}", clips.status().ToString());
-  ASSIGN_OR_RETURN(eval::PredictionSet set, eval::LoadPredictions(path, "model", *clips, {}));
+  NAVI_ASSIGN_OR_RETURN(eval::PredictionSet set, eval::LoadPredictions(path, "model", *clips, {}));
   for (double v : set.xy) g_sink += v;
   return Status::Ok();
 }
@@ -321,19 +321,19 @@ Status ShardValidate(const std::string& path, const std::string&) {
 }
 
 Status ShardCatStats(const std::string& path, const std::string&) {
-  ASSIGN_OR_RETURN(auto reader, ShardReader::Open(path, ReaderOptions{true}));
+  NAVI_ASSIGN_OR_RETURN(auto reader, ShardReader::Open(path, ReaderOptions{true}));
   std::unique_ptr<std::FILE, int (*)(std::FILE*)> null(std::fopen("/dev/null", "w"), &std::fclose);
-  RETURN_IF_ERROR(DumpRows(*reader, DumpOptions{}, null.get()));
+  NAVI_RETURN_IF_ERROR(DumpRows(*reader, DumpOptions{}, null.get()));
   DumpOptions csv;
   csv.format = RowFormat::kCsv;
-  RETURN_IF_ERROR(DumpRows(*reader, csv, null.get()));
+  NAVI_RETURN_IF_ERROR(DumpRows(*reader, csv, null.get()));
   const auto stats = ComputeStats(*reader);
   return stats.ok() ? Status::Ok() : stats.status();
 }
 
 Status ShardDiff(const std::string& path, const std::string& seed_path) {
-  ASSIGN_OR_RETURN(auto seed, ShardReader::Open(seed_path));
-  ASSIGN_OR_RETURN(auto reader, ShardReader::Open(path, ReaderOptions{true}));
+  NAVI_ASSIGN_OR_RETURN(auto seed, ShardReader::Open(seed_path));
+  NAVI_ASSIGN_OR_RETURN(auto reader, ShardReader::Open(path, ReaderOptions{true}));
   DiffOptions o;
   o.metadata = true;
   const auto diff = DiffShards(*seed, *reader, o);

@@ -143,23 +143,23 @@ Status ReadRows(const std::string& path, size_t chunk, std::vector<Row>* rows, s
           Value& v = field.value();
           std::string_view s;
           if (key == "token") {
-            RETURN_IF_ERROR(GetString(v, w, &s));
+            NAVI_RETURN_IF_ERROR(GetString(v, w, &s));
             r.token = s;
           } else if (key == "note") {
-            RETURN_IF_ERROR(GetString(v, w, &s));
+            NAVI_RETURN_IF_ERROR(GetString(v, w, &s));
             r.note = s;
           } else if (key == "n") {
-            RETURN_IF_ERROR(GetInt64(v, w, &r.n));
+            NAVI_RETURN_IF_ERROR(GetInt64(v, w, &r.n));
           } else if (key == "x") {
-            RETURN_IF_ERROR(GetDouble(v, w, &r.x));
+            NAVI_RETURN_IF_ERROR(GetDouble(v, w, &r.x));
           } else if (key == "v") {
             double buf[8];
             int count = 0;
-            RETURN_IF_ERROR(GetDoubles(v, w, buf, -8, &count));
+            NAVI_RETURN_IF_ERROR(GetDoubles(v, w, buf, -8, &count));
             r.v.assign(buf, buf + count);
           } else if (key == "flag") {
             bool b;
-            RETURN_IF_ERROR(GetBool(v, w, &b));
+            NAVI_RETURN_IF_ERROR(GetBool(v, w, &b));
           }
         }
         rows->push_back(std::move(r));

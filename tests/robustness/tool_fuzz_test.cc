@@ -417,7 +417,7 @@ TEST_F(ToolFuzz, NulInATokenKeepsTheFileInTheMessage) {
   EXPECT_NE(run.err.find(token.substr(0, 4) + "\\x00" + token.substr(5)), std::string::npos) << run.err;
 }
 
-// A truncated --actions shard: the message was freed memory (RETURN_IF_ERROR kept a reference into
+// A truncated --actions shard: the message was freed memory (NAVI_RETURN_IF_ERROR kept a reference into
 // a temporary Result; a release build printed bytes like "W\xef\xbf\xbd'" some of the time).
 TEST_F(ToolFuzz, TruncatedActionsAreNamed) {
   const std::string bytes = Slurp(seeds_->Path("actions.arrow"));

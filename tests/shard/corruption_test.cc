@@ -38,9 +38,9 @@ std::string ValidFile(Compression c = Compression::kNone) {
 
 // Opens and reads every batch; returns the first error.
 Status ReadEverything(const std::string& path) {
-  ASSIGN_OR_RETURN(auto r, ShardReader::Open(path));
+  NAVI_ASSIGN_OR_RETURN(auto r, ShardReader::Open(path));
   for (int b = 0; b < r->num_batches(); ++b) {
-    ASSIGN_OR_RETURN(RecordBatch batch, r->ReadBatch(b));
+    NAVI_ASSIGN_OR_RETURN(RecordBatch batch, r->ReadBatch(b));
   }
   return Status::Ok();
 }

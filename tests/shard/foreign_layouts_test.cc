@@ -34,10 +34,10 @@ std::string WriteFile(const std::string& name, const std::string& bytes) {
 
 // Every value of every column as JSON, row by row ("null" for nulls), across batches.
 Result<std::vector<std::vector<std::string>>> ReadAllJson(const std::string& path, ReaderOptions options = {true}) {
-  ASSIGN_OR_RETURN(auto reader, ShardReader::Open(path, options));
+  NAVI_ASSIGN_OR_RETURN(auto reader, ShardReader::Open(path, options));
   std::vector<std::vector<std::string>> columns(reader->schema().fields.size());
   for (int b = 0; b < reader->num_batches(); ++b) {
-    ASSIGN_OR_RETURN(RecordBatch batch, reader->ReadBatch(b));
+    NAVI_ASSIGN_OR_RETURN(RecordBatch batch, reader->ReadBatch(b));
     for (size_t c = 0; c < columns.size(); ++c) {
       for (int64_t r = 0; r < batch.num_rows; ++r) {
         std::string v;

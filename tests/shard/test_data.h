@@ -120,11 +120,11 @@ inline Status WriteRows(ShardWriter* w, const std::vector<Row>& rows) {
     b.column<BoolBuilder>("flag").Append(r.flag);
     auto& text = b.column<StringBuilder>("text");
     if (r.text) {
-      RETURN_IF_ERROR(text.Append(*r.text));
+      NAVI_RETURN_IF_ERROR(text.Append(*r.text));
     } else {
       text.AppendNull();
     }
-    RETURN_IF_ERROR(b.column<StringBuilder>("bytes").Append(r.bytes));
+    NAVI_RETURN_IF_ERROR(b.column<StringBuilder>("bytes").Append(r.bytes));
     b.column<FixedSizeListBuilder>("xyz").AppendValues(r.xyz);
     auto& samples = b.column<ListBuilder>("samples");
     if (r.samples) {
@@ -140,11 +140,11 @@ inline Status WriteRows(ShardWriter* w, const std::vector<Row>& rows) {
     if (r.agent) {
       agent.Append();
       agent.child_as<NumericBuilder<float>>(0).Append(r.agent->first);
-      RETURN_IF_ERROR(agent.child_as<StringBuilder>(1).Append(r.agent->second));
+      NAVI_RETURN_IF_ERROR(agent.child_as<StringBuilder>(1).Append(r.agent->second));
     } else {
       agent.AppendNull();
     }
-    RETURN_IF_ERROR(w->EndRows());
+    NAVI_RETURN_IF_ERROR(w->EndRows());
   }
   return Status::Ok();
 }

@@ -1,0 +1,71 @@
+#include "driver_train_step.h"
+
+#include <chrono>
+#include <random>
+
+#include "driver/model/runtime.h"
+#include "driver/model/batch.h"
+#include "driver/model/lm_loss.h"
+#include "driver/train/schedule.h"
+
+namespace navidrive::driver {
+
+Result<double> MeasureMatmulGflops(int n, int reps, int threads) {
+  if (n < 16 || reps < 1) return Status::InvalidArgument("need n >= 16 and reps >= 1");
+  if (threads > 0) torch::set_num_threads(threads);
+  torch::manual_seed(0);
+  auto a = torch::randn({n, n}), b = torch::randn({n, n}), c = torch::empty({n, n});
+  torch::matmul_out(c, a, b);
+  double best = 1e30;
+  for (int i = 0; i < reps; ++i) {
+    const auto t0 = std::chrono::steady_clock::now();
+    torch::matmul_out(c, a, b);
+    best = std::min(best, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  }
+  return 2.0 * n * n * static_cast<double>(n) / best / 1e9;
+}
+
+namespace {
+
+// `batch` rows of seq_len random non-special tokens, the last target_len supervised.
+std::vector<Encoded> RandomRows(const ModelConfig& mc, int batch, int seq_len, int target_len) {
+  std::mt19937_64 rng(0);
+  std::vector<Encoded> rows(batch);
+  for (auto& r : rows) {
+    for (int j = 0; j < seq_len; ++j) {
+      r.ids.push_back(Tokenizer::kNumSpecial + static_cast<int>(rng() % (mc.vocab_size - Tokenizer::kNumSpecial)));
+    }
+    r.target_begin = seq_len - target_len;
+  }
+  return rows;
+}
+
+}  // namespace
+
+Result<double> BenchmarkTrainStep(const ModelConfig& mc, int batch, int seq_len, int target_len, int steps,
+                                  int threads) {
+  KeepLargeAllocationsInTheHeap();
+  NAVI_RETURN_IF_ERROR(mc.Check());
+  if (seq_len > mc.context || target_len >= seq_len || steps < 1) {
+    return Status::InvalidArgument("need target_len < seq_len <= context and steps >= 1");
+  }
+  if (threads > 0) torch::set_num_threads(threads);
+  torch::manual_seed(0);
+  DriverLM model(mc);
+  auto opt = MakeOptimizer(*model, TrainOptions{});
+  const std::vector<Encoded> rows = RandomRows(mc, batch, seq_len, target_len);
+  Batch b = MakeBatch(RowPointers(rows), PrefixInputs{}, true);
+  auto step = [&]() {
+    opt->zero_grad();
+    (SumNll(model, b) / static_cast<double>(b.target_tokens)).backward();
+    torch::nn::utils::clip_grad_norm_(model->parameters(), 1.0);
+    opt->step();
+  };
+  step();
+  const auto t0 = std::chrono::steady_clock::now();
+  for (int i = 0; i < steps; ++i) step();
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return static_cast<double>(steps) * batch * seq_len / s;
+}
+
+}  // namespace navidrive::driver

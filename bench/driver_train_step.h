@@ -1,0 +1,20 @@
+// Measurements for bench/driver_bench.cc, through the same libtorch / BLAS and model code that
+// driver-sft uses.
+#pragma once
+
+#include "driver/data/model_config.h"
+#include "util/status.h"
+
+namespace navidrive::driver {
+
+// This machine's fp32 matmul rate (GFLOP/s): n x n times n x n, best of `reps` after one
+// warm-up. The denominator of model-FLOPs utilization.
+Result<double> MeasureMatmulGflops(int n, int reps, int threads);
+
+// The training step alone on a fixed random batch (batch x seq_len tokens, the last target_len
+// supervised), for the side-by-side with PyTorch (bench/driver_bench_pytorch.py builds the same
+// model). Returns tokens/s over `steps` steps after one warm-up step.
+Result<double> BenchmarkTrainStep(const ModelConfig& model, int batch, int seq_len, int target_len, int steps,
+                                  int threads);
+
+}  // namespace navidrive::driver

@@ -1,0 +1,113 @@
+#include "clip/scene_split.h"
+
+#include <filesystem>
+#include <random>
+#include <set>
+
+#include <nlohmann/json.hpp>
+
+#include "clip/clips_shard.h"
+#include "clip/row_shards.h"
+#include "shard/builder.h"
+#include "shard/reader.h"
+#include "shard/writer.h"
+#include "util/file.h"
+#include "util/logging.h"
+
+namespace navidrive::clip {
+
+using namespace navidrive::shard;
+
+namespace {
+
+// Every row's token and scene name.
+Status ReadClipKeys(const std::string& path, std::vector<std::string>* tokens, std::vector<std::string>* scenes) {
+  if (!std::filesystem::exists(path)) return Status::NotFound("clips shard {} does not exist", path);
+  NAVI_ASSIGN_OR_RETURN(auto clips, ClipsReader::Open(path));
+  if (clips->num_rows() == 0) return Status::InvalidData("clips shard {} has no rows", path);
+  for (int b = 0; b < clips->num_batches(); ++b) {
+    NAVI_ASSIGN_OR_RETURN(ClipsBatch batch, clips->ReadBatch(b));
+    for (int64_t i = 0; i < batch.num_rows; ++i) {
+      tokens->emplace_back(batch.token[i]);
+      scenes->emplace_back(batch.scene_name[i]);
+    }
+  }
+  return Status::Ok();
+}
+
+// The scenes held out: sorted by name, shuffled (Fisher-Yates, draws of the seed's mt19937_64,
+// whose sequence the standard fixes), the first `count`.
+Result<std::set<std::string>> ValScenes(const std::vector<std::string>& scenes, const SceneSplitOptions& o) {
+  const std::set<std::string> scene_set(scenes.begin(), scenes.end());
+  std::vector<std::string> names(scene_set.begin(), scene_set.end());
+  if (static_cast<int>(names.size()) <= o.num_val_scenes) {
+    return Status::InvalidArgument("{} has {} scenes; cannot hold out {}", o.shards[0], names.size(),
+                                   o.num_val_scenes);
+  }
+  std::mt19937_64 rng(o.seed);
+  for (size_t i = names.size() - 1; i > 0; --i) std::swap(names[i], names[rng() % (i + 1)]);
+  return std::set<std::string>(names.begin(), names.begin() + o.num_val_scenes);
+}
+
+// One part (train or val) of the shard `r`: the runs of rows whose scene is in that part.
+Status WritePart(const ShardReader& r, const std::vector<std::string>& scenes, const std::set<std::string>& val,
+                 bool is_val, const SceneSplitOptions& o, const std::string& temp_path) {
+  Schema schema = r.schema();
+  const nlohmann::ordered_json split = {{"part", is_val ? "val" : "train"}, {"val_scenes", o.num_val_scenes}, {"seed", o.seed}};
+  schema.SetMetadata("navidrive.split", split.dump());
+  NAVI_ASSIGN_OR_RETURN(auto w, ShardWriter::Open(temp_path, schema));
+  int64_t base_row = 0;
+  for (int b = 0; b < r.num_batches(); ++b) {
+    NAVI_ASSIGN_OR_RETURN(RecordBatch batch, r.ReadBatch(b));
+    // A scene's rows are contiguous: copy runs, not rows.
+    for (int64_t i = 0; i < batch.num_rows;) {
+      const bool in = (val.count(scenes[base_row + i]) > 0) == is_val;
+      int64_t j = i + 1;
+      while (j < batch.num_rows && ((val.count(scenes[base_row + j]) > 0) == is_val) == in) ++j;
+      if (in) {
+        for (int c = 0; c < w->builder().num_columns(); ++c) {
+          NAVI_RETURN_IF_ERROR(AppendSlice(batch.column(c), i, j, &w->builder().column(c)));
+        }
+        NAVI_RETURN_IF_ERROR(w->EndRows(j - i));
+      }
+      i = j;
+    }
+    base_row += batch.num_rows;
+  }
+  NAVI_RETURN_IF_ERROR(w->Finish());
+  log::Info("wrote {} rows for {}", w->rows_written(),
+            (std::filesystem::path(o.out_dir) / std::filesystem::path(temp_path).filename()).string());
+  return Status::Ok();
+}
+
+}  // namespace
+
+Status SceneSplitOptions::Check() const {
+  if (shards.empty()) return Status::InvalidArgument("at least the clips shard is required");
+  if (out_dir.empty()) return Status::InvalidArgument("--out-dir is required");
+  if (num_val_scenes < 1) return Status::InvalidArgument("--val-scenes must be >= 1");
+  return Status::Ok();
+}
+
+Status SplitByScene(const SceneSplitOptions& options) {
+  NAVI_RETURN_IF_ERROR(options.Check());
+  std::vector<std::string> tokens, scenes;
+  NAVI_RETURN_IF_ERROR(ReadClipKeys(options.shards[0], &tokens, &scenes));
+  NAVI_ASSIGN_OR_RETURN(const std::set<std::string> val, ValScenes(scenes, options));
+  NAVI_ASSIGN_OR_RETURN(auto outputs, AtomicFileSet::Create(options.out_dir));
+  for (const std::string& path : options.shards) {
+    if (!std::filesystem::exists(path)) return Status::NotFound("shard {} does not exist", path);
+    // Every column is copied: an invalid UTF-8 string in any of them must not reach the parts.
+    NAVI_ASSIGN_OR_RETURN(auto r, ShardReader::Open(path, ReaderOptions{.check_utf8 = true}));
+    NAVI_ASSIGN_OR_RETURN(auto t, ReadStringColumn(*r, "token"));
+    NAVI_RETURN_IF_ERROR(CheckRowAligned(tokens, options.shards[0], t, path));
+    const std::string base = std::filesystem::path(path).filename().string();
+    for (const bool is_val : {false, true}) {
+      const std::string name = (is_val ? "val_" : "train_") + base;
+      NAVI_RETURN_IF_ERROR(WritePart(*r, scenes, val, is_val, options, outputs->TempPath(name)));
+    }
+  }
+  return outputs->Commit();
+}
+
+}  // namespace navidrive::clip

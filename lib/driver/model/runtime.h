@@ -1,0 +1,20 @@
+// Internal to lib/driver: what a run sets up in torch before it starts (torch-free header, so the
+// train / predict drivers that call it compile without libtorch).
+#pragma once
+
+#include "driver/options.h"
+#include "util/status.h"
+
+namespace navidrive::driver {
+
+// Keeps large allocations in the heap (see runtime.cc), checks that `device` is there and sets
+// torch's intra-op threads and the BLAS's threads when threads > 0.
+Status PrepareRuntime(Device device, int threads);
+
+// The BLAS library's own thread pool (OpenBLAS, when it is the one loaded) to `threads`.
+void SetBlasThreads(int threads);
+
+// The allocator setting alone (benchmarks).
+void KeepLargeAllocationsInTheHeap();
+
+}  // namespace navidrive::driver
