@@ -3,7 +3,7 @@
 # (BEFORE, e.g. a checkout of the previous commit built into old/: old/driver-sft), this build's
 # --decoder reference (the first decoder's arithmetic) and its default --decoder shared-prefix on
 # one thread, and the default (shared-prefix on --threads 0: one decoding lane per core), at --k 6
-# and at the README's --samples 96 recipe, on the same model and clips; each configuration REPS
+# and at the --samples 96 recipe of docs/driver.md, on the same model and clips; each configuration REPS
 # times, interleaved, so that load from other processes hits all of them alike. Prints one line
 # per run (sampled trajectories/s: clips x rows decoded per clip / seconds) and the median ratios
 # to the first configuration. The rate counts the whole predict (model load and prompt encoding

@@ -4,7 +4,7 @@
 # (bench/driver_sample_pytorch.py on Debian's python3-torch, /usr/bin/python3;
 # scripts/install-bench-deps.sh installs it): the same model directory's weights, the same clips'
 # prompts (driver-sft export, encoded with the model's tokenizer), the same output grammar, rows
-# per clip and batch of clips, temperature 1 / top-p 1, at --k 6 and at the README's --samples 96,
+# per clip and batch of clips, temperature 1 / top-p 1, at --k 6 and at the --samples 96 of docs/driver.md,
 # REPS times, ours and PyTorch interleaved so that load from other processes hits both alike.
 #   [REPS=3] [THREADS=1] [OURS_FLAGS=...] bench/driver_sample_vs_pytorch.sh MODEL_DIR CLIPS COMMANDS [STRIDE_K6] [STRIDE_96]
 # (a model trained with reasoning or on action targets also needs REASONS=... / ACTIONS=... shards).

@@ -21,8 +21,8 @@ const Data& MakeData(int64_t n, int k) {
   if (static_cast<int64_t>(d.gt.size()) == n * kValuesPerCandidate) return d;
   d.gt.resize(n * kValuesPerCandidate);
   d.cand.resize(n * k * kValuesPerCandidate);
-  Rng rng(42);
-  auto u = [&]() { return static_cast<double>(rng.Next() >> 11) * 0x1.0p-53; };
+  navidrive::Rng rng = BootstrapRng(42);
+  auto u = [&]() { return rng.Uniform01(); };
   for (int64_t r = 0; r < n; ++r) {
     const double v = 10 * u();
     for (int i = 0; i < kNumFuture; ++i) {

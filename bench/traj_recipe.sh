@@ -1,5 +1,5 @@
 #!/bin/sh
-# The README's action-target recipe on the 700 real train scenes, end to end, with the wall time
+# The action-target recipe (docs/driver.md) on the 700 real train scenes, end to end, with the wall time
 # of every stage and of the whole: slice, label, split (100 hold-out scenes, seed 1), the two
 # action fits, the 8-epoch Driver trained with each of SEEDS at once (one core each), the
 # ego-MLP, both predictions (the Driver's: the ensemble of the seeds' models, 256 samples per

@@ -11,7 +11,7 @@
 # curvature: integrated from the current speed, so a sample cannot leave the road at 2 s), 20 epochs
 # of batches of 16 on one thread (two threads are slower at this size), and 6 candidates chosen
 # from 24 samples. On the fixture it beats constant velocity and ca_yr on the min-of-6 and on the
-# single trajectory (README, "The main job").
+# single trajectory (docs/results.md, "The main job").
 
 OUT ?= out/demo
 BIN ?= build/bin

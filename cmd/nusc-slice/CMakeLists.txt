@@ -1,1 +1,1 @@
-navidrive_tool(nusc-slice navidrive_clip)
+navidrive_tool(nusc-slice navidrive_clip navidrive_release)

@@ -1,8 +1,5 @@
 // nusc-slice: nuScenes v1.0 dataroot -> clips shard (8 s windows), optionally also the paper's
 // released JSON Lines layout; `import-navidrive` turns such a JSONL file into our shards.
-#include "clip/navidrive_jsonl.h"
-#include "clip/slicer.h"
-#include "nusc/splits.h"
 #include <unistd.h>
 
 #include <cstdio>
@@ -10,6 +7,10 @@
 #include <filesystem>
 #include <string>
 
+#include "clip/slicer.h"
+#include "nusc/splits.h"
+#include "release/navidrive_jsonl.h"
+#include "release/slice.h"
 #include "util/cli.h"
 #include "util/file.h"
 
@@ -41,6 +42,105 @@ void ReexecWithMallocTunables(char** argv) {
   }
 }
 
+struct SliceFlags {
+  clip::SliceOptions o;
+  std::string ego_state = "auto";
+  std::string navidrive_jsonl;
+};
+
+Status RunSlice(SliceFlags& f) {
+  NAVI_ASSIGN_OR_RETURN(f.o.ego_state, clip::ParseEgoStateMode(f.ego_state));
+  NAVI_RETURN_IF_ERROR(CheckOutputsDistinct({{"--out", f.o.out_path}, {"--navidrive-jsonl", f.navidrive_jsonl}}, {}));
+  return release::SliceWithRecords(f.o, f.navidrive_jsonl);
+}
+
+void AddSliceFlags(CLI::App* app, SliceFlags* f) {
+  app->add_option("--dataroot", f->o.dataroot, "nuScenes dataroot (holds VERSION/ and can_bus/)");
+  app->add_option("--version", f->o.version, "Table folder, e.g. v1.0-trainval or v1.0-mini")->capture_default_str();
+  app->add_option("--split", f->o.split, "Official split: train, val, mini_train, mini_val (default: every scene)");
+  app->add_option("--scenes", f->o.scenes, "Scene names instead of a split")->delimiter(',');
+  app->add_option("--out", f->o.out_path, "Clips shard to write");
+  app->add_option("--navidrive-jsonl", f->navidrive_jsonl, "Also write the paper's released record layout here");
+  app->add_option("--ego-state", f->ego_state,
+                  "auto (CAN bus where present, else ego-pose differences), can_bus (required; drops the CAN "
+                  "blacklist) or ego_pose")
+      ->capture_default_str();
+  app->add_option("--max-can-gap-s", f->o.max_can_gap_s, "Largest keyframe-to-CAN-message gap")->capture_default_str();
+  app->add_flag("--exclude-can-blacklist", f->o.exclude_can_blacklist,
+                "Drop scenes 161-168, 170-176, 309-314 and 419 (as the paper's loader) in any ego-state mode");
+  app->add_option("--max-heading-step", f->o.max_heading_step_rad,
+                  "Largest ego heading change (rad) between consecutive keyframes a car can make; windows spanning "
+                  "a larger one (a pose flip) are counted and their scenes named (0: no check)")
+      ->capture_default_str();
+  app->add_flag("--drop-heading-jumps", f->o.drop_heading_jumps,
+                "Leave out the windows spanning such a heading jump (their frame, waypoints and yaw rate are wrong)");
+  app->add_flag("!--no-agents", f->o.agents, "Leave the agents column empty (skips the annotation tables)");
+  app->add_option("--agent-radius-m", f->o.agent_radius_m, "Agents within this distance")->capture_default_str();
+  app->add_option("--min-visibility", f->o.min_visibility, "Agents with at least this visibility level (1-4)")
+      ->capture_default_str();
+}
+
+void AddImport(cli::Tool& tool, release::ImportOptions* o) {
+  CLI::App* import_cmd = tool.AddSubcommand(
+      "import-navidrive", "Released JSONL records -> DIR/clips.arrow, commands.arrow, reasons.arrow, actions.arrow",
+      [o]() -> Status {
+        std::vector<FlagPath> outputs;
+        for (const char* name : {"clips.arrow", "commands.arrow", "reasons.arrow", "actions.arrow"}) {
+          outputs.push_back({"--out", (std::filesystem::path(o->out_dir) / name).string()});
+        }
+        NAVI_RETURN_IF_ERROR(CheckOutputsDistinct(outputs, {{"jsonl", o->jsonl_path}}));
+        return release::ImportNavidrive(*o);
+      });
+  import_cmd->add_option("jsonl", o->jsonl_path, "Released records (JSON Lines)")->required();
+  import_cmd->add_option("--out", o->out_dir, "Output directory")->required();
+}
+
+void AddExport(cli::Tool& tool, release::ExportOptions* o) {
+  CLI::App* export_cmd = tool.AddSubcommand(
+      "export-navidrive", "A run's shards -> the released JSONL layout (command, reasons, action_future when given)",
+      [o]() -> Status {
+        NAVI_RETURN_IF_ERROR(CheckOutputsDistinct({{"--out", o->out_path}}, {{"--clips", o->clips_path},
+                                                                        {"--commands", o->commands_path},
+                                                                        {"--reasons", o->reasons_path},
+                                                                        {"--actions", o->actions_path}}));
+        return release::ExportNavidrive(*o);
+      });
+  export_cmd->add_option("--clips", o->clips_path, "Clips shard")->required();
+  export_cmd->add_option("--commands", o->commands_path, "Commands shard (default: the endpoint rule)");
+  export_cmd->add_option("--reasons", o->reasons_path, "Reasons shard");
+  export_cmd->add_option("--actions", o->actions_path, "Actions shard (action_future)");
+  export_cmd->add_option("--out", o->out_path, "JSONL file to write")->required();
+}
+
+// Scene lists for splits the DAG makes itself (e.g. a scene-level hold-out of the train split).
+struct SceneListFlags {
+  std::string split = "train";
+  int every = 0, offset = 0;
+  bool invert = false;
+};
+
+Status PrintSceneList(const SceneListFlags& f) {
+  NAVI_ASSIGN_OR_RETURN(std::vector<std::string> names, nusc::SplitScenes(f.split));
+  std::string out;
+  for (size_t i = 0; i < names.size(); ++i) {
+    const bool every = f.every <= 0 || static_cast<int>(i) % f.every == f.offset;
+    const bool pick = f.invert ? !every : every;
+    if (pick) out += (out.empty() ? "" : ",") + names[i];
+  }
+  std::printf("%s\n", out.c_str());
+  return Status::Ok();
+}
+
+void AddScenes(cli::Tool& tool, SceneListFlags* f) {
+  CLI::App* scenes_cmd = tool.AddSubcommand(
+      "scenes", "Print an official split's scene names, comma-separated (optionally every N-th from an offset)",
+      [f]() { return PrintSceneList(*f); });
+  scenes_cmd->add_option("--split", f->split, "train, val, mini_train or mini_val")->capture_default_str();
+  scenes_cmd->add_option("--every", f->every, "Keep every N-th scene (0: all)")->capture_default_str();
+  scenes_cmd->add_option("--offset", f->offset, "... starting at this index")->capture_default_str();
+  scenes_cmd->add_flag("--invert", f->invert, "Print the other scenes instead (the complement)");
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -55,89 +155,14 @@ int main(int argc, char** argv) {
                  "  nusc-slice import-navidrive nuscenes_reasons_mini_Qwen_8B.jsonl --out imported/\n"
                  "(--version names the nuScenes table folder here; the tool's own version is --tool-version.)",
                  "--tool-version");
-  clip::SliceOptions o;
-  std::string ego_state = "auto";
-  CLI::App& app = tool.app();
-  app.add_option("--dataroot", o.dataroot, "nuScenes dataroot (holds VERSION/ and can_bus/)");
-  app.add_option("--version", o.version, "Table folder, e.g. v1.0-trainval or v1.0-mini")->capture_default_str();
-  app.add_option("--split", o.split, "Official split: train, val, mini_train, mini_val (default: every scene)");
-  app.add_option("--scenes", o.scenes, "Scene names instead of a split")->delimiter(',');
-  app.add_option("--out", o.out_path, "Clips shard to write");
-  app.add_option("--navidrive-jsonl", o.navidrive_jsonl, "Also write the paper's released record layout here");
-  app.add_option("--ego-state", ego_state,
-                 "auto (CAN bus where present, else ego-pose differences), can_bus (required; drops the CAN "
-                 "blacklist) or ego_pose")
-      ->capture_default_str();
-  app.add_option("--max-can-gap-s", o.max_can_gap_s, "Largest keyframe-to-CAN-message gap")->capture_default_str();
-  app.add_flag("--exclude-can-blacklist", o.exclude_can_blacklist,
-               "Drop scenes 161-168, 170-176, 309-314 and 419 (as the paper's loader) in any ego-state mode");
-  app.add_option("--max-heading-step", o.max_heading_step_rad,
-                 "Largest ego heading change (rad) between consecutive keyframes a car can make; windows spanning "
-                 "a larger one (a pose flip) are counted and their scenes named (0: no check)")
-      ->capture_default_str();
-  app.add_flag("--drop-heading-jumps", o.drop_heading_jumps,
-               "Leave out the windows spanning such a heading jump (their frame, waypoints and yaw rate are wrong)");
-  app.add_flag("!--no-agents", o.agents, "Leave the agents column empty (skips the annotation tables)");
-  app.add_option("--agent-radius-m", o.agent_radius_m, "Agents within this distance")->capture_default_str();
-  app.add_option("--min-visibility", o.min_visibility, "Agents with at least this visibility level (1-4)")
-      ->capture_default_str();
-  tool.SetMainBody([&]() -> Status {
-    NAVI_ASSIGN_OR_RETURN(o.ego_state, clip::ParseEgoStateMode(ego_state));
-    NAVI_RETURN_IF_ERROR(CheckOutputsDistinct({{"--out", o.out_path}, {"--navidrive-jsonl", o.navidrive_jsonl}}, {}));
-    return clip::RunSlice(o);
-  });
-
-  clip::ImportOptions import;
-  CLI::App* import_cmd = tool.AddSubcommand(
-      "import-navidrive", "Released JSONL records -> DIR/clips.arrow, commands.arrow, reasons.arrow, actions.arrow",
-      [&]() -> Status {
-        std::vector<FlagPath> outputs;
-        for (const char* name : {"clips.arrow", "commands.arrow", "reasons.arrow", "actions.arrow"}) {
-          outputs.push_back({"--out", (std::filesystem::path(import.out_dir) / name).string()});
-        }
-        NAVI_RETURN_IF_ERROR(CheckOutputsDistinct(outputs, {{"jsonl", import.jsonl_path}}));
-        return clip::ImportNavidrive(import);
-      });
-  import_cmd->add_option("jsonl", import.jsonl_path, "Released records (JSON Lines)")->required();
-  import_cmd->add_option("--out", import.out_dir, "Output directory")->required();
-
-  clip::ExportOptions export_options;
-  CLI::App* export_cmd = tool.AddSubcommand(
-      "export-navidrive", "A run's shards -> the released JSONL layout (command, reasons, action_future when given)",
-      [&]() -> Status {
-        const clip::ExportOptions& e = export_options;
-        NAVI_RETURN_IF_ERROR(CheckOutputsDistinct({{"--out", e.out_path}}, {{"--clips", e.clips_path},
-                                                                      {"--commands", e.commands_path},
-                                                                      {"--reasons", e.reasons_path},
-                                                                      {"--actions", e.actions_path}}));
-        return clip::ExportNavidrive(export_options);
-      });
-  export_cmd->add_option("--clips", export_options.clips_path, "Clips shard")->required();
-  export_cmd->add_option("--commands", export_options.commands_path, "Commands shard (default: the endpoint rule)");
-  export_cmd->add_option("--reasons", export_options.reasons_path, "Reasons shard");
-  export_cmd->add_option("--actions", export_options.actions_path, "Actions shard (action_future)");
-  export_cmd->add_option("--out", export_options.out_path, "JSONL file to write")->required();
-
-  // Scene lists for splits the DAG makes itself (e.g. a scene-level hold-out of the train split).
-  std::string list_split = "train";
-  int list_every = 0, list_offset = 0;
-  bool list_invert = false;
-  CLI::App* scenes_cmd = tool.AddSubcommand(
-      "scenes", "Print an official split's scene names, comma-separated (optionally every N-th from an offset)",
-      [&]() -> Status {
-        NAVI_ASSIGN_OR_RETURN(std::vector<std::string> names, nusc::SplitScenes(list_split));
-        std::string out;
-        for (size_t i = 0; i < names.size(); ++i) {
-          const bool every = list_every <= 0 || static_cast<int>(i) % list_every == list_offset;
-          const bool pick = list_invert ? !every : every;
-          if (pick) out += (out.empty() ? "" : ",") + names[i];
-        }
-        std::printf("%s\n", out.c_str());
-        return Status::Ok();
-      });
-  scenes_cmd->add_option("--split", list_split, "train, val, mini_train or mini_val")->capture_default_str();
-  scenes_cmd->add_option("--every", list_every, "Keep every N-th scene (0: all)")->capture_default_str();
-  scenes_cmd->add_option("--offset", list_offset, "... starting at this index")->capture_default_str();
-  scenes_cmd->add_flag("--invert", list_invert, "Print the other scenes instead (the complement)");
+  SliceFlags slice;
+  AddSliceFlags(&tool.app(), &slice);
+  tool.SetMainBody([&] { return RunSlice(slice); });
+  release::ImportOptions import_options;
+  AddImport(tool, &import_options);
+  release::ExportOptions export_options;
+  AddExport(tool, &export_options);
+  SceneListFlags scenes;
+  AddScenes(tool, &scenes);
   return tool.Run(argc, argv);
 }

@@ -1,7 +1,6 @@
 #include "clip/scene_split.h"
 
 #include <filesystem>
-#include <random>
 #include <set>
 
 #include <nlohmann/json.hpp>
@@ -13,6 +12,7 @@
 #include "shard/writer.h"
 #include "util/file.h"
 #include "util/logging.h"
+#include "util/rng.h"
 
 namespace navidrive::clip {
 
@@ -35,8 +35,7 @@ Status ReadClipKeys(const std::string& path, std::vector<std::string>* tokens, s
   return Status::Ok();
 }
 
-// The scenes held out: sorted by name, shuffled (Fisher-Yates, draws of the seed's mt19937_64,
-// whose sequence the standard fixes), the first `count`.
+// The scenes held out: sorted by name, shuffled with the seed (util/rng.h), the first `count`.
 Result<std::set<std::string>> ValScenes(const std::vector<std::string>& scenes, const SceneSplitOptions& o) {
   const std::set<std::string> scene_set(scenes.begin(), scenes.end());
   std::vector<std::string> names(scene_set.begin(), scene_set.end());
@@ -44,8 +43,8 @@ Result<std::set<std::string>> ValScenes(const std::vector<std::string>& scenes, 
     return Status::InvalidArgument("{} has {} scenes; cannot hold out {}", o.shards[0], names.size(),
                                    o.num_val_scenes);
   }
-  std::mt19937_64 rng(o.seed);
-  for (size_t i = names.size() - 1; i > 0; --i) std::swap(names[i], names[rng() % (i + 1)]);
+  Rng rng(Rng::Mix(o.seed));
+  rng.Shuffle(std::span<std::string>(names));
   return std::set<std::string>(names.begin(), names.begin() + o.num_val_scenes);
 }
 

@@ -16,14 +16,13 @@
 #include <fmt/core.h>
 
 #include "clip/clips_shard.h"
-#include "clip/navidrive_jsonl.h"
-#include "command/command.h"
 #include "nusc/can_bus.h"
 #include "nusc/splits.h"
 #include "nusc/tables.h"
 #include "util/cli.h"
 #include "util/file.h"
 #include "util/hash.h"
+#include "util/json.h"
 #include "util/logging.h"
 #include "util/progress.h"
 
@@ -157,12 +156,20 @@ void EgoStateFromPoses(const SceneInputs& in, int c, Window* w) {
 
 std::string ParamsJson(const SliceOptions& o) {
   const char* mode = o.ego_state == EgoStateMode::kAuto ? "auto" : o.ego_state == EgoStateMode::kCanBus ? "can_bus" : "ego_pose";
-  std::string scenes;
-  for (size_t i = 0; i < o.scenes.size(); ++i) scenes += fmt::format("{}\"{}\"", i ? ", " : "", o.scenes[i]);
-  return fmt::format(
-      R"({{"version": "{}", "split": "{}", "scenes": [{}], "ego_state": "{}", "max_can_gap_s": {}, "exclude_can_blacklist": {}, "agents": {}, "agent_radius_m": {}, "min_visibility": {}, "max_heading_step_rad": {}, "drop_heading_jumps": {}, "num_past": {}, "num_future": {}}})",
-      o.version, o.split, scenes, mode, o.max_can_gap_s, o.exclude_can_blacklist, o.agents, o.agent_radius_m,
-      o.min_visibility, o.max_heading_step_rad, o.drop_heading_jumps, kNumPast, kNumFuture);
+  const Json params = {{"version", o.version},
+                       {"split", o.split},
+                       {"scenes", o.scenes},
+                       {"ego_state", mode},
+                       {"max_can_gap_s", o.max_can_gap_s},
+                       {"exclude_can_blacklist", o.exclude_can_blacklist},
+                       {"agents", o.agents},
+                       {"agent_radius_m", o.agent_radius_m},
+                       {"min_visibility", o.min_visibility},
+                       {"max_heading_step_rad", o.max_heading_step_rad},
+                       {"drop_heading_jumps", o.drop_heading_jumps},
+                       {"num_past", kNumPast},
+                       {"num_future", kNumFuture}};
+  return DumpSpaced(params);
 }
 
 Result<std::string> HashTables(const Database& db) {
@@ -281,16 +288,13 @@ class Slicer {
   Status EgoState(const SceneInputs& in, int c, Window* w);
   Status WriteWindow(const SceneInputs& in, int c, const Window& w);
   void CollectAgents(const nusc::Pose& cur, int c);
-  Status ExportRecordLine(const nusc::Sample& sample, const Window& w, const Cameras& cameras);
   void WarnHeadingJumps(const SceneInputs& in, const HeadingJumps& jumps, int64_t windows) const;
 
   const SliceOptions& o_;
   const Database& db_;
   SliceStats& stats_;
   const int64_t max_gap_us_;
-  const command::Thresholds thresholds_;
   std::unique_ptr<ClipsWriter> writer_;
-  std::unique_ptr<AtomicFile> jsonl_;
   std::vector<std::vector<Candidate>> candidates_;
   std::vector<ClipsAgent> agents_;  // of the window being written
 };
@@ -304,9 +308,6 @@ Status Slicer::Open(Lap& lap) {
   meta.input_hashes = {{"dataroot_tables", tables_hash}};
   log::Debug("timing: table hashes in {}", lap());
   NAVI_ASSIGN_OR_RETURN(writer_, ClipsWriter::Open(o_.out_path, options, std::move(meta)));
-  if (!o_.navidrive_jsonl.empty()) {
-    NAVI_ASSIGN_OR_RETURN(jsonl_, AtomicFile::Create(o_.navidrive_jsonl));
-  }
   return Status::Ok();
 }
 
@@ -499,7 +500,6 @@ Status Slicer::WriteWindow(const SceneInputs& in, int c, const Window& w) {
   row.agents = agents_;
   NAVI_RETURN_IF_ERROR(writer_->Append(row));
   stats_.agents += static_cast<int64_t>(agents_.size());
-  if (jsonl_) NAVI_RETURN_IF_ERROR(ExportRecordLine(sample, w, cameras));
   return Status::Ok();
 }
 
@@ -526,24 +526,6 @@ void Slicer::CollectAgents(const nusc::Pose& cur, int c) {
   }
 }
 
-Status Slicer::ExportRecordLine(const nusc::Sample& sample, const Window& w, const Cameras& cameras) {
-  ExportRecord rec;
-  rec.token = sample.token;
-  rec.command = std::string(command::CommandName(
-      command::ClassifyEndpoint(w.wp_future[kEndpointX], w.wp_future[kEndpointY], thresholds_)));
-  rec.wp_past = w.wp_past;
-  rec.wp_future = w.wp_future;
-  rec.speed_mps = w.ego.speed_mps;
-  rec.accel_mps2[0] = w.ego.accel_mps2[0];
-  rec.accel_mps2[1] = w.ego.accel_mps2[1];
-  rec.yaw_rate_rps = w.ego.yaw_rate_rps;
-  // The records list the 6 paths or none.
-  if (cameras.all_present) {
-    for (const auto& p : cameras.paths) rec.image_paths.emplace_back(*p);
-  }
-  return jsonl_->Write(FormatRecordLine(rec));
-}
-
 void Slicer::WarnHeadingJumps(const SceneInputs& in, const HeadingJumps& jumps, int64_t windows) const {
   const int k = jumps.worst_k;
   log::Warn("{}: the ego pose heading turns {:.2f} rad between keyframes {} and {} ({:.2f} s apart, {:.3f} m "
@@ -561,7 +543,6 @@ Status Slicer::Finish(Lap& lap) {
   }
   log::Debug("timing: slicing (CAN bus, windows, agents, column building) in {}", lap());
   NAVI_RETURN_IF_ERROR(writer_->Finish());
-  if (jsonl_) NAVI_RETURN_IF_ERROR(jsonl_->Commit());
   log::Debug("timing: shard written in {}", lap());
   return Status::Ok();
 }

@@ -53,7 +53,6 @@ struct SliceOptions {
   std::string split;                // train | val | mini_train | mini_val; empty: every scene
   std::vector<std::string> scenes;  // explicit scene names (instead of split)
   std::string out_path;             // clips shard
-  std::string navidrive_jsonl;      // optional: the released record layout
   EgoStateMode ego_state = EgoStateMode::kAuto;
   double max_can_gap_s = 0.5;
   bool exclude_can_blacklist = false;

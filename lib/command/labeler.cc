@@ -10,6 +10,7 @@
 #include "shard/writer.h"
 #include "util/cli.h"
 #include "util/hash.h"
+#include "util/json.h"
 #include "util/logging.h"
 #include "util/progress.h"
 
@@ -49,10 +50,11 @@ Result<std::unique_ptr<shard::ShardWriter>> OpenCommandsWriter(const LabelerOpti
   NAVI_ASSIGN_OR_RETURN(const shard::DeclaredSchema* declared, shard::FindDeclaredSchema("commands"));
   shard::Schema schema = declared->ToSchema();
   shard::ShardMetadata meta = declared->BaseMetadata("command-labeler");
-  meta.params_json = fmt::format(
-      R"({{"source": "{}", "stop_x_m": {}, "slight_y_m": {}, "hard_y_m": {}, "round_decimals": {}}})",
-      SourceName(o.source), o.thresholds.stop_x_m, o.thresholds.slight_y_m, o.thresholds.hard_y_m,
-      o.thresholds.round_decimals);
+  meta.params_json = DumpSpaced(Json{{"source", SourceName(o.source)},
+                                     {"stop_x_m", o.thresholds.stop_x_m},
+                                     {"slight_y_m", o.thresholds.slight_y_m},
+                                     {"hard_y_m", o.thresholds.hard_y_m},
+                                     {"round_decimals", o.thresholds.round_decimals}});
   NAVI_ASSIGN_OR_RETURN(std::string clips_hash, HashFile(o.clips_path));
   meta.input_hashes = {{"clips", clips_hash}};
   meta.StampOnto(&schema);

@@ -33,7 +33,7 @@ navidrive_driver_layer(navidrive_driver_kernels
   PUBLIC navidrive_util
   PRIVATE PkgConfig::SLEEF ${CMAKE_DL_LIBS})
 navidrive_driver_layer(navidrive_driver_options
-  SOURCES options.cc
+  SOURCES options.cc summary_json.cc
   PUBLIC navidrive_driver_data)
 navidrive_driver_layer(navidrive_driver_model TORCH
   SOURCES model/model.cc model/checkpoint.cc model/batch.cc model/lm_loss.cc model/runtime.cc model/model_dir.cc

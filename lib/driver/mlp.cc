@@ -5,13 +5,13 @@
 #include <cmath>
 #include <filesystem>
 #include <numeric>
-#include <random>
 
 #include "driver/train/collective.h"
 #include "driver/driver_model.h"
 #include "driver/train/metrics_log.h"
 #include "util/file.h"
 #include "util/logging.h"
+#include "util/rng.h"
 #include "driver/model/batch.h"
 #include "driver/model/checkpoint.h"
 #include "driver/model/ego_norm.h"
@@ -84,13 +84,13 @@ class MlpTraining {
     n_ = x_.size(0), bs_ = std::max(1, o_.batch_size);
     steps_per_epoch_ = (n_ + bs_ - 1) / bs_;
     total_ = steps_per_epoch_ * o_.epochs;
-    rng_.seed(o_.seed);
+    rng_.Seed(Rng::Mix(o_.seed));
   }
 
   Status Epoch(int epoch) {
     std::vector<int64_t> perm(n_);
     std::iota(perm.begin(), perm.end(), 0);
-    std::shuffle(perm.begin(), perm.end(), rng_);
+    rng_.Shuffle(std::span<int64_t>(perm));
     auto idx = torch::from_blob(perm.data(), {n_}, torch::kLong).clone();
     double epoch_loss = 0;
     for (int64_t s = 0; s < steps_per_epoch_; ++s, ++step_) {
@@ -138,7 +138,7 @@ class MlpTraining {
   torch::Tensor x_, y_;
   std::unique_ptr<torch::optim::AdamW> opt_;
   int64_t n_ = 0, bs_ = 1, steps_per_epoch_ = 0, total_ = 0, step_ = 0;
-  std::mt19937_64 rng_;
+  Rng rng_;
   MetricsLog metrics_;
   TrainSummary sum_;
 };

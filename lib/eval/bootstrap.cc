@@ -5,13 +5,6 @@
 
 namespace navidrive::eval {
 
-uint64_t Rng::Next() {
-  uint64_t z = (state_ += 0x9E3779B97F4A7C15ull);
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-  return z ^ (z >> 31);
-}
-
 namespace {
 
 // Percentile by linear interpolation between order statistics (numpy's default).
@@ -31,7 +24,7 @@ std::vector<Interval> BootstrapMeanCI(const double* values, int64_t n, int m, in
   if (n == 0 || resamples <= 0) return out;
   std::vector<std::vector<double>> means(m, std::vector<double>(resamples));
   std::vector<double> acc(m);
-  Rng rng(seed);
+  Rng rng = BootstrapRng(seed);
   for (int b = 0; b < resamples; ++b) {
     std::fill(acc.begin(), acc.end(), 0.0);
     for (int64_t i = 0; i < n; ++i) {
@@ -63,7 +56,7 @@ PairedComparison PairedBootstrap(const std::vector<double>& a, const std::vector
   r.mean_diff /= static_cast<double>(n);
   if (resamples <= 0) return r;
   std::vector<double> means(resamples);
-  Rng rng(seed);
+  Rng rng = BootstrapRng(seed);
   int64_t extreme = 0;
   for (int k = 0; k < resamples; ++k) {
     double acc = 0;

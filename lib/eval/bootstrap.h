@@ -1,27 +1,18 @@
 // Seeded bootstrap over clips: percentile 95 % confidence intervals of means, and the paired
 // bootstrap test of two models on the same tokens. The resampling uses our own generator
-// (splitmix64 + Lemire's bounded draw), not std:: distributions, so a seed gives the same
+// (util/rng.h), not std:: distributions, so a seed gives the same
 // intervals on every platform and standard library.
 #pragma once
 
 #include <cstdint>
 #include <vector>
 
+#include "util/rng.h"
+
 namespace navidrive::eval {
 
-class Rng {
- public:
-  explicit Rng(uint64_t seed) : state_(seed * 0x9E3779B97F4A7C15ull + 0x632BE59BD9B4E019ull) {}
-  uint64_t Next();
-  // Uniform in [0, n).
-  uint64_t Below(uint64_t n) {
-    __extension__ using U128 = unsigned __int128;  // GCC / Clang; __extension__ keeps -Wpedantic quiet
-    return static_cast<uint64_t>((static_cast<U128>(Next()) * n) >> 64);
-  }
-
- private:
-  uint64_t state_;
-};
+// The resampling's generator for `seed` (util/rng.h).
+inline Rng BootstrapRng(uint64_t seed) { return Rng(seed * 0x9E3779B97F4A7C15ull + 0x632BE59BD9B4E019ull); }
 
 struct Interval {
   double lo = 0, hi = 0;

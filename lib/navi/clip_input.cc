@@ -3,6 +3,7 @@
 #include "clip/clips_shard.h"
 #include "clip/row_shards.h"
 #include "command/command.h"
+#include "command/commands_shard.h"
 
 namespace navidrive::navi {
 namespace {
@@ -57,13 +58,12 @@ Status AssignCommands(const ClipLoadOptions& o, LoadedClips* out) {
   if (o.commands_path.empty()) {
     const command::Thresholds thresholds;
     for (ClipInput& c : out->clips) {
-      c.command = std::string(command::CommandName(
-          command::ClassifyEndpoint(c.wp_future[clip::kEndpointX], c.wp_future[clip::kEndpointY], thresholds)));
+      c.command = command::ClassifyEndpoint(c.wp_future[clip::kEndpointX], c.wp_future[clip::kEndpointY], thresholds);
     }
     out->command_source = "endpoint rule";
     return Status::Ok();
   }
-  NAVI_ASSIGN_OR_RETURN(CommandRows commands, LoadCommands(o.commands_path));
+  NAVI_ASSIGN_OR_RETURN(command::CommandRows commands, command::ReadCommands(o.commands_path));
   if (static_cast<int64_t>(commands.tokens.size()) != out->total_rows) {
     return Status::InvalidData("{} has {} rows but {} has {}: shards of one run must be row-aligned", o.commands_path,
                                commands.tokens.size(), o.clips_path, out->total_rows);
@@ -80,22 +80,6 @@ Status AssignCommands(const ClipLoadOptions& o, LoadedClips* out) {
 }
 
 }  // namespace
-
-Result<CommandRows> LoadCommands(const std::string& path) {
-  NAVI_ASSIGN_OR_RETURN(clip::TokenStrings rows, clip::ReadTokenStrings(path, "commands", "command"));
-  CommandRows out;
-  for (size_t row = 0; row < rows.tokens.size(); ++row) {
-    const std::string token = rows.tokens[row].value_or("");
-    if (!rows.values[row]) return Status::InvalidData("{}: row {} (token {}): null command", path, row, token);
-    auto parsed = command::ParseCommand(*rows.values[row]);
-    if (!parsed.ok()) {
-      return Status::InvalidData("{}: row {} (token {}): {}", path, row, token, parsed.status().message());
-    }
-    out.tokens.push_back(token);
-    out.commands.emplace_back(command::CommandName(*parsed));
-  }
-  return out;
-}
 
 Result<LoadedClips> LoadClips(const ClipLoadOptions& o) {
   NAVI_ASSIGN_OR_RETURN(auto reader, clip::ClipsReader::Open(o.clips_path));

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "clip/clips_layout.h"
+#include "command/command.h"
 #include "util/status.h"
 
 namespace navidrive::navi {
@@ -39,7 +40,7 @@ struct ClipInput {
   double speed_mps = 0;
   std::array<double, 2> accel_mps2{};
   double yaw_rate_rps = 0;
-  std::string command;  // Keep_Straight, ... (from the commands shard or the endpoint rule)
+  command::Command command = command::Command::kKeepStraight;  // from the commands shard or the endpoint rule
   // clips-shard order (kClipCameraOrder); empty strings where a camera is absent; all empty when
   // the shard has no image_paths column.
   std::array<std::string, kNumCameras> image_paths;
@@ -61,12 +62,5 @@ struct LoadedClips {
 };
 
 Result<LoadedClips> LoadClips(const ClipLoadOptions& options);
-
-// token -> command, in row order, from a commands shard.
-struct CommandRows {
-  std::vector<std::string> tokens;
-  std::vector<std::string> commands;
-};
-Result<CommandRows> LoadCommands(const std::string& path);
 
 }  // namespace navidrive::navi

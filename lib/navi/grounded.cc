@@ -6,6 +6,7 @@
 
 #include <fmt/core.h>
 
+#include "navi/prompt.h"
 #include "navi/sections.h"
 
 namespace navidrive::navi {
@@ -18,15 +19,6 @@ bool StartsWith(const std::string& s, std::string_view prefix) { return s.rfind(
 
 std::string Article(const std::string& noun) {
   return (!noun.empty() && std::string_view("aeiou").find(noun[0]) != std::string_view::npos) ? "an" : "a";
-}
-
-std::string CommandPhrase(const std::string& command) {
-  if (command == "Hard_Left") return "turn left";
-  if (command == "Slight_Left") return "bear slightly left";
-  if (command == "Slight_Right") return "bear slightly right";
-  if (command == "Hard_Right") return "turn right";
-  if (command == "Decelerate_Stop") return "decelerate and stop";
-  return "keep straight";
 }
 
 std::string DescribeAgent(const AgentObservation& a) {
@@ -202,7 +194,7 @@ struct Situation {
   const GroundedOptions& o;
   const AgentObservation* pedestrian = nullptr;  // in the path within pedestrian_range_m
   const AgentObservation* lead = nullptr;        // vehicle in the path within lead_range_m
-  std::string route{};                           // CommandPhrase of the command
+  std::string route{};                           // CommandText of the command
   bool turning = false;                          // the command is a left or right one
   std::string then_route{};                      // ", then <route> as the route requires" when turning
 };
@@ -219,7 +211,7 @@ Decision YieldToPedestrian(const Situation& s) {
             fmt::format("A pedestrian is in the ego's path {:.0f} m ahead, closer than the {:.0f} m needed to pass "
                         "safely at {:.1f} m/s, so the ego must stop; vulnerable road users take priority over the "
                         "route command ({}).",
-                        p.distance_m, s.o.pedestrian_stop_m, s.clip.speed_mps, s.clip.command)};
+                        p.distance_m, s.o.pedestrian_stop_m, s.clip.speed_mps, command::CommandName(s.clip.command))};
   }
   return {fmt::format("Slow down and yield to the pedestrian ahead at {:.0f} m, ready to stop{}.", p.distance_m,
                       s.then_route),
@@ -230,14 +222,15 @@ Decision YieldToPedestrian(const Situation& s) {
 
 Decision StopBehindLead(const Situation& s) {
   const AgentObservation& lead = *s.lead;
-  const std::string& cmd = s.clip.command;
+  const command::Command cmd = s.clip.command;
   return {fmt::format("Slow down and stop behind the stopped {} ahead at {:.0f} m, keeping a safe gap{}.", lead.kind,
                       lead.distance_m, s.then_route),
           fmt::format("The {} ahead in the ego's lane is stationary {:.0f} m away, so the ego cannot continue at "
                       "{:.1f} m/s and must come to a stop behind it{}.",
                       lead.kind, lead.distance_m, s.clip.speed_mps,
-                      cmd == "Decelerate_Stop" ? ", which matches the command to decelerate and stop"
-                                               : fmt::format("; the route command ({}) resumes once it moves", cmd))};
+                      cmd == command::Command::kDecelerateStop
+                          ? ", which matches the command to decelerate and stop"
+                          : fmt::format("; the route command ({}) resumes once it moves", command::CommandName(cmd)))};
 }
 
 Decision DecelerateAndStop(const Situation& s) {
@@ -251,10 +244,11 @@ Decision DecelerateAndStop(const Situation& s) {
 }
 
 Decision Turn(const Situation& s) {
-  const std::string& cmd = s.clip.command;
+  using command::Command;
+  const Command cmd = s.clip.command;
   const double w = s.clip.yaw_rate_rps, threshold = s.o.yaw_rate_threshold_rps;
-  const bool hard = cmd == "Hard_Left" || cmd == "Hard_Right";
-  const std::string side = (cmd == "Hard_Left" || cmd == "Slight_Left") ? "left" : "right";
+  const bool hard = cmd == Command::kHardLeft || cmd == Command::kHardRight;
+  const std::string side = (cmd == Command::kHardLeft || cmd == Command::kSlightLeft) ? "left" : "right";
   Decision d;
   d.action = hard ? fmt::format("Turn {} at a moderate speed", side)
                   : fmt::format("Bear slightly {}, following the road", side);
@@ -291,12 +285,12 @@ Decision Decide(const ClipInput& clip, const std::vector<AgentObservation>& obse
     if (!s.pedestrian && a.is_pedestrian && a.in_path && a.distance_m < o.pedestrian_range_m) s.pedestrian = &a;
     if (!s.lead && a.is_vehicle && a.in_path && a.distance_m < o.lead_range_m) s.lead = &a;
   }
-  s.route = CommandPhrase(clip.command);
-  s.turning = clip.command != "Keep_Straight" && clip.command != "Decelerate_Stop";
+  s.route = std::string(CommandText(clip.command));
+  s.turning = clip.command != command::Command::kKeepStraight && clip.command != command::Command::kDecelerateStop;
   s.then_route = s.turning ? fmt::format(", then {} as the route requires", s.route) : "";
   if (s.pedestrian) return YieldToPedestrian(s);
   if (s.lead && s.lead->motion_known && !s.lead->moving && s.lead->distance_m < o.stop_gap_m) return StopBehindLead(s);
-  if (clip.command == "Decelerate_Stop") return DecelerateAndStop(s);
+  if (clip.command == command::Command::kDecelerateStop) return DecelerateAndStop(s);
   if (s.turning) return Turn(s);
   return KeepStraight(s);
 }

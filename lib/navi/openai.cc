@@ -14,6 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include "util/logging.h"
+#include "util/rng.h"
 
 namespace navidrive::navi {
 
@@ -297,7 +298,7 @@ struct ChatClient::Impl {
   Throttle* throttle = nullptr;
   CURL* curl = nullptr;
   curl_slist* headers = nullptr;
-  std::mt19937_64 rng{std::random_device{}()};
+  Rng rng{std::random_device{}()};
 
   // What one attempt got back: a curl failure, or an HTTP status with its body.
   struct Attempt {
@@ -377,7 +378,7 @@ ChatClient::Impl::Attempt ChatClient::Impl::Post(const std::string& request_json
 // Retry-After also pauses the run's other clients through the throttle.
 double ChatClient::Impl::RetryDelay(int attempt, const std::optional<std::string>& retry_after_header) {
   double delay = std::min(policy.backoff_max_s, policy.backoff_base_s * std::pow(2.0, attempt));
-  delay *= std::uniform_real_distribution<double>(0.5, 1.0)(rng);
+  delay *= rng.Uniform(0.5, 1.0);
   double retry_after = -1;
   if (retry_after_header) {
     auto parsed = ParseRetryAfter(*retry_after_header, std::chrono::system_clock::now());

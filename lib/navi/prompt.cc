@@ -72,14 +72,16 @@ std::string CameraName(int prompt_index) {
 
 }  // namespace
 
-std::string CommandText(const std::string& command) {
-  if (command == "Hard_Left") return "turn left";
-  if (command == "Slight_Left") return "bear slightly left";
-  if (command == "Keep_Straight") return "keep straight";
-  if (command == "Slight_Right") return "bear slightly right";
-  if (command == "Hard_Right") return "turn right";
-  if (command == "Decelerate_Stop") return "decelerate and stop";
-  return command;
+std::string_view CommandText(command::Command command) {
+  switch (command) {
+    case command::Command::kHardLeft: return "turn left";
+    case command::Command::kSlightLeft: return "bear slightly left";
+    case command::Command::kKeepStraight: return "keep straight";
+    case command::Command::kSlightRight: return "bear slightly right";
+    case command::Command::kHardRight: return "turn right";
+    case command::Command::kDecelerateStop: return "decelerate and stop";
+  }
+  return "keep straight";
 }
 
 PromptTemplates PromptTemplates::Embedded() { return {embedded::kSystemPrompt, embedded::kUserPrompt, "embedded"}; }
@@ -146,8 +148,8 @@ Result<RenderedPrompt> RenderPrompt(const PromptTemplates& t, const ClipInput& c
       {"accel_y_mps2", fmt::format("{:.2f}", c.accel_mps2[1])},
       {"yaw_rate_rps", fmt::format("{:.3f}", c.yaw_rate_rps)},
       {"wp_past", past},
-      {"command", c.command},
-      {"command_text", CommandText(c.command)},
+      {"command", std::string(command::CommandName(c.command))},
+      {"command_text", std::string(CommandText(c.command))},
       {"camera_order", order},
   };
   RenderedPrompt r;

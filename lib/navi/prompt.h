@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "command/command.h"
 #include "navi/clip_input.h"
 #include "util/status.h"
 
@@ -40,6 +41,6 @@ struct RenderedPrompt {
 Result<RenderedPrompt> RenderPrompt(const PromptTemplates& templates, const ClipInput& clip);
 
 // Human text of a command: "Keep_Straight" -> "keep straight".
-std::string CommandText(const std::string& command);
+std::string_view CommandText(command::Command command);
 
 }  // namespace navidrive::navi

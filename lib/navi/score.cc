@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "clip/row_shards.h"
+#include "command/commands_shard.h"
 #include "navi/clip_input.h"
 #include "navi/sections.h"
 #include "shard/declared.h"
@@ -57,16 +58,6 @@ std::vector<Cue> MakeCues() {
 
 bool IsWordChar(char c) { return std::isalnum(static_cast<unsigned char>(c)) != 0; }
 
-int CommandIndex(std::string_view c) {
-  if (c.size() >= 2 && c.front() == '<' && c.back() == '>') c = c.substr(1, c.size() - 2);
-  static constexpr std::string_view kNames[6] = {"Hard_Left",   "Slight_Left", "Keep_Straight",
-                                                 "Slight_Right", "Hard_Right", "Decelerate_Stop"};
-  for (int i = 0; i < 6; ++i) {
-    if (c == kNames[i]) return i;
-  }
-  return -1;
-}
-
 }  // namespace
 
 Intent ClassifyAction(std::string_view action) {
@@ -95,21 +86,20 @@ Intent ClassifyAction(std::string_view action) {
   return intent;
 }
 
-Intent IntentOfCommand(std::string_view command) {
-  switch (CommandIndex(command)) {
-    case 0:
-    case 1:
+Intent IntentOfCommand(command::Command command) {
+  switch (command) {
+    case command::Command::kHardLeft:
+    case command::Command::kSlightLeft:
       return Intent::kLeft;
-    case 2:
+    case command::Command::kKeepStraight:
       return Intent::kKeep;
-    case 3:
-    case 4:
+    case command::Command::kSlightRight:
+    case command::Command::kHardRight:
       return Intent::kRight;
-    case 5:
+    case command::Command::kDecelerateStop:
       return Intent::kStopSlow;
-    default:
-      return Intent::kUnknown;
   }
+  return Intent::kUnknown;
 }
 
 Status ScoreOptions::Check() const {
@@ -141,10 +131,8 @@ std::string ScoreReport::ToText() const {
     out += "\n";
   }
   out += "  by command:\n";
-  static constexpr std::string_view kNames[6] = {"Hard_Left",   "Slight_Left", "Keep_Straight",
-                                                 "Slight_Right", "Hard_Right", "Decelerate_Stop"};
-  for (int c = 0; c < 6; ++c) {
-    out += fmt::format("    {:<16}", kNames[c]);
+  for (int c = 0; c < command::kNumCommands; ++c) {
+    out += fmt::format("    {:<16}", command::kCommandNames[c]);
     for (int64_t v : by_command[c]) out += fmt::format("{:>10}", v);
     out += "\n";
   }
@@ -175,13 +163,11 @@ std::string ScoreReport::ToJson() const {
   }
   j["confusion"] = conf;
   j["per_class"] = per;
-  static constexpr std::string_view kNames[6] = {"Hard_Left",   "Slight_Left", "Keep_Straight",
-                                                 "Slight_Right", "Hard_Right", "Decelerate_Stop"};
   nlohmann::json bc = nlohmann::json::object();
-  for (int c = 0; c < 6; ++c) {
+  for (int c = 0; c < command::kNumCommands; ++c) {
     nlohmann::json row = nlohmann::json::object();
     for (int p = 0; p < kNumIntents; ++p) row[std::string(kIntentNames[p])] = by_command[c][p];
-    bc[std::string(kNames[c])] = row;
+    bc[std::string(command::kCommandNames[c])] = row;
   }
   j["by_command"] = bc;
   return j.dump(2) + "\n";
@@ -189,9 +175,9 @@ std::string ScoreReport::ToJson() const {
 
 Result<ScoreReport> RunScore(const ScoreOptions& o) {
   NAVI_RETURN_IF_ERROR(o.Check());
-  NAVI_ASSIGN_OR_RETURN(CommandRows commands, LoadCommands(o.commands_path));
-  std::map<std::string, int> command_of;
-  for (size_t i = 0; i < commands.tokens.size(); ++i) command_of[commands.tokens[i]] = CommandIndex(commands.commands[i]);
+  NAVI_ASSIGN_OR_RETURN(command::CommandRows commands, command::ReadCommands(o.commands_path));
+  std::map<std::string, command::Command> command_of;
+  for (size_t i = 0; i < commands.tokens.size(); ++i) command_of[commands.tokens[i]] = commands.commands[i];
 
   NAVI_ASSIGN_OR_RETURN(clip::ReasonRows reasons, clip::ReadReasons(o.reasons_path));
   const clip::TokenStrings& texts = reasons.text;
@@ -211,11 +197,8 @@ Result<ScoreReport> RunScore(const ScoreOptions& o) {
     }
     const Intent predicted = action ? ClassifyAction(*action) : Intent::kUnknown;
     if (!action) ++r.no_action;
-    const int cmd = it->second;
-    const Intent gt = cmd == 0 || cmd == 1 ? Intent::kLeft
-                      : cmd == 2           ? Intent::kKeep
-                      : cmd == 5           ? Intent::kStopSlow
-                                           : Intent::kRight;
+    const int cmd = static_cast<int>(it->second);
+    const Intent gt = IntentOfCommand(it->second);
     ++r.n;
     ++r.confusion[static_cast<int>(gt)][static_cast<int>(predicted)];
     ++r.by_command[cmd][static_cast<int>(predicted)];

@@ -9,6 +9,7 @@
 #include <string>
 #include <string_view>
 
+#include "command/command.h"
 #include "util/status.h"
 
 namespace navidrive::navi {
@@ -20,7 +21,7 @@ inline constexpr std::array<std::string_view, kNumIntents> kIntentNames = {"stop
 
 Intent ClassifyAction(std::string_view action_text);
 // The class of a command name ("Keep_Straight" or "<Keep_Straight>"); kUnknown when not one.
-Intent IntentOfCommand(std::string_view command);
+Intent IntentOfCommand(command::Command command);
 
 struct ScoreOptions {
   std::string reasons_path;

@@ -161,12 +161,6 @@ Status CheckRowPose(const std::string& path, int64_t row, std::string_view token
   return Status::InvalidData("{}: row {} (token {}): {}", path, row, token, st.message());
 }
 
-Status Dangling(std::string_view table, std::string_view token, const char* field, std::string_view target,
-                std::string_view target_table) {
-  return Status::InvalidData("{}.json: {} {}: {} '{}' is not in {}.json", table, table, token, field, target,
-                             target_table);
-}
-
 // The tokens are random hex: a multiply-xorshift over 8-byte words spreads them well.
 uint64_t HashToken(std::string_view s) {
   uint64_t h = 0x9E3779B97F4A7C15ull ^ (s.size() * 0xC2B2AE3D27D4EB4Full);
@@ -592,125 +586,6 @@ Result<std::unique_ptr<Database>> Database::Load(const std::string& dataroot, co
   db->table_hashes_.merge(areader.TakeHashes());
   NAVI_RETURN_IF_ERROR(db->Resolve());
   return db;
-}
-
-Status Database::Resolve() {
-  auto build = [](auto& rows, Index* index, std::string_view table) -> Status {
-    index->Reserve(rows.size());
-    for (size_t i = 0; i < rows.size(); ++i) {
-      if (!index->Insert(rows[i].token, static_cast<int32_t>(i))) {
-        return Status::InvalidData("{}.json: token {} appears twice", table, rows[i].token);
-      }
-    }
-    return Status::Ok();
-  };
-  Index ego_index, cs_index, sensor_index, instance_index, category_index, log_index, sd_index;
-  NAVI_RETURN_IF_ERROR(build(scenes, &scene_index_, "scene"));
-  NAVI_RETURN_IF_ERROR(build(samples, &sample_index_, "sample"));
-  NAVI_RETURN_IF_ERROR(build(ego_poses, &ego_index, "ego_pose"));
-  NAVI_RETURN_IF_ERROR(build(calibrated_sensors, &cs_index, "calibrated_sensor"));
-  NAVI_RETURN_IF_ERROR(build(sensors, &sensor_index, "sensor"));
-  NAVI_RETURN_IF_ERROR(build(instances, &instance_index, "instance"));
-  NAVI_RETURN_IF_ERROR(build(categories, &category_index, "category"));
-  NAVI_RETURN_IF_ERROR(build(logs, &log_index, "log"));
-  for (size_t i = 0; i < scenes.size(); ++i) {
-    if (!scene_name_index_.Insert(scenes[i].name, static_cast<int32_t>(i))) {
-      return Status::InvalidData("scene.json: scene name {} appears twice", scenes[i].name);
-    }
-    if (!logs.empty()) {
-      scenes[i].log = Find(log_index, scenes[i].log_token);
-      if (scenes[i].log < 0) return Dangling("scene", scenes[i].token, "log_token", scenes[i].log_token, "log");
-    }
-  }
-  for (CalibratedSensor& c : calibrated_sensors) {
-    c.sensor = Find(sensor_index, c.sensor_token);
-    if (c.sensor < 0) return Dangling("calibrated_sensor", c.token, "sensor_token", c.sensor_token, "sensor");
-  }
-  for (Sample& s : samples) {
-    s.scene = Find(scene_index_, s.scene_token);
-    if (s.scene < 0) return Dangling("sample", s.token, "scene_token", s.scene_token, "scene");
-  }
-  for (const Scene& s : scenes) {
-    if (Find(sample_index_, s.first_sample_token) < 0) {
-      return Dangling("scene", s.token, "first_sample_token", s.first_sample_token, "sample");
-    }
-  }
-  sample_slots.assign(samples.size(), {});
-  for (auto& slots : sample_slots) slots.fill(-1);
-  for (size_t i = 0; i < sample_data.size(); ++i) {
-    SampleData& d = sample_data[i];
-    d.sample = Find(sample_index_, d.sample_token);
-    if (d.sample < 0) return Dangling("sample_data", d.token, "sample_token", d.sample_token, "sample");
-    d.ego_pose = Find(ego_index, d.ego_pose_token);
-    if (d.ego_pose < 0) return Dangling("sample_data", d.token, "ego_pose_token", d.ego_pose_token, "ego_pose");
-    d.calibrated_sensor = Find(cs_index, d.calibrated_sensor_token);
-    if (d.calibrated_sensor < 0) {
-      return Dangling("sample_data", d.token, "calibrated_sensor_token", d.calibrated_sensor_token,
-                      "calibrated_sensor");
-    }
-    if (!d.is_key_frame) continue;
-    const int slot = ChannelSlot(sensors[calibrated_sensors[d.calibrated_sensor].sensor].channel);
-    if (slot < 0) continue;
-    int32_t& dst = sample_slots[d.sample][slot];
-    if (dst >= 0) {
-      return Status::InvalidData("sample_data.json: sample {} has two {} keyframes ({} and {})", d.sample_token,
-                                 sensors[calibrated_sensors[d.calibrated_sensor].sensor].channel,
-                                 sample_data[dst].token, d.token);
-    }
-    dst = static_cast<int32_t>(i);
-  }
-  sample_annotations.assign(samples.size(), {});
-  for (size_t i = 0; i < annotations.size(); ++i) {
-    SampleAnnotation& a = annotations[i];
-    a.sample = Find(sample_index_, a.sample_token);
-    if (a.sample < 0) return Dangling("sample_annotation", a.token, "sample_token", a.sample_token, "sample");
-    if (!instances.empty()) {
-      a.instance = Find(instance_index, a.instance_token);
-      if (a.instance < 0) {
-        return Dangling("sample_annotation", a.token, "instance_token", a.instance_token, "instance");
-      }
-    }
-    sample_annotations[a.sample].push_back(static_cast<int32_t>(i));
-  }
-  for (Instance& inst : instances) {
-    if (categories.empty()) break;
-    inst.category = Find(category_index, inst.category_token);
-    if (inst.category < 0) return Dangling("instance", inst.token, "category_token", inst.category_token, "category");
-  }
-
-  // Time runs forward along every next link.
-  for (const Sample& s : samples) {
-    if (s.next.empty()) continue;
-    const int32_t n = Find(sample_index_, s.next);
-    if (n < 0) return Dangling("sample", s.token, "next", s.next, "sample");
-    if (samples[n].timestamp <= s.timestamp) {
-      return Status::InvalidData("{}: timestamps are not monotonic: sample {} (t = {}) has next {} (t = {})",
-                                 TablePath("sample"), s.token, s.timestamp, s.next, samples[n].timestamp);
-    }
-  }
-  // Keyframes of each scene in time order; the next-chain must agree with that order.
-  scene_samples.assign(scenes.size(), {});
-  for (size_t i = 0; i < samples.size(); ++i) scene_samples[samples[i].scene].push_back(static_cast<int32_t>(i));
-  for (size_t s = 0; s < scenes.size(); ++s) {
-    auto& list = scene_samples[s];
-    std::stable_sort(list.begin(), list.end(),
-                     [&](int32_t a, int32_t b) { return samples[a].timestamp < samples[b].timestamp; });
-    for (size_t k = 1; k < list.size(); ++k) {
-      const Sample& a = samples[list[k - 1]];
-      const Sample& b = samples[list[k]];
-      if (a.timestamp == b.timestamp) {
-        return Status::InvalidData("{}: scene {}: samples {} and {} have the same timestamp {}", TablePath("sample"),
-                                   scenes[s].name, a.token, b.token, a.timestamp);
-      }
-      if (!a.next.empty() && a.next != b.token) {
-        return Status::InvalidData(
-            "{}: scene {}: timestamps are not monotonic along the sample chain: sample {} (t = {}) has next {}, but "
-            "the next sample in time is {} (t = {})",
-            TablePath("sample"), scenes[s].name, a.token, a.timestamp, a.next, b.token, b.timestamp);
-      }
-    }
-  }
-  return Status::Ok();
 }
 
 }  // namespace navidrive::nusc

@@ -13,6 +13,7 @@ set(NAVIDRIVE_SHARD_SOURCES
   ${CMAKE_CURRENT_SOURCE_DIR}/metadata.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/declared.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/inspect.cc
+  ${CMAKE_CURRENT_SOURCE_DIR}/concat.cc
   ${NAVIDRIVE_GEN_DIR}/declared_schemas_data.cc)
 # The fuzz test recompiles these with sanitizers.
 set(NAVIDRIVE_SHARD_SOURCES ${NAVIDRIVE_SHARD_SOURCES} CACHE INTERNAL "")

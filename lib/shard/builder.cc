@@ -225,6 +225,81 @@ void AppendNumericSlice(const ArrayData& src, int64_t begin, int64_t end, ArrayB
     }
   }
 }
+
+void AppendBoolSlice(const ArrayData& src, int64_t begin, int64_t end, BoolBuilder* b) {
+  for (int64_t i = begin; i < end; ++i) {
+    if (src.IsValid(i)) {
+      b->Append(BitIsSet(src.values.data, i));
+    } else {
+      b->AppendNull();
+    }
+  }
+}
+
+Status AppendStringSlice(const ArrayData& src, int64_t begin, int64_t end, StringBuilder* b) {
+  const auto* o = reinterpret_cast<const int32_t*>(src.values.data);
+  const auto* d = reinterpret_cast<const char*>(src.data.data);
+  for (int64_t i = begin; i < end; ++i) {
+    if (src.IsValid(i)) {
+      NAVI_RETURN_IF_ERROR(b->Append(std::string_view(d + o[i], static_cast<size_t>(o[i + 1] - o[i]))));
+    } else {
+      b->AppendNull();
+    }
+  }
+  return Status::Ok();
+}
+
+Status AppendListSlice(const ArrayData& src, int64_t begin, int64_t end, ListBuilder* b) {
+  const auto* o = reinterpret_cast<const int32_t*>(src.values.data);
+  for (int64_t i = begin; i < end; ++i) {
+    if (src.IsValid(i)) {
+      b->Append();
+      NAVI_RETURN_IF_ERROR(AppendSlice(src.children[0], o[i], o[i + 1], &b->child()));
+    } else {
+      b->AppendNull();
+    }
+  }
+  return Status::Ok();
+}
+
+// Without nulls the items of all rows are one contiguous run of the child.
+Status AppendFixedSizeListSlice(const ArrayData& src, int64_t begin, int64_t end, FixedSizeListBuilder* b) {
+  const int64_t n = src.type().list_size;
+  if (src.null_count == 0) {
+    for (int64_t i = begin; i < end; ++i) b->Append();
+    return AppendSlice(src.children[0], begin * n, end * n, &b->child());
+  }
+  for (int64_t i = begin; i < end; ++i) {
+    if (src.IsValid(i)) {
+      b->Append();
+      NAVI_RETURN_IF_ERROR(AppendSlice(src.children[0], i * n, (i + 1) * n, &b->child()));
+    } else {
+      b->AppendNull();
+    }
+  }
+  return Status::Ok();
+}
+
+Status AppendStructSlice(const ArrayData& src, int64_t begin, int64_t end, StructBuilder* b) {
+  if (src.null_count == 0) {
+    for (int64_t i = begin; i < end; ++i) b->Append();
+    for (int c = 0; c < b->num_children(); ++c) {
+      NAVI_RETURN_IF_ERROR(AppendSlice(src.children[c], begin, end, &b->child(c)));
+    }
+    return Status::Ok();
+  }
+  for (int64_t i = begin; i < end; ++i) {
+    if (src.IsValid(i)) {
+      b->Append();
+      for (int c = 0; c < b->num_children(); ++c) {
+        NAVI_RETURN_IF_ERROR(AppendSlice(src.children[c], i, i + 1, &b->child(c)));
+      }
+    } else {
+      b->AppendNull();  // placeholder children
+    }
+  }
+  return Status::Ok();
+}
 }  // namespace
 
 Status AppendSlice(const ArrayData& src, int64_t begin, int64_t end, ArrayBuilder* dst) {
@@ -234,17 +309,7 @@ Status AppendSlice(const ArrayData& src, int64_t begin, int64_t end, ArrayBuilde
                                t.ToString(), dst->field().type.ToString());
   }
   switch (t.id) {
-    case TypeId::kBool: {
-      auto* b = static_cast<BoolBuilder*>(dst);
-      for (int64_t i = begin; i < end; ++i) {
-        if (src.IsValid(i)) {
-          b->Append(BitIsSet(src.values.data, i));
-        } else {
-          b->AppendNull();
-        }
-      }
-      return Status::Ok();
-    }
+    case TypeId::kBool: AppendBoolSlice(src, begin, end, static_cast<BoolBuilder*>(dst)); return Status::Ok();
     case TypeId::kInt8: AppendNumericSlice<int8_t>(src, begin, end, dst); return Status::Ok();
     case TypeId::kInt16: AppendNumericSlice<int16_t>(src, begin, end, dst); return Status::Ok();
     case TypeId::kInt32: AppendNumericSlice<int32_t>(src, begin, end, dst); return Status::Ok();
@@ -256,70 +321,11 @@ Status AppendSlice(const ArrayData& src, int64_t begin, int64_t end, ArrayBuilde
     case TypeId::kFloat32: AppendNumericSlice<float>(src, begin, end, dst); return Status::Ok();
     case TypeId::kFloat64: AppendNumericSlice<double>(src, begin, end, dst); return Status::Ok();
     case TypeId::kUtf8:
-    case TypeId::kBinary: {
-      auto* b = static_cast<StringBuilder*>(dst);
-      const auto* o = reinterpret_cast<const int32_t*>(src.values.data);
-      const auto* d = reinterpret_cast<const char*>(src.data.data);
-      for (int64_t i = begin; i < end; ++i) {
-        if (src.IsValid(i)) {
-          NAVI_RETURN_IF_ERROR(b->Append(std::string_view(d + o[i], static_cast<size_t>(o[i + 1] - o[i]))));
-        } else {
-          b->AppendNull();
-        }
-      }
-      return Status::Ok();
-    }
-    case TypeId::kList: {
-      auto* b = static_cast<ListBuilder*>(dst);
-      const auto* o = reinterpret_cast<const int32_t*>(src.values.data);
-      for (int64_t i = begin; i < end; ++i) {
-        if (src.IsValid(i)) {
-          b->Append();
-          NAVI_RETURN_IF_ERROR(AppendSlice(src.children[0], o[i], o[i + 1], &b->child()));
-        } else {
-          b->AppendNull();
-        }
-      }
-      return Status::Ok();
-    }
-    case TypeId::kFixedSizeList: {
-      auto* b = static_cast<FixedSizeListBuilder*>(dst);
-      const int64_t n = t.list_size;
-      if (src.null_count == 0) {
-        for (int64_t i = begin; i < end; ++i) b->Append();
-        return AppendSlice(src.children[0], begin * n, end * n, &b->child());
-      }
-      for (int64_t i = begin; i < end; ++i) {
-        if (src.IsValid(i)) {
-          b->Append();
-          NAVI_RETURN_IF_ERROR(AppendSlice(src.children[0], i * n, (i + 1) * n, &b->child()));
-        } else {
-          b->AppendNull();
-        }
-      }
-      return Status::Ok();
-    }
-    case TypeId::kStruct: {
-      auto* b = static_cast<StructBuilder*>(dst);
-      if (src.null_count == 0) {
-        for (int64_t i = begin; i < end; ++i) b->Append();
-        for (int c = 0; c < b->num_children(); ++c) {
-          NAVI_RETURN_IF_ERROR(AppendSlice(src.children[c], begin, end, &b->child(c)));
-        }
-        return Status::Ok();
-      }
-      for (int64_t i = begin; i < end; ++i) {
-        if (src.IsValid(i)) {
-          b->Append();
-          for (int c = 0; c < b->num_children(); ++c) {
-            NAVI_RETURN_IF_ERROR(AppendSlice(src.children[c], i, i + 1, &b->child(c)));
-          }
-        } else {
-          b->AppendNull();  // placeholder children
-        }
-      }
-      return Status::Ok();
-    }
+    case TypeId::kBinary: return AppendStringSlice(src, begin, end, static_cast<StringBuilder*>(dst));
+    case TypeId::kList: return AppendListSlice(src, begin, end, static_cast<ListBuilder*>(dst));
+    case TypeId::kFixedSizeList:
+      return AppendFixedSizeListSlice(src, begin, end, static_cast<FixedSizeListBuilder*>(dst));
+    case TypeId::kStruct: return AppendStructSlice(src, begin, end, static_cast<StructBuilder*>(dst));
   }
   return Status::Internal("unknown type");
 }

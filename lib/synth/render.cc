@@ -57,13 +57,23 @@ double Depth(const std::vector<Vec3>& poly) {
   return d / static_cast<double>(poly.size());
 }
 
-}  // namespace
+struct Poly {
+  std::vector<Vec3> pts;  // camera frame
+  cv::Scalar color;
+};
 
-cv::Mat RenderCamera(const Scenario& scenario, const EgoState& ego, const Camera& camera, const std::vector<Box>& boxes,
-                     int width, int height) {
-  cv::Mat img(height, width, CV_8UC3);
-  const View view{ego, camera};
-  // Sky above the horizon, ground below (the cameras look level).
+bool FarFirst(const Poly& a, const Poly& b) { return Depth(a.pts) > Depth(b.pts); }
+
+void FillPolys(const View& view, const std::vector<Poly>& polys, cv::Mat& img) {
+  for (const Poly& p : polys) {
+    const auto pts = ClipProject(view, p.pts);
+    if (pts.size() >= 3) cv::fillConvexPoly(img, pts, p.color, cv::LINE_AA);
+  }
+}
+
+// Sky above the horizon, ground below (the cameras look level).
+void PaintSkyAndGround(const Camera& camera, cv::Mat& img) {
+  const int height = img.rows;
   const int horizon = std::clamp(static_cast<int>(camera.cy), 0, height);
   for (int y = 0; y < height; ++y) {
     const double u = static_cast<double>(y) / height;
@@ -71,13 +81,16 @@ cv::Mat RenderCamera(const Scenario& scenario, const EgoState& ego, const Camera
                                         : cv::Vec3b(90, static_cast<uchar>(120 + 20 * u), 95);
     img.row(y).setTo(cv::Scalar(color[0], color[1], color[2]));
   }
+}
 
-  // The road follows the ego path (extended straight past both ends): ego lane right of the
-  // centre line, oncoming lane left of it.
-  struct P {
-    double x, y, yaw;
-  };
-  std::vector<P> path;
+struct RoadPoint {
+  double x, y, yaw;
+};
+
+// The road's centre: the ego path every 2 m, extended straight past both ends (60 m back, 80 m
+// ahead) so that the road does not end in view at a scene's first and last keyframes.
+std::vector<RoadPoint> RoadCentre(const Scenario& scenario) {
+  std::vector<RoadPoint> path;
   const EgoState& first = scenario.ego.front();
   const EgoState& last = scenario.ego.back();
   for (double d = -60; d < 0; d += 2) path.push_back({first.x + d * std::cos(first.yaw), first.y + d * std::sin(first.yaw), first.yaw});
@@ -90,17 +103,17 @@ cv::Mat RenderCamera(const Scenario& scenario, const EgoState& ego, const Camera
     }
   }
   for (double d = 2; d <= 80; d += 2) path.push_back({last.x + d * std::cos(last.yaw), last.y + d * std::sin(last.yaw), last.yaw});
+  return path;
+}
 
-  struct Poly {
-    std::vector<Vec3> pts;
-    cv::Scalar color;
-  };
+// The road along the ego path: ego lane right of the centre line, oncoming lane left of it.
+void DrawRoad(const View& view, const std::vector<RoadPoint>& path, cv::Mat& img) {
   std::vector<Poly> road, marks;
-  auto at = [](const P& p, double lateral) {
+  auto at = [](const RoadPoint& p, double lateral) {
     return std::array<double, 2>{p.x - lateral * std::sin(p.yaw), p.y + lateral * std::cos(p.yaw)};
   };
   for (size_t i = 0; i + 1 < path.size(); ++i) {
-    const double dist = std::hypot(path[i].x - ego.x, path[i].y - ego.y);
+    const double dist = std::hypot(path[i].x - view.ego.x, path[i].y - view.ego.y);
     if (dist > 90) continue;
     const auto l0 = at(path[i], 5.4), r0 = at(path[i], -1.9), l1 = at(path[i + 1], 5.4), r1 = at(path[i + 1], -1.9);
     road.push_back({{view.ToCamera(l0[0], l0[1], 0), view.ToCamera(l1[0], l1[1], 0), view.ToCamera(r1[0], r1[1], 0),
@@ -113,16 +126,13 @@ cv::Mat RenderCamera(const Scenario& scenario, const EgoState& ego, const Camera
                        cv::Scalar(230, 230, 230)});
     }
   }
-  auto far_first = [](const Poly& a, const Poly& b) { return Depth(a.pts) > Depth(b.pts); };
-  std::sort(road.begin(), road.end(), far_first);
-  for (const auto* group : {&road, &marks}) {
-    for (const Poly& p : *group) {
-      const auto pts = ClipProject(view, p.pts);
-      if (pts.size() >= 3) cv::fillConvexPoly(img, pts, p.color, cv::LINE_AA);
-    }
-  }
+  std::sort(road.begin(), road.end(), FarFirst);
+  FillPolys(view, road, img);
+  FillPolys(view, marks, img);
+}
 
-  // Agents: the visible faces of each box, far boxes first.
+// Agents: the visible faces of each box, far boxes first.
+void DrawBoxes(const View& view, const std::vector<Box>& boxes, cv::Mat& img) {
   static const cv::Scalar kColors[] = {cv::Scalar(60, 60, 200), cv::Scalar(40, 160, 230), cv::Scalar(200, 120, 40),
                                        cv::Scalar(0, 140, 255)};
   std::vector<Poly> faces;
@@ -142,11 +152,19 @@ cv::Mat RenderCamera(const Scenario& scenario, const EgoState& ego, const Camera
       faces.push_back({pts, cv::Scalar(base[0] * shade, base[1] * shade, base[2] * shade)});
     }
   }
-  std::sort(faces.begin(), faces.end(), far_first);
-  for (const Poly& p : faces) {
-    const auto pts = ClipProject(view, p.pts);
-    if (pts.size() >= 3) cv::fillConvexPoly(img, pts, p.color, cv::LINE_AA);
-  }
+  std::sort(faces.begin(), faces.end(), FarFirst);
+  FillPolys(view, faces, img);
+}
+
+}  // namespace
+
+cv::Mat RenderCamera(const Scenario& scenario, const EgoState& ego, const Camera& camera, const std::vector<Box>& boxes,
+                     int width, int height) {
+  cv::Mat img(height, width, CV_8UC3);
+  const View view{ego, camera};
+  PaintSkyAndGround(camera, img);
+  DrawRoad(view, RoadCentre(scenario), img);
+  DrawBoxes(view, boxes, img);
   return img;
 }
 

@@ -5,19 +5,6 @@
 
 namespace navidrive::synth {
 
-uint64_t Rng::Next() {
-  uint64_t z = (state_ += 0x9E3779B97F4A7C15ull);
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-  return z ^ (z >> 31);
-}
-
-double Rng::Uniform(double lo, double hi) {
-  return lo + (hi - lo) * static_cast<double>(Next() >> 11) * (1.0 / 9007199254740992.0);
-}
-
-int Rng::Int(int lo, int hi) { return lo + static_cast<int>(Next() % static_cast<uint64_t>(hi - lo + 1)); }
-
 const char* ScenarioName(ScenarioKind kind) {
   switch (kind) {
     case ScenarioKind::kCruise: return "cruise";
@@ -126,11 +113,9 @@ AgentState OnPath(const std::vector<PathPoint>& path, double s, double lateral_m
   return {p.x - lateral_m * std::sin(p.yaw), p.y + lateral_m * std::cos(p.yaw), p.yaw + yaw_offset, speed};
 }
 
-}  // namespace
-
-Scenario SimulateScenario(ScenarioKind kind, const ScenarioOptions& o, Rng& rng) {
-  Scenario sc;
-  sc.kind = kind;
+// The kind's speed and curvature profile. The draws are part of the scene's stream, so their
+// order (phase, wander, event time, then the kind's own) fixes every dataset's bytes.
+Profile DrawProfile(ScenarioKind kind, Rng& rng) {
   Profile p;
   p.phase = rng.Uniform(0, 2 * kPi);
   p.wander = rng.Uniform(0.0, 0.003);
@@ -158,9 +143,14 @@ Scenario SimulateScenario(ScenarioKind kind, const ScenarioOptions& o, Rng& rng)
       p.t1 = rng.Uniform(3, 9);
       break;
   }
+  return p;
+}
 
-  const double dt = 1.0 / sc.rate_hz;
-  const int n = static_cast<int>(o.duration_s * sc.rate_hz) + 1;
+// The ego as a unicycle following the profile's commands, one state per 1 / rate_hz.
+std::vector<EgoState> DriveEgo(ScenarioKind kind, const Profile& p, const ScenarioOptions& o, double rate_hz) {
+  std::vector<EgoState> ego;
+  const double dt = 1.0 / rate_hz;
+  const int n = static_cast<int>(o.duration_s * rate_hz) + 1;
   EgoState s{0, o.world_x, o.world_y, o.world_yaw, 0, 0, 0};
   s.speed_mps = kind == ScenarioKind::kStartFromStop ? 0.0 : p.v0;
   double accel = 0;
@@ -172,7 +162,7 @@ Scenario SimulateScenario(ScenarioKind kind, const ScenarioOptions& o, Rng& rng)
     const double kappa = CommandCurvature(kind, p, s.t_s, s.speed_mps);
     s.accel_mps2 = accel;
     s.yaw_rate_rps = s.speed_mps * kappa;
-    sc.ego.push_back(s);
+    ego.push_back(s);
     const double v_next = std::max(0.0, s.speed_mps + accel * dt);
     const double v_mid = 0.5 * (s.speed_mps + v_next);
     const double yaw_mid = s.yaw + 0.5 * v_mid * kappa * dt;
@@ -181,39 +171,54 @@ Scenario SimulateScenario(ScenarioKind kind, const ScenarioOptions& o, Rng& rng)
     s.yaw += v_mid * kappa * dt;
     s.speed_mps = v_next;
   }
+  return ego;
+}
 
+// The road the agents are placed on: the ego path thinned to 5 cm steps, and the ego's own arc
+// length at every state.
+struct Road {
   std::vector<PathPoint> path;
+  std::vector<double> ego_s;
+  double s_end = 0;
+};
+
+Road RoadOf(const std::vector<EgoState>& ego) {
+  Road road;
   double arc = 0;
-  for (size_t i = 0; i < sc.ego.size(); ++i) {
-    if (i > 0) arc += std::hypot(sc.ego[i].x - sc.ego[i - 1].x, sc.ego[i].y - sc.ego[i - 1].y);
-    if (path.empty() || arc - path.back().s > 0.05 || i + 1 == sc.ego.size()) {
-      path.push_back({arc, sc.ego[i].x, sc.ego[i].y, sc.ego[i].yaw});
+  for (size_t i = 0; i < ego.size(); ++i) {
+    if (i > 0) arc += std::hypot(ego[i].x - ego[i - 1].x, ego[i].y - ego[i - 1].y);
+    if (road.path.empty() || arc - road.path.back().s > 0.05 || i + 1 == ego.size()) {
+      road.path.push_back({arc, ego[i].x, ego[i].y, ego[i].yaw});
     }
   }
-  std::vector<double> ego_s(sc.ego.size());
+  road.ego_s.resize(ego.size());
   arc = 0;
-  for (size_t i = 0; i < sc.ego.size(); ++i) {
-    if (i > 0) arc += std::hypot(sc.ego[i].x - sc.ego[i - 1].x, sc.ego[i].y - sc.ego[i - 1].y);
-    ego_s[i] = arc;
+  for (size_t i = 0; i < ego.size(); ++i) {
+    if (i > 0) arc += std::hypot(ego[i].x - ego[i - 1].x, ego[i].y - ego[i - 1].y);
+    road.ego_s[i] = arc;
   }
-  const double s_end = arc;
+  road.s_end = arc;
+  return road;
+}
 
-  auto add_agent = [&](std::string category, std::string attribute, double w, double l, double h) -> Agent& {
-    sc.agents.push_back(Agent{std::move(category), std::move(attribute), w, l, h, {}});
-    sc.agents.back().track.reserve(sc.ego.size());
-    return sc.agents.back();
-  };
+Agent& AddAgent(Scenario& sc, std::string category, std::string attribute, double w, double l, double h) {
+  sc.agents.push_back(Agent{std::move(category), std::move(attribute), w, l, h, {}});
+  sc.agents.back().track.reserve(sc.ego.size());
+  return sc.agents.back();
+}
 
-  if (kind == ScenarioKind::kFollow) {
+// The agent the kind is about: a lead car to follow, a pedestrian to stop for.
+void AddScenarioAgent(Scenario& sc, const Profile& p, const Road& road, const ScenarioOptions& o, Rng& rng) {
+  if (sc.kind == ScenarioKind::kFollow) {
     // The lead keeps a time headway ahead of the ego in its lane.
-    Agent& lead = add_agent("vehicle.car", "vehicle.moving", rng.Uniform(1.8, 2.0), rng.Uniform(4.3, 4.9), 1.7);
+    Agent& lead = AddAgent(sc, "vehicle.car", "vehicle.moving", rng.Uniform(1.8, 2.0), rng.Uniform(4.3, 4.9), 1.7);
     const double headway_s = rng.Uniform(1.2, 2.0);
     for (size_t i = 0; i < sc.ego.size(); ++i) {
       const double gap = 7.0 + headway_s * sc.ego[i].speed_mps;
-      lead.track.push_back(OnPath(path, ego_s[i] + gap, 0.0, 0.0, sc.ego[i].speed_mps));
+      lead.track.push_back(OnPath(road.path, road.ego_s[i] + gap, 0.0, 0.0, sc.ego[i].speed_mps));
     }
   }
-  if (kind == ScenarioKind::kStop) {
+  if (sc.kind == ScenarioKind::kStop) {
     // A pedestrian crosses where the ego stops.
     double t_stop = o.duration_s;
     for (const EgoState& e : sc.ego) {
@@ -222,51 +227,68 @@ Scenario SimulateScenario(ScenarioKind kind, const ScenarioOptions& o, Rng& rng)
         break;
       }
     }
-    const double s_stop = ego_s[std::min(sc.ego.size() - 1, static_cast<size_t>(t_stop * sc.rate_hz))];
-    Agent& ped = add_agent("human.pedestrian.adult", "pedestrian.moving", 0.65, 0.7, 1.75);
+    const double s_stop = road.ego_s[std::min(sc.ego.size() - 1, static_cast<size_t>(t_stop * sc.rate_hz))];
+    Agent& ped = AddAgent(sc, "human.pedestrian.adult", "pedestrian.moving", 0.65, 0.7, 1.75);
     const double v_walk = rng.Uniform(1.1, 1.5);
     for (const EgoState& e : sc.ego) {
       const double lateral = std::clamp(-7.0 + v_walk * (e.t_s - (t_stop - 3.0)), -7.0, 9.0);
-      ped.track.push_back(OnPath(path, s_stop + 5.0, lateral, kPi / 2, v_walk));
+      ped.track.push_back(OnPath(road.path, s_stop + 5.0, lateral, kPi / 2, v_walk));
     }
   }
+}
 
-  for (int k = static_cast<int>(sc.agents.size()); k < o.num_agents; ++k) {
-    const int type = rng.Int(0, 9);
-    const double side = rng.Chance(0.5) ? 1.0 : -1.0;
-    if (type <= 3) {  // parked vehicle at the kerb
-      const bool truck = rng.Chance(0.2);
-      Agent& a = add_agent(truck ? "vehicle.truck" : "vehicle.car", "vehicle.parked", truck ? 2.5 : rng.Uniform(1.8, 2.0),
-                           truck ? rng.Uniform(6.5, 8.5) : rng.Uniform(4.2, 4.9), truck ? 3.0 : 1.7);
-      const double s0 = rng.Uniform(-10, s_end + 40);
-      const double lateral = side * rng.Uniform(4.3, 5.5);
-      for (size_t i = 0; i < sc.ego.size(); ++i) a.track.push_back(OnPath(path, s0, lateral, 0.0, 0.0));
-    } else if (type <= 5) {  // oncoming traffic in the left lane
-      Agent& a = add_agent("vehicle.car", "vehicle.moving", rng.Uniform(1.8, 2.0), rng.Uniform(4.2, 4.9), 1.7);
-      const double v = rng.Uniform(6, 12);
-      const double s0 = rng.Uniform(20, s_end + 150);
-      for (const EgoState& e : sc.ego) a.track.push_back(OnPath(path, s0 - v * e.t_s, 3.5, kPi, v));
-    } else if (type <= 7) {  // pedestrian on the pavement
-      Agent& a = add_agent("human.pedestrian.adult", "pedestrian.moving", rng.Uniform(0.55, 0.75), rng.Uniform(0.6, 0.8),
-                           rng.Uniform(1.6, 1.9));
-      const double v = rng.Uniform(0.9, 1.6) * (rng.Chance(0.5) ? 1 : -1);
-      const double s0 = rng.Uniform(-10, s_end + 30);
-      const double lateral = side * rng.Uniform(6.5, 8.5);
-      for (const EgoState& e : sc.ego) {
-        a.track.push_back(OnPath(path, s0 + v * e.t_s, lateral, v > 0 ? 0.0 : kPi, std::fabs(v)));
-      }
-    } else if (type == 8) {  // cyclist on the right edge
-      Agent& a = add_agent("vehicle.bicycle", "cycle.with_rider", 0.6, 1.8, 1.5);
-      const double v = rng.Uniform(3, 5);
-      const double s0 = rng.Uniform(0, s_end);
-      for (const EgoState& e : sc.ego) a.track.push_back(OnPath(path, s0 + v * e.t_s, -2.8, 0.0, v));
-    } else {  // barrier at the road edge
-      Agent& a = add_agent("movable_object.barrier", "", 2.4, 0.5, 1.0);
-      const double s0 = rng.Uniform(0, s_end + 20);
-      const double lateral = side * rng.Uniform(3.8, 4.5);
-      for (size_t i = 0; i < sc.ego.size(); ++i) a.track.push_back(OnPath(path, s0, lateral, kPi / 2, 0.0));
+// One agent of the street scene around the ego: parked or oncoming cars, pedestrians on the
+// pavement, a cyclist or a barrier.
+void AddBackgroundAgent(Scenario& sc, const Road& road, Rng& rng) {
+  const std::vector<PathPoint>& path = road.path;
+  const double s_end = road.s_end;
+  const int type = rng.Int(0, 9);
+  const double side = rng.Chance(0.5) ? 1.0 : -1.0;
+  if (type <= 3) {  // parked vehicle at the kerb
+    const bool truck = rng.Chance(0.2);
+    Agent& a = AddAgent(sc, truck ? "vehicle.truck" : "vehicle.car", "vehicle.parked",
+                        truck ? 2.5 : rng.Uniform(1.8, 2.0), truck ? rng.Uniform(6.5, 8.5) : rng.Uniform(4.2, 4.9),
+                        truck ? 3.0 : 1.7);
+    const double s0 = rng.Uniform(-10, s_end + 40);
+    const double lateral = side * rng.Uniform(4.3, 5.5);
+    for (size_t i = 0; i < sc.ego.size(); ++i) a.track.push_back(OnPath(path, s0, lateral, 0.0, 0.0));
+  } else if (type <= 5) {  // oncoming traffic in the left lane
+    Agent& a = AddAgent(sc, "vehicle.car", "vehicle.moving", rng.Uniform(1.8, 2.0), rng.Uniform(4.2, 4.9), 1.7);
+    const double v = rng.Uniform(6, 12);
+    const double s0 = rng.Uniform(20, s_end + 150);
+    for (const EgoState& e : sc.ego) a.track.push_back(OnPath(path, s0 - v * e.t_s, 3.5, kPi, v));
+  } else if (type <= 7) {  // pedestrian on the pavement
+    Agent& a = AddAgent(sc, "human.pedestrian.adult", "pedestrian.moving", rng.Uniform(0.55, 0.75),
+                        rng.Uniform(0.6, 0.8), rng.Uniform(1.6, 1.9));
+    const double v = rng.Uniform(0.9, 1.6) * (rng.Chance(0.5) ? 1 : -1);
+    const double s0 = rng.Uniform(-10, s_end + 30);
+    const double lateral = side * rng.Uniform(6.5, 8.5);
+    for (const EgoState& e : sc.ego) {
+      a.track.push_back(OnPath(path, s0 + v * e.t_s, lateral, v > 0 ? 0.0 : kPi, std::fabs(v)));
     }
+  } else if (type == 8) {  // cyclist on the right edge
+    Agent& a = AddAgent(sc, "vehicle.bicycle", "cycle.with_rider", 0.6, 1.8, 1.5);
+    const double v = rng.Uniform(3, 5);
+    const double s0 = rng.Uniform(0, s_end);
+    for (const EgoState& e : sc.ego) a.track.push_back(OnPath(path, s0 + v * e.t_s, -2.8, 0.0, v));
+  } else {  // barrier at the road edge
+    Agent& a = AddAgent(sc, "movable_object.barrier", "", 2.4, 0.5, 1.0);
+    const double s0 = rng.Uniform(0, s_end + 20);
+    const double lateral = side * rng.Uniform(3.8, 4.5);
+    for (size_t i = 0; i < sc.ego.size(); ++i) a.track.push_back(OnPath(path, s0, lateral, kPi / 2, 0.0));
   }
+}
+
+}  // namespace
+
+Scenario SimulateScenario(ScenarioKind kind, const ScenarioOptions& o, Rng& rng) {
+  Scenario sc;
+  sc.kind = kind;
+  const Profile p = DrawProfile(kind, rng);
+  sc.ego = DriveEgo(kind, p, o, sc.rate_hz);
+  const Road road = RoadOf(sc.ego);
+  AddScenarioAgent(sc, p, road, o, rng);
+  for (int k = static_cast<int>(sc.agents.size()); k < o.num_agents; ++k) AddBackgroundAgent(sc, road, rng);
   sc.description = std::string(ScenarioName(kind)) + ", " + std::to_string(sc.agents.size()) + " agents";
   return sc;
 }

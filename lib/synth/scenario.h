@@ -7,21 +7,12 @@
 #include <string>
 #include <vector>
 
+#include "util/rng.h"
+
 namespace navidrive::synth {
 
-// splitmix64: a tiny, portable generator (std:: distributions differ between libraries, and
-// fixtures must not).
-class Rng {
- public:
-  explicit Rng(uint64_t seed) : state_(seed) {}
-  uint64_t Next();
-  double Uniform(double lo, double hi);  // [lo, hi)
-  int Int(int lo, int hi);               // [lo, hi]
-  bool Chance(double p) { return Uniform(0, 1) < p; }
-
- private:
-  uint64_t state_;
-};
+// util's generator (std:: distributions differ between libraries, and fixtures must not).
+using navidrive::Rng;
 
 enum class ScenarioKind { kCruise, kLeftTurn, kRightTurn, kStop, kFollow, kLaneChange, kStartFromStop };
 inline constexpr int kNumScenarioKinds = 7;

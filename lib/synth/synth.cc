@@ -22,6 +22,7 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kLeadIn_s = 0.75;  // CAN messages and sweeps before the first keyframe
+constexpr int kScenesPerLog = 4;
 
 struct SensorSpec {
   const char* channel;
@@ -434,90 +435,189 @@ struct Writer {
                            std::string_view(monitor.data(), monitor.size()));
   }
 
-  Status WriteStaticTables(int num_logs, const std::vector<int64_t>& log_t0) {
+  // The tables that grow with the scenes stay open while every scene appends its rows.
+  Status OpenSceneTables() {
     const std::string dir = root + "/" + version + "/";
-    auto write = [&](const std::string& table, const std::function<void(TableStream&)>& rows) -> Status {
-      NAVI_ASSIGN_OR_RETURN(auto t, TableStream::Open(dir + table + ".json"));
-      rows(*t);
-      return t->Close();
-    };
-    NAVI_RETURN_IF_ERROR(write("sensor", [&](TableStream& t) {
+    for (auto [ptr, table] : {std::pair{&scene, "scene"}, {&sample, "sample"}, {&sample_data, "sample_data"},
+                              {&ego_pose, "ego_pose"}, {&instance, "instance"}, {&annotation, "sample_annotation"}}) {
+      NAVI_ASSIGN_OR_RETURN(*ptr, TableStream::Open(dir + table + ".json"));
+    }
+    return Status::Ok();
+  }
+
+  // Scene i is the (i % kScenesPerLog)-th of log i / kScenesPerLog; log_t0 receives each log's
+  // start time.
+  Status WriteScenes(const std::vector<std::string>& names, std::vector<int64_t>* log_t0) {
+    const int num_scenes = static_cast<int>(names.size());
+    const int64_t base_us = 1531883530000000 + static_cast<int64_t>(o.seed % 1000) * 86400000000LL;
+    Progress progress("nusc-synth", num_scenes, "scenes");
+    for (int i = 0; i < num_scenes; ++i) {
+      const int log = i / kScenesPerLog;
+      // Logs a day apart; scenes of a log 40 s apart.
+      const int64_t t0 = base_us + log * 86400000000LL + (i % kScenesPerLog) * 40000000LL;
+      if (i % kScenesPerLog == 0) (*log_t0)[log] = t0;
+      Status st = WriteScene(i, names[i], log, LogFile(log, (*log_t0)[log]), t0);
+      if (!st.ok()) return st.WithContext(names[i]);
+      progress.Add();
+    }
+    progress.Finish();
+    return Status::Ok();
+  }
+
+  // Every table of the dataroot, one scene per name.
+  Status WriteTables(const std::vector<std::string>& names) {
+    NAVI_RETURN_IF_ERROR(OpenSceneTables());
+    const int num_logs = (static_cast<int>(names.size()) + kScenesPerLog - 1) / kScenesPerLog;
+    std::vector<int64_t> log_t0(num_logs);
+    NAVI_RETURN_IF_ERROR(WriteScenes(names, &log_t0));
+    for (auto* t : {&scene, &sample, &sample_data, &ego_pose, &instance, &annotation}) {
+      NAVI_RETURN_IF_ERROR((*t)->Close());
+    }
+    return WriteStaticTables(num_logs, log_t0);
+  }
+
+  // One whole table: rows(t) appends its rows, then the file is committed.
+  Status WriteTable(const std::string& table, const std::function<void(TableStream&)>& rows) {
+    NAVI_ASSIGN_OR_RETURN(auto t, TableStream::Open(root + "/" + version + "/" + table + ".json"));
+    rows(*t);
+    return t->Close();
+  }
+
+  void SensorRows(TableStream& t) const {
+    for (int s = 0; s < kNumSensors; ++s) {
+      fmt::format_to(std::back_inserter(t.Row()), "{{\"token\": \"{}\", \"channel\": \"{}\", \"modality\": \"{}\"}}",
+                     Token(kTSensor, static_cast<uint64_t>(s)), kSensors[s].channel, kSensors[s].modality);
+    }
+  }
+
+  void CalibratedSensorRows(TableStream& t, int num_logs) const {
+    for (int log = 0; log < num_logs; ++log) {
+      Rng rng(Mix(o.seed + 7919ull * static_cast<uint64_t>(log)));
       for (int s = 0; s < kNumSensors; ++s) {
-        fmt::format_to(std::back_inserter(t.Row()), "{{\"token\": \"{}\", \"channel\": \"{}\", \"modality\": \"{}\"}}",
-                       Token(kTSensor, static_cast<uint64_t>(s)), kSensors[s].channel, kSensors[s].modality);
-      }
-    }));
-    NAVI_RETURN_IF_ERROR(write("calibrated_sensor", [&](TableStream& t) {
-      for (int log = 0; log < num_logs; ++log) {
-        Rng rng(Mix(o.seed + 7919ull * static_cast<uint64_t>(log)));
-        for (int s = 0; s < kNumSensors; ++s) {
-          const SensorSpec& spec = kSensors[s];
-          // Each vehicle's calibration differs a little, as in the real logs.
-          SensorSpec jittered = spec;
-          jittered.x += rng.Uniform(-0.01, 0.01);
-          jittered.y += rng.Uniform(-0.01, 0.01);
-          jittered.yaw_deg += rng.Uniform(-0.3, 0.3);
-          std::array<double, 4> q;
-          std::string intrinsic = "[]";
-          if (std::string_view(spec.modality) == "camera") {
-            const Camera c = MakeCamera(jittered, o.image_width, o.image_height);
-            q = MatQuat(c.ego_from_camera);
-            intrinsic = fmt::format("[[{}, 0.0, {}], [0.0, {}, {}], [0.0, 0.0, 1.0]]", c.fx, c.cx, c.fy, c.cy);
-          } else {
-            q = YawQuat(jittered.yaw_deg * kPi / 180.0);
-          }
-          fmt::format_to(std::back_inserter(t.Row()),
-                         "{{\"token\": \"{}\", \"sensor_token\": \"{}\", \"translation\": {}, \"rotation\": {}, "
-                         "\"camera_intrinsic\": {}}}",
-                         CalibToken(log, s), Token(kTSensor, static_cast<uint64_t>(s)),
-                         Vec({jittered.x, jittered.y, spec.z}), Quat(q), intrinsic);
-        }
-      }
-    }));
-    NAVI_RETURN_IF_ERROR(write("log", [&](TableStream& t) {
-      for (int log = 0; log < num_logs; ++log) {
-        const std::string logfile = LogFile(log, log_t0[log]);
-        fmt::format_to(std::back_inserter(t.Row()),
-                       "{{\"token\": \"{}\", \"logfile\": \"{}\", \"vehicle\": \"{}\", \"date_captured\": \"{}\", "
-                       "\"location\": \"{}\"}}",
-                       Token(kTLog, static_cast<uint64_t>(log)), logfile, logfile.substr(0, 4), logfile.substr(5, 10),
-                       kLocations[log % 4]);
-      }
-    }));
-    NAVI_RETURN_IF_ERROR(write("map", [&](TableStream& t) {
-      for (int m = 0; m < 4; ++m) {
-        std::string logs;
-        for (int log = m; log < num_logs; log += 4) {
-          logs += (logs.empty() ? "\"" : ", \"") + Token(kTLog, static_cast<uint64_t>(log)) + "\"";
+        const SensorSpec& spec = kSensors[s];
+        // Each vehicle's calibration differs a little, as in the real logs.
+        SensorSpec jittered = spec;
+        jittered.x += rng.Uniform(-0.01, 0.01);
+        jittered.y += rng.Uniform(-0.01, 0.01);
+        jittered.yaw_deg += rng.Uniform(-0.3, 0.3);
+        std::array<double, 4> q;
+        std::string intrinsic = "[]";
+        if (std::string_view(spec.modality) == "camera") {
+          const Camera c = MakeCamera(jittered, o.image_width, o.image_height);
+          q = MatQuat(c.ego_from_camera);
+          intrinsic = fmt::format("[[{}, 0.0, {}], [0.0, {}, {}], [0.0, 0.0, 1.0]]", c.fx, c.cx, c.fy, c.cy);
+        } else {
+          q = YawQuat(jittered.yaw_deg * kPi / 180.0);
         }
         fmt::format_to(std::back_inserter(t.Row()),
-                       "{{\"category\": \"semantic_prior\", \"token\": \"{}\", \"filename\": \"maps/{}.png\", "
-                       "\"log_tokens\": [{}]}}",
-                       Token(kTMap, static_cast<uint64_t>(m)), Token(kTMap, static_cast<uint64_t>(m)), logs);
+                       "{{\"token\": \"{}\", \"sensor_token\": \"{}\", \"translation\": {}, \"rotation\": {}, "
+                       "\"camera_intrinsic\": {}}}",
+                       CalibToken(log, s), Token(kTSensor, static_cast<uint64_t>(s)),
+                       Vec({jittered.x, jittered.y, spec.z}), Quat(q), intrinsic);
       }
-    }));
-    NAVI_RETURN_IF_ERROR(write("category", [&](TableStream& t) {
-      for (size_t c = 0; c < std::size(kCategories); ++c) {
-        fmt::format_to(std::back_inserter(t.Row()), "{{\"token\": \"{}\", \"name\": \"{}\", \"description\": \"{}\"}}",
-                       Token(kTCategory, c), kCategories[c], std::string("synthetic ") + kCategories[c]);
+    }
+  }
+
+  void LogRows(TableStream& t, const std::vector<int64_t>& log_t0) const {
+    for (int log = 0; log < static_cast<int>(log_t0.size()); ++log) {
+      const std::string logfile = LogFile(log, log_t0[log]);
+      fmt::format_to(std::back_inserter(t.Row()),
+                     "{{\"token\": \"{}\", \"logfile\": \"{}\", \"vehicle\": \"{}\", \"date_captured\": \"{}\", "
+                     "\"location\": \"{}\"}}",
+                     Token(kTLog, static_cast<uint64_t>(log)), logfile, logfile.substr(0, 4), logfile.substr(5, 10),
+                     kLocations[log % 4]);
+    }
+  }
+
+  // One map per location; log i drives in location i % 4.
+  void MapRows(TableStream& t, int num_logs) const {
+    for (int m = 0; m < 4; ++m) {
+      std::string logs;
+      for (int log = m; log < num_logs; log += 4) {
+        logs += (logs.empty() ? "\"" : ", \"") + Token(kTLog, static_cast<uint64_t>(log)) + "\"";
       }
-    }));
-    NAVI_RETURN_IF_ERROR(write("attribute", [&](TableStream& t) {
-      for (size_t a = 0; a < std::size(kAttributes); ++a) {
-        fmt::format_to(std::back_inserter(t.Row()), "{{\"token\": \"{}\", \"name\": \"{}\", \"description\": \"{}\"}}",
-                       Token(kTAttribute, a), kAttributes[a], std::string("synthetic ") + kAttributes[a]);
-      }
-    }));
-    return write("visibility", [&](TableStream& t) {
-      static const char* kLevels[] = {"v0-40", "v40-60", "v60-80", "v80-100"};
-      for (int v = 0; v < 4; ++v) {
-        fmt::format_to(std::back_inserter(t.Row()),
-                       "{{\"description\": \"visibility of whole object is {}%\", \"token\": \"{}\", \"level\": \"{}\"}}",
-                       kLevels[v] + 1, v + 1, kLevels[v]);
-      }
-    });
+      fmt::format_to(std::back_inserter(t.Row()),
+                     "{{\"category\": \"semantic_prior\", \"token\": \"{}\", \"filename\": \"maps/{}.png\", "
+                     "\"log_tokens\": [{}]}}",
+                     Token(kTMap, static_cast<uint64_t>(m)), Token(kTMap, static_cast<uint64_t>(m)), logs);
+    }
+  }
+
+  // category and attribute: a token, a name and a made-up description per name.
+  template <size_t N>
+  void NameRows(TableStream& t, TableId table, const char* const (&names)[N]) const {
+    for (size_t i = 0; i < N; ++i) {
+      fmt::format_to(std::back_inserter(t.Row()), "{{\"token\": \"{}\", \"name\": \"{}\", \"description\": \"{}\"}}",
+                     Token(table, i), names[i], std::string("synthetic ") + names[i]);
+    }
+  }
+
+  static void VisibilityRows(TableStream& t) {
+    static const char* kLevels[] = {"v0-40", "v40-60", "v60-80", "v80-100"};
+    for (int v = 0; v < 4; ++v) {
+      fmt::format_to(std::back_inserter(t.Row()),
+                     "{{\"description\": \"visibility of whole object is {}%\", \"token\": \"{}\", \"level\": \"{}\"}}",
+                     kLevels[v] + 1, v + 1, kLevels[v]);
+    }
+  }
+
+  // The tables that do not grow with the scenes: sensors, calibrations and logs (per log), maps,
+  // categories, attributes and visibility levels.
+  Status WriteStaticTables(int num_logs, const std::vector<int64_t>& log_t0) {
+    NAVI_RETURN_IF_ERROR(WriteTable("sensor", [&](TableStream& t) { SensorRows(t); }));
+    NAVI_RETURN_IF_ERROR(WriteTable("calibrated_sensor", [&](TableStream& t) { CalibratedSensorRows(t, num_logs); }));
+    NAVI_RETURN_IF_ERROR(WriteTable("log", [&](TableStream& t) { LogRows(t, log_t0); }));
+    NAVI_RETURN_IF_ERROR(WriteTable("map", [&](TableStream& t) { MapRows(t, num_logs); }));
+    NAVI_RETURN_IF_ERROR(WriteTable("category", [&](TableStream& t) { NameRows(t, kTCategory, kCategories); }));
+    NAVI_RETURN_IF_ERROR(WriteTable("attribute", [&](TableStream& t) { NameRows(t, kTAttribute, kAttributes); }));
+    return WriteTable("visibility", VisibilityRows);
   }
 };
+
+// The preset's official scene names in sorted order, then made-up ones: num_scenes of them (-1:
+// the preset's count).
+Result<std::vector<std::string>> SceneNames(bool trainval, int num_scenes) {
+  std::vector<std::string> names;
+  for (const char* split : trainval ? std::vector<const char*>{"train", "val"} : std::vector<const char*>{"mini_train", "mini_val"}) {
+    NAVI_ASSIGN_OR_RETURN(auto part, nusc::SplitScenes(split));
+    names.insert(names.end(), part.begin(), part.end());
+  }
+  std::sort(names.begin(), names.end());
+  if (num_scenes < 0) num_scenes = static_cast<int>(names.size());
+  for (int extra = 0; static_cast<int>(names.size()) < num_scenes; ++extra) names.push_back(nusc::SceneName(2000 + extra));
+  names.resize(num_scenes);
+  return names;
+}
+
+// The empty temp sibling of out_dir that the dataroot is written into.
+Result<std::string> FreshTempDir(const SynthOptions& o) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (fs::exists(o.out_dir, ec) && !o.overwrite) {
+    return Status::InvalidArgument("{}: already exists (pass --overwrite to replace it)", o.out_dir);
+  }
+  const fs::path out(o.out_dir);
+  const fs::path parent = out.has_parent_path() ? out.parent_path() : fs::path(".");
+  if (!fs::is_directory(parent, ec)) return Status::IOError("{}: parent directory does not exist", o.out_dir);
+  // A killed run's temp directory would otherwise stay beside the dataroot for good.
+  RemoveStaleTemps(o.out_dir);
+  const std::string tmp = (parent / ("." + out.filename().string() + ".tmp-" + std::to_string(::getpid()))).string();
+  fs::remove_all(tmp, ec);
+  return tmp;
+}
+
+// The dataroot's folders: the tables', can_bus and, with images, the cameras'.
+Status CreateFolders(const std::string& root, const std::string& version, bool images) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  fs::create_directories(root + "/" + version, ec);
+  if (ec) return Status::IOError("{}: cannot create: {}", root, ec.message());
+  fs::create_directories(root + "/can_bus", ec);
+  for (const SensorSpec& s : kSensors) {
+    if (std::string_view(s.modality) == "camera" && images) fs::create_directories(root + "/samples/" + s.channel, ec);
+  }
+  return Status::Ok();
+}
 
 }  // namespace
 
@@ -541,73 +641,23 @@ Status RunSynth(const SynthOptions& options, SynthStats* stats_out) {
   SynthOptions o = options;
   const bool trainval = o.preset == "trainval";
   if (o.agents_per_scene < 0) o.agents_per_scene = trainval ? 76 : 14;
-
-  std::vector<std::string> names;
-  for (const char* split : trainval ? std::vector<const char*>{"train", "val"} : std::vector<const char*>{"mini_train", "mini_val"}) {
-    NAVI_ASSIGN_OR_RETURN(auto part, nusc::SplitScenes(split));
-    names.insert(names.end(), part.begin(), part.end());
-  }
-  std::sort(names.begin(), names.end());
-  const int num_scenes = o.num_scenes < 0 ? static_cast<int>(names.size()) : o.num_scenes;
-  for (int extra = 0; static_cast<int>(names.size()) < num_scenes; ++extra) names.push_back(nusc::SceneName(2000 + extra));
-
-  namespace fs = std::filesystem;
-  std::error_code ec;
-  if (fs::exists(o.out_dir, ec) && !o.overwrite) {
-    return Status::InvalidArgument("{}: already exists (pass --overwrite to replace it)", o.out_dir);
-  }
-  const fs::path out(o.out_dir);
-  const fs::path parent = out.has_parent_path() ? out.parent_path() : fs::path(".");
-  if (!fs::is_directory(parent, ec)) return Status::IOError("{}: parent directory does not exist", o.out_dir);
-  // A killed run's temp directory would otherwise stay beside the dataroot for good.
-  RemoveStaleTemps(o.out_dir);
-  const std::string tmp = (parent / ("." + out.filename().string() + ".tmp-" + std::to_string(::getpid()))).string();
-  fs::remove_all(tmp, ec);
+  NAVI_ASSIGN_OR_RETURN(const std::vector<std::string> names, SceneNames(trainval, o.num_scenes));
+  NAVI_ASSIGN_OR_RETURN(const std::string tmp, FreshTempDir(o));
 
   Writer w{o, tmp, trainval ? "v1.0-trainval" : "v1.0-mini", o.images < 0 ? !trainval : o.images == 1, Tokens(o.seed),
            {}, {}, {}, {}, {}, {}, {}};
   w.stats.version = w.version;
-  fs::create_directories(tmp + "/" + w.version, ec);
-  if (ec) return Status::IOError("{}: cannot create: {}", tmp, ec.message());
-  fs::create_directories(tmp + "/can_bus", ec);
-  for (const SensorSpec& s : kSensors) {
-    if (std::string_view(s.modality) == "camera" && w.images) fs::create_directories(tmp + "/samples/" + s.channel, ec);
-  }
+  NAVI_RETURN_IF_ERROR(CreateFolders(tmp, w.version, w.images));
+  namespace fs = std::filesystem;
   auto cleanup = [&](Status st) {
     std::error_code ignored;
     fs::remove_all(tmp, ignored);
     return st;
   };
-  const std::string dir = tmp + "/" + w.version + "/";
-  for (auto [ptr, table] : {std::pair{&w.scene, "scene"}, {&w.sample, "sample"}, {&w.sample_data, "sample_data"},
-                            {&w.ego_pose, "ego_pose"}, {&w.instance, "instance"}, {&w.annotation, "sample_annotation"}}) {
-    auto t = TableStream::Open(dir + table + ".json");
-    if (!t.ok()) return cleanup(t.status());
-    *ptr = std::move(t).value();
-  }
-
-  constexpr int kScenesPerLog = 4;
-  const int num_logs = (num_scenes + kScenesPerLog - 1) / kScenesPerLog;
-  std::vector<int64_t> log_t0(num_logs);
-  const int64_t base_us = 1531883530000000 + static_cast<int64_t>(o.seed % 1000) * 86400000000LL;
-  Progress progress("nusc-synth", num_scenes, "scenes");
-  for (int i = 0; i < num_scenes; ++i) {
-    const int log = i / kScenesPerLog;
-    // Logs a day apart; scenes of a log 40 s apart.
-    const int64_t t0 = base_us + log * 86400000000LL + (i % kScenesPerLog) * 40000000LL;
-    if (i % kScenesPerLog == 0) log_t0[log] = t0;
-    Status st = w.WriteScene(i, names[i], log, Writer::LogFile(log, log_t0[log]), t0);
-    if (!st.ok()) return cleanup(st.WithContext(names[i]));
-    progress.Add();
-  }
-  progress.Finish();
-  for (auto* t : {&w.scene, &w.sample, &w.sample_data, &w.ego_pose, &w.instance, &w.annotation}) {
-    Status st = (*t)->Close();
-    if (!st.ok()) return cleanup(st);
-  }
-  Status st = w.WriteStaticTables(num_logs, log_t0);
+  Status st = w.WriteTables(names);
   if (!st.ok()) return cleanup(st);
 
+  std::error_code ec;
   if (fs::exists(o.out_dir, ec)) fs::remove_all(o.out_dir, ec);
   fs::rename(tmp, o.out_dir, ec);
   if (ec) return cleanup(Status::IOError("{}: rename from {} failed: {}", o.out_dir, tmp, ec.message()));

@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <vector>
@@ -30,18 +31,26 @@ TEST(Kinematics, StraightConstantAccelerationMatchesClosedForm) {
   }
 }
 
-// Constant speed and curvature: heading grows by v·κ·dt per step exactly, and the trapezoid
-// chord approximation stays within a few mm of the true circle of radius 1/κ at these values.
+// Constant speed and curvature: heading grows by v·κ·dt per step exactly. Each trapezoid step is
+// d·cos(Δθ/2) long along the mean heading, a chord of the circle of radius ρ = d / (2 tan(Δθ/2)):
+// with d = 2.5 m and Δθ = 0.125 rad, ρ = 19.974 m instead of 1/κ = 20 m, so the positions sit on
+// that circle (to rounding) and stray from the true one by 2.6 cm at most, at 6 s.
 TEST(Kinematics, ConstantCurvatureTracksCircle) {
   const double v = 5.0, kappa = 0.05;  // radius 20 m, 30 m of arc in 6 s
   const std::vector<Control> controls(12, Control{0.0, kappa});
   const auto states = Integrate({0, 0, 0, v}, controls, kDtS);
+  const double d = v * kDtS, dtheta = kappa * d;
+  const double rho = d / (2 * std::tan(dtheta / 2));
+  double worst = 0;
   for (int k = 0; k < 12; ++k) {
-    const double theta = v * kappa * kDtS * (k + 1);
+    const double theta = dtheta * (k + 1);
     EXPECT_NEAR(states[k].heading_rad, theta, 1e-12);
-    EXPECT_NEAR(states[k].x_m, std::sin(theta) / kappa, 0.05) << k;
-    EXPECT_NEAR(states[k].y_m, (1 - std::cos(theta)) / kappa, 0.05) << k;
+    EXPECT_NEAR(states[k].x_m, rho * std::sin(theta), 1e-9) << k;
+    EXPECT_NEAR(states[k].y_m, rho * (1 - std::cos(theta)), 1e-9) << k;
+    worst = std::max({worst, std::abs(states[k].x_m - std::sin(theta) / kappa),
+                      std::abs(states[k].y_m - (1 - std::cos(theta)) / kappa)});
   }
+  EXPECT_NEAR(worst, 0.02598, 1e-5);
 }
 
 TEST(Kinematics, StepMatchesHandComputedValues) {

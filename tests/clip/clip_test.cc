@@ -10,10 +10,12 @@
 
 #include <nlohmann/json.hpp>
 
-#include "clip/navidrive_jsonl.h"
+#include "release/navidrive_jsonl.h"
+#include "release/slice.h"
 #include "clip/slicer.h"
 #include "command/labeler.h"
 #include "shard/declared.h"
+#include "shard/metadata.h"
 #include "shard/reader.h"
 #include "synth/synth.h"
 
@@ -95,9 +97,9 @@ TEST(Slice, Scene0916MatchesReleasedRecords) {
   o.version = "v1.0-mini";
   o.split = "mini_val";  // scene-0103 is not in this dataroot: counted as missing
   o.out_path = dir + "/clips.arrow";
-  o.navidrive_jsonl = dir + "/clips.jsonl";
+  const std::string jsonl = dir + "/clips.jsonl";
   SliceStats stats;
-  const Status st = RunSlice(o, &stats);
+  const Status st = release::SliceWithRecords(o, jsonl, &stats);
   ASSERT_TRUE(st.ok()) << st.ToString();
   EXPECT_EQ(stats.windows, 25);
   EXPECT_EQ(stats.scenes_missing, 1);
@@ -105,7 +107,7 @@ TEST(Slice, Scene0916MatchesReleasedRecords) {
 
   std::map<std::string, nlohmann::json> released;
   for (auto& r : ReadJsonl(records)) released[r["token"][0]] = r;
-  const auto ours = ReadJsonl(o.navidrive_jsonl);
+  const auto ours = ReadJsonl(jsonl);
   ASSERT_EQ(ours.size(), 25u);
   for (const auto& r : ours) {
     const std::string token = r["token"][0];
@@ -478,6 +480,39 @@ TEST(Slice, AgentsColumnMatchesAnIndependentComputation) {
 // One keyframe's ego pose turned by pi about z (the flip scene-0945 has): every window holding
 // that keyframe spans two impossible heading steps. By hand: 40 keyframes give windows c = 4..27;
 // those holding keyframe 20 are c = 8..24 (17), the rest c = 4..7 and 25..27 (7).
+// Scene names and --version reach the clips shard's params as JSON strings: quotes, a backslash
+// and a newline in them must come back as they went in.
+TEST(Slice, ParamsHoldAnyNameAsValidJson) {
+  const std::string dir = TempDir("odd-names");
+  synth::SynthOptions so;
+  so.out_dir = dir + "/synth";
+  so.num_scenes = 1;
+  so.images = 0;
+  so.overwrite = true;
+  ASSERT_TRUE(synth::RunSynth(so, nullptr).ok());
+  const std::string version = "v1.0 \"mini\"\\\nnext line";
+  std::filesystem::rename(so.out_dir + "/v1.0-mini", so.out_dir + "/" + version);
+  const std::string scene_table = so.out_dir + "/" + version + "/scene.json";
+  nlohmann::json scenes = ReadJson(scene_table);
+  const std::string name = "scene-\"0001\" \\ a\nb";
+  scenes[0]["name"] = name;
+  std::ofstream(scene_table) << scenes.dump();
+
+  SliceOptions o;
+  o.dataroot = so.out_dir;
+  o.version = version;
+  o.scenes = {name};
+  o.out_path = dir + "/clips.arrow";
+  const Status st = RunSlice(o, nullptr);
+  ASSERT_TRUE(st.ok()) << st.ToString();
+  auto r = shard::ShardReader::Open(o.out_path);
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  const nlohmann::json params = nlohmann::json::parse(shard::ShardMetadata::FromSchema((*r)->schema()).params_json);
+  EXPECT_EQ(params["version"], version);
+  ASSERT_EQ(params["scenes"].size(), 1u);
+  EXPECT_EQ(params["scenes"][0], name);
+}
+
 TEST(Slice, HeadingJumpWindowsCountedAndDropped) {
   const std::string dir = TempDir("headingjump");
   const std::string root = dir + "/synth";
@@ -603,10 +638,10 @@ TEST(Slice, OptionsCheck) {
 
 TEST(Jsonl, FormatsLikeTheReleasedRecords) {
   const double wp[12] = {-7.274, -2.3, 0.644, 0.0, -0.001, 0.005, 1, 2, 3, 4, 5, 6};
-  EXPECT_EQ(FormatWaypoints(wp, 2), "(-7.27, -2.30, 0.64), (0.00, -0.00, 0.00)");  // float(0.005) < 0.005
-  EXPECT_EQ(FormatRounded(4.1666), "4.17");
-  EXPECT_EQ(FormatRounded(3.0), "3.0");
-  EXPECT_EQ(FormatRounded(-0.001), "-0.0");
+  EXPECT_EQ(release::FormatWaypoints(wp, 2), "(-7.27, -2.30, 0.64), (0.00, -0.00, 0.00)");  // float(0.005) < 0.005
+  EXPECT_EQ(release::FormatRounded(4.1666), "4.17");
+  EXPECT_EQ(release::FormatRounded(3.0), "3.0");
+  EXPECT_EQ(release::FormatRounded(-0.001), "-0.0");
 }
 
 TEST(Import, ReleasedMiniRecordsAndUnusableRows) {
@@ -625,9 +660,9 @@ TEST(Import, ReleasedMiniRecordsAndUnusableRows) {
   text += R"({"token": ["x"], "command": "<Fly>", "wp_past": "", "wp_future": "", "vel_val": 1, "acc_val": [0, 0], "yr_val": 0})" "\n";
   const std::string input = dir + "/in.jsonl";
   std::ofstream(input) << text;
-  ImportOptions o{input, dir + "/out"};
-  ImportStats stats;
-  const Status st = ImportNavidrive(o, &stats);
+  release::ImportOptions o{input, dir + "/out"};
+  release::ImportStats stats;
+  const Status st = release::ImportNavidrive(o, &stats);
   ASSERT_TRUE(st.ok()) << st.ToString();
   EXPECT_EQ(stats.rows, 195);
   EXPECT_EQ(stats.lines, 198);

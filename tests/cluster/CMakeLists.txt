@@ -26,3 +26,5 @@ add_test(NAME cluster.Srun.TrainMatchesOneProcess
          COMMAND ${slurm_local} run ${CMAKE_CURRENT_SOURCE_DIR}/srun_train_test.sh ${CMAKE_SOURCE_DIR}
                  ${CMAKE_BINARY_DIR}/bin)
 set_tests_properties(cluster.Srun.TrainMatchesOneProcess PROPERTIES TIMEOUT 900 SKIP_RETURN_CODE 77)
+
+navidrive_label_script_tests()

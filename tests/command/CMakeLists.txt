@@ -1,1 +1,1 @@
-navidrive_test(command_test SOURCES command_test.cc LIBS navidrive_command navidrive_clip nlohmann_json::nlohmann_json)
+navidrive_test(command_test SOURCES command_test.cc LIBS navidrive_command navidrive_clip navidrive_release nlohmann_json::nlohmann_json)

@@ -6,7 +6,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "clip/navidrive_jsonl.h"
+#include "release/navidrive_jsonl.h"
 #include "command/command.h"
 #include "command/labeler.h"
 #include "shard/reader.h"
@@ -62,8 +62,8 @@ TEST(Labeler, ReproducesAllReleasedMiniCommands) {
   int total = 0;
   for (const char* file : {"nuscenes_reasons_mini_Qwen_8B.jsonl", "nuscenes_reasons_mini_val_Qwen_8B.jsonl"}) {
     const std::string out = (tmp / file).string();
-    clip::ImportOptions io{dir + "/" + file, out};
-    ASSERT_TRUE(clip::ImportNavidrive(io).ok());
+    release::ImportOptions io{dir + "/" + file, out};
+    ASSERT_TRUE(release::ImportNavidrive(io).ok());
     for (Source source : {Source::kEndpoint, Source::kPastHeading}) {
       LabelerOptions o;
       o.clips_path = out + "/clips.arrow";

@@ -13,7 +13,9 @@ navidrive_test(driver_test
 # process: the loss curve, --resume across world sizes, a killed / hung / missing rank, bad launches.
 add_test(NAME driver.Distributed.TwoProcessesMatchOne
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/distributed_train_test.sh ${CMAKE_BINARY_DIR}/bin)
-set_tests_properties(driver.Distributed.TwoProcessesMatchOne PROPERTIES TIMEOUT 300)
+set_tests_properties(driver.Distributed.TwoProcessesMatchOne PROPERTIES TIMEOUT 300 LABELS cluster)
 
 # The layers of lib/driver include only the layers below them (and libtorch only where built with it).
 add_test(NAME driver.Layering COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/layering_test.sh ${CMAKE_SOURCE_DIR})
+
+navidrive_label_script_tests()

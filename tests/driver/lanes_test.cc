@@ -7,9 +7,11 @@
 
 #include <atomic>
 #include <chrono>
+#include <condition_variable>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <mutex>
 #include <set>
 #include <string>
 #include <thread>
@@ -46,65 +48,91 @@ TEST(Lanes, ConsumesInTaskOrderWhateverFinishesFirst) {
   }
 }
 
-// One slow task does not hold the other lane: while task 0 runs, lane 1 takes every task the
-// window allows (kLaneWindow per lane ahead of the consumer, which waits for task 0).
+// A count the lanes raise and a test waits on, with a deadline: a lane layout that cannot reach
+// the count (one lane waiting for another) fails the wait instead of hanging the test.
+class Gate {
+ public:
+  void Raise() {
+    std::lock_guard<std::mutex> lock(mu_);
+    ++count_;
+    cv_.notify_all();
+  }
+  // True once the count reaches `n`; false when 10 s pass first.
+  bool WaitFor(int n) {
+    std::unique_lock<std::mutex> lock(mu_);
+    return cv_.wait_for(lock, std::chrono::seconds(10), [&] { return count_ >= n; });
+  }
+  int count() {
+    std::lock_guard<std::mutex> lock(mu_);
+    return count_;
+  }
+
+ private:
+  std::mutex mu_;
+  std::condition_variable cv_;
+  int count_ = 0;
+};
+
+// One slow task does not hold the other lane: task 0 returns only once tasks 1..5 have all run,
+// which the other lane alone can do (5 tasks are within the window of kLaneWindow per lane).
 TEST(Lanes, ALaneTakesTheNextTaskWithoutWaitingForTheOther) {
   std::vector<std::atomic<int>> lane_of(6);
-  std::atomic<int> started{0};
+  Gate others_done;
+  std::atomic<bool> waited{false};
   const Status st = RunInLanes<int>(
       6, 2,
       [&](int lane, size_t t) -> Result<int> {
-        ++started;
-        for (int ms = 0; t == 0 && started.load() < 6 && ms < 2000; ++ms) {
-          std::this_thread::sleep_for(std::chrono::milliseconds(1));
-        }
         lane_of[t] = lane;
+        if (t == 0) {
+          waited = others_done.WaitFor(5);
+        } else {
+          others_done.Raise();
+        }
         return 0;
       },
       [](size_t, int) { return Status::Ok(); });
   ASSERT_TRUE(st.ok());
+  EXPECT_TRUE(waited.load()) << "tasks 1..5 did not all run while task 0 was held";
   for (size_t t = 1; t < 6; ++t) EXPECT_NE(lane_of[t].load(), lane_of[0].load()) << "task " << t;
 }
 
-// The consumer bounds how far the lanes run ahead: with task 0 held, no more than the window's
-// tasks start.
+// The consumer bounds how far the lanes run ahead: with task 0 held, the other lane starts the
+// window's tasks (kLaneWindow per lane) and no more. That no further task starts can only be seen
+// over a while: task 0 holds on for 30 ms after the window is full.
 TEST(Lanes, LanesRunNoFurtherAheadThanTheWindow) {
-  std::atomic<int> started{0};
+  Gate started;
   const size_t n = 4 * kLaneWindow * 2;
+  const int window = static_cast<int>(kLaneWindow * 2);
   const Status st = RunInLanes<int>(
       n, 2,
       [&](int, size_t t) -> Result<int> {
-        ++started;
-        if (t == 0) {  // until the other lane has taken what the window allows (2 s at most), then a while more
-          const int window = static_cast<int>(kLaneWindow * 2);
-          for (int ms = 0; started.load() < window && ms < 2000; ++ms) {
-            std::this_thread::sleep_for(std::chrono::milliseconds(1));
-          }
+        started.Raise();
+        if (t == 0) {
+          EXPECT_TRUE(started.WaitFor(window)) << "the other lane did not fill the window";
           std::this_thread::sleep_for(std::chrono::milliseconds(30));
-          EXPECT_EQ(started.load(), window);
+          EXPECT_EQ(started.count(), window);
         }
         return 0;
       },
       [](size_t, int) { return Status::Ok(); });
   ASSERT_TRUE(st.ok());
-  EXPECT_EQ(started.load(), static_cast<int>(n));
+  EXPECT_EQ(started.count(), static_cast<int>(n));
 }
 
+// Both lanes are inside a task at once: each of the first two tasks waits for the other to start.
 TEST(Lanes, RunsTheLanesAtOnce) {
-  std::atomic<int> running{0}, most{0};
+  Gate inside;
+  std::atomic<int> met{0};
   const Status st = RunInLanes<int>(
       4, 2,
-      [&](int, size_t) -> Result<int> {
-        const int now = ++running;
-        for (int m = most.load(); now > m && !most.compare_exchange_weak(m, now);) {
-        }
-        std::this_thread::sleep_for(std::chrono::milliseconds(30));
-        --running;
+      [&](int, size_t t) -> Result<int> {
+        inside.Raise();
+        if (t < 2 && inside.WaitFor(2)) ++met;
         return 0;
       },
       [](size_t, int) { return Status::Ok(); });
   ASSERT_TRUE(st.ok());
-  EXPECT_EQ(most.load(), 2);
+  EXPECT_EQ(met.load(), 2) << "the first two tasks never ran at the same time";
 }
 
 TEST(Lanes, FirstErrorStopsTheRunAndIsReturned) {

@@ -3,11 +3,11 @@
 # libtorch only where the build gives it. Usage: layering_test.sh SOURCE_DIR
 #   data     -> data
 #   kernels  -> kernels
-#   options  -> data
+#   options  -> data (options.h, summary_json.h)
 #   model    -> data, kernels, options, model
 #   train    -> data, kernels, options, model, train
 #   sample   -> data, kernels, options, model, sample
-# Outside lib/driver, only driver.h, options.h and data/ (torch-free) may be included.
+# Outside lib/driver, only driver.h, options.h, summary_json.h and data/ (torch-free) may be included.
 # The checker checks itself first: a tree with one upward include must be refused.
 set -euo pipefail
 src=$1
@@ -20,13 +20,13 @@ violations() {
     case $rel in
       lib/driver/data/*) allowed="data/" ;;
       lib/driver/kernels/*) allowed="kernels/" ;;
-      lib/driver/options.*) allowed="data/ options.h" ;;
+      lib/driver/options.*|lib/driver/summary_json.*) allowed="data/ options.h summary_json.h" ;;
       lib/driver/driver.h) allowed="data/ options.h train/collective_launch.h" ;;
       lib/driver/model/*) allowed="data/ kernels/ options.h model/" ;;
       lib/driver/train/*) allowed="data/ kernels/ options.h model/ train/" ;;
       lib/driver/sample/*) allowed="data/ kernels/ options.h model/ sample/" ;;
       lib/driver/*) continue ;;  # the top: entry points and model kinds include every layer
-      *) allowed="driver.h options.h data/" ;;  # what tools and other domains may read
+      *) allowed="driver.h options.h summary_json.h data/" ;;  # what tools and other domains may read
     esac
     while IFS= read -r inc; do
       [[ -z "$inc" ]] && continue

@@ -47,7 +47,7 @@ std::string DecodeRow1(const std::vector<float>& logits, Target target, const St
   const Tokenizer& tok = Pieces();
   DecodeRow row;
   row.greedy = greedy;
-  row.rng.seed(seed);
+  row.rng.Seed(seed);
   if (bound != nullptr) row.bound = bound->Start(speed_mps);
   const PickOptions pick{1.0, 1.0, false};
   for (int step = 0; step <= grammar.MaxBytes(); ++step) {

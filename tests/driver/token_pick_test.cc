@@ -41,7 +41,7 @@ TEST(TokenPick, NucleusKeepsTheTopMassOnlyAndSeedsArePerRow) {
   // mass: top_p 0.6 keeps it alone, so every draw picks it
   for (int seed = 0; seed < 20; ++seed) {
     DecodeRow row;
-    row.rng.seed(seed);
+    row.rng.Seed(seed);
     double lp = 0;
     EXPECT_EQ(PickToken(l.data(), 8, nullptr, &row, {1.0, 0.6}, &lp), 5);
   }
@@ -49,7 +49,7 @@ TEST(TokenPick, NucleusKeepsTheTopMassOnlyAndSeedsArePerRow) {
   std::vector<int> seen(8, 0);
   for (int seed = 0; seed < 400; ++seed) {
     DecodeRow row;
-    row.rng.seed(seed);
+    row.rng.Seed(seed);
     double lp = 0;
     ++seen[PickToken(l.data(), 8, nullptr, &row, {1.0, 1.0}, &lp)];
   }
@@ -75,7 +75,7 @@ TEST(TokenPick, TopPOneDrawsInProportionToTheTemperedSoftmax) {
     const int draws = 40000;
     for (int seed = 0; seed < draws; ++seed) {
       DecodeRow row;
-      row.rng.seed(seed);
+      row.rng.Seed(seed);
       double lp = 0;
       ++seen[PickToken(l.data(), 8, &allowed, &row, {temperature, 1.0}, &lp)];
     }

@@ -275,7 +275,7 @@ TEST(Bootstrap, ConstantValuesGiveAPointInterval) {
 
 TEST(Bootstrap, IntervalCoversTheMeanAndIsSeeded) {
   std::vector<double> v;
-  Rng rng(3);
+  Rng rng = BootstrapRng(3);
   for (int i = 0; i < 400; ++i) v.push_back(static_cast<double>(rng.Below(1000)) / 1000.0);
   double mean = 0;
   for (double x : v) mean += x;
@@ -284,15 +284,23 @@ TEST(Bootstrap, IntervalCoversTheMeanAndIsSeeded) {
   const auto b = BootstrapMeanCI(v.data(), 400, 1, 500, 11);
   EXPECT_LT(a[0].lo, mean);
   EXPECT_GT(a[0].hi, mean);
-  // Uniform(0, 1): sd 0.289, standard error 0.0144; the 95 % half width is about 0.028.
-  EXPECT_NEAR(a[0].hi - a[0].lo, 2 * 1.96 * 0.2887 / 20, 0.012);
+  // The same resampling written again in Python (splitmix64 from the seed's state, the high word
+  // of the product as the draw, numpy's linear-interpolation percentiles) gives these bounds.
+  EXPECT_DOUBLE_EQ(a[0].lo, 0.46591337499999996);
+  EXPECT_DOUBLE_EQ(a[0].hi, 0.5212446250000001);
+  // And normal theory agrees: sample sd 0.2846, so 2 x 1.96 x 0.2846 / 20 = 0.0558 wide at 95 %
+  // (a 90 % interval would be 0.0468, outside this tolerance).
+  double ss = 0;
+  for (double x : v) ss += (x - mean) * (x - mean);
+  const double sd = std::sqrt(ss / (v.size() - 1));
+  EXPECT_NEAR(a[0].hi - a[0].lo, 2 * 1.96 * sd / 20, 0.003);
   EXPECT_EQ(a[0].lo, b[0].lo);
   EXPECT_EQ(a[0].hi, b[0].hi);
 }
 
 TEST(Bootstrap, PairedComparison) {
   std::vector<double> a, b;
-  Rng rng(5);
+  Rng rng = BootstrapRng(5);
   for (int i = 0; i < 200; ++i) {
     const double base = static_cast<double>(rng.Below(1000)) / 100.0;
     a.push_back(base);
@@ -303,7 +311,7 @@ TEST(Bootstrap, PairedComparison) {
   EXPECT_LT(c.mean_diff, -0.5);
   EXPECT_GT(c.mean_diff, -0.6);
   EXPECT_LT(c.ci.hi, 0);
-  EXPECT_LT(c.p_value, 0.01);  // (0 + 1) / 1001
+  EXPECT_DOUBLE_EQ(c.p_value, 1.0 / 1001);  // no resample as far from 0 as observed: (0 + 1) / (1000 + 1)
   const PairedComparison same = PairedBootstrap(a, a, 1000, 1);
   EXPECT_DOUBLE_EQ(same.mean_diff, 0);
   EXPECT_DOUBLE_EQ(same.p_value, 1.0);

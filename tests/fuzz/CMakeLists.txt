@@ -24,4 +24,4 @@ target_link_libraries(shard_fuzz_test PRIVATE GTest::gtest GTest::gtest_main fmt
 get_filename_component(domain ${CMAKE_CURRENT_SOURCE_DIR} NAME)
 gtest_discover_tests(shard_fuzz_test TEST_PREFIX "${domain}." WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
                      DISCOVERY_TIMEOUT 60
-                     PROPERTIES ENVIRONMENT "ASAN_OPTIONS=detect_leaks=1:abort_on_error=1" TIMEOUT 600)
+                     PROPERTIES ENVIRONMENT "ASAN_OPTIONS=detect_leaks=1:abort_on_error=1" TIMEOUT 600 LABELS fuzz)

@@ -26,3 +26,5 @@ target_compile_definitions(interop_test PRIVATE NAVIDRIVE_NODE="${NODE_EXECUTABL
 add_test(NAME interop.Polars.EveryShardKindBothWays
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/polars_test.sh ${CMAKE_BINARY_DIR}/bin ${INTEROP_DIR})
 set_tests_properties(interop.Polars.EveryShardKindBothWays PROPERTIES FIXTURES_REQUIRED interop_npm TIMEOUT 300)
+
+navidrive_label_script_tests()

@@ -6,7 +6,7 @@
 #include <set>
 #include <string_view>
 
-#include "clip/navidrive_jsonl.h"
+#include "release/navidrive_jsonl.h"
 #include "navi/generate.h"
 #include "navi/grounded.h"
 #include "navi/image.h"
@@ -65,7 +65,7 @@ TEST(Grounded, Directions) {
 
 TEST(Grounded, StopsBehindStoppedLeadVehicle) {
   ClipInput c = StraightClip("t0", 6.0);
-  c.command = "Keep_Straight";
+  c.command = command::Command::kKeepStraight;
   c.agents = {MakeAgent(0, "ped", "human.pedestrian.adult", 6, -8), MakeAgent(0, "car", "vehicle.car", 12, 0.3),
               MakeAgent(1, "ped", "human.pedestrian.adult", 6, -7.3), MakeAgent(1, "car", "vehicle.car", 12, 0.3)};
   const GroundedReply r = RunGrounded(c);
@@ -83,7 +83,7 @@ TEST(Grounded, StopsBehindStoppedLeadVehicle) {
 
 TEST(Grounded, StopsForPedestrianAheadEvenWhenTurning) {
   ClipInput c = StraightClip("t1", 4.0);
-  c.command = "Hard_Left";
+  c.command = command::Command::kHardLeft;
   c.accel_mps2 = {-1.5, 0};
   c.agents = {MakeAgent(0, "p", "human.pedestrian.adult", 8, 1), MakeAgent(1, "p", "human.pedestrian.adult", 8, 1.6)};
   const GroundedReply r = RunGrounded(c);
@@ -98,7 +98,7 @@ TEST(Grounded, StopsForPedestrianAheadEvenWhenTurning) {
 
 TEST(Grounded, TurnsAsCommandedAndFollowsMovingLead) {
   ClipInput turn = StraightClip("t2", 5.0, 9.0);
-  turn.command = "Hard_Left";
+  turn.command = command::Command::kHardLeft;
   turn.yaw_rate_rps = 0.2;
   const GroundedReply t = RunGrounded(turn);
   EXPECT_EQ(t.perception,
@@ -109,7 +109,7 @@ TEST(Grounded, TurnsAsCommandedAndFollowsMovingLead) {
   EXPECT_EQ(ClassifyAction(t.action), Intent::kLeft);
 
   ClipInput follow = StraightClip("t3", 8.0);
-  follow.command = "Keep_Straight";
+  follow.command = command::Command::kKeepStraight;
   follow.agents = {MakeAgent(0, "lead", "vehicle.car", 15, 0), MakeAgent(1, "lead", "vehicle.car", 17, 0),
                    MakeAgent(0, "cone", "movable_object.trafficcone", 5, 4)};
   const GroundedReply f = RunGrounded(follow);
@@ -121,7 +121,7 @@ TEST(Grounded, TurnsAsCommandedAndFollowsMovingLead) {
   EXPECT_EQ(ClassifyAction(f.action), Intent::kKeep);
 
   ClipInput stop = StraightClip("t4", 0.1);
-  stop.command = "Decelerate_Stop";
+  stop.command = command::Command::kDecelerateStop;
   EXPECT_EQ(RunGrounded(stop).action, "Remain stopped and wait until it is appropriate to move.");
 }
 
@@ -135,15 +135,15 @@ TEST(Score, ClassifiesActionsByEarliestCue) {
   EXPECT_EQ(ClassifyAction("Come to a complete stop before the crosswalk."), Intent::kStopSlow);
   EXPECT_EQ(ClassifyAction("Look around."), Intent::kUnknown);
   EXPECT_EQ(ClassifyAction("Keep an eye on the leftover debris."), Intent::kUnknown);  // no "keep" or "left" cue
-  EXPECT_EQ(IntentOfCommand("<Slight_Right>"), Intent::kRight);
-  EXPECT_EQ(IntentOfCommand("Decelerate_Stop"), Intent::kStopSlow);
+  EXPECT_EQ(IntentOfCommand(command::Command::kSlightRight), Intent::kRight);
+  EXPECT_EQ(IntentOfCommand(command::Command::kDecelerateStop), Intent::kStopSlow);
 }
 
 TEST(Prompt, RendersEgoStateCommandAndCameraOrder) {
   ClipInput c = StraightClip("tok", 5.0);
   c.accel_mps2 = {-0.86, 0.05};
   c.yaw_rate_rps = -0.02;
-  c.command = "Slight_Right";
+  c.command = command::Command::kSlightRight;
   auto r = RenderPrompt(PromptTemplates::Embedded(), c);
   ASSERT_TRUE(r.ok()) << r.status().ToString();
   const std::string user = r->user_before_images + r->user_after_images;
@@ -251,8 +251,8 @@ TEST(Replay, ReleasedRecordsByTokenWithReportOfMissing) {
   EXPECT_EQ(first.rfind("Perception: The vehicle is in an urban environment with construction fencing", 0), 0u);
 
   const std::string dir = testing::TempDir("replay");
-  clip::ImportOptions imp{jsonl, dir};
-  ASSERT_TRUE(clip::ImportNavidrive(imp).ok());
+  release::ImportOptions imp{jsonl, dir};
+  ASSERT_TRUE(release::ImportNavidrive(imp).ok());
   NaviGenOptions o;
   o.clips_path = dir + "/clips.arrow";
   o.backend = Backend::kReplay;
@@ -383,7 +383,7 @@ TEST(Score, ReleasedQwenReasoningAgainstReleasedCommands) {
   const std::string jsonl = kReasons + "/nuscenes_reasons_mini_val_Qwen_8B.jsonl";
   if (!std::filesystem::exists(jsonl)) GTEST_SKIP() << jsonl << " absent (no ../shared/data)";
   const std::string dir = testing::TempDir("score");
-  ASSERT_TRUE(clip::ImportNavidrive({jsonl, dir}).ok());
+  ASSERT_TRUE(release::ImportNavidrive({jsonl, dir}).ok());
   ScoreOptions o{dir + "/reasons.arrow", dir + "/commands.arrow", dir + "/score.json"};
   auto r = RunScore(o);
   ASSERT_TRUE(r.ok()) << r.status().ToString();

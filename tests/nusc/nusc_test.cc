@@ -8,7 +8,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "clip/navidrive_jsonl.h"
+#include "release/navidrive_jsonl.h"
 #include "nusc/can_bus.h"
 #include "nusc/geometry.h"
 #include "nusc/splits.h"
@@ -105,7 +105,7 @@ TEST(CanBus, Scene0103MatchesReleasedRecords) {
     ASSERT_GE(m, 0);
     EXPECT_LE(std::llabs((*can)[m].utime - it->second), 20000);
     const EgoState e = EgoStateFromCan((*can)[m]);
-    auto num = [](double v) { return std::stod(clip::FormatRounded(v)); };
+    auto num = [](double v) { return std::stod(release::FormatRounded(v)); };
     SCOPED_TRACE(it->first);
     EXPECT_EQ(num(e.speed_mps), r["vel_val"].get<double>());
     EXPECT_EQ(num(e.accel_mps2[0]), r["acc_val"][0].get<double>());

@@ -26,3 +26,5 @@ add_test(NAME pipeline.SameOutputs.MatchRecorded
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/same_outputs.sh --golden ${CMAKE_CURRENT_SOURCE_DIR}/same_outputs.sha256
                  ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/bin)
 set_tests_properties(pipeline.SameOutputs.MatchRecorded PROPERTIES TIMEOUT 900)
+
+navidrive_label_script_tests()

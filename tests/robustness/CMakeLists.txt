@@ -28,3 +28,5 @@ navidrive_test(robustness_tool_fuzz_test SOURCES tool_run.cc tool_fuzz_test.cc L
                TEST_PROPERTIES TIMEOUT 300)
 add_dependencies(robustness_tool_fuzz_test nusc-synth nusc-slice command-labeler navi-gen action-fit driver-sft eval-l2
                  shard)
+
+navidrive_label_script_tests()

@@ -14,6 +14,9 @@
 
 namespace navidrive::driver {
 
+// The numbers a target holds: the 12 future (x, y) waypoints, or the 12 (a, kappa) actions.
+inline constexpr int kTargetValues = 2 * clip::kNumFuture;
+
 inline constexpr int kNumFuture = clip::kNumFuture;
 inline constexpr int kNumPast = clip::kNumPast;
 // Numeric ego inputs of the MLP baseline: wp_past (12), speed, accel (2), yaw rate, command

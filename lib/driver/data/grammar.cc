@@ -110,13 +110,13 @@ const std::vector<int>& OutputGrammar::AllowedIds(int state, const Tokenizer& to
   return ids_cache_.emplace(state, std::move(ids)).first->second;
 }
 
-std::optional<std::array<double, 24>> ParsePairs(std::string_view text, int decimals_first, int decimals_second) {
+std::optional<std::array<double, kTargetValues>> ParsePairs(std::string_view text, int decimals_first, int decimals_second) {
   OutputGrammar g(decimals_first, decimals_second);
   if (!g.IsFinal(g.StepString(g.Start(), text))) return std::nullopt;
-  std::array<double, 24> out{};
+  std::array<double, kTargetValues> out{};
   std::string s(text);
   const char* p = s.c_str();
-  for (int k = 0; k < 24; ++k) {
+  for (int k = 0; k < kTargetValues; ++k) {
     while (*p && !(Digit(*p) || *p == '-')) ++p;
     char* end = nullptr;
     out[k] = std::strtod(p, &end);
@@ -235,8 +235,8 @@ bool StepBound::Feed(std::string_view bytes, Row* r) const {
   return CanComplete(*r, Decimals(r->number), lo, hi);
 }
 
-std::array<double, 24> StepBound::Clamp(const std::array<double, 24>& pairs, double speed_mps) const {
-  std::array<double, 24> out = pairs;
+std::array<double, kTargetValues> StepBound::Clamp(const std::array<double, kTargetValues>& pairs, double speed_mps) const {
+  std::array<double, kTargetValues> out = pairs;
   Row r = Start(speed_mps);
   for (int n = 0; n < 2 * kNumFuture; ++n) {
     const int64_t unit = Pow10(Decimals(n));

@@ -47,7 +47,7 @@ class OutputGrammar {
 };
 
 // Parses the 12 pairs of a grammar-conforming text (x1, y1, ..., x12, y12); nullopt otherwise.
-std::optional<std::array<double, 24>> ParsePairs(std::string_view text, int decimals_first = 2,
+std::optional<std::array<double, kTargetValues>> ParsePairs(std::string_view text, int decimals_first = 2,
                                                  int decimals_second = 2);
 
 // The step bound over the grammar's 24 numbers, read as they are written.
@@ -86,7 +86,7 @@ class StepBound {
   // a waypoint too far is moved onto the circle of B around the (moved) one before, its offset
   // rounded toward it; an acceleration is clamped to what the speed allows. Unchanged when
   // within.
-  std::array<double, 24> Clamp(const std::array<double, 24>& pairs, double speed_mps) const;
+  std::array<double, kTargetValues> Clamp(const std::array<double, kTargetValues>& pairs, double speed_mps) const;
 
  private:
   int Decimals(int number) const;

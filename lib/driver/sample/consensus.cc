@@ -11,8 +11,8 @@ namespace navidrive::driver {
 
 double MeanPairDistance(const Pairs& a, const Pairs& b) {
   double s = 0;
-  for (int i = 0; i < 12; ++i) s += std::hypot(a[2 * i] - b[2 * i], a[2 * i + 1] - b[2 * i + 1]);
-  return s / 12;
+  for (int i = 0; i < clip::kNumFuture; ++i) s += std::hypot(a[2 * i] - b[2 * i], a[2 * i + 1] - b[2 * i + 1]);
+  return s / clip::kNumFuture;
 }
 
 namespace {
@@ -39,7 +39,7 @@ int NearestCenter(const Pairs& sample, const std::vector<Pairs>& centers) {
 Pairs MedianOf(const std::vector<Pairs>& samples) {
   Pairs m{};
   std::vector<double> v(samples.size());
-  for (int j = 0; j < 24; ++j) {
+  for (int j = 0; j < kTargetValues; ++j) {
     for (size_t i = 0; i < samples.size(); ++i) v[i] = samples[i][j];
     m[j] = MedianOfValues(v);
   }
@@ -74,11 +74,11 @@ std::vector<Pairs> ConsensusCandidates(const std::vector<Pairs>& samples, int k,
     std::vector<int> count(total, 0);
     for (int i = 0; i < n; ++i) {
       ++count[assign[i]];
-      for (int j = 0; j < 24; ++j) sum[assign[i]][j] += samples[i][j];
+      for (int j = 0; j < kTargetValues; ++j) sum[assign[i]][j] += samples[i][j];
     }
     for (int c = 1; c < total; ++c) {
       if (count[c] == 0) continue;
-      for (int j = 0; j < 24; ++j) centers[c][j] = sum[c][j] / count[c];
+      for (int j = 0; j < kTargetValues; ++j) centers[c][j] = sum[c][j] / count[c];
     }
   }
   std::vector<int> size(total, 0);

@@ -27,7 +27,7 @@
 
 namespace navidrive::driver {
 
-using Pairs = std::array<double, 24>;
+using Pairs = std::array<double, kTargetValues>;
 
 // Mean displacement between two pair sequences (ADE when they are waypoints).
 double MeanPairDistance(const Pairs& a, const Pairs& b);

@@ -46,7 +46,7 @@ std::vector<DecodeRow> Sampler::StartRows(const std::vector<std::string>& tokens
   for (size_t r = 0; r < rows.size(); ++r) {
     const int k = static_cast<int>(r % S);
     rows[r].greedy = options_.greedy_first && k == 0;
-    rows[r].rng.seed(SeedFor(options_.seed, tokens[r / S], options_.first_row + k));
+    rows[r].rng.Seed(SeedFor(options_.seed, tokens[r / S], options_.first_row + k));
     rows[r].state = grammar_->Start();
     if (bound_) rows[r].bound = bound_->Start(r / S < speeds_mps.size() ? speeds_mps[r / S] : 0.0);
   }

@@ -45,8 +45,8 @@ Scored AllowedTokens(const float* logits, int vocab, const std::vector<int>* all
 }
 
 // One draw in proportion to the weights, walking them in the order given.
-int Draw(const Scored& cand, size_t keep, double kept, std::mt19937_64* rng) {
-  const double u = std::uniform_real_distribution<double>(0, kept)(*rng);
+int Draw(const Scored& cand, size_t keep, double kept, Rng* rng) {
+  const double u = rng->Uniform(0, kept);
   double acc = 0;
   for (size_t i = 0; i < keep; ++i) {
     acc += cand[i].first;
@@ -59,7 +59,7 @@ int Draw(const Scored& cand, size_t keep, double kept, std::mt19937_64* rng) {
 // mass top_p, then one draw in proportion to their weights. With top_p 1 every token is kept,
 // and the draw walks them in the grammar's order: the same distribution without a sort per row
 // and step (the sort was a tenth of predict's time at --top-p 1).
-int SampleNucleus(Scored cand, const PickOptions& o, std::mt19937_64* rng) {
+int SampleNucleus(Scored cand, const PickOptions& o, Rng* rng) {
   double cmx = -INFINITY;
   for (auto& [l, i] : cand) cmx = std::max(cmx, l);
   double total = 0;

@@ -3,12 +3,12 @@
 #pragma once
 
 #include <cstdint>
-#include <random>
 #include <string>
 #include <vector>
 
 #include "driver/data/grammar.h"
 #include "driver/data/tokenizer.h"
+#include "util/rng.h"
 
 namespace navidrive::driver {
 
@@ -18,7 +18,7 @@ struct DecodeRow {
   int state = 0;         // output-grammar state after ids
   bool done = false;     // </s> picked
   double logprob = 0;    // sum of the raw model log-probs of the picked tokens
-  std::mt19937_64 rng;
+  Rng rng;
   bool greedy = false;
   StepBound::Row bound;   // the step bound's view of ids (when the decode is bounded)
   int bound_redraws = 0;  // picks whose first draw would have crossed the bound

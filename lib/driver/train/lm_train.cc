@@ -16,6 +16,7 @@
 #include "util/hash.h"
 #include "util/logging.h"
 #include "util/progress.h"
+#include "util/rng.h"
 #include "driver/model/batch.h"
 #include "driver/model/checkpoint.h"
 #include "driver/train/collective_ops.h"
@@ -332,8 +333,8 @@ class LmTraining {
   Status Epoch(int epoch) {
     std::vector<int64_t> perm(n_);
     std::iota(perm.begin(), perm.end(), 0);
-    std::mt19937_64 rng(o_.seed * 1000003ULL + static_cast<uint64_t>(epoch));
-    std::shuffle(perm.begin(), perm.end(), rng);
+    Rng rng(Rng::Mix(o_.seed * 1000003ULL + static_cast<uint64_t>(epoch)));
+    rng.Shuffle(std::span<int64_t>(perm));
     Progress progress(fmt::format("driver-sft epoch {}/{}", epoch + 1, o_.epochs), TokenCount(train_enc_), "tokens");
     StepTotals epoch_totals;
     for (int64_t s = 0; s < steps_per_epoch_ && !stop_; ++s) {

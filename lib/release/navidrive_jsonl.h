@@ -15,9 +15,10 @@
 #include <string>
 #include <vector>
 
+#include "clip/clips_layout.h"
 #include "util/status.h"
 
-namespace navidrive::clip {
+namespace navidrive::release {
 
 // "(x, y, yaw), (x, y, yaw), ..." from n triples.
 std::string FormatWaypoints(const double* xyz, int n);
@@ -70,8 +71,8 @@ Status ImportNavidrive(const ImportOptions& options, ImportStats* stats = nullpt
 struct NavidriveRecord {
   std::string token;
   std::string command;  // without brackets
-  std::array<double, 12> wp_past{};
-  std::array<double, 36> wp_future{};
+  std::array<double, clip::kPastWidth> wp_past{};
+  std::array<double, clip::kFutureWidth> wp_future{};
   double vel_val = 0;
   std::array<double, 2> acc_val{};
   double yr_val = 0;
@@ -83,4 +84,4 @@ struct NavidriveRecord {
 // the Status carries the detail.
 Status ParseNavidriveLine(std::string_view line, NavidriveRecord* record, std::string* why_unusable);
 
-}  // namespace navidrive::clip
+}  // namespace navidrive::release

@@ -1,4 +1,4 @@
-#include "clip/navidrive_jsonl.h"
+#include "release/navidrive_jsonl.h"
 
 #include <charconv>
 #include <cmath>
@@ -21,7 +21,9 @@
 #include "util/logging.h"
 #include "util/progress.h"
 
-namespace navidrive::clip {
+namespace navidrive::release {
+
+using namespace navidrive::clip;
 namespace {
 
 std::string Fixed2(double v) {
@@ -110,9 +112,9 @@ std::string FormatRecordLine(const ExportRecord& r) {
   out += "], \"command\": ";
   AppendJsonString(&out, "<" + r.command + ">");
   out += ", \"wp_past\": ";
-  AppendJsonString(&out, FormatWaypoints(r.wp_past, 4));
+  AppendJsonString(&out, FormatWaypoints(r.wp_past, kNumPast));
   out += ", \"wp_future\": ";
-  AppendJsonString(&out, FormatWaypoints(r.wp_future, 12));
+  AppendJsonString(&out, FormatWaypoints(r.wp_future, kNumFuture));
   out += ", \"vel_val\": " + FormatRounded(r.speed_mps);
   out += ", \"acc_val\": [" + FormatRounded(r.accel_mps2[0]) + ", " + FormatRounded(r.accel_mps2[1]) + "]";
   out += ", \"yr_val\": " + FormatRounded(r.yaw_rate_rps);
@@ -223,6 +225,160 @@ Status ImportOptions::Check() const {
   return Status::Ok();
 }
 
+namespace {
+
+using simdjson::ondemand::value;
+
+// The required fields a record has shown so far.
+struct SeenFields {
+  bool token = false, command = false, past = false, future = false, vel = false, acc = false, yr = false;
+};
+
+Status Bad(std::string_view key, simdjson::error_code e) {
+  return Status::InvalidData("field '{}': {}", key, simdjson::error_message(e));
+}
+
+// A 1-element list in the released files; a plain string is accepted too. The last element is
+// the current keyframe's.
+Status ParseToken(value& v, NavidriveRecord* rec, SeenFields* seen) {
+  simdjson::ondemand::json_type type;
+  if (auto e = v.type().get(type)) return Bad("token", e);
+  std::string_view s;
+  if (type == simdjson::ondemand::json_type::array) {
+    simdjson::ondemand::array a;
+    if (auto e = v.get_array().get(a)) return Bad("token", e);
+    int n = 0;
+    for (auto item : a) {
+      if (auto e = item.get_string().get(s)) return Bad("token", e);
+      ++n;
+    }
+    if (n == 0) return Status::InvalidData("field 'token': empty list");
+  } else if (auto e = v.get_string().get(s)) {
+    return Bad("token", e);
+  }
+  rec->token = std::string(s);
+  seen->token = !rec->token.empty();
+  return Status::Ok();
+}
+
+Status ParseCommandField(value& v, NavidriveRecord* rec, SeenFields* seen, std::string* why) {
+  std::string_view s;
+  if (auto e = v.get_string().get(s)) return Bad("command", e);
+  *why = "unknown command";
+  NAVI_ASSIGN_OR_RETURN(command::Command c, command::ParseCommand(s));
+  rec->command = std::string(command::CommandName(c));
+  seen->command = true;
+  return Status::Ok();
+}
+
+// "(x, y, yaw), ..." with exactly kNumPast or kNumFuture tuples.
+Status ParseWaypoints(std::string_view key, value& v, NavidriveRecord* rec, SeenFields* seen) {
+  std::string_view s;
+  if (auto e = v.get_string().get(s)) return Bad(key, e);
+  const bool past = key == "wp_past";
+  const int want = past ? kNumPast : kNumFuture;
+  double buf[kFutureWidth];
+  int n = 0;
+  if (!ParseTuples(s, kValuesPerWaypoint, buf, &n, want) || n != want) {
+    return Status::InvalidData("field '{}': expected {} (x, y, yaw) tuples", key, want);
+  }
+  std::copy(buf, buf + kValuesPerWaypoint * want, past ? rec->wp_past.data() : rec->wp_future.data());
+  (past ? seen->past : seen->future) = true;
+  return Status::Ok();
+}
+
+Status ParseAccel(value& v, NavidriveRecord* rec, SeenFields* seen) {
+  simdjson::ondemand::array a;
+  if (auto e = v.get_array().get(a)) return Bad("acc_val", e);
+  int n = 0;
+  for (auto item : a) {
+    double d;
+    if (auto e = item.get_double().get(d)) return Bad("acc_val", e);
+    if (n < 2) rec->acc_val[n] = d;
+    ++n;
+  }
+  if (n != 2) return Status::InvalidData("field 'acc_val': expected 2 numbers, got {}", n);
+  seen->acc = true;
+  return Status::Ok();
+}
+
+Status ParseActionFuture(value& v, NavidriveRecord* rec) {
+  std::string_view s;
+  if (auto e = v.get_string().get(s)) return Bad("action_future", e);
+  double buf[2 * 64];
+  int n = 0;
+  if (!ParseTuples(s, 2, buf, &n, 64)) return Status::InvalidData("field 'action_future': expected (a, k) tuples");
+  rec->action_future.resize(n);
+  for (int i = 0; i < n; ++i) rec->action_future[i] = {buf[2 * i], buf[2 * i + 1]};
+  return Status::Ok();
+}
+
+Status ParseImagePaths(value& v, NavidriveRecord* rec) {
+  simdjson::ondemand::array a;
+  if (auto e = v.get_array().get(a)) return Bad("image_paths", e);
+  for (auto item : a) {
+    std::string_view s;
+    if (auto e = item.get_string().get(s)) return Bad("image_paths", e);
+    rec->image_paths.emplace_back(s);
+  }
+  return Status::Ok();
+}
+
+// A list of texts (joined by a blank line) or one text; anything else is no reason.
+Status ParseReasons(value& v, NavidriveRecord* rec) {
+  simdjson::ondemand::json_type type;
+  if (auto e = v.type().get(type)) return Bad("reasons", e);
+  std::string_view s;
+  if (type == simdjson::ondemand::json_type::array) {
+    simdjson::ondemand::array a;
+    if (auto e = v.get_array().get(a)) return Bad("reasons", e);
+    std::string joined;
+    int n = 0;
+    for (auto item : a) {
+      if (auto e = item.get_string().get(s)) return Bad("reasons", e);
+      joined += (n++ ? "\n\n" : "") + std::string(s);
+    }
+    if (n) rec->reason = std::move(joined);
+  } else if (type == simdjson::ondemand::json_type::string) {
+    if (auto e = v.get_string().get(s)) return Bad("reasons", e);
+    rec->reason = std::string(s);
+  }
+  return Status::Ok();
+}
+
+// One field of a record; fields the layout does not know are skipped.
+Status ParseField(std::string_view key, value& v, NavidriveRecord* rec, SeenFields* seen, std::string* why) {
+  if (key == "token") return ParseToken(v, rec, seen);
+  if (key == "command") return ParseCommandField(v, rec, seen, why);
+  if (key == "wp_past" || key == "wp_future") return ParseWaypoints(key, v, rec, seen);
+  if (key == "vel_val" || key == "yr_val") {
+    const bool vel = key == "vel_val";
+    if (auto e = v.get_double().get(vel ? rec->vel_val : rec->yr_val)) return Bad(key, e);
+    (vel ? seen->vel : seen->yr) = true;
+    return Status::Ok();
+  }
+  if (key == "acc_val") return ParseAccel(v, rec, seen);
+  if (key == "action_future") return ParseActionFuture(v, rec);
+  if (key == "image_paths") return ParseImagePaths(v, rec);
+  if (key == "reasons") return ParseReasons(v, rec);
+  return Status::Ok();
+}
+
+Status CheckRequired(const SeenFields& seen, std::string* why) {
+  for (const auto& [has, name] : {std::pair{seen.token, "token"}, {seen.command, "command"}, {seen.past, "wp_past"},
+                                  {seen.future, "wp_future"}, {seen.vel, "vel_val"}, {seen.acc, "acc_val"},
+                                  {seen.yr, "yr_val"}}) {
+    if (!has) {
+      *why = fmt::format("missing {}", name);
+      return Status::InvalidData("missing field '{}'", name);
+    }
+  }
+  why->clear();
+  return Status::Ok();
+}
+
+}  // namespace
+
 Status ParseNavidriveLine(std::string_view line, NavidriveRecord* rec, std::string* why) {
   thread_local simdjson::ondemand::parser parser;
   simdjson::padded_string padded(line);
@@ -231,122 +387,17 @@ Status ParseNavidriveLine(std::string_view line, NavidriveRecord* rec, std::stri
   *why = "malformed JSON";
   if (auto e = parser.iterate(padded).get(doc)) return Status::InvalidData("{}", simdjson::error_message(e));
   if (auto e = doc.get_object().get(obj)) return Status::InvalidData("{}", simdjson::error_message(e));
-  bool has_token = false, has_command = false, has_past = false, has_future = false, has_vel = false,
-       has_acc = false, has_yr = false;
+  SeenFields seen;
   for (auto field_result : obj) {
     simdjson::ondemand::field field;
     *why = "malformed JSON";
     if (auto e = std::move(field_result).get(field)) return Status::InvalidData("{}", simdjson::error_message(e));
     std::string_view key;
     if (auto e = field.unescaped_key().get(key)) return Status::InvalidData("{}", simdjson::error_message(e));
-    simdjson::ondemand::value v = field.value();
     *why = fmt::format("malformed {}", key);
-    auto bad = [&](simdjson::error_code e) { return Status::InvalidData("field '{}': {}", key, simdjson::error_message(e)); };
-    if (key == "token") {
-      // A 1-element list in the released files; a plain string is accepted too.
-      simdjson::ondemand::json_type type;
-      if (auto e = v.type().get(type)) return bad(e);
-      std::string_view s;
-      if (type == simdjson::ondemand::json_type::array) {
-        simdjson::ondemand::array a;
-        if (auto e = v.get_array().get(a)) return bad(e);
-        int n = 0;
-        for (auto item : a) {
-          if (auto e = item.get_string().get(s)) return bad(e);
-          ++n;
-        }
-        if (n == 0) return Status::InvalidData("field 'token': empty list");
-      } else if (auto e = v.get_string().get(s)) {
-        return bad(e);
-      }
-      rec->token = std::string(s);  // the last element: the current keyframe
-      has_token = !rec->token.empty();
-    } else if (key == "command") {
-      std::string_view s;
-      if (auto e = v.get_string().get(s)) return bad(e);
-      *why = "unknown command";
-      NAVI_ASSIGN_OR_RETURN(command::Command c, command::ParseCommand(s));
-      rec->command = std::string(command::CommandName(c));
-      has_command = true;
-    } else if (key == "wp_past" || key == "wp_future") {
-      std::string_view s;
-      if (auto e = v.get_string().get(s)) return bad(e);
-      const bool past = key == "wp_past";
-      const int want = past ? 4 : 12;
-      double buf[36];
-      int n = 0;
-      if (!ParseTuples(s, 3, buf, &n, want) || n != want) {
-        return Status::InvalidData("field '{}': expected {} (x, y, yaw) tuples", key, want);
-      }
-      std::copy(buf, buf + 3 * want, past ? rec->wp_past.data() : rec->wp_future.data());
-      (past ? has_past : has_future) = true;
-    } else if (key == "vel_val") {
-      if (auto e = v.get_double().get(rec->vel_val)) return bad(e);
-      has_vel = true;
-    } else if (key == "yr_val") {
-      if (auto e = v.get_double().get(rec->yr_val)) return bad(e);
-      has_yr = true;
-    } else if (key == "acc_val") {
-      simdjson::ondemand::array a;
-      if (auto e = v.get_array().get(a)) return bad(e);
-      int n = 0;
-      for (auto item : a) {
-        double d;
-        if (auto e = item.get_double().get(d)) return bad(e);
-        if (n < 2) rec->acc_val[n] = d;
-        ++n;
-      }
-      if (n != 2) return Status::InvalidData("field 'acc_val': expected 2 numbers, got {}", n);
-      has_acc = true;
-    } else if (key == "action_future") {
-      std::string_view s;
-      if (auto e = v.get_string().get(s)) return bad(e);
-      double buf[2 * 64];
-      int n = 0;
-      if (!ParseTuples(s, 2, buf, &n, 64)) return Status::InvalidData("field 'action_future': expected (a, k) tuples");
-      rec->action_future.resize(n);
-      for (int i = 0; i < n; ++i) rec->action_future[i] = {buf[2 * i], buf[2 * i + 1]};
-    } else if (key == "image_paths") {
-      simdjson::ondemand::array a;
-      if (auto e = v.get_array().get(a)) return bad(e);
-      for (auto item : a) {
-        std::string_view s;
-        if (auto e = item.get_string().get(s)) return bad(e);
-        rec->image_paths.emplace_back(s);
-      }
-    } else if (key == "reasons") {
-      simdjson::ondemand::json_type type;
-      if (auto e = v.type().get(type)) return bad(e);
-      std::string_view s;
-      if (type == simdjson::ondemand::json_type::array) {
-        simdjson::ondemand::array a;
-        if (auto e = v.get_array().get(a)) return bad(e);
-        std::string joined;
-        int n = 0;
-        for (auto item : a) {
-          if (auto e = item.get_string().get(s)) return bad(e);
-          joined += (n++ ? "\n\n" : "") + std::string(s);
-        }
-        if (n) rec->reason = std::move(joined);
-      } else if (type == simdjson::ondemand::json_type::string) {
-        if (auto e = v.get_string().get(s)) return bad(e);
-        rec->reason = std::string(s);
-      }
-    }
+    NAVI_RETURN_IF_ERROR(ParseField(key, field.value(), rec, &seen, why));
   }
-  auto missing = [&](const char* f) {
-    *why = fmt::format("missing {}", f);
-    return Status::InvalidData("missing field '{}'", f);
-  };
-  if (!has_token) return missing("token");
-  if (!has_command) return missing("command");
-  if (!has_past) return missing("wp_past");
-  if (!has_future) return missing("wp_future");
-  if (!has_vel) return missing("vel_val");
-  if (!has_acc) return missing("acc_val");
-  if (!has_yr) return missing("yr_val");
-  why->clear();
-  return Status::Ok();
+  return CheckRequired(seen, why);
 }
 
 namespace {
@@ -526,4 +577,4 @@ Status ImportNavidrive(const ImportOptions& o, ImportStats* stats_out) {
   return Status::Ok();
 }
 
-}  // namespace navidrive::clip
+}  // namespace navidrive::release

@@ -1,0 +1,153 @@
+// shard cat --out: shards joined into one file, as a concatenation of the parts of one run or a
+// union of different runs.
+#include "shard/inspect.h"
+
+#include <algorithm>
+#include <map>
+
+#include <nlohmann/json.hpp>
+
+#include "shard/metadata.h"
+
+namespace navidrive::shard {
+namespace {
+
+// Same column names and types, and the same declared kind.
+Status CheckSameSchema(const ShardReader& first, const ShardReader& r) {
+  const Schema& a = first.schema();
+  const Schema& b = r.schema();
+  bool same = a.fields.size() == b.fields.size();
+  for (size_t i = 0; same && i < b.fields.size(); ++i) {
+    same = a.fields[i].name == b.fields[i].name && a.fields[i].type.Equals(b.fields[i].type);
+  }
+  if (!same) {
+    return Status::InvalidData("{}: its columns differ from {}:\n{}vs\n{}", r.path(), first.path(), b.ToString(),
+                               a.ToString());
+  }
+  if (a.GetMetadata(kMetaSchema) != b.GetMetadata(kMetaSchema)) {
+    return Status::InvalidData("{}: schema '{}' differs from {}'s '{}'", r.path(), b.GetMetadata(kMetaSchema).value_or(""),
+                               first.path(), a.GetMetadata(kMetaSchema).value_or(""));
+  }
+  return Status::Ok();
+}
+
+// The readers' rows in order, re-batched to options.batch_rows.
+Status WriteConcatenation(const std::vector<std::unique_ptr<ShardReader>>& readers, const std::string& out_path,
+                          Schema schema, const WriterOptions& options) {
+  NAVI_ASSIGN_OR_RETURN(auto writer, ShardWriter::Open(out_path, std::move(schema), options));
+  RecordBatchBuilder& builder = writer->builder();
+  for (const auto& r : readers) {
+    for (int b = 0; b < r->num_batches(); ++b) {
+      NAVI_ASSIGN_OR_RETURN(RecordBatch batch, r->ReadBatch(b));
+      int64_t row = 0;
+      while (row < batch.num_rows) {
+        const int64_t room = options.batch_rows - builder.num_rows();
+        const int64_t n = std::min(room, batch.num_rows - row);
+        for (int c = 0; c < builder.num_columns(); ++c) {
+          NAVI_RETURN_IF_ERROR(AppendSlice(batch.columns[c], row, row + n, &builder.column(c)).WithContext(r->path()));
+        }
+        NAVI_RETURN_IF_ERROR(writer->EndRows(n));
+        row += n;
+      }
+    }
+  }
+  return writer->Finish();
+}
+
+}  // namespace
+
+Status UnionShards(const std::vector<std::string>& inputs, const std::string& out_path, const WriterOptions& options) {
+  if (inputs.empty()) return Status::InvalidArgument("no input shards to join");
+  ReaderOptions read_options;
+  read_options.check_utf8 = true;
+  std::vector<std::unique_ptr<ShardReader>> readers;
+  std::map<std::string, std::string> source_of_token;
+  nlohmann::ordered_json sources = nlohmann::ordered_json::array();
+  for (const std::string& path : inputs) {
+    NAVI_ASSIGN_OR_RETURN(auto r, ShardReader::Open(path, read_options));
+    if (!readers.empty()) NAVI_RETURN_IF_ERROR(CheckSameSchema(*readers[0], *r));
+    if (r->schema().FieldIndex("token") >= 0) {
+      NAVI_ASSIGN_OR_RETURN(auto tokens, ReadStringColumn(*r, "token"));
+      for (const auto& t : tokens) {
+        if (!t) continue;
+        auto [it, added] = source_of_token.emplace(*t, path);
+        if (!added) return Status::InvalidData("token {} is in both {} and {}: a union joins disjoint rows", *t, it->second, path);
+      }
+    }
+    nlohmann::ordered_json meta = nlohmann::ordered_json::object();
+    for (const auto& [k, v] : r->schema().metadata) meta[k] = v;
+    sources.push_back({{"path", path}, {"rows", r->num_rows()}, {"metadata", meta}});
+    readers.push_back(std::move(r));
+  }
+  // The first source's schema, its run metadata replaced by every source's: the union was made by
+  // none of their runs alone.
+  Schema schema = readers[0]->schema();
+  const auto kind = schema.GetMetadata(kMetaSchema);
+  const auto version = schema.GetMetadata(kMetaSchemaVersion);
+  schema.metadata.clear();
+  if (kind) schema.SetMetadata(kMetaSchema, *kind);
+  if (version) schema.SetMetadata(kMetaSchemaVersion, *version);
+  schema.SetMetadata("navidrive.union_sources", sources.dump());
+  return WriteConcatenation(readers, out_path, std::move(schema), options);
+}
+
+Status ConcatShards(const std::vector<std::string>& inputs, const std::string& out_path, const WriterOptions& options) {
+  if (inputs.empty()) return Status::InvalidArgument("no input shards to concatenate");
+  std::vector<std::unique_ptr<ShardReader>> readers;
+  ReaderOptions read_options;
+  read_options.check_utf8 = true;  // no invalid string is copied into the output
+  for (const std::string& path : inputs) {
+    NAVI_ASSIGN_OR_RETURN(auto r, ShardReader::Open(path, read_options));
+    if (!readers.empty()) {
+      const Schema& first = readers[0]->schema();
+      const Schema& s = r->schema();
+      bool same = first.fields.size() == s.fields.size();
+      for (size_t i = 0; same && i < s.fields.size(); ++i) {
+        same = first.fields[i].name == s.fields[i].name && first.fields[i].type.Equals(s.fields[i].type);
+      }
+      if (!same) {
+        return Status::InvalidData("{}: its columns differ from {}:\n{}vs\n{}", path, inputs[0], s.ToString(),
+                                   first.ToString());
+      }
+      // Parts of one run differ only in their part key.
+      auto without_part = [](KeyValueMetadata m) {
+        std::erase_if(m, [](const auto& kv) { return kv.first == kMetaPart; });
+        return m;
+      };
+      if (without_part(first.metadata) != without_part(s.metadata)) {
+        return Status::InvalidData("{}: its metadata (producer, parameters or input hashes) differs from {}'s", path,
+                                   inputs[0]);
+      }
+      if (first.GetMetadata(kMetaSchema) != s.GetMetadata(kMetaSchema)) {
+        return Status::InvalidData("{}: schema '{}' differs from {}'s '{}'", path,
+                                   s.GetMetadata(kMetaSchema).value_or(""), inputs[0],
+                                   first.GetMetadata(kMetaSchema).value_or(""));
+      }
+    }
+    readers.push_back(std::move(r));
+  }
+  // Parts of a sharded run must be all of 0/N .. N-1/N, in order; the merged file is whole.
+  Schema merged_schema = readers[0]->schema();
+  const auto first_part = merged_schema.GetMetadata(kMetaPart);
+  if (first_part) {
+    const int n = static_cast<int>(readers.size());
+    const size_t slash = first_part->find('/');
+    const std::string of = slash == std::string::npos ? "?" : first_part->substr(slash + 1);
+    if (of != std::to_string(n)) {
+      return Status::InvalidData("{} parts given, but {} is part {} (give all parts of one run, in order)", n,
+                                 inputs[0], *first_part);
+    }
+    for (int i = 0; i < n; ++i) {
+      const std::string want = std::to_string(i) + "/" + std::to_string(n);
+      const std::string have = readers[i]->schema().GetMetadata(kMetaPart).value_or("(none)");
+      if (have != want) {
+        return Status::InvalidData("{}: is part {}, expected part {} (give all parts of one run, in order)",
+                                   inputs[i], have, want);
+      }
+    }
+    std::erase_if(merged_schema.metadata, [](const auto& kv) { return kv.first == kMetaPart; });
+  }
+  return WriteConcatenation(readers, out_path, std::move(merged_schema), options);
+}
+
+}  // namespace navidrive::shard

@@ -1,0 +1,23 @@
+// The one way navidrive writes JSON: values built as nlohmann::ordered_json (keys in the order
+// given), strings escaped by nlohmann, so a scene name or flag value holding quotes, backslashes
+// or newlines still makes valid JSON. Shard params and the tools' stdout lines use the spaced
+// layout Python's json.dumps writes ({"a": 1, "b": [2, 3]}).
+#pragma once
+
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+namespace navidrive {
+
+using Json = nlohmann::ordered_json;
+
+// `value` with ", " and ": " between items. Floating-point numbers are written as the shortest
+// decimal that reads back to the same double ("0.5", "30", "1e-05"); NaN and infinities, which
+// JSON cannot hold, as null. Invalid UTF-8 in a string becomes U+FFFD.
+std::string DumpSpaced(const Json& value);
+
+// `value` with no spaces (nlohmann's own layout), invalid UTF-8 replaced as above.
+std::string DumpCompact(const Json& value);
+
+}  // namespace navidrive
