@@ -175,7 +175,7 @@ class MlpModel final : public DriverModel {
     const double* p = pred.data_ptr<double>();
     for (size_t i = 0; i < ex.size(); ++i) {
       Pairs xy;
-      std::copy(p + 24 * i, p + 24 * (i + 1), xy.begin());
+      std::copy(p + kTargetValues * i, p + kTargetValues * (i + 1), xy.begin());
       NAVI_RETURN_IF_ERROR(out->AppendRow(ex[i].token, {}, {}, {xy}, 0));
     }
     sum->rows = sum->candidates = static_cast<int64_t>(ex.size());

@@ -174,10 +174,10 @@ Status AppendClip(shard::ShardWriter& w, const Row& r, const std::string& scene_
   NAVI_RETURN_IF_ERROR(w.column<shard::StringBuilder>("token").Append(r.token));
   NAVI_RETURN_IF_ERROR(w.column<shard::StringBuilder>("scene_name").Append(scene_name));
   w.column<shard::NumericBuilder<int64_t>>("timestamp_us").Append(0);
-  double past[12];
-  std::fill(past, past + 12, kNaN);
+  double past[clip::kPastWidth];
+  std::fill(past, past + clip::kPastWidth, kNaN);
   w.column<shard::FixedSizeListBuilder>("wp_past").AppendValues(past);
-  double future[36];
+  double future[clip::kFutureWidth];
   FutureFromGt(r.gt, future);
   w.column<shard::FixedSizeListBuilder>("wp_future").AppendValues(future);
   w.column<shard::NumericBuilder<double>>("speed_mps").Append(kNaN);

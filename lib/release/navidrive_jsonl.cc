@@ -18,6 +18,7 @@
 #include "util/cli.h"
 #include "util/file.h"
 #include "util/hash.h"
+#include "util/json.h"
 #include "util/logging.h"
 #include "util/progress.h"
 
@@ -30,22 +31,6 @@ std::string Fixed2(double v) {
   char buf[64];
   std::snprintf(buf, sizeof(buf), "%.2f", static_cast<double>(static_cast<float>(v)));
   return buf;
-}
-
-void AppendJsonString(std::string* out, std::string_view s) {
-  out->push_back('"');
-  for (char ch : s) {
-    const unsigned char c = static_cast<unsigned char>(ch);
-    if (c == '"' || c == '\\') {
-      out->push_back('\\');
-      out->push_back(ch);
-    } else if (c < 0x20) {
-      *out += fmt::format("\\u{:04x}", c);
-    } else {
-      out->push_back(ch);
-    }
-  }
-  out->push_back('"');
 }
 
 // Parses "(a, b, c), (d, e, f)" into exactly `n` tuples of `arity` numbers.
@@ -108,20 +93,20 @@ std::string FormatRounded(double v) {
 
 std::string FormatRecordLine(const ExportRecord& r) {
   std::string out = "{\"token\": [";
-  AppendJsonString(&out, r.token);
+  AppendJsonString(r.token, &out);
   out += "], \"command\": ";
-  AppendJsonString(&out, "<" + r.command + ">");
+  AppendJsonString("<" + r.command + ">", &out);
   out += ", \"wp_past\": ";
-  AppendJsonString(&out, FormatWaypoints(r.wp_past, kNumPast));
+  AppendJsonString(FormatWaypoints(r.wp_past, kNumPast), &out);
   out += ", \"wp_future\": ";
-  AppendJsonString(&out, FormatWaypoints(r.wp_future, kNumFuture));
+  AppendJsonString(FormatWaypoints(r.wp_future, kNumFuture), &out);
   out += ", \"vel_val\": " + FormatRounded(r.speed_mps);
   out += ", \"acc_val\": [" + FormatRounded(r.accel_mps2[0]) + ", " + FormatRounded(r.accel_mps2[1]) + "]";
   out += ", \"yr_val\": " + FormatRounded(r.yaw_rate_rps);
   out += ", \"image_paths\": [";
   for (size_t i = 0; i < r.image_paths.size(); ++i) {
     if (i) out += ", ";
-    AppendJsonString(&out, r.image_paths[i]);
+    AppendJsonString(r.image_paths[i], &out);
   }
   out += "]";
   if (!r.action_future.empty()) {
@@ -130,11 +115,11 @@ std::string FormatRecordLine(const ExportRecord& r) {
       actions += fmt::format("{}({:.4f}, {:.4f})", i ? ", " : "", r.action_future[i][0], r.action_future[i][1]);
     }
     out += ", \"action_future\": ";
-    AppendJsonString(&out, actions);
+    AppendJsonString(actions, &out);
   }
   if (r.reason) {
     out += ", \"reasons\": [";
-    AppendJsonString(&out, *r.reason);
+    AppendJsonString(*r.reason, &out);
     out += "]";
   }
   out += "}\n";
@@ -164,9 +149,7 @@ Result<std::vector<std::optional<std::string>>> ReadAligned(const std::string& p
                                                             const std::vector<std::string>& clip_tokens,
                                                             const std::string& clips_path) {
   if (path.empty()) return std::vector<std::optional<std::string>>{};
-  NAVI_ASSIGN_OR_RETURN(TokenStrings t, ReadTokenStrings(path, kind, column));
-  NAVI_RETURN_IF_ERROR(CheckRowAligned(clip_tokens, clips_path, t.tokens, path));
-  return std::move(t.values);
+  return ReadAlignedStrings(path, kind, column, clip_tokens, clips_path);
 }
 
 ExportRecord ClipRecord(const ClipsBatch& batch, int64_t i) {

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <string>
+#include <string_view>
 
 #include <nlohmann/json.hpp>
 
@@ -19,5 +20,11 @@ std::string DumpSpaced(const Json& value);
 
 // `value` with no spaces (nlohmann's own layout), invalid UTF-8 replaced as above.
 std::string DumpCompact(const Json& value);
+
+// Appends `s` as a JSON string literal, escaped as nlohmann escapes it (\" \\ \b \f \n \r \t, other
+// control characters as \u00xx), for writers that stream many values (shard cat, the released
+// record layout) without building a Json for each. The bytes of `s` pass through otherwise: the
+// callers hold text the shard reader has checked to be UTF-8.
+void AppendJsonString(std::string_view s, std::string* out);
 
 }  // namespace navidrive

@@ -35,5 +35,20 @@ TEST(Json, WhatJsonCannotHoldIsNullOrReplaced) {
   EXPECT_EQ(Json::parse(DumpSpaced(bad)).get<std::string>(), "ok \xef\xbf\xbd end");
 }
 
+// The streaming escaper writes what nlohmann writes, for every ASCII byte and for UTF-8 text.
+TEST(Json, AppendJsonStringEscapesAsNlohmannDoes) {
+  for (int c = 0; c < 128; ++c) {
+    const std::string s = "a" + std::string(1, static_cast<char>(c)) + "b";
+    std::string ours;
+    AppendJsonString(s, &ours);
+    EXPECT_EQ(ours, Json(s).dump()) << "byte " << c;
+    EXPECT_EQ(Json::parse(ours).get<std::string>(), s) << "byte " << c;
+  }
+  const std::string text = "Perception: a \"bus\" ahead\n\nAction: slow down \xe2\x80\x94 then stop";
+  std::string ours;
+  AppendJsonString(text, &ours);
+  EXPECT_EQ(ours, Json(text).dump());
+}
+
 }  // namespace
 }  // namespace navidrive

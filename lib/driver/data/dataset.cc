@@ -193,24 +193,23 @@ Result<std::vector<Example>> ClipExamples(const ShardPaths& paths, const PromptO
   return out;
 }
 
-// A row-aligned string column of the declared `kind`.
-Result<clip::TokenStrings> ReadAligned(const std::string& path, std::string_view kind, std::string_view column,
-                                       const std::vector<Example>& examples, const std::string& clips_path) {
+// A row-aligned string column of the declared `kind` (an empty shard fails the row count).
+Result<std::vector<std::optional<std::string>>> ReadAligned(const std::string& path, std::string_view kind,
+                                                            std::string_view column,
+                                                            const std::vector<Example>& examples,
+                                                            const std::string& clips_path) {
   NAVI_RETURN_IF_ERROR(CheckShardPath(path, kind));
-  NAVI_ASSIGN_OR_RETURN(clip::TokenStrings t, clip::ReadTokenStrings(path, kind, column));
-  if (t.tokens.empty()) return Status::InvalidData("{} shard {} has no rows", kind, path);
   std::vector<std::string> clip_tokens;
   for (const Example& e : examples) clip_tokens.push_back(e.token);
-  NAVI_RETURN_IF_ERROR(clip::CheckRowAligned(clip_tokens, clips_path, t.tokens, path));
-  return t;
+  return clip::ReadAlignedStrings(path, kind, column, clip_tokens, clips_path);
 }
 
 // The prompt's command line and the MLP's one-hot.
 Status AddCommands(const ShardPaths& paths, const PromptOptions& options, std::vector<Example>* out) {
-  NAVI_ASSIGN_OR_RETURN(clip::TokenStrings t, ReadAligned(paths.commands, "commands", "command", *out, paths.clips));
+  NAVI_ASSIGN_OR_RETURN(const auto values, ReadAligned(paths.commands, "commands", "command", *out, paths.clips));
   for (size_t i = 0; i < out->size(); ++i) {
     Example& e = (*out)[i];
-    auto c = command::ParseCommand(t.values[i].value_or(""));
+    auto c = command::ParseCommand(values[i].value_or(""));
     if (!c.ok()) return c.status().WithContext(fmt::format("{}: row {} (token {})", paths.commands, i, e.token));
     e.ego[kCommandFeatureBegin + static_cast<int>(*c)] = 1.0;
     if (options.command) e.user += "Command: " + std::string(command::CommandName(*c)) + ".\n";
@@ -219,10 +218,10 @@ Status AddCommands(const ShardPaths& paths, const PromptOptions& options, std::v
 }
 
 Status AddReasons(const ShardPaths& paths, std::vector<Example>* out, AssembleStats* st) {
-  NAVI_ASSIGN_OR_RETURN(clip::TokenStrings t, ReadAligned(paths.reasons, "reasons", "text", *out, paths.clips));
+  NAVI_ASSIGN_OR_RETURN(const auto values, ReadAligned(paths.reasons, "reasons", "text", *out, paths.clips));
   for (size_t i = 0; i < out->size(); ++i) {
-    if (!t.values[i] || t.values[i]->empty()) ++st->without_reason;
-    (*out)[i].reasoning = t.values[i].value_or("");
+    if (!values[i] || values[i]->empty()) ++st->without_reason;
+    (*out)[i].reasoning = values[i].value_or("");
   }
   if (st->without_reason > 0) {
     log::Warn("{}: {} of {} rows have no reasoning text; their prompts carry none", paths.reasons, st->without_reason,
