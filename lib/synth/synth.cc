@@ -14,6 +14,7 @@
 #include "synth/render.h"
 #include "synth/scenario.h"
 #include "util/file.h"
+#include "util/json.h"
 #include "util/logging.h"
 #include "util/progress.h"
 
@@ -254,9 +255,9 @@ struct Writer {
     const std::string scene_token = Token(kTScene, static_cast<uint64_t>(index));
     fmt::format_to(std::back_inserter(scene->Row()),
                    "{{\"token\": \"{}\", \"log_token\": \"{}\", \"nbr_samples\": {}, \"first_sample_token\": \"{}\", "
-                   "\"last_sample_token\": \"{}\", \"name\": \"{}\", \"description\": \"{}\"}}",
+                   "\"last_sample_token\": \"{}\", \"name\": {}, \"description\": {}}}",
                    scene_token, Token(kTLog, static_cast<uint64_t>(p.log)), n, p.sample_tokens.front(),
-                   p.sample_tokens.back(), name, "synthetic: " + p.sc.description);
+                   p.sample_tokens.back(), JsonQuoted(name), JsonQuoted("synthetic: " + p.sc.description));
     for (int k = 0; k < n; ++k) {
       fmt::format_to(std::back_inserter(sample->Row()),
                      "{{\"token\": \"{}\", \"timestamp\": {}, \"prev\": \"{}\", \"next\": \"{}\", \"scene_token\": \"{}\"}}",
