@@ -8,6 +8,7 @@
 #include <string>
 
 #include "clip/slicer.h"
+#include "command/labeler.h"
 #include "nusc/splits.h"
 #include "release/navidrive_jsonl.h"
 #include "release/slice.h"
@@ -80,19 +81,49 @@ void AddSliceFlags(CLI::App* app, SliceFlags* f) {
       ->capture_default_str();
 }
 
-void AddImport(cli::Tool& tool, release::ImportOptions* o) {
+struct ImportFlags {
+  release::ImportOptions o;
+  std::string command_source = "endpoint", on_bad_reason = "error";
+  double max_scene_gap_ms = 50;
+};
+
+Status RunImport(ImportFlags& f) {
+  NAVI_ASSIGN_OR_RETURN(f.o.command_source, command::ParseSource(f.command_source));
+  f.o.skip_bad_reason = f.on_bad_reason == "skip";
+  f.o.max_scene_gap_us = static_cast<int64_t>(f.max_scene_gap_ms * 1000);
+  std::vector<FlagPath> outputs;
+  for (const char* name : {"clips.arrow", "commands.arrow", "reasons.arrow", "actions.arrow"}) {
+    outputs.push_back({"--out", (std::filesystem::path(f.o.out_dir) / name).string()});
+  }
+  NAVI_RETURN_IF_ERROR(CheckOutputsDistinct(outputs, {{"jsonl", f.o.jsonl_path}}));
+  return release::ImportNavidrive(f.o);
+}
+
+void AddImport(cli::Tool& tool, ImportFlags* f) {
   CLI::App* import_cmd = tool.AddSubcommand(
-      "import-navidrive", "Released JSONL records -> DIR/clips.arrow, commands.arrow, reasons.arrow, actions.arrow",
-      [o]() -> Status {
-        std::vector<FlagPath> outputs;
-        for (const char* name : {"clips.arrow", "commands.arrow", "reasons.arrow", "actions.arrow"}) {
-          outputs.push_back({"--out", (std::filesystem::path(o->out_dir) / name).string()});
-        }
-        NAVI_RETURN_IF_ERROR(CheckOutputsDistinct(outputs, {{"jsonl", o->jsonl_path}}));
-        return release::ImportNavidrive(*o);
-      });
-  import_cmd->add_option("jsonl", o->jsonl_path, "Released records (JSON Lines)")->required();
-  import_cmd->add_option("--out", o->out_dir, "Output directory")->required();
+      "import-navidrive",
+      "Released JSONL records (any of the paper's layouts) -> DIR/clips.arrow, commands.arrow, reasons.arrow, "
+      "actions.arrow",
+      [f]() { return RunImport(*f); });
+  import_cmd->add_option("jsonl", f->o.jsonl_path, "Released records (JSON Lines)")->required();
+  import_cmd->add_option("--out", f->o.out_dir, "Output directory")->required();
+  import_cmd->add_option("--command-source", f->command_source,
+                         "For records without a command: endpoint (the paper's rule, from the 6 s endpoint: it leaks "
+                         "the future) or past-heading (from the past trajectory only)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"endpoint", "past-heading"}));
+  import_cmd->add_option("--dataroot", f->o.dataroot,
+                         "Name each record's scene from this dataroot: its sample token, else the keyframe nearest "
+                         "its CAM_FRONT time (e.g. ../shared/data/nuscenes-traj-train)");
+  import_cmd->add_option("--version", f->o.version, "The dataroot's table folder")->capture_default_str();
+  import_cmd->add_option("--max-scene-gap-ms", f->max_scene_gap_ms,
+                         "With --dataroot: the farthest a keyframe may be from a record's CAM_FRONT time")
+      ->capture_default_str();
+  import_cmd->add_option("--on-bad-reason", f->on_bad_reason,
+                         "A reasons field that is empty, not text or over 64 kB: error (the row is unusable, named "
+                         "with its line) or skip (the row is kept without reasoning and counted)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"error", "skip"}));
 }
 
 void AddExport(cli::Tool& tool, release::ExportOptions* o) {
@@ -158,8 +189,8 @@ int main(int argc, char** argv) {
   SliceFlags slice;
   AddSliceFlags(&tool.app(), &slice);
   tool.SetMainBody([&] { return RunSlice(slice); });
-  release::ImportOptions import_options;
-  AddImport(tool, &import_options);
+  ImportFlags import_flags;
+  AddImport(tool, &import_flags);
   release::ExportOptions export_options;
   AddExport(tool, &export_options);
   SceneListFlags scenes;

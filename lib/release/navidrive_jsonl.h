@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "clip/clips_layout.h"
+#include "command/labeler.h"
 #include "util/status.h"
 
 namespace navidrive::release {
@@ -48,11 +49,27 @@ struct ExportOptions {
 };
 Status ExportNavidrive(const ExportOptions& options);
 
-// import-navidrive: the released layout (also the authors' full Qwen-32B / Gemini files) ->
-// DIR/clips.arrow, commands.arrow, reasons.arrow, actions.arrow (same rows, same order).
+// import-navidrive: the released layouts (the mini records, the authors' full Qwen-32B and
+// Gemini files) -> DIR/clips.arrow, commands.arrow, reasons.arrow, actions.arrow (same rows, same
+// order). Every layout the paper's repository released is read, row by row:
+// - a record without "command" gets one derived from its waypoints (`command_source`: the
+//   paper's endpoint rule, which leaks the future, or the leak-free past-heading rule);
+// - waypoints may be (x, y, yaw) or (x, y) tuples; without yaw it is taken from the path (the
+//   heading of each step, carried over steps under 5 cm) and the rows are counted;
+// - numbers may have any count of decimals;
+// - with `dataroot`, each record's scene is the one whose keyframe lies nearest its CAM_FRONT
+//   time (within max_scene_gap_us), so that a scene-level split is possible.
+// What was derived is logged and recorded in the shards' params.
 struct ImportOptions {
   std::string jsonl_path;
   std::string out_dir;
+  command::Source command_source = command::Source::kEndpoint;  // for records without a command
+  std::string dataroot;                // optional: name each record's scene from these keyframes
+  std::string version = "v1.0-trainval";  // the dataroot's table folder
+  int64_t max_scene_gap_us = 50000;
+  // A reasons field that is empty or not text: refused with its line (false), or the row kept
+  // without reasoning and counted (true, --on-bad-reason skip).
+  bool skip_bad_reason = false;
   Status Check() const;
 };
 
@@ -60,28 +77,42 @@ struct ImportStats {
   int64_t lines = 0;
   int64_t rows = 0;
   std::map<std::string, int64_t> unusable;  // reason -> count
+  int64_t derived_commands = 0;  // rows whose command came from command_source
+  int64_t yaw_from_path = 0;     // rows whose waypoints had no yaw
+  int64_t bad_reasons = 0;       // rows kept without reasoning (skip_bad_reason)
+  int64_t scenes = 0;            // distinct scene names (with a dataroot)
 };
 
 // Rows that cannot be used (malformed JSON, missing or malformed required fields, unknown
-// command, duplicate token) are left out of every shard and counted by reason; the import fails
-// only when no row is usable or the file cannot be read.
+// command, duplicate token, no keyframe near its time) are left out of every shard and counted by
+// reason, each logged with its line; the import fails only when no row is usable or the file
+// cannot be read.
 Status ImportNavidrive(const ImportOptions& options, ImportStats* stats = nullptr);
 
 // One parsed record (exposed for tests and other importers).
 struct NavidriveRecord {
   std::string token;
-  std::string command;  // without brackets
+  std::string command;  // without brackets; empty when the record has none
   std::array<double, clip::kPastWidth> wp_past{};
   std::array<double, clip::kFutureWidth> wp_future{};
+  bool yaw_from_path = false;  // the record's waypoints were (x, y) pairs
   double vel_val = 0;
   std::array<double, 2> acc_val{};
   double yr_val = 0;
   std::vector<std::array<double, 2>> action_future;
   std::vector<std::string> image_paths;
   std::optional<std::string> reason;
+  bool bad_reason = false;  // "reasons" present but empty or not text (the parse then fails unless skipping)
 };
 // Parses one line; on failure *why_unusable names the reason class ("malformed JSON", ...) and
-// the Status carries the detail.
-Status ParseNavidriveLine(std::string_view line, NavidriveRecord* record, std::string* why_unusable);
+// the Status carries the detail. `skip_bad_reason`: see ImportOptions.
+Status ParseNavidriveLine(std::string_view line, NavidriveRecord* record, std::string* why_unusable,
+                          bool skip_bad_reason = false);
+
+// The relative yaw of each waypoint of an (x, y) path, filled into the third value of each
+// (x, y, yaw) triple: past waypoints face the next one (the last, the ego origin), future ones
+// the step from the one before (the first, from the origin); a step under 5 cm keeps its
+// neighbour's heading (0 at the origin).
+void YawFromPath(double* wp_past /* kNumPast x 3 */, double* wp_future /* kNumFuture x 3 */);
 
 }  // namespace navidrive::release

@@ -1,0 +1,234 @@
+// import-navidrive on every layout the paper released: the Gemini records (no command, scenes
+// from a dataroot's keyframes, checked by a brute-force second computation over the tables),
+// (x, y) waypoints, other decimals, bad reasoning, and files mixing layouts.
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "clip/row_shards.h"
+#include "command/command.h"
+#include "command/commands_shard.h"
+#include "release/navidrive_jsonl.h"
+#include "shard/metadata.h"
+#include "shard/reader.h"
+
+namespace navidrive::release {
+namespace {
+
+const std::string kData = "../shared/data";
+
+std::string TempDir(const std::string& name) {
+  auto dir = std::filesystem::temp_directory_path() / ("navidrive_release_test_" + std::to_string(::getpid())) / name;
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  return dir.string();
+}
+
+nlohmann::json ReadJson(const std::string& path) {
+  std::ifstream in(path);
+  return nlohmann::json::parse(in);
+}
+
+std::vector<nlohmann::json> ReadJsonl(const std::string& path) {
+  std::vector<nlohmann::json> out;
+  std::ifstream in(path);
+  for (std::string line; std::getline(in, line);)
+    if (!line.empty()) out.push_back(nlohmann::json::parse(line));
+  return out;
+}
+
+// The scene_name column of a clips shard, row by row.
+std::vector<std::string> SceneNames(const std::string& clips) {
+  auto r = shard::ShardReader::Open(clips);
+  EXPECT_TRUE(r.ok());
+  auto names = shard::ReadStringColumn(**r, "scene_name");
+  EXPECT_TRUE(names.ok());
+  std::vector<std::string> out;
+  for (const auto& n : *names) out.push_back(n.value_or(""));
+  return out;
+}
+
+nlohmann::json Params(const std::string& path) {
+  auto r = shard::ShardReader::Open(path);
+  EXPECT_TRUE(r.ok());
+  return nlohmann::json::parse(shard::ShardMetadata::FromSchema((*r)->schema()).params_json);
+}
+
+// The CAM_FRONT time in a record's image paths ("...__CAM_FRONT__1532708431012673.jpg").
+int64_t CamFrontTime(const nlohmann::json& record) {
+  for (const auto& p : record["image_paths"]) {
+    const std::string s = p;
+    const size_t at = s.find("__CAM_FRONT__");
+    if (at != std::string::npos) return std::stoll(s.substr(at + 13));
+  }
+  return -1;
+}
+
+TEST(Import, GeminiRecordsAllImportWithTheirScenes) {
+  const std::string records = kData + "/navidrive-reasons/nuscenes_reasons_gemini_train.jsonl";
+  const std::string root = kData + "/nuscenes-traj-train";
+  if (!std::filesystem::exists(records) || !std::filesystem::exists(root)) GTEST_SKIP() << "real data absent";
+  ImportOptions o;
+  o.jsonl_path = records;
+  o.out_dir = TempDir("gemini") + "/out";
+  o.dataroot = root;
+  ImportStats stats;
+  const Status st = ImportNavidrive(o, &stats);
+  ASSERT_TRUE(st.ok()) << st.ToString();
+  EXPECT_EQ(stats.lines, 1311);
+  EXPECT_EQ(stats.rows, 1311);
+  EXPECT_TRUE(stats.unusable.empty());
+  EXPECT_EQ(stats.derived_commands, 1311);
+  EXPECT_EQ(stats.scenes, 55);
+
+  // Brute force over the dataroot's tables: the scene of the keyframe nearest each CAM_FRONT time.
+  std::map<std::string, std::string> scene_name;
+  for (const auto& s : ReadJson(root + "/v1.0-trainval/scene.json")) scene_name[s["token"]] = s["name"];
+  std::vector<std::pair<int64_t, std::string>> keyframes;
+  for (const auto& s : ReadJson(root + "/v1.0-trainval/sample.json")) {
+    keyframes.emplace_back(s["timestamp"].get<int64_t>(), scene_name[s["scene_token"]]);
+  }
+  const auto released = ReadJsonl(records);
+  const std::vector<std::string> ours = SceneNames(o.out_dir + "/clips.arrow");
+  ASSERT_EQ(ours.size(), released.size());
+  std::map<std::string, int> per_scene;
+  for (size_t i = 0; i < released.size(); ++i) {
+    const int64_t t = CamFrontTime(released[i]);
+    int64_t best = -1;
+    std::string scene;
+    for (const auto& [kt, name] : keyframes) {
+      if (best < 0 || std::llabs(kt - t) < best) best = std::llabs(kt - t), scene = name;
+    }
+    EXPECT_LT(best, 50000) << "record " << i;
+    EXPECT_EQ(ours[i], scene) << "record " << i;
+    ++per_scene[ours[i]];
+  }
+  EXPECT_EQ(per_scene.size(), 55u);
+  EXPECT_EQ(per_scene["scene-0208"], 6);  // the data's README: only 6 windows of scene-0208
+
+  // The derived commands are the endpoint rule on the records' own waypoints (the 6 s endpoint).
+  auto commands = command::ReadCommands(o.out_dir + "/commands.arrow");
+  ASSERT_TRUE(commands.ok()) << commands.status().ToString();
+  for (size_t i = 0; i < released.size(); ++i) {
+    const std::string fut = released[i]["wp_future"];
+    const size_t last = fut.rfind('(');
+    const double x = std::strtod(fut.c_str() + last + 1, nullptr);
+    const double y = std::strtod(fut.c_str() + fut.find(',', last) + 1, nullptr);
+    EXPECT_EQ(commands->commands[i], command::ClassifyEndpoint(x, y, {})) << "record " << i;
+  }
+  const nlohmann::json params = Params(o.out_dir + "/commands.arrow");
+  EXPECT_EQ(params["command_source"], "endpoint");
+  EXPECT_EQ(params["derived_commands"], 1311);
+  EXPECT_EQ(params["scenes_from"], "dataroot keyframes");
+}
+
+TEST(Import, PastHeadingCommandsForRecordsWithoutOne) {
+  const std::string records = kData + "/navidrive-reasons/nuscenes_reasons_gemini_train.jsonl";
+  if (!std::filesystem::exists(records)) GTEST_SKIP() << records << " absent";
+  ImportOptions o;
+  o.jsonl_path = records;
+  o.out_dir = TempDir("past") + "/out";
+  o.command_source = command::Source::kPastHeading;
+  ASSERT_TRUE(ImportNavidrive(o).ok());
+  auto commands = command::ReadCommands(o.out_dir + "/commands.arrow");
+  ASSERT_TRUE(commands.ok());
+  const auto released = ReadJsonl(records);
+  int differ_from_endpoint = 0;
+  for (size_t i = 0; i < released.size(); ++i) {
+    double past[12];
+    std::string s = released[i]["wp_past"];
+    for (char& c : s) c = (c == '(' || c == ')' || c == ',') ? ' ' : c;
+    std::istringstream in(s);
+    for (double& v : past) in >> v;
+    EXPECT_EQ(commands->commands[i], command::ClassifyPastHeading(past, {})) << "record " << i;
+    const std::string fut = released[i]["wp_future"];
+    const size_t last = fut.rfind('(');
+    const double x = std::strtod(fut.c_str() + last + 1, nullptr);
+    const double y = std::strtod(fut.c_str() + fut.find(',', last) + 1, nullptr);
+    differ_from_endpoint += commands->commands[i] != command::ClassifyEndpoint(x, y, {});
+  }
+  EXPECT_GT(differ_from_endpoint, 0);  // the two rules are not the same rule
+  EXPECT_EQ(Params(o.out_dir + "/commands.arrow")["command_source"], "past-heading");
+}
+
+// One record of each layout, plus bad reasoning: (x, y, yaw) with 2 decimals and a command;
+// (x, y) with 4 decimals and none; and reasons that are empty, a number, or over 64 kB.
+std::string Record(const std::string& token, const std::string& waypoints_past, const std::string& waypoints_future,
+                   const std::string& extra) {
+  return R"({"token": [")" + token + R"("], "wp_past": ")" + waypoints_past + R"(", "wp_future": ")" +
+         waypoints_future + R"(", "vel_val": 5.0, "acc_val": [0.1, 0.0], "yr_val": 0.0)" + extra + "}\n";
+}
+
+TEST(Import, EveryLayoutRowByRowAndBadReasoningByLine) {
+  std::string past3, fut3, past2, fut2;
+  for (int i = 0; i < 4; ++i) {
+    const double x = -2.5 * (4 - i);
+    past3 += (i ? ", " : "") + fmt::format("({:.2f}, 0.00, 0.00)", x);
+    past2 += (i ? ", " : "") + fmt::format("({:.4f}, 0.0000)", x);
+  }
+  for (int i = 0; i < 12; ++i) {
+    // Straight for 6 waypoints, then a 90-degree turn to the left: x stays, y grows.
+    const double x = i < 6 ? 2.5 * (i + 1) : 15.0, y = i < 6 ? 0.0 : 2.5 * (i - 5);
+    fut3 += (i ? ", " : "") + fmt::format("({:.2f}, {:.2f}, 0.00)", x, y);
+    fut2 += (i ? ", " : "") + fmt::format("({:.4f}, {:.4f})", x, y);
+  }
+  const std::string ok = R"(, "reasons": ["Perception: clear road."])";
+  const std::string text = Record("a", past3, fut3, R"(, "command": "<Keep_Straight>")" + ok) +
+                           Record("b", past2, fut2, ok) + Record("c", past2, fut2, R"(, "reasons": [""])") +
+                           Record("d", past2, fut2, R"(, "reasons": 7)") +
+                           Record("e", past2, fut2, R"(, "reasons": [")" + std::string(70000, 'x') + R"("])");
+  const std::string dir = TempDir("layouts");
+  const std::string input = dir + "/in.jsonl";
+  std::ofstream(input) << text;
+
+  ImportOptions o;
+  o.jsonl_path = input;
+  o.out_dir = dir + "/strict";
+  ImportStats stats;
+  ASSERT_TRUE(ImportNavidrive(o, &stats).ok());
+  EXPECT_EQ(stats.rows, 2);
+  EXPECT_EQ(stats.unusable["bad reasons"], 3);
+  EXPECT_EQ(stats.derived_commands, 1);
+  EXPECT_EQ(stats.yaw_from_path, 1);
+
+  o.out_dir = dir + "/skip";
+  o.skip_bad_reason = true;
+  ASSERT_TRUE(ImportNavidrive(o, &stats).ok());
+  EXPECT_EQ(stats.rows, 5);
+  EXPECT_EQ(stats.bad_reasons, 3);
+  EXPECT_EQ(Params(o.out_dir + "/reasons.arrow")["rows_without_reasoning"], 3);
+  auto reasons = clip::ReadReasons(o.out_dir + "/reasons.arrow");
+  ASSERT_TRUE(reasons.ok());
+  EXPECT_TRUE(reasons->text.values[1].has_value());
+  for (int i = 2; i < 5; ++i) EXPECT_FALSE(reasons->text.values[i].has_value()) << i;
+
+  // Row b's yaw, from its path: 0 along the straight part, pi / 2 after the turn (hand values).
+  auto r = shard::ShardReader::Open(o.out_dir + "/clips.arrow");
+  ASSERT_TRUE(r.ok());
+  auto batch = (*r)->ReadBatch(0);
+  ASSERT_TRUE(batch.ok());
+  auto fut = shard::AsFlatFixedSizeList<double>(batch->column((*r)->ColumnIndex("wp_future").value()), 36).value();
+  const double* b = fut.values + 36;
+  for (int i = 0; i < 12; ++i) {
+    EXPECT_NEAR(b[3 * i + 2], i < 6 ? 0.0 : M_PI / 2, 1e-12) << "waypoint " << i;
+    EXPECT_DOUBLE_EQ(b[3 * i], i < 6 ? 2.5 * (i + 1) : 15.0);
+  }
+  auto commands = command::ReadCommands(o.out_dir + "/commands.arrow");
+  ASSERT_TRUE(commands.ok());
+  EXPECT_EQ(commands->commands[0], command::Command::kKeepStraight);  // the record's own
+  EXPECT_EQ(commands->commands[1], command::Command::kHardLeft);      // endpoint (15, 15)
+}
+
+}  // namespace
+}  // namespace navidrive::release
