@@ -35,7 +35,7 @@ add_library(navidrive_navi STATIC
   ${CMAKE_CURRENT_SOURCE_DIR}/openai_navigator.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/registry.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/generate.cc
-  ${CMAKE_CURRENT_SOURCE_DIR}/score.cc
+  ${CMAKE_CURRENT_SOURCE_DIR}/action_cues.cc ${CMAKE_CURRENT_SOURCE_DIR}/score.cc
   ${CMAKE_CURRENT_BINARY_DIR}/embedded_prompts.cc)
 target_include_directories(navidrive_navi PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_link_libraries(navidrive_navi PUBLIC navidrive_clips_shard navidrive_command navidrive_shard

@@ -1,6 +1,5 @@
 #include "navi/score.h"
 
-#include <cctype>
 #include <map>
 #include <vector>
 
@@ -17,74 +16,6 @@
 #include "util/logging.h"
 
 namespace navidrive::navi {
-namespace {
-
-struct Cue {
-  std::string text;
-  Intent intent;
-  bool stem;  // matches a word prefix ("decelerat" in "decelerate")
-};
-
-std::vector<Cue> MakeCues() {
-  std::vector<Cue> cues;
-  const char* verbs[] = {"turn",  "turning", "bear",  "bearing", "veer",  "veering", "steer", "steering",
-                         "merge", "merging", "shift", "shifting", "move", "moving",  "curve", "curving",
-                         "head",  "heading", "go",    "make a",  "keep",  "swerve",  "nudge"};
-  const char* mods[] = {" ", " slightly ", " to the ", " gently ", " slightly to the ", " sharply "};
-  for (const char* side : {"left", "right"}) {
-    const Intent in = side[0] == 'l' ? Intent::kLeft : Intent::kRight;
-    for (const char* v : verbs) {
-      for (const char* m : mods) cues.push_back({fmt::format("{}{}{}", v, m, side), in, false});
-    }
-    for (const char* pattern : {"{} turn", "{}-hand turn", "{} hand turn", "slight {}", "hard {}", "into the {} lane",
-                                "change lanes to the {}", "lane change to the {}", "{} lane change",
-                                "change to the {} lane"}) {
-      cues.push_back({fmt::format(fmt::runtime(pattern), side), in, false});
-    }
-  }
-  for (const char* s : {"stop", "slow", "decelerat", "brak", "yield", "halt", "wait", "reduce speed", "reducing speed",
-                        "reduce your speed", "remain stationary", "remain stopped", "hold position", "give way",
-                        "ease off"}) {
-    cues.push_back({s, Intent::kStopSlow, true});
-  }
-  for (const char* s : {"straight", "maintain", "continu", "proceed", "follow", "keep going", "keep driving",
-                        "keep moving", "accelerat", "speed up", "cruise", "drive forward", "move forward",
-                        "stay in", "pull away", "keep in lane", "keep the lane", "keep to the lane", "keep a steady", "keep a constant",
-                        "keep its lane", "keep your lane", "keep the current", "keep pace", "go ahead"}) {
-    cues.push_back({s, Intent::kKeep, true});
-  }
-  return cues;
-}
-
-bool IsWordChar(char c) { return std::isalnum(static_cast<unsigned char>(c)) != 0; }
-
-}  // namespace
-
-Intent ClassifyAction(std::string_view action) {
-  static const std::vector<Cue> cues = MakeCues();
-  std::string s(action);
-  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  size_t best = std::string::npos, best_len = 0;
-  Intent intent = Intent::kUnknown;
-  for (const Cue& cue : cues) {
-    size_t pos = 0;
-    while ((pos = s.find(cue.text, pos)) != std::string::npos) {
-      const bool start_ok = pos == 0 || !IsWordChar(s[pos - 1]);
-      const size_t end = pos + cue.text.size();
-      const bool end_ok = cue.stem || end == s.size() || !IsWordChar(s[end]);
-      if (start_ok && end_ok) {
-        if (pos < best || (pos == best && cue.text.size() > best_len)) {
-          best = pos;
-          best_len = cue.text.size();
-          intent = cue.intent;
-        }
-        break;
-      }
-      ++pos;
-    }
-  }
-  return intent;
-}
 
 Intent IntentOfCommand(command::Command command) {
   switch (command) {
@@ -101,6 +32,34 @@ Intent IntentOfCommand(command::Command command) {
   }
   return Intent::kUnknown;
 }
+
+namespace {
+
+// Every cue of one Action, scored on each axis against the command.
+void ScoreAxes(command::Command cmd, const std::string& action, ScoreReport* r) {
+  const ActionCues cues = FindCues(action);
+  const bool stop = cmd == command::Command::kDecelerateStop;
+  ++r->longitudinal[stop ? 1 : 0][cues.slow ? 1 : 0];
+  if (stop) return;  // a stop says nothing of the side
+  const int truth = cmd == command::Command::kHardLeft || cmd == command::Command::kSlightLeft     ? 0
+                    : cmd == command::Command::kHardRight || cmd == command::Command::kSlightRight ? 2
+                                                                                                   : 1;
+  ++r->lateral[truth][static_cast<int>(LateralOf(cues))];
+}
+
+template <size_t N, size_t M>
+int64_t Total(const std::array<std::array<int64_t, M>, N>& table) {
+  int64_t n = 0;
+  for (const auto& row : table) {
+    for (int64_t v : row) n += v;
+  }
+  return n;
+}
+
+}  // namespace
+
+int64_t ScoreReport::longitudinal_n() const { return Total(longitudinal); }
+int64_t ScoreReport::lateral_n() const { return Total(lateral); }
 
 Status ScoreOptions::Check() const {
   if (reasons_path.empty() || commands_path.empty()) {
@@ -134,6 +93,23 @@ std::string ScoreReport::ToText() const {
   for (int c = 0; c < command::kNumCommands; ++c) {
     out += fmt::format("    {:<16}", command::kCommandNames[c]);
     for (int64_t v : by_command[c]) out += fmt::format("{:>10}", v);
+    out += "\n";
+  }
+  auto share = [](int64_t a, int64_t n) { return n ? 100.0 * a / n : 0.0; };
+  out += "Every cue of the Action, per axis:\n";
+  out += fmt::format("  longitudinal (decelerates or not vs Decelerate_Stop or not): {} of {} agree ({:.1f} %)\n",
+                     longitudinal_agree(), longitudinal_n(), share(longitudinal_agree(), longitudinal_n()));
+  out += fmt::format("    Decelerate_Stop: {} of {} say slow/stop; other commands: {} of {} say none\n",
+                     longitudinal[1][1], longitudinal[1][0] + longitudinal[1][1], longitudinal[0][0],
+                     longitudinal[0][0] + longitudinal[0][1]);
+  out += fmt::format("  lateral (moving clips: the side named vs the command's): {} of {} agree ({:.1f} %)\n",
+                     lateral_agree(), lateral_n(), share(lateral_agree(), lateral_n()));
+  out += fmt::format("    {:<16}", "");
+  for (auto name : kLateralNames) out += fmt::format("{:>12}", name);
+  out += "\n";
+  for (int c = 0; c < 3; ++c) {
+    out += fmt::format("    {:<16}", kLateralNames[c]);
+    for (int64_t v : lateral[c]) out += fmt::format("{:>12}", v);
     out += "\n";
   }
   return out;
@@ -170,6 +146,21 @@ std::string ScoreReport::ToJson() const {
     bc[std::string(command::kCommandNames[c])] = row;
   }
   j["by_command"] = bc;
+  j["longitudinal"] = {{"n", longitudinal_n()},
+                       {"agree", longitudinal_agree()},
+                       {"agreement", longitudinal_n() ? static_cast<double>(longitudinal_agree()) / longitudinal_n() : 0.0},
+                       {"confusion", {{"not_stop", {{"not_slow", longitudinal[0][0]}, {"slow", longitudinal[0][1]}}},
+                                      {"stop", {{"not_slow", longitudinal[1][0]}, {"slow", longitudinal[1][1]}}}}}};
+  nlohmann::json lat = nlohmann::json::object();
+  for (int c = 0; c < 3; ++c) {
+    nlohmann::json row = nlohmann::json::object();
+    for (int p = 0; p < kNumLateral; ++p) row[std::string(kLateralNames[p])] = lateral[c][p];
+    lat[std::string(kLateralNames[c])] = row;
+  }
+  j["lateral"] = {{"n", lateral_n()},
+                  {"agree", lateral_agree()},
+                  {"agreement", lateral_n() ? static_cast<double>(lateral_agree()) / lateral_n() : 0.0},
+                  {"confusion", lat}};
   return j.dump(2) + "\n";
 }
 
@@ -203,6 +194,7 @@ Result<ScoreReport> RunScore(const ScoreOptions& o) {
     ++r.confusion[static_cast<int>(gt)][static_cast<int>(predicted)];
     ++r.by_command[cmd][static_cast<int>(predicted)];
     if (predicted == gt) ++r.agree;
+    if (action) ScoreAxes(it->second, *action, &r);
   }
   if (r.n == 0) {
     return Status::InvalidData("{} and {} share no token: nothing to score", o.reasons_path, o.commands_path);

@@ -1,8 +1,11 @@
-// navi-gen score: does the Navigator's Action agree with what the ego then did? Each reasoning's
-// Action section is classified into stop/slow, keep, left or right by keyword cues (the earliest
-// cue in the section wins: "Slow down, then turn left" is stop/slow), and compared with the
-// ground-truth motion, the command: Decelerate_Stop -> stop/slow, Keep_Straight -> keep,
-// Hard_/Slight_Left -> left, Slight_/Hard_Right -> right.
+// navi-gen score: does the Navigator's Action agree with what the ego then did, the command?
+// - One class per Action (action_cues.h: the earliest cue wins) against the command's:
+//   Decelerate_Stop -> stop/slow, Keep_Straight -> keep, Hard_/Slight_Left -> left,
+//   Slight_/Hard_Right -> right.
+// - Per axis, every cue counted: longitudinal, the Action decelerates (any stop / slow cue) or
+//   not, against Decelerate_Stop or not; lateral, on the clips that move (any command but
+//   Decelerate_Stop), the side the Action names (or straight: none) against left / straight /
+//   right of the command.
 #pragma once
 
 #include <array>
@@ -10,16 +13,11 @@
 #include <string_view>
 
 #include "command/command.h"
+#include "navi/action_cues.h"
 #include "util/status.h"
 
 namespace navidrive::navi {
 
-enum class Intent { kStopSlow = 0, kKeep, kLeft, kRight, kUnknown };
-inline constexpr int kNumIntents = 5;  // the 4 classes + unknown (no cue, no Action section)
-inline constexpr std::array<std::string_view, kNumIntents> kIntentNames = {"stop/slow", "keep", "left", "right",
-                                                                            "unknown"};
-
-Intent ClassifyAction(std::string_view action_text);
 // The class of a command name ("Keep_Straight" or "<Keep_Straight>"); kUnknown when not one.
 Intent IntentOfCommand(command::Command command);
 
@@ -39,6 +37,14 @@ struct ScoreReport {
   std::array<std::array<int64_t, kNumIntents>, 4> confusion{};
   std::array<std::array<int64_t, kNumIntents>, 6> by_command{};
   double agreement() const { return n ? static_cast<double>(agree) / n : 0.0; }
+  // Per axis, rows with an Action: longitudinal[command decelerates][action decelerates];
+  // lateral[command left / straight / right][action's Lateral].
+  std::array<std::array<int64_t, 2>, 2> longitudinal{};
+  std::array<std::array<int64_t, kNumLateral>, 3> lateral{};
+  int64_t longitudinal_n() const;
+  int64_t longitudinal_agree() const { return longitudinal[0][0] + longitudinal[1][1]; }
+  int64_t lateral_n() const;
+  int64_t lateral_agree() const { return lateral[0][0] + lateral[1][1] + lateral[2][2]; }
   std::string ToText() const;
   std::string ToJson() const;
 };

@@ -660,7 +660,9 @@ TEST(Import, ReleasedMiniRecordsAndUnusableRows) {
   text += R"({"token": ["x"], "command": "<Fly>", "wp_past": "", "wp_future": "", "vel_val": 1, "acc_val": [0, 0], "yr_val": 0})" "\n";
   const std::string input = dir + "/in.jsonl";
   std::ofstream(input) << text;
-  release::ImportOptions o{input, dir + "/out"};
+  release::ImportOptions o;
+  o.jsonl_path = input;
+  o.out_dir = dir + "/out";
   release::ImportStats stats;
   const Status st = release::ImportNavidrive(o, &stats);
   ASSERT_TRUE(st.ok()) << st.ToString();

@@ -62,7 +62,9 @@ TEST(Labeler, ReproducesAllReleasedMiniCommands) {
   int total = 0;
   for (const char* file : {"nuscenes_reasons_mini_Qwen_8B.jsonl", "nuscenes_reasons_mini_val_Qwen_8B.jsonl"}) {
     const std::string out = (tmp / file).string();
-    release::ImportOptions io{dir + "/" + file, out};
+    release::ImportOptions io;
+    io.jsonl_path = dir + "/" + file;
+    io.out_dir = out;
     ASSERT_TRUE(release::ImportNavidrive(io).ok());
     for (Source source : {Source::kEndpoint, Source::kPastHeading}) {
       LabelerOptions o;

@@ -2,9 +2,12 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <map>
 #include <fstream>
 #include <set>
 #include <string_view>
+
+#include <nlohmann/json.hpp>
 
 #include "release/navidrive_jsonl.h"
 #include "navi/generate.h"
@@ -251,7 +254,9 @@ TEST(Replay, ReleasedRecordsByTokenWithReportOfMissing) {
   EXPECT_EQ(first.rfind("Perception: The vehicle is in an urban environment with construction fencing", 0), 0u);
 
   const std::string dir = testing::TempDir("replay");
-  release::ImportOptions imp{jsonl, dir};
+  release::ImportOptions imp;
+  imp.jsonl_path = jsonl;
+  imp.out_dir = dir;
   ASSERT_TRUE(release::ImportNavidrive(imp).ok());
   NaviGenOptions o;
   o.clips_path = dir + "/clips.arrow";
@@ -383,7 +388,10 @@ TEST(Score, ReleasedQwenReasoningAgainstReleasedCommands) {
   const std::string jsonl = kReasons + "/nuscenes_reasons_mini_val_Qwen_8B.jsonl";
   if (!std::filesystem::exists(jsonl)) GTEST_SKIP() << jsonl << " absent (no ../shared/data)";
   const std::string dir = testing::TempDir("score");
-  ASSERT_TRUE(release::ImportNavidrive({jsonl, dir}).ok());
+  release::ImportOptions import_options;
+  import_options.jsonl_path = jsonl;
+  import_options.out_dir = dir;
+  ASSERT_TRUE(release::ImportNavidrive(import_options).ok());
   ScoreOptions o{dir + "/reasons.arrow", dir + "/commands.arrow", dir + "/score.json"};
   auto r = RunScore(o);
   ASSERT_TRUE(r.ok()) << r.status().ToString();
@@ -397,8 +405,51 @@ TEST(Score, ReleasedQwenReasoningAgainstReleasedCommands) {
     for (int64_t v : row) sum += v;
   }
   EXPECT_EQ(sum, 49);
-  EXPECT_TRUE(std::filesystem::exists(dir + "/score.json"));
+  // Per axis: every row has an Action, so every row is scored longitudinally, and laterally every
+  // row whose released command is not Decelerate_Stop, in the row of its command's side.
+  std::map<std::string, int> by_side;
+  {
+    std::ifstream in(jsonl);
+    for (std::string line; std::getline(in, line);) {
+      if (line.empty()) continue;
+      const std::string c = nlohmann::json::parse(line)["command"];
+      by_side[c.find("Left") != std::string::npos    ? "left"
+              : c.find("Right") != std::string::npos ? "right"
+              : c == "<Keep_Straight>"               ? "straight"
+                                                     : "stop"]++;
+    }
+  }
+  EXPECT_EQ(r->longitudinal_n(), 49);
+  EXPECT_EQ(r->longitudinal[1][0] + r->longitudinal[1][1], by_side["stop"]);
+  EXPECT_EQ(r->lateral_n(), 49 - by_side["stop"]);
+  for (int side = 0; side < 3; ++side) {
+    int64_t row = 0;
+    for (int64_t v : r->lateral[side]) row += v;
+    EXPECT_EQ(row, by_side[std::string(kLateralNames[side])]) << kLateralNames[side];
+  }
+  const nlohmann::json j = nlohmann::json::parse(std::ifstream(dir + "/score.json"));
+  EXPECT_EQ(j["lateral"]["n"], r->lateral_n());
+  EXPECT_EQ(j["longitudinal"]["agree"], r->longitudinal_agree());
   std::filesystem::remove_all(dir);
+}
+
+// Every cue counts, each on its axis: the first-cue class of "slow down and steer right" is
+// stop/slow, but it also steers right.
+TEST(Score, EveryCueCountsOnItsAxis) {
+  const ActionCues both = FindCues("Slow down and steer right around the parked van.");
+  EXPECT_TRUE(both.slow);
+  EXPECT_TRUE(both.right);
+  EXPECT_FALSE(both.left);
+  EXPECT_EQ(LateralOf(both), Lateral::kRight);
+  EXPECT_EQ(ClassifyAction("Slow down and steer right around the parked van."), Intent::kStopSlow);
+  const ActionCues keep = FindCues("Keep straight and maintain the current speed.");
+  EXPECT_TRUE(keep.keep);
+  EXPECT_FALSE(keep.slow);
+  EXPECT_EQ(LateralOf(keep), Lateral::kStraight);
+  EXPECT_EQ(LateralOf(FindCues("Turn left at the junction, then merge right.")), Lateral::kBoth);
+  // A side that no verb takes is not a lateral cue.
+  EXPECT_EQ(LateralOf(FindCues("Proceed, watching the truck on the left.")), Lateral::kStraight);
+  EXPECT_EQ(LateralOf(FindCues("Prepare for a left turn once the light turns green.")), Lateral::kLeft);
 }
 
 }  // namespace
