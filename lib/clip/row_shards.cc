@@ -81,13 +81,4 @@ Status CheckRowAligned(const std::vector<std::string>& clip_tokens, const std::s
   return Status::Ok();
 }
 
-Result<std::vector<std::optional<std::string>>> ReadAlignedStrings(const std::string& path, std::string_view kind,
-                                                                   std::string_view column,
-                                                                   const std::vector<std::string>& clip_tokens,
-                                                                   const std::string& clips_path) {
-  NAVI_ASSIGN_OR_RETURN(TokenStrings t, ReadTokenStrings(path, kind, column));
-  NAVI_RETURN_IF_ERROR(CheckRowAligned(clip_tokens, clips_path, t.tokens, path));
-  return std::move(t.values);
-}
-
 }  // namespace navidrive::clip

@@ -51,11 +51,5 @@ Result<ActionRows> ReadActions(const std::string& path);
 Status CheckRowAligned(const std::vector<std::string>& clip_tokens, const std::string& clips_path,
                        const std::vector<std::optional<std::string>>& tokens, const std::string& path);
 
-// `column` of the declared `kind` shard at `path`, checked row for row against the clips' tokens
-// (those of the clips shard at `clips_path`): the value of every clip, nullopt for a null.
-Result<std::vector<std::optional<std::string>>> ReadAlignedStrings(const std::string& path, std::string_view kind,
-                                                                   std::string_view column,
-                                                                   const std::vector<std::string>& clip_tokens,
-                                                                   const std::string& clips_path);
 
 }  // namespace navidrive::clip

@@ -1,17 +1,15 @@
 #include "release/navidrive_jsonl.h"
 
-#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <unordered_set>
 
 #include <fmt/core.h>
-#include <simdjson.h>
 
 #include "clip/clips_shard.h"
 #include "clip/row_shards.h"
 #include "command/command.h"
+#include "command/commands_shard.h"
 #include "shard/declared.h"
 #include "shard/reader.h"
 #include "shard/writer.h"
@@ -103,13 +101,26 @@ Result<std::vector<std::vector<std::array<double, 2>>>> ReadActionLists(const st
   return std::move(rows.pairs);
 }
 
-// The string column of a row-aligned shard, or nothing when no path is given.
-Result<std::vector<std::optional<std::string>>> ReadAligned(const std::string& path, std::string_view kind,
-                                                            std::string_view column,
-                                                            const std::vector<std::string>& clip_tokens,
-                                                            const std::string& clips_path) {
+// The commands shard's names, row-aligned with the clips; nothing when no path is given.
+Result<std::vector<std::string>> ReadCommandNames(const std::string& path, const std::vector<std::string>& clip_tokens,
+                                                  const std::string& clips_path) {
+  if (path.empty()) return std::vector<std::string>{};
+  NAVI_ASSIGN_OR_RETURN(const command::CommandRows rows, command::ReadCommands(path));
+  const std::vector<std::optional<std::string>> tokens(rows.tokens.begin(), rows.tokens.end());
+  NAVI_RETURN_IF_ERROR(CheckRowAligned(clip_tokens, clips_path, tokens, path));
+  std::vector<std::string> names;
+  for (const command::Command c : rows.commands) names.emplace_back(command::CommandName(c));
+  return names;
+}
+
+// The reasons shard's texts, row-aligned with the clips; nothing when no path is given.
+Result<std::vector<std::optional<std::string>>> ReadReasonTexts(const std::string& path,
+                                                                const std::vector<std::string>& clip_tokens,
+                                                                const std::string& clips_path) {
   if (path.empty()) return std::vector<std::optional<std::string>>{};
-  return ReadAlignedStrings(path, kind, column, clip_tokens, clips_path);
+  NAVI_ASSIGN_OR_RETURN(ReasonRows rows, ReadReasons(path));
+  NAVI_RETURN_IF_ERROR(CheckRowAligned(clip_tokens, clips_path, rows.text.tokens, path));
+  return std::move(rows.text.values);
 }
 
 ExportRecord ClipRecord(const ClipsBatch& batch, int64_t i) {
@@ -133,8 +144,8 @@ Status ExportNavidrive(const ExportOptions& o) {
   NAVI_RETURN_IF_ERROR(o.Check());
   NAVI_ASSIGN_OR_RETURN(auto clips, ClipsReader::Open(o.clips_path));
   NAVI_ASSIGN_OR_RETURN(const std::vector<std::string> tokens, clips->ReadTokens());
-  NAVI_ASSIGN_OR_RETURN(auto commands, ReadAligned(o.commands_path, "commands", "command", tokens, o.clips_path));
-  NAVI_ASSIGN_OR_RETURN(auto reasons, ReadAligned(o.reasons_path, "reasons", "text", tokens, o.clips_path));
+  NAVI_ASSIGN_OR_RETURN(const auto commands, ReadCommandNames(o.commands_path, tokens, o.clips_path));
+  NAVI_ASSIGN_OR_RETURN(const auto reasons, ReadReasonTexts(o.reasons_path, tokens, o.clips_path));
   std::vector<std::vector<std::array<double, 2>>> actions;
   if (!o.actions_path.empty()) {
     NAVI_ASSIGN_OR_RETURN(actions, ReadActionLists(o.actions_path, tokens, o.clips_path));
@@ -147,7 +158,7 @@ Status ExportNavidrive(const ExportOptions& o) {
     for (int64_t i = 0; i < batch.num_rows; ++i, ++row) {
       ExportRecord rec = ClipRecord(batch, i);
       if (!commands.empty()) {
-        rec.command = commands[row].value_or("");
+        rec.command = commands[row];
       } else {
         rec.command = command::CommandName(
             command::ClassifyEndpoint(rec.wp_future[kEndpointX], rec.wp_future[kEndpointY], {}));

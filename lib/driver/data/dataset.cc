@@ -13,6 +13,7 @@
 #include "clip/clips_shard.h"
 #include "clip/row_shards.h"
 #include "command/command.h"
+#include "command/commands_shard.h"
 #include "shard/builder.h"
 #include "shard/declared.h"
 #include "shard/reader.h"
@@ -193,32 +194,33 @@ Result<std::vector<Example>> ClipExamples(const ShardPaths& paths, const PromptO
   return out;
 }
 
-// A row-aligned string column of the declared `kind` (an empty shard fails the row count).
-Result<std::vector<std::optional<std::string>>> ReadAligned(const std::string& path, std::string_view kind,
-                                                            std::string_view column,
-                                                            const std::vector<Example>& examples,
-                                                            const std::string& clips_path) {
-  NAVI_RETURN_IF_ERROR(CheckShardPath(path, kind));
-  std::vector<std::string> clip_tokens;
-  for (const Example& e : examples) clip_tokens.push_back(e.token);
-  return clip::ReadAlignedStrings(path, kind, column, clip_tokens, clips_path);
+// The clips' tokens, which every shard beside them must repeat row for row.
+std::vector<std::string> TokensOf(const std::vector<Example>& examples) {
+  std::vector<std::string> tokens;
+  for (const Example& e : examples) tokens.push_back(e.token);
+  return tokens;
 }
 
 // The prompt's command line and the MLP's one-hot.
 Status AddCommands(const ShardPaths& paths, const PromptOptions& options, std::vector<Example>* out) {
-  NAVI_ASSIGN_OR_RETURN(const auto values, ReadAligned(paths.commands, "commands", "command", *out, paths.clips));
+  NAVI_RETURN_IF_ERROR(CheckShardPath(paths.commands, "commands"));
+  NAVI_ASSIGN_OR_RETURN(const command::CommandRows rows, command::ReadCommands(paths.commands));
+  const std::vector<std::optional<std::string>> tokens(rows.tokens.begin(), rows.tokens.end());
+  NAVI_RETURN_IF_ERROR(clip::CheckRowAligned(TokensOf(*out), paths.clips, tokens, paths.commands));
   for (size_t i = 0; i < out->size(); ++i) {
     Example& e = (*out)[i];
-    auto c = command::ParseCommand(values[i].value_or(""));
-    if (!c.ok()) return c.status().WithContext(fmt::format("{}: row {} (token {})", paths.commands, i, e.token));
-    e.ego[kCommandFeatureBegin + static_cast<int>(*c)] = 1.0;
-    if (options.command) e.user += "Command: " + std::string(command::CommandName(*c)) + ".\n";
+    const command::Command c = rows.commands[i];
+    e.ego[kCommandFeatureBegin + static_cast<int>(c)] = 1.0;
+    if (options.command) e.user += "Command: " + std::string(command::CommandName(c)) + ".\n";
   }
   return Status::Ok();
 }
 
 Status AddReasons(const ShardPaths& paths, std::vector<Example>* out, AssembleStats* st) {
-  NAVI_ASSIGN_OR_RETURN(const auto values, ReadAligned(paths.reasons, "reasons", "text", *out, paths.clips));
+  NAVI_RETURN_IF_ERROR(CheckShardPath(paths.reasons, "reasons"));
+  NAVI_ASSIGN_OR_RETURN(const clip::ReasonRows rows, clip::ReadReasons(paths.reasons));
+  NAVI_RETURN_IF_ERROR(clip::CheckRowAligned(TokensOf(*out), paths.clips, rows.text.tokens, paths.reasons));
+  const auto& values = rows.text.values;
   for (size_t i = 0; i < out->size(); ++i) {
     if (!values[i] || values[i]->empty()) ++st->without_reason;
     (*out)[i].reasoning = values[i].value_or("");
