@@ -10,6 +10,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "common/json_files.h"
+
 #include "release/navidrive_jsonl.h"
 #include "release/slice.h"
 #include "clip/slicer.h"
@@ -22,25 +24,15 @@
 namespace navidrive::clip {
 namespace {
 
+using navidrive::testing::ReadJson;
+using navidrive::testing::ReadJsonl;
+
 const std::string kData = "../shared/data";
 
 std::string TempDir(const std::string& name) {
   auto dir = std::filesystem::temp_directory_path() / ("navidrive_clip_test_" + std::to_string(::getpid())) / name;
   std::filesystem::create_directories(dir);
   return dir.string();
-}
-
-nlohmann::json ReadJson(const std::string& path) {
-  std::ifstream in(path);
-  return nlohmann::json::parse(in);
-}
-
-std::vector<nlohmann::json> ReadJsonl(const std::string& path) {
-  std::vector<nlohmann::json> out;
-  std::ifstream in(path);
-  for (std::string line; std::getline(in, line);)
-    if (!line.empty()) out.push_back(nlohmann::json::parse(line));
-  return out;
 }
 
 // Reads string columns of a shard into vectors.

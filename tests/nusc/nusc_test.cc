@@ -8,6 +8,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "common/json_files.h"
+
 #include "release/navidrive_jsonl.h"
 #include "nusc/can_bus.h"
 #include "nusc/geometry.h"
@@ -17,12 +19,10 @@
 namespace navidrive::nusc {
 namespace {
 
-const std::string kData = "../shared/data";
+using navidrive::testing::ReadJson;
+using navidrive::testing::ReadJsonl;
 
-nlohmann::json ReadJson(const std::string& path) {
-  std::ifstream in(path);
-  return nlohmann::json::parse(in);
-}
+const std::string kData = "../shared/data";
 
 std::string TempDir(const std::string& name) {
   auto dir = std::filesystem::temp_directory_path() / ("navidrive_nusc_test_" + std::to_string(::getpid())) / name;

@@ -16,6 +16,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "common/json_files.h"
+
 #include "clip/row_shards.h"
 #include "command/command.h"
 #include "command/commands_shard.h"
@@ -26,6 +28,9 @@
 namespace navidrive::release {
 namespace {
 
+using navidrive::testing::ReadJson;
+using navidrive::testing::ReadJsonl;
+
 const std::string kData = "../shared/data";
 
 std::string TempDir(const std::string& name) {
@@ -33,19 +38,6 @@ std::string TempDir(const std::string& name) {
   std::filesystem::remove_all(dir);
   std::filesystem::create_directories(dir);
   return dir.string();
-}
-
-nlohmann::json ReadJson(const std::string& path) {
-  std::ifstream in(path);
-  return nlohmann::json::parse(in);
-}
-
-std::vector<nlohmann::json> ReadJsonl(const std::string& path) {
-  std::vector<nlohmann::json> out;
-  std::ifstream in(path);
-  for (std::string line; std::getline(in, line);)
-    if (!line.empty()) out.push_back(nlohmann::json::parse(line));
-  return out;
 }
 
 // The scene_name column of a clips shard, row by row.

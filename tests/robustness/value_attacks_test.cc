@@ -9,16 +9,16 @@
 
 #include <nlohmann/json.hpp>
 
+#include "common/json_files.h"
+
 #include "common/clips_shard.h"
 #include "tool_run.h"
 
 namespace navidrive::robustness {
 namespace {
 
-nlohmann::json ReadJson(const std::string& path) {
-  std::ifstream in(path);
-  return nlohmann::json::parse(in);
-}
+using navidrive::testing::ReadJson;
+using navidrive::testing::ReadJsonl;
 
 void WriteJson(const std::string& path, const nlohmann::json& j) { std::ofstream(path) << j.dump(); }
 
