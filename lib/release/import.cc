@@ -38,20 +38,25 @@ int64_t TimestampFromImagePaths(const std::vector<std::string>& paths) {
   return 0;
 }
 
-}  // namespace
-
-namespace {
-
 // A usable record and the scene it belongs to ("" without a dataroot).
 struct ImportRow {
   NavidriveRecord rec;
   std::string scene;
 };
 
-// What a record lacks, filled in: the command by the chosen rule, the scene from the dataroot.
+// What a record lacks, filled in: the scene from the dataroot, the command by the chosen rule.
+// Counted in `stats` only once the row is usable.
 Status Complete(const ImportOptions& o, const SceneFinder* scenes, ImportRow* row, std::string* why,
                 ImportStats* stats) {
   NavidriveRecord& r = row->rec;
+  if (scenes) {
+    Result<std::string> scene = scenes->SceneOf(r.token, TimestampFromImagePaths(r.image_paths));
+    if (!scene.ok()) {
+      *why = "no scene in the dataroot";
+      return scene.status();
+    }
+    row->scene = *std::move(scene);
+  }
   if (r.command.empty()) {
     const command::Thresholds rule;  // the released records' 2-decimal rounding
     const command::Command c = o.command_source == command::Source::kPastHeading
@@ -62,13 +67,6 @@ Status Complete(const ImportOptions& o, const SceneFinder* scenes, ImportRow* ro
   }
   if (r.yaw_from_path) ++stats->yaw_from_path;
   if (r.bad_reason) ++stats->bad_reasons;
-  if (!scenes) return Status::Ok();
-  Result<std::string> scene = scenes->SceneOf(r.token, TimestampFromImagePaths(r.image_paths));
-  if (!scene.ok()) {
-    *why = "no scene in the dataroot";
-    return scene.status();
-  }
-  row->scene = *std::move(scene);
   return Status::Ok();
 }
 

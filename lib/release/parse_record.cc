@@ -54,15 +54,11 @@ bool ParseTuples(std::string_view s, int arity, double* out, int* count, int max
   return true;
 }
 
-}  // namespace
-
-namespace {
-
 using simdjson::ondemand::value;
 
-// The required fields a record has shown so far.
+// The required fields a record has shown so far ("command" is optional).
 struct SeenFields {
-  bool token = false, command = false, past = false, future = false, vel = false, acc = false, yr = false;
+  bool token = false, past = false, future = false, vel = false, acc = false, yr = false;
 };
 
 Status Bad(std::string_view key, simdjson::error_code e) {
@@ -92,13 +88,12 @@ Status ParseToken(value& v, NavidriveRecord* rec, SeenFields* seen) {
   return Status::Ok();
 }
 
-Status ParseCommandField(value& v, NavidriveRecord* rec, SeenFields* seen, std::string* why) {
+Status ParseCommandField(value& v, NavidriveRecord* rec, std::string* why) {
   std::string_view s;
   if (auto e = v.get_string().get(s)) return Bad("command", e);
   *why = "unknown command";
   NAVI_ASSIGN_OR_RETURN(command::Command c, command::ParseCommand(s));
   rec->command = std::string(command::CommandName(c));
-  seen->command = true;
   return Status::Ok();
 }
 
@@ -214,7 +209,7 @@ Status ParseReasons(value& v, NavidriveRecord* rec, bool skip_bad_reason, std::s
 Status ParseField(std::string_view key, value& v, NavidriveRecord* rec, SeenFields* seen, std::string* why,
                   bool skip_bad_reason) {
   if (key == "token") return ParseToken(v, rec, seen);
-  if (key == "command") return ParseCommandField(v, rec, seen, why);
+  if (key == "command") return ParseCommandField(v, rec, why);
   if (key == "wp_past" || key == "wp_future") return ParseWaypoints(key, v, rec, seen);
   if (key == "vel_val" || key == "yr_val") {
     const bool vel = key == "vel_val";
