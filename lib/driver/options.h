@@ -36,7 +36,6 @@ struct DistributedOptions {
   Status Check() const;
 };
 
-
 enum class Device { kCpu, kCuda };
 const char* DeviceName(Device device);
 Result<Device> ParseDevice(std::string_view name);  // "cpu" | "cuda"
