@@ -26,7 +26,7 @@ std::string DumpCompact(const Json& value);
 // record layout) without building a Json for each. The bytes of `s` pass through otherwise: the
 // callers hold text the shard reader has checked to be UTF-8.
 void AppendJsonString(std::string_view s, std::string* out);
-// The same as a value of its own ("a\"b" -> "\"a\\\"b\""), for a format string's argument.
+// The same, as a string of its own with the quotes (a"b becomes "a\"b"), for a format argument.
 std::string JsonQuoted(std::string_view s);
 
 }  // namespace navidrive
