@@ -23,6 +23,8 @@ std::string Hasher::HexDigest() const { return ToHex(XXH3_128bits_digest(&state_
 
 std::string HashBytes(std::string_view bytes) { return ToHex(XXH3_128bits(bytes.data(), bytes.size())); }
 
+uint64_t Hash64(std::string_view bytes) { return XXH3_64bits(bytes.data(), bytes.size()); }
+
 Result<std::string> HashFile(const std::string& path) {
   NAVI_ASSIGN_OR_RETURN(auto file, MappedFile::Open(path));
   return HashBytes(file->view());

@@ -2,6 +2,7 @@
 // 32 lowercase hex digits. Not a cryptographic hash: it identifies content, it does not defend it.
 #pragma once
 
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <string_view>
@@ -11,6 +12,9 @@
 namespace navidrive {
 
 std::string HashBytes(std::string_view bytes);
+// XXH3-64 of `bytes`: the same number on every platform and library (unlike std::hash), for
+// deriving seeds from names and tokens.
+uint64_t Hash64(std::string_view bytes);
 Result<std::string> HashFile(const std::string& path);
 
 class Hasher {

@@ -6,11 +6,12 @@
 #include <utility>
 
 #include "driver/data/tokenizer.h"
+#include "util/hash.h"
 
 namespace navidrive::driver {
 
 uint64_t SeedFor(uint64_t seed, const std::string& token, int k) {
-  return std::hash<std::string>{}(token) ^ (seed * 0x9E3779B97F4A7C15ULL) ^ (static_cast<uint64_t>(k + 1) * 0xBF58476D1CE4E5B9ULL);
+  return Rng::Mix(Hash64(token) ^ (seed * 0x9E3779B97F4A7C15ULL) ^ (static_cast<uint64_t>(k + 1) * 0xBF58476D1CE4E5B9ULL));
 }
 
 namespace {
