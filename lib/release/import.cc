@@ -255,9 +255,11 @@ Status ImportNavidrive(const ImportOptions& o, ImportStats* stats_out) {
     return Status::InvalidData("{}: no usable rows out of {} ({})", o.jsonl_path, stats.lines,
                                reasons.empty() ? "empty file" : reasons);
   }
-  std::set<std::string> scene_names;
-  for (const ImportRow& r : rows) scene_names.insert(r.scene);
-  stats.scenes = scenes ? static_cast<int64_t>(scene_names.size()) : 0;
+  if (scenes) {
+    std::set<std::string> scene_names;
+    for (const ImportRow& r : rows) scene_names.insert(r.scene);
+    stats.scenes = static_cast<int64_t>(scene_names.size());
+  }
 
   // The four shards appear together or not at all: a failed or killed run leaves none of them.
   NAVI_ASSIGN_OR_RETURN(auto outputs, AtomicFileSet::Create(o.out_dir));

@@ -12,6 +12,7 @@
 #include <map>
 #include <sstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -67,6 +68,13 @@ int64_t CamFrontTime(const nlohmann::json& record) {
   return -1;
 }
 
+// The 6 s endpoint (x, y) of a record, read from its wp_future text: the last tuple.
+std::pair<double, double> Endpoint(const nlohmann::json& record) {
+  const std::string fut = record["wp_future"];
+  const size_t last = fut.rfind('(');
+  return {std::strtod(fut.c_str() + last + 1, nullptr), std::strtod(fut.c_str() + fut.find(',', last) + 1, nullptr)};
+}
+
 TEST(Import, GeminiRecordsAllImportWithTheirScenes) {
   const std::string records = kData + "/navidrive-reasons/nuscenes_reasons_gemini_train.jsonl";
   const std::string root = kData + "/nuscenes-traj-train";
@@ -113,10 +121,7 @@ TEST(Import, GeminiRecordsAllImportWithTheirScenes) {
   auto commands = command::ReadCommands(o.out_dir + "/commands.arrow");
   ASSERT_TRUE(commands.ok()) << commands.status().ToString();
   for (size_t i = 0; i < released.size(); ++i) {
-    const std::string fut = released[i]["wp_future"];
-    const size_t last = fut.rfind('(');
-    const double x = std::strtod(fut.c_str() + last + 1, nullptr);
-    const double y = std::strtod(fut.c_str() + fut.find(',', last) + 1, nullptr);
+    const auto [x, y] = Endpoint(released[i]);
     EXPECT_EQ(commands->commands[i], command::ClassifyEndpoint(x, y, {})) << "record " << i;
   }
   const nlohmann::json params = Params(o.out_dir + "/commands.arrow");
@@ -144,10 +149,7 @@ TEST(Import, PastHeadingCommandsForRecordsWithoutOne) {
     std::istringstream in(s);
     for (double& v : past) in >> v;
     EXPECT_EQ(commands->commands[i], command::ClassifyPastHeading(past, {})) << "record " << i;
-    const std::string fut = released[i]["wp_future"];
-    const size_t last = fut.rfind('(');
-    const double x = std::strtod(fut.c_str() + last + 1, nullptr);
-    const double y = std::strtod(fut.c_str() + fut.find(',', last) + 1, nullptr);
+    const auto [x, y] = Endpoint(released[i]);
     differ_from_endpoint += commands->commands[i] != command::ClassifyEndpoint(x, y, {});
   }
   EXPECT_GT(differ_from_endpoint, 0);  // the two rules are not the same rule
