@@ -46,8 +46,9 @@ void BM_MatmulPeak(benchmark::State& state) {
 }
 BENCHMARK(BM_MatmulPeak)->Arg(512)->Arg(1024)->Arg(2048)->Unit(benchmark::kMillisecond)->Iterations(1);
 
-// Width, layers, heads as the benchmark's arguments; batch 16 x 298 tokens, 140 supervised (the
-// real-scale run's mean sequence).
+// Width, layers, heads, sequence length and the step (1: --step fast, 0: reference) as the
+// benchmark's arguments; batches of 16 sequences, the last 47 % of each supervised (298 tokens
+// with 140 supervised: the real-scale run's mean sequence; ~600: prompts with reasoning).
 void BM_TrainStep(benchmark::State& state) {
   ModelConfig c;
   c.numbers = NumberTokens::kDigits;  // the real-scale run's tokenizer: 416 tokens, numbers digit by digit
@@ -56,10 +57,12 @@ void BM_TrainStep(benchmark::State& state) {
   c.n_layers = static_cast<int>(state.range(1));
   c.n_heads = static_cast<int>(state.range(2));
   c.d_ff = 4 * c.d_model;
-  const int batch = 16, seq = 298, target = 140;
+  const int batch = 16, seq = static_cast<int>(state.range(3)), target = seq * 140 / 298;
+  c.context = std::max(c.context, seq);
+  const bool fast = state.range(4) != 0;
   double tps = 0;
   for (auto _ : state) {
-    auto r = BenchmarkTrainStep(c, batch, seq, target, 3, Threads());
+    auto r = BenchmarkTrainStep(c, batch, seq, target, 3, Threads(), fast);
     if (!r.ok()) {
       state.SkipWithError(r.status().ToString().c_str());
       return;
@@ -76,7 +79,13 @@ void BM_TrainStep(benchmark::State& state) {
   state.counters["peak_gflops"] = peak;
   state.counters["mfu"] = tps * flops_per_token / 1e9 / peak;
 }
-BENCHMARK(BM_TrainStep)->Args({64, 2, 2})->Args({128, 4, 4})->Args({256, 6, 8})->Unit(benchmark::kMillisecond)->Iterations(1);
+BENCHMARK(BM_TrainStep)
+    ->ArgNames({"width", "layers", "heads", "seq", "fast"})
+    ->ArgsProduct({{128}, {4}, {4}, {298, 600}, {0, 1}})
+    ->ArgsProduct({{64}, {2}, {2}, {298}, {0, 1}})
+    ->ArgsProduct({{256}, {6}, {8}, {298, 600}, {0, 1}})
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(1);
 
 void BM_GrammarMask(benchmark::State& state) {
   std::vector<std::string> corpus;

@@ -43,15 +43,19 @@ std::vector<Encoded> RandomRows(const ModelConfig& mc, int batch, int seq_len, i
 }  // namespace
 
 Result<double> BenchmarkTrainStep(const ModelConfig& mc, int batch, int seq_len, int target_len, int steps,
-                                  int threads) {
+                                  int threads, bool fast) {
   KeepLargeAllocationsInTheHeap();
   NAVI_RETURN_IF_ERROR(mc.Check());
   if (seq_len > mc.context || target_len >= seq_len || steps < 1) {
     return Status::InvalidArgument("need target_len < seq_len <= context and steps >= 1");
   }
-  if (threads > 0) torch::set_num_threads(threads);
+  if (threads > 0) {
+    torch::set_num_threads(threads);
+    SetBlasThreads(threads);
+  }
   torch::manual_seed(0);
   DriverLM model(mc);
+  model->fast_step = fast;
   auto opt = MakeOptimizer(*model, TrainOptions{});
   const std::vector<Encoded> rows = RandomRows(mc, batch, seq_len, target_len);
   Batch b = MakeBatch(RowPointers(rows), PrefixInputs{}, true);

@@ -13,8 +13,9 @@ Result<double> MeasureMatmulGflops(int n, int reps, int threads);
 
 // The training step alone on a fixed random batch (batch x seq_len tokens, the last target_len
 // supervised), for the side-by-side with PyTorch (bench/driver_bench_pytorch.py builds the same
-// model). Returns tokens/s over `steps` steps after one warm-up step.
+// model). Returns tokens/s over `steps` steps after one warm-up step. fast: train --step fast
+// (model/fast_step.h), else --step reference.
 Result<double> BenchmarkTrainStep(const ModelConfig& model, int batch, int seq_len, int target_len, int steps,
-                                  int threads);
+                                  int threads, bool fast = true);
 
 }  // namespace navidrive::driver

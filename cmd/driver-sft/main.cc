@@ -66,7 +66,7 @@ Status CheckSplitPaths(const clip::SceneSplitOptions& o) {
 // train: the flags as given; TrainOptionsFrom applies the preset and then the overrides.
 struct TrainFlags {
   driver::TrainOptions o;
-  std::string target = "waypoints", preset = "small", kind = "lm", numbers = "pieces", device = "cpu";
+  std::string target = "waypoints", preset = "small", kind = "lm", numbers = "pieces", device = "cpu", step = "fast";
   int vocab = 0, layers = 0, width = 0, heads = 0, context = 0, ego_tokens = -1, dist_timeout_s = 60;
   double max_step_m = driver::kDefaultMaxStepM;
 };
@@ -87,6 +87,7 @@ Result<driver::TrainOptions> TrainOptionsFrom(const TrainFlags& f) {
   o.model.max_step_m = f.max_step_m;
   NAVI_ASSIGN_OR_RETURN(o.prompt.target, driver::ParseTarget(f.target));
   NAVI_ASSIGN_OR_RETURN(o.device, driver::ParseDevice(f.device));
+  NAVI_ASSIGN_OR_RETURN(o.step, driver::ParseTrainStep(f.step));
   NAVI_ASSIGN_OR_RETURN(o.dist, driver::DistributedFromEnvironment());
   o.dist.timeout_s = f.dist_timeout_s;
   NAVI_RETURN_IF_ERROR(o.Check());
@@ -143,6 +144,12 @@ void AddTrainFlags(CLI::App* t, TrainFlags* f) {
                 "ignored), fresh optimizer and schedule");
   t->add_option("--threads", f->o.threads, "Torch intra-op threads (0: default)");
   t->add_option("--device", f->device, "cpu or cuda")->capture_default_str();
+  t->add_option("--step", f->step,
+                "How the LM's forward and backward run on the CPU: fast (the linear layers and the causal attention "
+                "over each sequence's real tokens by oneDNN products, written out) or reference (torch's autograd "
+                "over the same modules; the same losses up to float rounding, slower)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"fast", "reference"}));
   t->add_option("--max-steps", f->o.max_steps, "Stop after this many optimizer steps");
   t->add_option("--export-jsonl", f->o.export_jsonl, "Also write the training examples as chat JSONL");
   t->add_option("--max-step-m", f->max_step_m,

@@ -29,7 +29,7 @@ navidrive_driver_layer(navidrive_driver_data
   SOURCES data/dataset.cc data/tokenizer.cc data/encode.cc data/grammar.cc data/model_config.cc data/score.cc
   PUBLIC navidrive_clips_shard navidrive_shard navidrive_action navidrive_command navidrive_eval)
 navidrive_driver_layer(navidrive_driver_kernels
-  SOURCES kernels/attention_loops.cc kernels/softmax_rows.cc kernels/cpu_gemm.cc
+  SOURCES kernels/attention_loops.cc kernels/softmax_rows.cc kernels/cpu_gemm.cc kernels/train_attention.cc
   PUBLIC navidrive_util
   PRIVATE PkgConfig::SLEEF ${CMAKE_DL_LIBS})
 navidrive_driver_layer(navidrive_driver_options
@@ -37,6 +37,7 @@ navidrive_driver_layer(navidrive_driver_options
   PUBLIC navidrive_driver_data)
 navidrive_driver_layer(navidrive_driver_model TORCH
   SOURCES model/model.cc model/checkpoint.cc model/batch.cc model/lm_loss.cc model/runtime.cc model/model_dir.cc
+          model/fast_step.cc
   PUBLIC navidrive_driver_options navidrive_driver_kernels)
 navidrive_driver_layer(navidrive_driver_train TORCH
   SOURCES train/lm_train.cc train/schedule.cc train/collective_launch.cc train/collective.cc

@@ -22,6 +22,14 @@ Result<Decoder> ParseDecoder(std::string_view name) {
   return Status::InvalidArgument("--decoder must be shared-prefix or reference, not '{}'", name);
 }
 
+const char* TrainStepName(TrainStep step) { return step == TrainStep::kReference ? "reference" : "fast"; }
+
+Result<TrainStep> ParseTrainStep(std::string_view name) {
+  if (name == "fast") return TrainStep::kFast;
+  if (name == "reference") return TrainStep::kReference;
+  return Status::InvalidArgument("--step must be fast or reference, not '{}'", name);
+}
+
 Result<Selection> ParseSelection(std::string_view name) {
   if (name == "clusters") return Selection::kClusters;
   if (name == "risk") return Selection::kRisk;

@@ -40,6 +40,14 @@ enum class Device { kCpu, kCuda };
 const char* DeviceName(Device device);
 Result<Device> ParseDevice(std::string_view name);  // "cpu" | "cuda"
 
+// How train runs the LM's forward and backward (model/fast_step.h): kFast writes the linear
+// layers and the causal attention over each row's real positions out over oneDNN products;
+// kReference is torch's autograd over the same modules (the first implementation, slower; the
+// same losses and gradients up to float rounding).
+enum class TrainStep { kFast, kReference };
+const char* TrainStepName(TrainStep step);
+Result<TrainStep> ParseTrainStep(std::string_view name);  // "fast" | "reference"
+
 struct TrainOptions {
   ShardPaths train;
   ShardPaths val;  // val.clips empty: no validation
@@ -62,6 +70,7 @@ struct TrainOptions {
   std::string init_dir;
   int threads = 0;  // 0: torch's default
   Device device = Device::kCpu;
+  TrainStep step = TrainStep::kFast;
   int64_t max_steps = -1;  // stop after this many optimizer steps (benchmarks); -1: all
   std::string export_jsonl;  // also write the training examples as chat JSONL here
   // model.max_step_m is the decode's step bound, saved in config.json (> 0 here); train warns when

@@ -19,3 +19,12 @@ set_tests_properties(driver.Distributed.TwoProcessesMatchOne PROPERTIES TIMEOUT 
 add_test(NAME driver.Layering COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/layering_test.sh ${CMAKE_SOURCE_DIR})
 
 navidrive_label_script_tests()
+
+# The training step's fast path against torch's autograd (includes libtorch, as lib/driver's
+# model layer does).
+find_package(Torch REQUIRED)
+navidrive_test(driver_fast_step_test
+  SOURCES fast_step_test.cc
+  LIBS navidrive_driver ${TORCH_LIBRARIES}
+  TEST_PROPERTIES TIMEOUT 120)
+target_include_directories(driver_fast_step_test SYSTEM PRIVATE ${TORCH_INCLUDE_DIRS})

@@ -18,4 +18,23 @@ bool HaveCpuGemm();
 // product is not there or failed; C is then unspecified.
 bool CpuGemmNT(int64_t M, int64_t N, int64_t K, const float* A, const float* B, float beta, float* C);
 
+// The general product: C[M, N] = alpha * op(A) * op(B) + beta * C, op(X) = X or X^T as trans_X,
+// row-major with leading dimensions lda / ldb / ldc (the training step's products on strided
+// views: a head's queries inside the fused qkv rows), on `threads` OpenMP threads (the calling
+// thread's team, as training's --threads). False as above.
+struct Gemm {
+  bool trans_a = false, trans_b = false;
+  int64_t M = 0, N = 0, K = 0;
+  float alpha = 1.0f;
+  const float* A = nullptr;
+  int64_t lda = 0;
+  const float* B = nullptr;
+  int64_t ldb = 0;
+  float beta = 0.0f;
+  float* C = nullptr;
+  int64_t ldc = 0;
+  int threads = 1;
+};
+bool CpuGemm(const Gemm& g);
+
 }  // namespace navidrive::driver

@@ -1,6 +1,7 @@
 #include <cmath>
 
 #include "driver/kernels/cpu_gemm.h"
+#include "driver/model/fast_step.h"
 #include "driver/model/model.h"
 
 namespace navidrive::driver {
@@ -116,6 +117,12 @@ torch::Tensor BlockImpl::forward(const torch::Tensor& x, const torch::Tensor& ma
   return h + Apply(fc2, torch::gelu(Apply(fc1, ln2(h))));
 }
 
+torch::Tensor BlockImpl::ForwardFast(const torch::Tensor& x, const std::vector<int64_t>& pad) {
+  auto y = FastCausalAttention(FastLinear(ln1(x), qkv->weight, qkv->bias), pad, n_heads);
+  auto h = x + FastLinear(y, proj->weight, proj->bias);
+  return h + FastLinear(torch::gelu(FastLinear(ln2(h), fc1->weight, fc1->bias)), fc2->weight, fc2->bias);
+}
+
 DriverLMImpl::DriverLMImpl(const ModelConfig& c) : config(c) {
   tok_emb = register_module("tok_emb", nn::Embedding(c.vocab_size, c.d_model));
   pos_emb = register_module("pos_emb", nn::Embedding(c.context, c.d_model));
@@ -152,6 +159,13 @@ torch::Tensor DriverLMImpl::Hidden(const torch::Tensor& ids, const torch::Tensor
     x = x.masked_scatter(prefix.is_ego.unsqueeze(-1).expand_as(x), ego.to(x.dtype()));
   }
   x = x + pos_emb(pos);
+  if (fast_step && cache == nullptr && past == 0 && FastStepApplies(x)) {
+    const std::vector<int64_t> pad = LeftPadding(key_valid);
+    if (!pad.empty()) {
+      for (auto& block : blocks) x = block->ForwardFast(x, pad);
+      return ln_f(x);
+    }
+  }
   auto opts = torch::TensorOptions().device(ids.device());
   auto qi = torch::arange(past, past + T, opts.dtype(torch::kLong)).unsqueeze(1);
   auto ki = torch::arange(0, Tk, opts.dtype(torch::kLong)).unsqueeze(0);
@@ -159,6 +173,11 @@ torch::Tensor DriverLMImpl::Hidden(const torch::Tensor& ids, const torch::Tensor
   if (cache != nullptr && cache->size() != blocks.size()) cache->resize(blocks.size());
   for (size_t i = 0; i < blocks.size(); ++i) x = blocks[i]->forward(x, mask, cache ? &(*cache)[i] : nullptr);
   return ln_f(x);
+}
+
+torch::Tensor DriverLMImpl::Logits(const torch::Tensor& hidden) {
+  if (fast_step && FastStepApplies(hidden)) return FastLinear(hidden, tok_emb->weight, torch::Tensor());
+  return torch::matmul(hidden, tok_emb->weight.t());
 }
 
 EgoMlpImpl::EgoMlpImpl(const ModelConfig& c) {

@@ -52,6 +52,8 @@ struct BlockImpl : torch::nn::Module {
   BlockImpl(const ModelConfig& c);
   // x [B, T, D]; mask [B, 1, T, Tk] (true = may attend); cache: keys / values so far (updated).
   torch::Tensor forward(const torch::Tensor& x, const torch::Tensor& mask, LayerCache* cache);
+  // The same block by the fast step (fast_step.h) over left-padded rows: pad[b] of row b.
+  torch::Tensor ForwardFast(const torch::Tensor& x, const std::vector<int64_t>& pad);
   torch::nn::LayerNorm ln1{nullptr}, ln2{nullptr};
   torch::nn::Linear qkv{nullptr}, proj{nullptr}, fc1{nullptr}, fc2{nullptr};
   int n_heads;
@@ -70,8 +72,11 @@ struct DriverLMImpl : torch::nn::Module {
   // the final norm.
   torch::Tensor Hidden(const torch::Tensor& ids, const torch::Tensor& pos, const torch::Tensor& key_valid,
                        const Prefix& prefix, std::vector<LayerCache>* cache);
-  torch::Tensor Logits(const torch::Tensor& hidden) { return torch::matmul(hidden, tok_emb->weight.t()); }
+  torch::Tensor Logits(const torch::Tensor& hidden);
   ModelConfig config;
+  // Training's forward and backward by the fast step's functions (fast_step.h) where they apply;
+  // off: torch's autograd over the same modules (train --step reference, and all of inference).
+  bool fast_step = false;
   torch::nn::Embedding tok_emb{nullptr}, pos_emb{nullptr};
   std::vector<Block> blocks;
   torch::nn::LayerNorm ln_f{nullptr};

@@ -197,6 +197,7 @@ class LmTraining {
       log::Info("initialized from {}", o_.init_dir);
     }
     model_->to(device_);
+    model_->fast_step = o_.step == TrainStep::kFast;
     opt_ = MakeOptimizer(*model_, o_);
     sum_.parameters = CountParameters(*model_);
     sum_.examples = static_cast<int64_t>(data_.train.size());

@@ -1,0 +1,34 @@
+// Internal to lib/driver (torch-free): causal self-attention of the training step, forward and
+// backward, over left-padded rows of fused query / key / value projections, by oneDNN products
+// (cpu_gemm.h) on each (row, head) pair's real positions only: row b's first pad[b] positions are
+// padding, attend to nothing and get a zero output and zero gradients (their outputs reach no
+// loss in the reference model either: no real position attends to a pad key).
+//
+// Layouts (floats, row-major): qkv [B, T, 3 D] (the queries of head h at columns h hd, its keys at
+// D + h hd, its values at 2 D + h hd, hd = D / H); y / dy [B, T, D] (head h at columns h hd);
+// probs [B, H, T, T], row i of pair (b, h) at ((b H + h) T + i) T, the softmax weights of real
+// query i over real keys 0..i (entries past i and rows past the real length: zero or unset).
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+namespace navidrive::driver {
+
+struct TrainAttentionShape {
+  int64_t B = 0, T = 0, D = 0, H = 0;
+  float scale = 1.0f;              // the scores' factor, 1 / sqrt(hd)
+  std::vector<int64_t> pad;        // [B], 0 <= pad[b] <= T
+  int threads = 1;                 // the products' threads
+  int64_t hd() const { return D / H; }
+};
+
+// y = softmax(scale q k^T, causal) v per head; writes probs (kept for the backward) and y (pad
+// rows zeroed). False where a product failed (oneDNN missing): the caller takes another path.
+bool CausalAttentionForward(const TrainAttentionShape& s, const float* qkv, float* probs, float* y);
+
+// dqkv [B, T, 3 D] (overwritten; pad rows zero) from dy, the forward's qkv and probs.
+bool CausalAttentionBackward(const TrainAttentionShape& s, const float* qkv, const float* probs, const float* dy,
+                             float* dqkv);
+
+}  // namespace navidrive::driver
