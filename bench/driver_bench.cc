@@ -1,4 +1,4 @@
-// Driver benchmarks: this machine's fp32 matmul peak (BM_MatmulPeak, the same libtorch/BLAS),
+// Driver benchmarks: this machine's fp32 matmul peak (BM_MatmulPeak: libtorch's BLAS or oneDNN, the faster),
 // the training step (tokens/s, and model-FLOPs utilization against the peak measured in the same
 // run; NAVIDRIVE_PEAK_GFLOPS overrides it), and
 // the grammar mask the sampler computes per decoding step, and the two ways predict --samples

@@ -60,6 +60,7 @@ def main():
     ap.add_argument("--target-len", type=int, default=140)
     ap.add_argument("--steps", type=int, default=8)
     ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--peak-gflops", type=float, default=0.0, help="MFU denominator (0: no MFU)")
     a = ap.parse_args()
     torch.set_num_threads(a.threads)
     torch.manual_seed(0)
@@ -85,8 +86,15 @@ def main():
         step()
     dt = time.perf_counter() - t0
     params = sum(p.numel() for p in m.parameters())
-    print(json.dumps({"impl": "pytorch", "torch": torch.__version__, "parameters": params,
-                      "tokens_per_s": a.steps * B * T / dt, "seconds": dt, "steps": a.steps}))
+    tps = a.steps * B * T / dt
+    d, L = a.width, a.layers
+    # the same count as driver_bench's BM_TrainStep
+    flops = 6.0 * L * 12 * d * d + 6.0 * L * 2 * T * d + 6.0 * d * a.vocab * a.target_len / T
+    out = {"impl": "pytorch", "torch": torch.__version__, "parameters": params, "seq_len": T,
+           "tokens_per_s": tps, "seconds": dt, "steps": a.steps}
+    if a.peak_gflops > 0:
+        out["mfu"] = tps * flops / 1e9 / a.peak_gflops
+    print(json.dumps(out))
 
 
 if __name__ == "__main__":

@@ -3,6 +3,7 @@
 #include <chrono>
 #include <random>
 
+#include "driver/kernels/cpu_gemm.h"
 #include "driver/model/runtime.h"
 #include "driver/model/batch.h"
 #include "driver/model/lm_loss.h"
@@ -12,15 +13,28 @@ namespace navidrive::driver {
 
 Result<double> MeasureMatmulGflops(int n, int reps, int threads) {
   if (n < 16 || reps < 1) return Status::InvalidArgument("need n >= 16 and reps >= 1");
-  if (threads > 0) torch::set_num_threads(threads);
+  if (threads > 0) {
+    torch::set_num_threads(threads);
+    SetBlasThreads(threads);
+  }
   torch::manual_seed(0);
   auto a = torch::randn({n, n}), b = torch::randn({n, n}), c = torch::empty({n, n});
-  torch::matmul_out(c, a, b);
-  double best = 1e30;
-  for (int i = 0; i < reps; ++i) {
-    const auto t0 = std::chrono::steady_clock::now();
-    torch::matmul_out(c, a, b);
-    best = std::min(best, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  // the faster of torch's product (the system BLAS) and oneDNN's (the fast step's), on `threads`
+  auto best_of = [&](auto product) {
+    product();
+    double best = 1e30;
+    for (int i = 0; i < reps; ++i) {
+      const auto t0 = std::chrono::steady_clock::now();
+      product();
+      best = std::min(best, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    }
+    return best;
+  };
+  double best = best_of([&] { torch::matmul_out(c, a, b); });
+  if (HaveCpuGemm()) {
+    const Gemm g{false, false, n, n, n, 1.0f, a.data_ptr<float>(), n, b.data_ptr<float>(), n, 0.0f, c.data_ptr<float>(), n,
+                 std::max(1, threads > 0 ? threads : torch::get_num_threads())};
+    best = std::min(best, best_of([&] { CpuGemm(g); }));
   }
   return 2.0 * n * n * static_cast<double>(n) / best / 1e9;
 }

@@ -8,7 +8,7 @@
 namespace navidrive::driver {
 
 // This machine's fp32 matmul rate (GFLOP/s): n x n times n x n, best of `reps` after one
-// warm-up. The denominator of model-FLOPs utilization.
+// warm-up, the faster of torch's product and oneDNN's. The denominator of model-FLOPs utilization.
 Result<double> MeasureMatmulGflops(int n, int reps, int threads);
 
 // The training step alone on a fixed random batch (batch x seq_len tokens, the last target_len

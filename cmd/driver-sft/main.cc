@@ -19,8 +19,14 @@ using namespace navidrive;
 
 namespace {
 
-void AddPromptFlags(CLI::App* app, driver::PromptOptions* p, std::string* target) {
+void AddPromptFlags(CLI::App* app, driver::PromptOptions* p, std::string* target, std::string* reason_from) {
   app->add_flag("--reason,!--no-reason", p->reason, "Navigator reasoning in the prompt")->capture_default_str();
+  app->add_option("--reason-from", *reason_from,
+                  "Whose reasoning a prompt carries: own, or other-scene (the ablation's control: every clip gets the "
+                  "text of a clip of another scene, the same texts with their information about the clip gone; "
+                  "saved in config.json, so predict does the same)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"own", "other-scene"}));
   app->add_flag("--command,!--no-command", p->command, "High-level command in the prompt")->capture_default_str();
   app->add_flag("--image,!--no-image", p->image, "Front-camera image (CNN visual tokens)")->capture_default_str();
   app->add_option("--target", *target, "waypoints or actions")->capture_default_str()
@@ -60,13 +66,15 @@ Status CheckSplitPaths(const clip::SceneSplitOptions& o) {
       outputs.push_back({"--out-dir", (std::filesystem::path(o.out_dir) / (part + name.string())).string()});
     }
   }
+  if (!o.val_scenes_of.empty()) inputs.push_back({"--val-scenes-of", o.val_scenes_of});
   return CheckOutputsDistinct(outputs, inputs);
 }
 
 // train: the flags as given; TrainOptionsFrom applies the preset and then the overrides.
 struct TrainFlags {
   driver::TrainOptions o;
-  std::string target = "waypoints", preset = "small", kind = "lm", numbers = "pieces", device = "cpu", step = "fast";
+  std::string target = "waypoints", preset = "small", kind = "lm", numbers = "pieces", device = "cpu", step = "fast",
+              reason_from = "own";
   int vocab = 0, layers = 0, width = 0, heads = 0, context = 0, ego_tokens = -1, dist_timeout_s = 60;
   double max_step_m = driver::kDefaultMaxStepM;
 };
@@ -86,6 +94,7 @@ Result<driver::TrainOptions> TrainOptionsFrom(const TrainFlags& f) {
   o.model.image = o.prompt.image;
   o.model.max_step_m = f.max_step_m;
   NAVI_ASSIGN_OR_RETURN(o.prompt.target, driver::ParseTarget(f.target));
+  NAVI_ASSIGN_OR_RETURN(o.prompt.reason_from, driver::ParseReasonFrom(f.reason_from));
   NAVI_ASSIGN_OR_RETURN(o.device, driver::ParseDevice(f.device));
   NAVI_ASSIGN_OR_RETURN(o.step, driver::ParseTrainStep(f.step));
   NAVI_ASSIGN_OR_RETURN(o.dist, driver::DistributedFromEnvironment());
@@ -106,7 +115,7 @@ Status RunTrain(const TrainFlags& f) {
 
 void AddTrainFlags(CLI::App* t, TrainFlags* f) {
   AddShardFlags(t, &f->o.train, true);
-  AddPromptFlags(t, &f->o.prompt, &f->target);
+  AddPromptFlags(t, &f->o.prompt, &f->target, &f->reason_from);
   t->add_option("--val-clips", f->o.val.clips, "Validation clips shard (validation loss per epoch)");
   t->add_option("--val-commands", f->o.val.commands, "Validation commands shard");
   t->add_option("--val-reasons", f->o.val.reasons, "Validation reasons shard");
@@ -152,6 +161,10 @@ void AddTrainFlags(CLI::App* t, TrainFlags* f) {
       ->check(CLI::IsMember({"fast", "reference"}));
   t->add_option("--max-steps", f->o.max_steps, "Stop after this many optimizer steps");
   t->add_option("--export-jsonl", f->o.export_jsonl, "Also write the training examples as chat JSONL");
+  t->add_option("--tokenizer-reasons", f->o.tokenizer_reasons,
+                "A reasons shard whose texts the tokenizer also learns from, beside the training prompts (e.g. a "
+                "model pretrained without reasoning that a later --init fine-tune gives reasoning: prose then gets "
+                "tokens of its own)");
   t->add_option("--max-step-m", f->max_step_m,
                 "Step bound saved in config.json for predict (--model lm): no decoded waypoint more than this many "
                 "meters from the one before (the first from the ego origin); with --target actions, no step whose "
@@ -252,11 +265,12 @@ void AddPredictFlags(CLI::App* p, PredictFlags* f) {
 struct ExportFlags {
   driver::ShardPaths paths;
   driver::PromptOptions prompt;
-  std::string target = "waypoints", out;
+  std::string target = "waypoints", reason_from = "own", out;
 };
 
 Status RunExport(ExportFlags& f) {
   NAVI_ASSIGN_OR_RETURN(f.prompt.target, driver::ParseTarget(f.target));
+  NAVI_ASSIGN_OR_RETURN(f.prompt.reason_from, driver::ParseReasonFrom(f.reason_from));
   if (f.out.empty()) return Status::InvalidArgument("--out is required");
   std::vector<FlagPath> inputs;
   AddInputs(f.paths, "--", &inputs);
@@ -271,7 +285,7 @@ void AddExport(cli::Tool& tool, ExportFlags* f) {
   CLI::App* e = tool.AddSubcommand("export", "Write the examples as chat-format JSONL (system / user / assistant)",
                                    [f]() { return RunExport(*f); });
   AddShardFlags(e, &f->paths, true);
-  AddPromptFlags(e, &f->prompt, &f->target);
+  AddPromptFlags(e, &f->prompt, &f->target, &f->reason_from);
   e->add_option("--out", f->out, "JSONL file to write");
 }
 
@@ -285,6 +299,13 @@ void AddSplit(cli::Tool& tool, clip::SceneSplitOptions* split) {
   sp->add_option("--out-dir", split->out_dir, "Output directory")->required();
   sp->add_option("--val-scenes", split->num_val_scenes, "Scenes held out")->capture_default_str();
   sp->add_option("--seed", split->seed, "Shuffle seed")->capture_default_str();
+  sp->add_option("--folds", split->folds,
+                 "K-fold by scene: the shuffled scenes cut into K folds, validation = --fold (run it for --fold 0 .. "
+                 "K-1 and every scene is scored out of fold once); replaces --val-scenes");
+  sp->add_option("--fold", split->fold, "Which fold is validation, 0 .. --folds - 1")->capture_default_str();
+  sp->add_option("--val-scenes-of", split->val_scenes_of,
+                 "A clips shard whose scenes are validation (e.g. the scenes another evaluation scores: train on the "
+                 "rest); replaces --val-scenes");
 }
 
 void AddScore(cli::Tool& tool, driver::ScoreOptions* score) {

@@ -35,25 +35,75 @@ Status ReadClipKeys(const std::string& path, std::vector<std::string>* tokens, s
   return Status::Ok();
 }
 
-// The scenes held out: sorted by name, shuffled with the seed (util/rng.h), the first `count`.
+// The scenes named in the clips shard `path`.
+Result<std::set<std::string>> ScenesOf(const std::string& path) {
+  std::vector<std::string> tokens, scenes;
+  NAVI_RETURN_IF_ERROR(ReadClipKeys(path, &tokens, &scenes).WithContext("--val-scenes-of"));
+  return std::set<std::string>(scenes.begin(), scenes.end());
+}
+
+// The scenes held out: those of --val-scenes-of, or of the scenes sorted by name and shuffled with
+// the seed (util/rng.h), the first `count` or fold `fold` of `folds`.
 Result<std::set<std::string>> ValScenes(const std::vector<std::string>& scenes, const SceneSplitOptions& o) {
   const std::set<std::string> scene_set(scenes.begin(), scenes.end());
+  if (!o.val_scenes_of.empty()) {
+    NAVI_ASSIGN_OR_RETURN(std::set<std::string> named, ScenesOf(o.val_scenes_of));
+    std::set<std::string> val;
+    for (const std::string& s : named) {
+      if (scene_set.count(s) > 0) val.insert(s);
+    }
+    if (val.empty()) {
+      return Status::InvalidArgument("none of the {} scenes of {} is in {}", named.size(), o.val_scenes_of, o.shards[0]);
+    }
+    return val;
+  }
   std::vector<std::string> names(scene_set.begin(), scene_set.end());
-  if (static_cast<int>(names.size()) <= o.num_val_scenes) {
-    return Status::InvalidArgument("{} has {} scenes; cannot hold out {}", o.shards[0], names.size(),
-                                   o.num_val_scenes);
+  const size_t n = names.size();
+  if (o.folds > 0 && static_cast<size_t>(o.folds) > n) {
+    return Status::InvalidArgument("{} has {} scenes; cannot cut {} folds", o.shards[0], n, o.folds);
+  }
+  if (o.folds == 0 && static_cast<int>(n) <= o.num_val_scenes) {
+    return Status::InvalidArgument("{} has {} scenes; cannot hold out {}", o.shards[0], n, o.num_val_scenes);
   }
   Rng rng(Rng::Mix(o.seed));
   rng.Shuffle(std::span<std::string>(names));
-  return std::set<std::string>(names.begin(), names.begin() + o.num_val_scenes);
+  const size_t begin = o.folds > 0 ? n * o.fold / o.folds : 0;
+  const size_t end = o.folds > 0 ? n * (o.fold + 1) / o.folds : static_cast<size_t>(o.num_val_scenes);
+  return std::set<std::string>(names.begin() + begin, names.begin() + end);
+}
+
+// A row without a scene could land on either side of any split.
+Status CheckScenesNamed(const std::vector<std::string>& tokens, const std::vector<std::string>& scenes,
+                        const std::string& path) {
+  for (size_t i = 0; i < scenes.size(); ++i) {
+    if (scenes[i].empty()) {
+      return Status::InvalidData(
+          "{}: row {} (token {}) has no scene name, so no split can keep its scene to one side (records: "
+          "import-navidrive --dataroot names them)",
+          path, i, tokens[i]);
+    }
+  }
+  return Status::Ok();
+}
+
+// What a part's "navidrive.split" metadata says: the part, and how validation was chosen.
+nlohmann::ordered_json SplitMetadata(const SceneSplitOptions& o, bool is_val) {
+  nlohmann::ordered_json split = {{"part", is_val ? "val" : "train"}};
+  if (!o.val_scenes_of.empty()) {
+    split["val_scenes_of"] = o.val_scenes_of;
+  } else if (o.folds > 0) {
+    split["folds"] = o.folds, split["fold"] = o.fold, split["seed"] = o.seed;
+  } else {
+    split["val_scenes"] = o.num_val_scenes, split["seed"] = o.seed;
+  }
+  return split;
 }
 
 // One part (train or val) of the shard `r`: the runs of rows whose scene is in that part.
 Status WritePart(const ShardReader& r, const std::vector<std::string>& scenes, const std::set<std::string>& val,
                  bool is_val, const SceneSplitOptions& o, const std::string& temp_path) {
   Schema schema = r.schema();
-  const nlohmann::ordered_json split = {{"part", is_val ? "val" : "train"}, {"val_scenes", o.num_val_scenes}, {"seed", o.seed}};
-  schema.SetMetadata("navidrive.split", split.dump());
+  schema.SetMetadata("navidrive.split", SplitMetadata(o, is_val).dump());
   NAVI_ASSIGN_OR_RETURN(auto w, ShardWriter::Open(temp_path, schema));
   int64_t base_row = 0;
   for (int b = 0; b < r.num_batches(); ++b) {
@@ -85,6 +135,11 @@ Status SceneSplitOptions::Check() const {
   if (shards.empty()) return Status::InvalidArgument("at least the clips shard is required");
   if (out_dir.empty()) return Status::InvalidArgument("--out-dir is required");
   if (num_val_scenes < 1) return Status::InvalidArgument("--val-scenes must be >= 1");
+  if (folds < 0 || (folds > 0 && (fold < 0 || fold >= folds))) {
+    return Status::InvalidArgument("--fold must be in [0, --folds) (got --folds {} --fold {})", folds, fold);
+  }
+  if (folds == 1) return Status::InvalidArgument("--folds 1 holds out every scene: use 2 or more");
+  if (folds > 0 && !val_scenes_of.empty()) return Status::InvalidArgument("--folds and --val-scenes-of exclude each other");
   return Status::Ok();
 }
 
@@ -92,7 +147,9 @@ Status SplitByScene(const SceneSplitOptions& options) {
   NAVI_RETURN_IF_ERROR(options.Check());
   std::vector<std::string> tokens, scenes;
   NAVI_RETURN_IF_ERROR(ReadClipKeys(options.shards[0], &tokens, &scenes));
+  NAVI_RETURN_IF_ERROR(CheckScenesNamed(tokens, scenes, options.shards[0]));
   NAVI_ASSIGN_OR_RETURN(const std::set<std::string> val, ValScenes(scenes, options));
+  log::Info("{} of {} scenes to validation", val.size(), std::set<std::string>(scenes.begin(), scenes.end()).size());
   NAVI_ASSIGN_OR_RETURN(auto outputs, AtomicFileSet::Create(options.out_dir));
   for (const std::string& path : options.shards) {
     if (!std::filesystem::exists(path)) return Status::NotFound("shard {} does not exist", path);

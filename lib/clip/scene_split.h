@@ -1,6 +1,11 @@
-// A deterministic split of row-aligned shards by scene: the clips shard's scenes sorted by name,
-// shuffled with a seed, the first `num_val_scenes` to validation. Every given shard's rows go to
-// out_dir/train_<name> or out_dir/val_<name> (driver-sft split).
+// A deterministic split of row-aligned shards by scene (driver-sft split). Validation holds one of:
+// - the first `num_val_scenes` of the clips shard's scenes sorted by name and shuffled with a seed;
+// - with folds = K > 0, fold `fold` (0-based) of K: the shuffled scenes cut into K runs of sizes
+//   that differ by at most one, so that the K splits score every scene out of fold exactly once;
+// - with val_scenes_of, the scenes named in that clips shard (e.g. the scenes a later evaluation
+//   scores: training on the rest leaves them unseen).
+// Every given shard's rows go to out_dir/train_<name> or out_dir/val_<name>. A row without a scene
+// name is refused (it cannot be kept to one side).
 #pragma once
 
 #include <cstdint>
@@ -16,6 +21,9 @@ struct SceneSplitOptions {
   std::string out_dir;
   int num_val_scenes = 100;
   uint64_t seed = 1;
+  int folds = 0;  // > 0: K-fold, validation = fold `fold`
+  int fold = 0;
+  std::string val_scenes_of;  // a clips shard: its scenes are validation
   Status Check() const;
 };
 

@@ -73,6 +73,7 @@ struct TrainOptions {
   TrainStep step = TrainStep::kFast;
   int64_t max_steps = -1;  // stop after this many optimizer steps (benchmarks); -1: all
   std::string export_jsonl;  // also write the training examples as chat JSONL here
+  std::string tokenizer_reasons;  // a reasons shard whose texts join the tokenizer's corpus
   // model.max_step_m is the decode's step bound, saved in config.json (> 0 here); train warns when
   // more than 1 % of the training clips' own truth takes a longer step.
   // This process's rank among the processes of a data-parallel run (world size 1: alone). Each
@@ -90,6 +91,8 @@ struct TrainSummary {
   double tokens_per_s = 0;
   int64_t parameters = 0;
   int64_t truncated_prompts = 0;
+  int64_t longest_sequence = 0;     // tokens, prompt and target, over training and validation
+  double reasoning_tokens = 0;      // mean tokens per reasoning text in the prompts (0: none)
   int64_t examples = 0;
   int start_epoch = 0;  // first epoch trained by this call (> 0 after --resume)
   double gradient_sum_seconds = 0;  // in the all-reduce of the gradients (world size > 1)

@@ -25,7 +25,9 @@ Json TrainSummaryJson(const TrainSummary& s) {
               {"parameters", s.parameters},
               {"final_loss", LastOrNull(s.step_losses)},
               {"val_loss", LastOrNull(s.val_losses)},
-              {"truncated_prompts", s.truncated_prompts}};
+              {"truncated_prompts", s.truncated_prompts},
+              {"longest_sequence", s.longest_sequence},
+              {"reasoning_tokens", Rounded(s.reasoning_tokens, 1)}};
 }
 
 Json DistributedSummaryJson(const DistributedOptions& d, const TrainSummary& s) {

@@ -4,9 +4,12 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <map>
+#include <set>
 #include <string>
 #include <vector>
 
+#include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
 #include "driver/data/dataset.h"
@@ -110,6 +113,114 @@ TEST(Dataset, SplitByScenePartitionsRowAlignedShards) {
   EXPECT_NE((*t)[0].scene_name, (*v)[0].scene_name);
   o.num_val_scenes = 2;  // all scenes: nothing left to train on
   EXPECT_FALSE(clip::SplitByScene(o).ok());
+}
+
+// Rows of `scenes` scenes, `per_scene` rows each (scene-00, scene-01, ...), each with its own text.
+std::vector<Row> SceneRows(int scenes, int per_scene) {
+  std::vector<Row> rows;
+  for (int s = 0; s < scenes; ++s) {
+    for (int k = 0; k < per_scene; ++k) {
+      const std::string scene = fmt::format("scene-{:02d}", s);
+      rows.push_back({fmt::format("tok-{}-{}", s, k), 3.0 + k, "Keep_Straight",
+                      fmt::format("reasoning of {} row {}", scene, k), 0.0, scene});
+    }
+  }
+  return rows;
+}
+
+std::set<std::string> ScenesIn(const fs::path& clips) {
+  PromptOptions p;
+  p.reason = false, p.command = false;
+  ShardPaths paths;
+  paths.clips = clips.string();
+  const auto examples = AssembleExamples(paths, p, true);
+  EXPECT_TRUE(examples.ok()) << examples.status().ToString();
+  std::set<std::string> out;
+  if (examples.ok()) {
+    for (const Example& e : *examples) out.insert(e.scene_name);
+  }
+  return out;
+}
+
+TEST(Dataset, FoldsScoreEverySceneOutOfFoldOnce) {
+  const fs::path dir = TempDir("folds");
+  WriteShards(dir, SceneRows(11, 2));
+  clip::SceneSplitOptions o;
+  o.shards = {(dir / "clips.arrow").string(), (dir / "commands.arrow").string()};
+  o.folds = 3;
+  std::map<std::string, int> times_val;
+  std::vector<size_t> sizes;
+  for (int f = 0; f < o.folds; ++f) {
+    o.fold = f;
+    o.out_dir = (dir / fmt::format("fold{}", f)).string();
+    ASSERT_TRUE(clip::SplitByScene(o).ok());
+    const auto val = ScenesIn(fs::path(o.out_dir) / "val_clips.arrow");
+    const auto train = ScenesIn(fs::path(o.out_dir) / "train_clips.arrow");
+    for (const auto& s : val) {
+      ++times_val[s];
+      EXPECT_EQ(train.count(s), 0u) << s << " on both sides of fold " << f;
+    }
+    EXPECT_EQ(val.size() + train.size(), 11u);
+    sizes.push_back(val.size());
+  }
+  EXPECT_EQ(times_val.size(), 11u);  // every scene once, 11 = 3 + 4 + 4 in some order
+  for (const auto& [scene, n] : times_val) EXPECT_EQ(n, 1) << scene;
+  std::sort(sizes.begin(), sizes.end());
+  EXPECT_EQ(sizes, (std::vector<size_t>{3, 4, 4}));
+  o.fold = 3;
+  EXPECT_FALSE(clip::SplitByScene(o).ok());  // no fold 3 of 3
+}
+
+TEST(Dataset, ValScenesOfAnotherShardAndRowsWithoutAScene) {
+  const fs::path all = TempDir("all"), some = TempDir("some");
+  WriteShards(all, SceneRows(5, 2));
+  auto chosen = SceneRows(5, 2);
+  chosen.erase(chosen.begin() + 4, chosen.end());  // scene-00, scene-01
+  WriteShards(some, chosen);
+  clip::SceneSplitOptions o;
+  o.shards = {(all / "clips.arrow").string()};
+  o.out_dir = (all / "out").string();
+  o.val_scenes_of = (some / "clips.arrow").string();
+  ASSERT_TRUE(clip::SplitByScene(o).ok());
+  EXPECT_EQ(ScenesIn(all / "out" / "val_clips.arrow"), (std::set<std::string>{"scene-00", "scene-01"}));
+  EXPECT_EQ(ScenesIn(all / "out" / "train_clips.arrow"), (std::set<std::string>{"scene-02", "scene-03", "scene-04"}));
+  // a row without a scene is refused, named
+  const fs::path blank = TempDir("blank");
+  auto rows = SceneRows(3, 1);
+  rows[1].scene = "";
+  WriteShards(blank, rows);
+  o.shards = {(blank / "clips.arrow").string()};
+  o.out_dir = (blank / "out").string();
+  o.val_scenes_of.clear();
+  o.num_val_scenes = 1;
+  const Status st = clip::SplitByScene(o);
+  ASSERT_FALSE(st.ok());
+  EXPECT_NE(st.message().find("row 1 (token tok-1-0) has no scene name"), std::string::npos) << st.ToString();
+  EXPECT_FALSE(fs::exists(blank / "out" / "val_clips.arrow"));
+}
+
+TEST(Dataset, ReasonFromOtherSceneMovesEveryTextOutOfItsScene) {
+  const fs::path dir = TempDir("other");
+  WriteShards(dir, SceneRows(4, 3));
+  PromptOptions p;
+  p.reason_from = ReasonFrom::kOtherScene;
+  auto ex = AssembleExamples(PathsIn(dir), p, true);
+  ASSERT_TRUE(ex.ok()) << ex.status().ToString();
+  std::multiset<std::string> texts, want;
+  for (const Row& r : SceneRows(4, 3)) want.insert(r.reason);
+  for (const Example& e : *ex) {
+    texts.insert(e.reasoning);
+    EXPECT_EQ(e.reasoning.find("of " + e.scene_name + " "), std::string::npos) << e.token << ": " << e.reasoning;
+  }
+  EXPECT_EQ(texts, want);  // the same texts, each used once
+  // one scene with more than half the rows: refused, naming it
+  auto lopsided = SceneRows(1, 3);
+  lopsided.push_back(SceneRows(2, 1)[1]);
+  const fs::path lop = TempDir("lopsided");
+  WriteShards(lop, lopsided);
+  auto bad = AssembleExamples(PathsIn(lop), p, true);
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.status().message().find("scene-00"), std::string::npos) << bad.status().ToString();
 }
 
 TEST(SharedData, ReleasedMiniRecordsAssembleAndExport) {

@@ -38,7 +38,8 @@ void WriteShards(const fs::path& dir, const std::vector<Row>& rows, bool images,
   for (size_t i = 0; i < rows.size(); ++i) {
     const Row& r = rows[i];
     ASSERT_TRUE(w->column<StringBuilder>("token").Append(r.token).ok());
-    ASSERT_TRUE(w->column<StringBuilder>("scene_name").Append("scene-" + std::to_string(i % 2)).ok());
+    const std::string scene = r.scene.value_or("scene-" + std::to_string(i % 2));
+    ASSERT_TRUE(w->column<StringBuilder>("scene_name").Append(scene).ok());
     w->column<NumericBuilder<int64_t>>("timestamp_us").Append(static_cast<int64_t>(i));
     std::vector<double> past;
     for (int k = 0; k < 4; ++k) past.insert(past.end(), {-r.speed * 0.5 * (4 - k), 0.0, 0.0});

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -20,6 +21,7 @@ struct Row {
   std::string command;
   std::string reason;
   double yaw_rate = 0.0;
+  std::optional<std::string> scene = std::nullopt;  // unset: scene-0 / scene-1 by the row's index, alternating
 };
 
 // Straight-line futures at each row's speed with a lateral offset per command, so targets differ:

@@ -19,6 +19,14 @@ TEST(ModelConfig, ChoicesParseFromTheirConfigNamesOnly) {
   EXPECT_FALSE(ParsePreset("large").ok());
   EXPECT_EQ(*ParseDevice("cuda"), Device::kCuda);
   EXPECT_FALSE(ParseDevice("gpu").ok());
+  EXPECT_EQ(*ParseTrainStep("fast"), TrainStep::kFast);
+  EXPECT_EQ(*ParseTrainStep("reference"), TrainStep::kReference);
+  EXPECT_FALSE(ParseTrainStep("quick").ok());
+  EXPECT_STREQ(TrainStepName(TrainStep::kReference), "reference");
+  EXPECT_EQ(*ParseReasonFrom("other-scene"), ReasonFrom::kOtherScene);
+  EXPECT_EQ(*ParseReasonFrom("own"), ReasonFrom::kOwn);
+  EXPECT_FALSE(ParseReasonFrom("shuffled").ok());
+  EXPECT_STREQ(ReasonFromName(ReasonFrom::kOtherScene), "other-scene");
 }
 
 TEST(ModelConfig, PresetsAndChecks) {

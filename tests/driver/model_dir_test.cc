@@ -101,6 +101,13 @@ TEST(ModelDir, ConfigJsonBytesAndRoundTrip) {
   std::string hash;
   ASSERT_TRUE(ParseConfigJson("config.json", text, &back, &pback, &hash).ok());
   EXPECT_EQ(ConfigJson(back, pback, hash), text);
+  EXPECT_EQ(pback.reason_from, ReasonFrom::kOwn);  // not written when it is the default
+  PromptOptions other = p;
+  other.reason_from = ReasonFrom::kOtherScene;
+  const std::string other_text = ConfigJson(m, other, "abc");
+  EXPECT_NE(other_text.find(R"("reason_from": "other-scene")"), std::string::npos) << other_text;
+  ASSERT_TRUE(ParseConfigJson("config.json", other_text, &back, &pback, &hash).ok());
+  EXPECT_EQ(pback.reason_from, ReasonFrom::kOtherScene);
   // configs written before the pieces mode and the ego encoder: digits, no ego tokens
   auto j = nlohmann::json::parse(text);
   j["model"].erase("numbers");

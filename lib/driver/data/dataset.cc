@@ -5,6 +5,7 @@
 #include <cmath>
 #include <filesystem>
 #include <map>
+#include <numeric>
 #include <random>
 #include <set>
 
@@ -71,6 +72,39 @@ Result<std::unique_ptr<ShardReader>> OpenDeclared(const std::string& path, std::
 }
 
 }  // namespace
+
+const char* ReasonFromName(ReasonFrom r) { return r == ReasonFrom::kOtherScene ? "other-scene" : "own"; }
+
+Result<ReasonFrom> ParseReasonFrom(std::string_view name) {
+  if (name == "own") return ReasonFrom::kOwn;
+  if (name == "other-scene") return ReasonFrom::kOtherScene;
+  return Status::InvalidArgument("--reason-from must be own or other-scene, not '{}'", name);
+}
+
+Status MoveReasonsToOtherScenes(std::vector<Example>* examples) {
+  std::vector<Example>& ex = *examples;
+  const size_t n = ex.size();
+  std::vector<size_t> order(n);
+  std::iota(order.begin(), order.end(), size_t{0});
+  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) { return ex[a].scene_name < ex[b].scene_name; });
+  std::map<std::string, size_t> rows_of;
+  for (const Example& e : ex) ++rows_of[e.scene_name];
+  size_t largest = 0;
+  std::string largest_scene;
+  for (const auto& [scene, count] : rows_of) {
+    if (count > largest) largest = count, largest_scene = scene;
+  }
+  if (n > 0 && 2 * largest > n) {
+    return Status::InvalidArgument(
+        "--reason-from other-scene: scene '{}' holds {} of the {} rows, more than half: its clips cannot all take "
+        "another scene's reasoning",
+        largest_scene, largest, n);
+  }
+  std::vector<std::string> moved(n);
+  for (size_t k = 0; k < n; ++k) moved[order[k]] = ex[order[(k + largest) % n]].reasoning;
+  for (size_t i = 0; i < n; ++i) ex[i].reasoning = std::move(moved[i]);
+  return Status::Ok();
+}
 
 std::string UserMessage(const Example& e) {
   if (e.reasoning.empty()) return e.user;
@@ -281,6 +315,7 @@ Result<std::vector<Example>> AssembleExamples(const ShardPaths& paths, const Pro
   st.rows = static_cast<int64_t>(out.size());
   if (options.command || !paths.commands.empty()) NAVI_RETURN_IF_ERROR(AddCommands(paths, options, &out));
   if (options.reason) NAVI_RETURN_IF_ERROR(AddReasons(paths, &out, &st));
+  if (options.reason && options.reason_from == ReasonFrom::kOtherScene) NAVI_RETURN_IF_ERROR(MoveReasonsToOtherScenes(&out));
   for (Example& e : out) e.user += UserPrompt(options.target);
   if (options.target == Target::kActions && need_target) NAVI_RETURN_IF_ERROR(AddActionTargets(paths, &out, &st));
   return out;

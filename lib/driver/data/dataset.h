@@ -29,8 +29,17 @@ const char* TargetName(Target t);
 Result<Target> ParseTarget(std::string_view name);
 
 // Which inputs go into the prompt (the paper's Table 3 switches) and what the model emits.
+// Whose reasoning a clip's prompt carries: its own, or (the ablation's control) that of a clip
+// of another scene: the rows sorted by scene, each takes the text of the row the largest scene's
+// row count further on (cyclically), a permutation in which no text stays in its scene, so the
+// prompts hold the same texts and none of their information about the clip.
+enum class ReasonFrom { kOwn, kOtherScene };
+const char* ReasonFromName(ReasonFrom r);
+Result<ReasonFrom> ParseReasonFrom(std::string_view name);  // "own" | "other-scene"
+
 struct PromptOptions {
   bool reason = true;
+  ReasonFrom reason_from = ReasonFrom::kOwn;
   bool command = true;
   bool image = false;
   Target target = Target::kWaypoints;
@@ -59,6 +68,10 @@ struct Example {
 
 // The full user message as the chat export writes it: reasoning block + user.
 std::string UserMessage(const Example& e);
+
+// The reasoning texts of `examples` moved to clips of other scenes (ReasonFrom::kOtherScene).
+// Fails when one scene holds more than half the rows (no such permutation exists).
+Status MoveReasonsToOtherScenes(std::vector<Example>* examples);
 
 struct AssembleStats {
   int64_t rows = 0;

@@ -73,6 +73,10 @@ void ParseDecodeJson(const nlohmann::json& j, ModelConfig* model) {
 
 Status ParsePromptJson(const nlohmann::json& p, PromptOptions* prompt) {
   prompt->reason = p.at("reason");
+  // configs before --reason-from have none: their own reasoning
+  if (p.contains("reason_from")) {
+    NAVI_ASSIGN_OR_RETURN(prompt->reason_from, ParseReasonFrom(p.at("reason_from").get<std::string>()));
+  }
   prompt->command = p.at("command");
   prompt->image = p.at("image");
   NAVI_ASSIGN_OR_RETURN(prompt->target, ParseTarget(p.at("target").get<std::string>()));
@@ -91,6 +95,8 @@ std::string ConfigJson(const ModelConfig& model, const PromptOptions& prompt, co
                  {"command", prompt.command},
                  {"image", prompt.image},
                  {"target", TargetName(prompt.target)}};
+  // written only when it is not the default, so that the other configs keep their bytes
+  if (prompt.reason_from != ReasonFrom::kOwn) j["prompt"]["reason_from"] = ReasonFromName(prompt.reason_from);
   // only the LM decodes; the ego-MLP's config keeps its bytes
   if (model.kind == ModelKind::kLm && model.max_step_m > 0) j["decode"] = {{"max_step_m", ConfigNumber(model.max_step_m)}};
   j["tokenizer_hash"] = tokenizer_hash;

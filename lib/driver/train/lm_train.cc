@@ -10,6 +10,7 @@
 
 #include "driver/train/lm_train.h"
 
+#include "clip/row_shards.h"
 #include "driver/model/model_dir.h"
 #include "driver/train/metrics_log.h"
 #include "util/file.h"
@@ -30,8 +31,18 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::vector<std::string> TokenizerCorpus(const std::vector<Example>& train) {
+// The training prompts and targets, and --tokenizer-reasons' texts.
+Result<std::vector<std::string>> TokenizerCorpus(const std::vector<Example>& train, const std::string& extra_reasons) {
   std::vector<std::string> corpus;
+  if (!extra_reasons.empty()) {
+    if (!fs::exists(extra_reasons)) return Status::NotFound("--tokenizer-reasons: {} does not exist", extra_reasons);
+    NAVI_ASSIGN_OR_RETURN(const clip::ReasonRows rows, clip::ReadReasons(extra_reasons));
+    int64_t n = 0;
+    for (const auto& t : rows.text.values) {
+      if (t && !t->empty()) corpus.push_back(*t), ++n;
+    }
+    log::Info("the tokenizer also learns from {} reasoning texts of {}", n, extra_reasons);
+  }
   for (const Example& e : train) {
     corpus.push_back(e.system);
     if (!e.reasoning.empty()) corpus.push_back(e.reasoning);
@@ -131,7 +142,8 @@ class LmTraining {
       NAVI_ASSIGN_OR_RETURN(tok_, Tokenizer::Load(tok_path));
     } else {
       // every rank trains the same one (deterministic); rank 0 saves it
-      NAVI_ASSIGN_OR_RETURN(tok_, Tokenizer::Train(TokenizerCorpus(data_.train), mc_.vocab_size, mc_.numbers));
+      NAVI_ASSIGN_OR_RETURN(const auto corpus, TokenizerCorpus(data_.train, o_.tokenizer_reasons));
+      NAVI_ASSIGN_OR_RETURN(tok_, Tokenizer::Train(corpus, mc_.vocab_size, mc_.numbers));
       if (ranks_.root()) NAVI_RETURN_IF_ERROR(tok_.Save(tok_path));
     }
     mc_.vocab_size = tok_.vocab_size();
@@ -168,7 +180,25 @@ class LmTraining {
       log::Warn("{} of {} prompts were longer than the context of {} tokens: their reasoning was truncated",
                 enc.truncated(), data_.train.size() + data_.val.size(), mc_.context);
     }
+    ReportLengths();
     return Status::Ok();
+  }
+
+  // The longest sequence against the context, and the reasoning's share of the prompts.
+  void ReportLengths() {
+    for (const auto* set : {&train_enc_, &val_enc_}) {
+      for (const Encoded& e : *set) sum_.longest_sequence = std::max<int64_t>(sum_.longest_sequence, e.ids.size());
+    }
+    int64_t texts = 0, tokens = 0;
+    for (const Example& e : data_.train) {
+      if (e.reasoning.empty()) continue;
+      ++texts;
+      tokens += static_cast<int64_t>(tok_.Encode(e.reasoning).size());
+    }
+    sum_.reasoning_tokens = texts > 0 ? static_cast<double>(tokens) / texts : 0.0;
+    const std::string reasoning =
+        texts > 0 ? fmt::format("; reasoning {:.1f} tokens per text ({} texts)", sum_.reasoning_tokens, texts) : "";
+    log::Info("longest sequence {} tokens of the context's {}{}", sum_.longest_sequence, mc_.context, reasoning);
   }
 
   Status LoadPrefixInputs() {
