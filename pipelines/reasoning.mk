@@ -14,7 +14,7 @@
 #   * the ego-MLP on the same pretraining clips, scored on every record.
 # Then FOLDS scene-level folds of the records (driver-sft split --folds), and per fold and variant
 # a fine-tune of the pretrained Driver (train --init) on the fold's other scenes and a predict on
-# its own; each variant's folds are concatenated (shard cat --out), so every record has one
+# its own; each variant's folds are joined (shard cat --union --out), so every record has one
 # out-of-fold prediction, and one eval-l2 report compares them all with paired bootstraps:
 #   with_reason     (a) reasoning + command
 #   command_only    (b) command, no reasoning
@@ -150,7 +150,7 @@ define MERGE_RULES
 $(OUT)/$(1)/predictions.arrow: $(call variant_parts,$(1)) FORCE
 	@mkdir -p $(OUT)/$(1)
 	$$(call run,merge-$(1),$$@.manifest.json,$(call variant_parts,$(1)),$$@,\
-	  $(BIN)/shard -q cat --out $$@ $(call variant_parts,$(1)))
+	  $(BIN)/shard -q cat --union --out $$@ $(call variant_parts,$(1)))
 endef
 $(foreach v,$(VARIANTS),$(eval $(call MERGE_RULES,$(v))))
 

@@ -97,12 +97,11 @@ TEST(FastStep, AttentionKernelMatchesItsDefinition) {
   const int64_t hd = s.hd(), D3 = 3 * s.D;
   std::mt19937 rng(11);
   std::normal_distribution<float> n(0, 1);
-  std::vector<float> qkv(s.B * s.T * D3), dy(s.B * s.T * s.D), probs(s.B * s.H * s.T * s.T), y(s.B * s.T * s.D),
-      dqkv(qkv.size());
+  std::vector<float> qkv(s.B * s.T * D3), dy(s.B * s.T * s.D), y(s.B * s.T * s.D), dqkv(qkv.size());
   for (auto& x : qkv) x = n(rng);
   for (auto& x : dy) x = n(rng);
-  ASSERT_TRUE(CausalAttentionForward(s, qkv.data(), probs.data(), y.data()));
-  ASSERT_TRUE(CausalAttentionBackward(s, qkv.data(), probs.data(), dy.data(), dqkv.data()));
+  ASSERT_TRUE(CausalAttentionForward(s, qkv.data(), y.data()));
+  ASSERT_TRUE(CausalAttentionBackward(s, qkv.data(), dy.data(), dqkv.data()));
   std::vector<double> want_dqkv(qkv.size(), 0.0);
   for (int64_t b = 0; b < s.B; ++b) {
     for (int64_t h = 0; h < s.H; ++h) {

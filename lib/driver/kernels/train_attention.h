@@ -5,9 +5,11 @@
 // loss in the reference model either: no real position attends to a pad key).
 //
 // Layouts (floats, row-major): qkv [B, T, 3 D] (the queries of head h at columns h hd, its keys at
-// D + h hd, its values at 2 D + h hd, hd = D / H); y / dy [B, T, D] (head h at columns h hd);
-// probs [B, H, T, T], row i of pair (b, h) at ((b H + h) T + i) T, the softmax weights of real
-// query i over real keys 0..i (entries past i and rows past the real length: zero or unset).
+// D + h hd, its values at 2 D + h hd, hd = D / H); y / dy [B, T, D] (head h at columns h hd).
+// The softmax weights are not kept: the backward recomputes each pair's L x L weights by the same
+// code (the same bits) into a scratch buffer, so memory stays O(B T D) whatever the length (kept
+// [B, H, T, T] weights were 0.6 GB at prompts of 756 tokens, and their varying sizes fragmented
+// the heap from epoch to epoch), for one more product per pair.
 #pragma once
 
 #include <cstdint>
@@ -23,12 +25,11 @@ struct TrainAttentionShape {
   int64_t hd() const { return D / H; }
 };
 
-// y = softmax(scale q k^T, causal) v per head; writes probs (kept for the backward) and y (pad
-// rows zeroed). False where a product failed (oneDNN missing): the caller takes another path.
-bool CausalAttentionForward(const TrainAttentionShape& s, const float* qkv, float* probs, float* y);
+// y = softmax(scale q k^T, causal) v per head (pad rows zeroed). False where a product failed
+// (oneDNN missing).
+bool CausalAttentionForward(const TrainAttentionShape& s, const float* qkv, float* y);
 
-// dqkv [B, T, 3 D] (overwritten; pad rows zero) from dy, the forward's qkv and probs.
-bool CausalAttentionBackward(const TrainAttentionShape& s, const float* qkv, const float* probs, const float* dy,
-                             float* dqkv);
+// dqkv [B, T, 3 D] (overwritten; pad rows zero) from dy and the forward's qkv.
+bool CausalAttentionBackward(const TrainAttentionShape& s, const float* qkv, const float* dy, float* dqkv);
 
 }  // namespace navidrive::driver

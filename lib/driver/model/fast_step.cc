@@ -90,11 +90,10 @@ struct AttentionFunction : torch::autograd::Function<AttentionFunction> {
                                int64_t n_heads) {
     auto qkv = qkv_in.contiguous();
     const TrainAttentionShape s = ShapeOf(qkv, pad, n_heads);
-    auto probs = torch::empty({s.B, s.H, s.T, s.T}, qkv.options());
     auto y = torch::empty({s.B, s.T, s.D}, qkv.options());
-    TORCH_CHECK(CausalAttentionForward(s, qkv.data_ptr<float>(), probs.data_ptr<float>(), y.data_ptr<float>()),
+    TORCH_CHECK(CausalAttentionForward(s, qkv.data_ptr<float>(), y.data_ptr<float>()),
                 "the fast attention's oneDNN product failed");
-    ctx->save_for_backward({qkv, probs});
+    ctx->save_for_backward({qkv});
     ctx->saved_data["pad"] = torch::IValue(pad);
     ctx->saved_data["heads"] = n_heads;
     return y;
@@ -102,13 +101,12 @@ struct AttentionFunction : torch::autograd::Function<AttentionFunction> {
 
   static variable_list backward(AutogradContext* ctx, variable_list grads) {
     const auto saved = ctx->get_saved_variables();
-    const torch::Tensor &qkv = saved[0], &probs = saved[1];
+    const torch::Tensor& qkv = saved[0];
     const std::vector<int64_t> pad = ctx->saved_data["pad"].toIntVector();
     const TrainAttentionShape s = ShapeOf(qkv, pad, ctx->saved_data["heads"].toInt());
     auto dy = grads[0].contiguous();
     auto dqkv = torch::empty_like(qkv);
-    TORCH_CHECK(CausalAttentionBackward(s, qkv.data_ptr<float>(), probs.data_ptr<float>(), dy.data_ptr<float>(),
-                                        dqkv.data_ptr<float>()),
+    TORCH_CHECK(CausalAttentionBackward(s, qkv.data_ptr<float>(), dy.data_ptr<float>(), dqkv.data_ptr<float>()),
                 "the fast attention's oneDNN product failed");
     return {dqkv, torch::Tensor(), torch::Tensor()};
   }
