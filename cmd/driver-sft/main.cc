@@ -123,18 +123,19 @@ void AddTrainFlags(CLI::App* t, TrainFlags* f) {
   t->add_option("--preset", f->preset, "tiny or small")->capture_default_str()->check(CLI::IsMember({"tiny", "small"}));
   t->add_option("--model", f->kind, "lm (transformer) or mlp (ego-MLP baseline)")->capture_default_str()
       ->check(CLI::IsMember({"lm", "mlp"}));
-  t->add_option("--layers", f->layers, "Override the preset's layer count");
-  t->add_option("--width", f->width, "Override the preset's model width (d_ff = 4 x width)");
-  t->add_option("--heads", f->heads, "Override the preset's head count");
-  t->add_option("--context", f->context, "Override the preset's context length");
-  t->add_option("--vocab-size", f->vocab, "Override the preset's tokenizer size");
+  t->add_option("--layers", f->layers, "Override the preset's layer count")->check(CLI::Range(1, 1 << 20));
+  t->add_option("--width", f->width, "Override the preset's model width (d_ff = 4 x width)")->check(CLI::Range(1, 1 << 20));
+  t->add_option("--heads", f->heads, "Override the preset's head count")->check(CLI::Range(1, 1 << 20));
+  t->add_option("--context", f->context, "Override the preset's context length")->check(CLI::Range(1, 1 << 20));
+  t->add_option("--vocab-size", f->vocab, "Override the preset's tokenizer size")->check(CLI::Range(1, 1 << 20));
   t->add_option("--number-tokens", f->numbers,
                 "How the tokenizer spells numbers: pieces (12.34 -> 12 .34: whole meters, then centimeters) or "
                 "digits (1 2 . 3 4)")
       ->capture_default_str()
       ->check(CLI::IsMember({"pieces", "digits"}));
   t->add_option("--ego-tokens", f->ego_tokens,
-                "Override the preset's ego-status encoder: numeric ego inputs -> N prefix embeddings (0: text only)");
+                "Override the preset's ego-status encoder: numeric ego inputs -> N prefix embeddings (0: text only)")
+      ->check(CLI::Range(0, 1 << 10));
   t->add_option("--out", f->o.out_dir,
                 "Model directory: config.json, tokenizer.json, model.pt, checkpoints/epoch-N.pt, metrics.csv and a "
                 "TensorBoard event file of the same rows (tensorboard --logdir DIR)");

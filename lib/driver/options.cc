@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <thread>
 
 namespace navidrive::driver {
 
@@ -37,6 +38,17 @@ Result<Selection> ParseSelection(std::string_view name) {
 }
 
 namespace {
+
+// Training's torch threads: 0 (torch's default) up to the machine's cores; more only contend (a
+// training step at --threads 1000 ran over 60 s, 7.4 s at 2).
+Status CheckThreads(int threads) {
+  const int cores = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  if (threads < 0 || threads > cores) {
+    return Status::InvalidArgument("--threads must be in [0, {}] (0: the default; this machine has {} cores), not {}",
+                                   cores, cores, threads);
+  }
+  return Status::Ok();
+}
 
 Status CheckSchedule(const TrainOptions& o) {
   if (o.epochs < 1) return Status::InvalidArgument("--epochs must be >= 1");
@@ -78,6 +90,7 @@ Status CheckMaxStep(double max_step_m) {
 Status TrainOptions::Check() const {
   if (train.clips.empty()) return Status::InvalidArgument("--clips is required");
   if (out_dir.empty()) return Status::InvalidArgument("--out is required");
+  NAVI_RETURN_IF_ERROR(CheckThreads(threads));
   NAVI_RETURN_IF_ERROR(CheckMaxStep(model.max_step_m));
   NAVI_RETURN_IF_ERROR(CheckSchedule(*this));
   NAVI_RETURN_IF_ERROR(CheckInputs(*this));

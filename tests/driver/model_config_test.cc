@@ -67,6 +67,12 @@ TEST(TrainOptions, CheckNamesTheFlag) {
   o.train.commands.clear();
   o.prompt.command = false;
   EXPECT_NE(o.Check().message().find("--model mlp needs --commands"), std::string::npos);
+  o.prompt.command = true, o.train.commands = "k.arrow", o.model.kind = ModelKind::kLm;
+  ASSERT_TRUE(o.Check().ok()) << o.Check().ToString();
+  o.threads = 100000;  // more than any machine's cores
+  EXPECT_NE(o.Check().message().find("--threads must be in [0, "), std::string::npos) << o.Check().ToString();
+  o.threads = -1;
+  EXPECT_FALSE(o.Check().ok());
   PredictOptions p;
   p.model_dir = "m", p.shards.clips = "c", p.out_path = "o";
   EXPECT_TRUE(p.Check().ok());

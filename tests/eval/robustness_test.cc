@@ -7,6 +7,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <filesystem>
 #include <regex>
@@ -264,12 +265,16 @@ TEST_F(RobustnessTest, KilledRunLeavesNoPartialReport) {
     ::waitpid(pid, &status, 0);
     return status;
   };
-  // Kill offsets are fractions of one whole run on this machine, so that they fall inside the run
-  // however fast the machine is.
-  const auto start = std::chrono::steady_clock::now();
-  ASSERT_EQ(run_for(0), 0);
-  const double run_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  fs::remove_all(out);
+  // Kill offsets are fractions of a whole run on this machine, so that they fall inside the run
+  // however fast the machine is: of the fastest of three (one run alone can be slowed by the rest
+  // of a parallel ctest, and kills timed by it then land after the later, faster runs ended).
+  double run_s = 1e30;
+  for (int i = 0; i < 3; ++i) {
+    const auto start = std::chrono::steady_clock::now();
+    ASSERT_EQ(run_for(0), 0);
+    run_s = std::min(run_s, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+    fs::remove_all(out);
+  }
   int killed_mid_run = 0;
   for (int with_earlier = 0; with_earlier < 2; ++with_earlier) {
     if (with_earlier) {
@@ -277,7 +282,7 @@ TEST_F(RobustnessTest, KilledRunLeavesNoPartialReport) {
       ASSERT_TRUE(ReportComplete(out));
     }
     for (int tenth = 1; tenth <= 9; ++tenth) {
-      const double t = run_s * tenth / 10;
+      const double t = run_s * tenth * 0.09;  // 9 % .. 81 % of the fastest run
       const int status = run_for(t);
       killed_mid_run += WIFSIGNALED(status);
       if (with_earlier || fs::exists(out)) {

@@ -89,7 +89,8 @@ bool CausalAttentionForward(const TrainAttentionShape& s, const float* qkv, floa
 bool CausalAttentionBackward(const TrainAttentionShape& s, const float* qkv, const float* dy, float* dqkv) {
   const int64_t D3 = 3 * s.D, hd = s.hd();
   std::memset(dqkv, 0, sizeof(float) * s.B * s.T * D3);
-  std::vector<float>&P = Scratch(0), &dP = Scratch(1);
+  std::vector<float>& P = Scratch(0);
+  std::vector<float>& dP = Scratch(1);
   for (int64_t b = 0; b < s.B; ++b) {
     for (int64_t h = 0; h < s.H; ++h) {
       const Pair p = PairAt(s, qkv, b, h);

@@ -8,8 +8,8 @@
 // D + h hd, its values at 2 D + h hd, hd = D / H); y / dy [B, T, D] (head h at columns h hd).
 // The softmax weights are not kept: the backward recomputes each pair's L x L weights by the same
 // code (the same bits) into a scratch buffer, so memory stays O(B T D) whatever the length (kept
-// [B, H, T, T] weights were 0.6 GB at prompts of 756 tokens, and their varying sizes fragmented
-// the heap from epoch to epoch), for one more product per pair.
+// [B, H, T, T] weights were 0.6 GB at prompts of 756 tokens, and peak RSS grew faster from epoch to
+// epoch with them), for one more product per pair.
 #pragma once
 
 #include <cstdint>

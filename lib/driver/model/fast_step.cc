@@ -24,7 +24,8 @@ void Product(bool ta, bool tb, const torch::Tensor& a, const torch::Tensor& b, f
 
 // y = x w^T (+ b): x2 [M, in] contiguous, w [out, in] contiguous.
 torch::Tensor LinearForward(const torch::Tensor& x2, const torch::Tensor& w, const torch::Tensor* b) {
-  auto y = b != nullptr ? b->expand({x2.size(0), w.size(0)}).contiguous() : torch::empty({x2.size(0), w.size(0)}, x2.options());
+  const int64_t M = x2.size(0), N = w.size(0);
+  auto y = b != nullptr ? b->expand({M, N}).contiguous() : torch::empty({M, N}, x2.options());
   Product(false, true, x2, w, b != nullptr ? 1.0f : 0.0f, y);
   return y;
 }
