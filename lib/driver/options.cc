@@ -68,6 +68,10 @@ Status CheckInputs(const TrainOptions& o) {
   if (o.prompt.reason && o.train.reasons.empty() && lm) {
     return Status::InvalidArgument("--reasons is required with --reason (or pass --no-reason)");
   }
+  if (o.prompt.reason_from != ReasonFrom::kOwn && (!o.prompt.reason || !lm)) {
+    return Status::InvalidArgument("--reason-from {} moves the reasoning of an LM prompt: it needs --reason and --model lm",
+                                   ReasonFromName(o.prompt.reason_from));
+  }
   if (o.prompt.command && o.train.commands.empty()) {
     return Status::InvalidArgument("--commands is required with --command (or pass --no-command)");
   }

@@ -73,6 +73,12 @@ TEST(TrainOptions, CheckNamesTheFlag) {
   EXPECT_NE(o.Check().message().find("--threads must be in [0, "), std::string::npos) << o.Check().ToString();
   o.threads = -1;
   EXPECT_FALSE(o.Check().ok());
+  o.threads = 0;
+  o.prompt.reason_from = ReasonFrom::kOtherScene;
+  EXPECT_TRUE(o.Check().ok()) << o.Check().ToString();
+  o.prompt.reason = false;  // nothing to move: a flag that would do nothing is refused
+  EXPECT_NE(o.Check().message().find("--reason-from other-scene moves the reasoning"), std::string::npos)
+      << o.Check().ToString();
   PredictOptions p;
   p.model_dir = "m", p.shards.clips = "c", p.out_path = "o";
   EXPECT_TRUE(p.Check().ok());
