@@ -6,6 +6,7 @@
 #   bench/compare_builds_recipe.sh BIN_A BIN_B OUT          # SEEDS="0 1" EPOCHS=2 by default
 # The two trainings of one seed run at once, one core each. About 35 min on 2 cores at 2 epochs.
 set -eu
+HERE=$(cd "$(dirname "$0")" && pwd)
 A=$(cd "$1" && pwd); B=$(cd "$2" && pwd); OUT=$3
 DATA=$(cd "$(dirname "$0")/../../shared/data/nuscenes-traj-train" 2>/dev/null && pwd) ||
   { echo "compare_builds_recipe: ../shared/data/nuscenes-traj-train is not there" >&2; exit 2; }
@@ -17,8 +18,8 @@ mkdir -p "$OUT" && cd "$OUT"
 "$A/driver-sft" -q split clips.arrow commands.arrow --val-scenes 100 --seed 1 --out-dir split
 "$A/action-fit" -q --clips split/train_clips.arrow --out split/train_actions.arrow
 "$A/action-fit" -q --clips split/val_clips.arrow --out split/val_actions.arrow
-LM="--val-clips split/val_clips.arrow --val-commands split/val_commands.arrow --no-reason --width 128 --layers 4
-  --heads 4 --vocab-size 768 --batch-size 16 --grad-accum 1 --lr 1.5e-3 --threads 1"
+. "$HERE/recipe_flags.sh"
+LM="$RECIPE_VAL $RECIPE_LM"
 PREDS=
 for seed in $SEEDS; do
   for build in a b; do

@@ -14,8 +14,8 @@ REPS=${REPS:-5}
 STEPS=${STEPS:-100}
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
-LM="--no-reason --width 128 --layers 4 --heads 4 --vocab-size 768 --batch-size 16 --grad-accum 1 --lr 1.5e-3
-  --threads 1 --target actions --epochs 1 --seed 0"
+. "$(dirname "$0")/recipe_flags.sh"
+LM="$RECIPE_LM --target actions --epochs 1 --seed 0"
 one() {  # side bin flags -> tokens/s
   # shellcheck disable=SC2086
   "$2/driver-sft" -q train --clips "$SPLIT/train_clips.arrow" --commands "$SPLIT/train_commands.arrow" \

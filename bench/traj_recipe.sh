@@ -8,6 +8,7 @@
 #   default traj-recipe; SEEDS="0": one model, its 256 samples alone)
 # Needs ../shared/data/nuscenes-traj-train (ego poses of the trainval scenes).
 set -eu
+HERE=$(cd "$(dirname "$0")" && pwd)
 BIN=$(cd "${1:-build/bin}" && pwd)
 OUT=${2:-traj-recipe}
 DATA=$(cd "$(dirname "$0")/../../shared/data/nuscenes-traj-train" 2>/dev/null && pwd) ||
@@ -22,8 +23,8 @@ stage() {  # name command...
   "$@" > "$s_name.log" 2>&1 || { echo "traj_recipe: $s_name failed (see $OUT/$s_name.log)" >&2; tail -5 "$s_name.log" >&2; exit 1; }
   awk -v n="$s_name" -v s="$(($(date +%s) - s0))" 'BEGIN { printf "%-14s %6.1f min\n", n, s / 60 }'
 }
-LM="--val-clips split/val_clips.arrow --val-commands split/val_commands.arrow --no-reason --width 128 --layers 4
-  --heads 4 --vocab-size 768 --batch-size 16 --grad-accum 1 --lr 1.5e-3 --threads 1"
+. "$HERE/recipe_flags.sh"
+LM="$RECIPE_VAL $RECIPE_LM"
 stage slice "$BIN/nusc-slice" --dataroot "$DATA" --version v1.0-trainval --split train --drop-heading-jumps \
   --out clips.arrow
 stage label "$BIN/command-labeler" --clips clips.arrow --out commands.arrow

@@ -125,10 +125,7 @@ $(OUT)/%/predictions.arrow: $(OUT)/%/model.manifest.json $(val_inputs) FORCE
 PREDICTIONS := $(foreach m,$(MODELS),$(OUT)/$(m)/predictions.arrow)
 
 $(OUT)/report.manifest.json: $(VA)/clips.arrow $(VA)/commands.arrow $(PREDICTIONS) FORCE
-	$(call run,eval,$@,$(deps),$(OUT)/report,\
-	  $(BIN)/eval-l2 -q --clips $(VA)/clips.arrow --commands $(VA)/commands.arrow --baseline cv \
-	  --bootstrap $(BOOTSTRAP) --no-figures $(foreach m,$(MODELS),--predictions $(OUT)/$(m)/predictions.arrow --name $(m)) \
-	  --out $(OUT)/report)
+	$(call run,eval,$@,$(deps),$(OUT)/report,$(call score_models,$(VA)))
 
 $(OUT)/table.md: $(OUT)/report.manifest.json $(ABLATIONS_DIR)ablations_table.py FORCE
 	$(call run,table,$@.manifest.json,$(OUT)/report/report.json $(ABLATIONS_DIR)ablations_table.py \

@@ -20,6 +20,11 @@ deps = $(filter-out FORCE,$^)
 stage_args = --name $(1) --manifest $(2) $(foreach f,$(3),--in $(f)) $(foreach f,$(6),--optional-in $(f)) \
   $(foreach f,$(4),--out $(f)) -- $(5)
 run = $(STAGE) $(stage_args)
+# $(call score_models,CLIPS_DIR): the eval-l2 command of the ablation DAGs' one report: every
+# name in MODELS with its OUT/NAME/predictions.arrow, against CLIPS_DIR's clips and commands.
+score_models = $(BIN)/eval-l2 -q --clips $(1)/clips.arrow --commands $(1)/commands.arrow --baseline cv \
+  --bootstrap $(BOOTSTRAP) --no-figures $(foreach m,$(MODELS),--predictions $(OUT)/$(m)/predictions.arrow --name $(m)) \
+  --out $(OUT)/report
 # The parts of a sharded per-sample stage (stage names ending in -<part>) and the stage merging
 # them: ordinary stages here; EXECUTOR=slurm makes the parts one array job.
 run_part = $(run)

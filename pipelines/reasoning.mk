@@ -159,10 +159,7 @@ MODELS := $(VARIANTS) mlp
 PREDICTIONS := $(foreach m,$(MODELS),$(OUT)/$(m)/predictions.arrow)
 
 $(OUT)/report.manifest.json: $(REC)/clips.arrow $(REC)/commands.arrow $(PREDICTIONS) FORCE
-	$(call run,eval,$@,$(deps),$(OUT)/report,\
-	  $(BIN)/eval-l2 -q --clips $(REC)/clips.arrow --commands $(REC)/commands.arrow --baseline cv \
-	  --bootstrap $(BOOTSTRAP) --no-figures $(foreach m,$(MODELS),--predictions $(OUT)/$(m)/predictions.arrow --name $(m)) \
-	  --out $(OUT)/report)
+	$(call run,eval,$@,$(deps),$(OUT)/report,$(call score_models,$(REC)))
 
 # The report's tables: every entry's L2 in both conventions, min-of-6 and single, and the paired
 # bootstraps of every pair (with_reason against command_only and other_reason among them).
