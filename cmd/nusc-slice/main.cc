@@ -79,6 +79,9 @@ void AddSliceFlags(CLI::App* app, SliceFlags* f) {
   app->add_option("--agent-radius-m", f->o.agent_radius_m, "Agents within this distance")->capture_default_str();
   app->add_option("--min-visibility", f->o.min_visibility, "Agents with at least this visibility level (1-4)")
       ->capture_default_str();
+  app->add_option("--sample-tokens", f->o.sample_tokens_path,
+                  "Only the windows whose current keyframe's sample token this file lists (one per line; '#' "
+                  "comments), e.g. a benchmark's samples or nusc-synth's traffic_lights.csv events");
 }
 
 struct ImportFlags {

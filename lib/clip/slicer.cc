@@ -12,10 +12,13 @@
 #include <optional>
 #include <stop_token>
 #include <thread>
+#include <unordered_set>
 
 #include <fmt/core.h>
+#include <fmt/ranges.h>
 
 #include "clip/clips_shard.h"
+#include "clip/sample_tokens.h"
 #include "nusc/can_bus.h"
 #include "nusc/splits.h"
 #include "nusc/tables.h"
@@ -169,7 +172,10 @@ std::string ParamsJson(const SliceOptions& o) {
                        {"drop_heading_jumps", o.drop_heading_jumps},
                        {"num_past", kNumPast},
                        {"num_future", kNumFuture}};
-  return DumpSpaced(params);
+  if (o.sample_tokens_path.empty()) return DumpSpaced(params);
+  Json with_list = params;
+  with_list["sample_tokens"] = o.sample_tokens_path;  // only when given: the default params stay as they were
+  return DumpSpaced(with_list);
 }
 
 Result<std::string> HashTables(const Database& db) {
@@ -270,13 +276,20 @@ void FillCameras(const Database& db, const std::array<int32_t, nusc::kNumSlots>&
 // Slices the selected scenes of one dataroot into the clips shard (and the JSONL records).
 class Slicer {
  public:
-  Slicer(const SliceOptions& o, const Database& db, SliceStats* stats)
-      : o_(o), db_(db), stats_(*stats), max_gap_us_(static_cast<int64_t>(std::llround(o.max_can_gap_s * 1e6))) {}
+  Slicer(const SliceOptions& o, const Database& db, SliceStats* stats, const std::unordered_set<std::string>* listed)
+      : o_(o),
+        db_(db),
+        stats_(*stats),
+        max_gap_us_(static_cast<int64_t>(std::llround(o.max_can_gap_s * 1e6))),
+        listed_(listed) {}
 
   Status Open(Lap& lap);
   Status ReserveAgents(const std::vector<int32_t>& scene_ids);
   Status SliceScene(int32_t scene_id, CanPrefetcher* can_prefetch);
   Status Finish(Lap& lap);
+  // With --sample-tokens: the listed tokens that were no window, counted into the stats and the
+  // first named in a warning.
+  void WarnUnlistedTokens() const;
 
  private:
   bool SkipsBlacklisted() const { return o_.exclude_can_blacklist || o_.ego_state == EgoStateMode::kCanBus; }
@@ -289,6 +302,8 @@ class Slicer {
   Status WriteWindow(const SceneInputs& in, int c, const Window& w);
   void CollectAgents(const nusc::Pose& cur, int c);
   void WarnHeadingJumps(const SceneInputs& in, const HeadingJumps& jumps, int64_t windows) const;
+  // With --sample-tokens: whether window c is listed (and then remembered as found).
+  bool Listed(const SceneInputs& in, int c);
 
   const SliceOptions& o_;
   const Database& db_;
@@ -297,7 +312,40 @@ class Slicer {
   std::unique_ptr<ClipsWriter> writer_;
   std::vector<std::vector<Candidate>> candidates_;
   std::vector<ClipsAgent> agents_;  // of the window being written
+  const std::unordered_set<std::string>* listed_;  // --sample-tokens; null: every window
+  std::unordered_set<std::string> found_;          // listed tokens that were windows
 };
+
+bool Slicer::Listed(const SceneInputs& in, int c) {
+  if (!listed_) return true;
+  const std::string token(db_.samples[in.keyframes[c]].token);
+  if (!listed_->count(token)) {
+    ++stats_.windows_not_listed;
+    return false;
+  }
+  found_.insert(token);
+  return true;
+}
+
+void Slicer::WarnUnlistedTokens() const {
+  if (!listed_) return;
+  stats_.tokens_listed = static_cast<int64_t>(listed_->size());
+  stats_.tokens_not_windows = stats_.tokens_listed - static_cast<int64_t>(found_.size());
+  if (stats_.tokens_not_windows == 0) return;
+  std::vector<std::string> missing;
+  for (const std::string& t : *listed_) {
+    if (!found_.count(t)) missing.push_back(t);
+  }
+  std::sort(missing.begin(), missing.end());
+  missing.resize(std::min<size_t>(missing.size(), 5));
+  // Expected when the list spans splits; a warning when none of it was found.
+  const auto level = found_.empty() ? log::Level::kWarning : log::Level::kInfo;
+  if (log::GetLevel() > level) return;
+  log::Write(level, fmt::format("{}: {} of its {} sample tokens are no window's current keyframe here (samples of other scenes, "
+           "or keyframes without {} past and {} future keyframes in their scene), e.g. {}",
+           o_.sample_tokens_path, stats_.tokens_not_windows, stats_.tokens_listed, kNumPast, kNumFuture,
+           fmt::join(missing, ", ")));
+}
 
 Status Slicer::Open(Lap& lap) {
   ClipsWriterOptions options;
@@ -429,6 +477,7 @@ Status Slicer::SliceScene(int32_t scene_id, CanPrefetcher* can_prefetch) {
   int64_t jump_windows = 0;
   const int n = static_cast<int>(in.keyframes.size());
   for (int c = kNumPast; c + kNumFuture < n; ++c) {
+    if (!Listed(in, c)) continue;
     if (jumps.Spans(c)) {
       ++jump_windows;
       ++stats_.windows_heading_jump;
@@ -589,7 +638,7 @@ std::unique_ptr<CanPrefetcher> StartCanPrefetch(const SliceOptions& o, std::vect
 
 void LogSummary(const SliceOptions& o, const SliceStats& stats) {
   log::Info("{} clips from {} scenes -> {} (ego state: {} can_bus, {} ego_pose{}); skipped scenes: {} shorter than {} "
-            "keyframes, {} CAN-blacklisted, {} not in the dataroot; {} agent boxes{}",
+            "keyframes, {} CAN-blacklisted, {} not in the dataroot; {} agent boxes{}{}",
             stats.windows, stats.scenes_used, o.out_path, stats.windows_can_bus, stats.windows_ego_pose,
             stats.can_gap_fallbacks ? fmt::format(", {} for lack of a CAN message within {} s", stats.can_gap_fallbacks,
                                                   o.max_can_gap_s)
@@ -597,7 +646,10 @@ void LogSummary(const SliceOptions& o, const SliceStats& stats) {
             stats.scenes_too_short, kWindow, stats.scenes_blacklisted, stats.scenes_missing, stats.agents,
             stats.windows_heading_jump
                 ? fmt::format("; {} windows span a heading jump ({} left out)", stats.windows_heading_jump, stats.windows_dropped)
-                : "");
+                : "",
+            o.sample_tokens_path.empty()
+                ? ""
+                : fmt::format("; {} windows not in {}", stats.windows_not_listed, o.sample_tokens_path));
 }
 
 }  // namespace
@@ -648,7 +700,11 @@ Status RunSlice(const SliceOptions& o, SliceStats* stats_out) {
     can_prefetch = StartCanPrefetch(o, std::move(names));
   }
 
-  Slicer slicer(o, *db, &stats);
+  std::unordered_set<std::string> listed;
+  if (!o.sample_tokens_path.empty()) {
+    NAVI_ASSIGN_OR_RETURN(listed, ReadSampleTokens(o.sample_tokens_path));
+  }
+  Slicer slicer(o, *db, &stats, o.sample_tokens_path.empty() ? nullptr : &listed);
   NAVI_RETURN_IF_ERROR(slicer.Open(lap));
   NAVI_RETURN_IF_ERROR(slicer.ReserveAgents(scene_ids));
   Progress progress("slicing scenes", static_cast<int64_t>(scene_ids.size()), "scenes");
@@ -658,6 +714,7 @@ Status RunSlice(const SliceOptions& o, SliceStats* stats_out) {
   }
   NAVI_RETURN_IF_ERROR(slicer.Finish(lap));
   progress.Finish();
+  slicer.WarnUnlistedTokens();
   LogSummary(o, stats);
   if (stats_out) *stats_out = stats;
   return Status::Ok();

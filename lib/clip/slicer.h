@@ -61,6 +61,9 @@ struct SliceOptions {
   int min_visibility = 2;
   double max_heading_step_rad = 1.5;  // 0: no check
   bool drop_heading_jumps = false;
+  // Optional: only the windows whose current keyframe's sample token this file lists
+  // (clip/sample_tokens.h); listed tokens that are no window's are counted and the first named.
+  std::string sample_tokens_path;
   Status Check() const;
 };
 
@@ -76,6 +79,9 @@ struct SliceStats {
   int64_t agents = 0;
   int64_t windows_heading_jump = 0;  // spanning a keyframe step over max_heading_step_rad
   int64_t windows_dropped = 0;       // of those, left out (drop_heading_jumps)
+  int64_t windows_not_listed = 0;    // left out: not in --sample-tokens
+  int64_t tokens_listed = 0;         // in --sample-tokens
+  int64_t tokens_not_windows = 0;    // of those, no window's current keyframe
 };
 
 Result<EgoStateMode> ParseEgoStateMode(std::string_view text);  // auto | can_bus | ego_pose

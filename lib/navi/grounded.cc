@@ -51,6 +51,8 @@ std::string AgentKind(const std::string& c) {
   if (c == "static_object.bicycle_rack") return "bicycle rack";
   if (c == "animal") return "animal";
   if (StartsWith(c, "vehicle.")) return "vehicle";
+  if (c == "static_object.traffic_light.red") return "red traffic light";
+  if (c == "static_object.traffic_light.green") return "green traffic light";
   return c.empty() ? "object" : c;
 }
 
@@ -77,7 +79,7 @@ bool InPath(const Agent& a, const AgentObservation& ob, const ClipInput& clip, c
     const double radius = clip.speed_mps / clip.yaw_rate_rps;  // centre at (0, radius)
     lateral = std::hypot(a.x, a.y - radius) - std::fabs(radius);
   }
-  return a.x > 0 && std::fabs(lateral) < half && !ob.is_obstacle;
+  return a.x > 0 && std::fabs(lateral) < half && !ob.is_obstacle && ob.light.empty();
 }
 
 // Speed and heading from the agent's box half a second later.
@@ -103,7 +105,8 @@ AgentObservation Observe(const Agent& a, const Agent* next, const ClipInput& cli
   ob.is_pedestrian = StartsWith(a.category, "human.pedestrian");
   ob.is_cyclist = a.category == "vehicle.bicycle" || a.category == "vehicle.motorcycle";
   ob.is_vehicle = StartsWith(a.category, "vehicle.");
-  ob.is_obstacle = StartsWith(a.category, "movable_object") || StartsWith(a.category, "static_object");
+  if (StartsWith(a.category, "static_object.traffic_light.")) ob.light = a.category.substr(28);
+  ob.is_obstacle = ob.light.empty() && (StartsWith(a.category, "movable_object") || StartsWith(a.category, "static_object"));
   if (next) SetMotion(a, *next, o, &ob);
   ob.in_path = InPath(a, ob, clip, o);
   return ob;
@@ -166,18 +169,32 @@ std::vector<std::string> DescribeNearest(const std::vector<AgentObservation>& ob
   return described;
 }
 
+// The nearest traffic light ahead of the ego that governs its lane, if any.
+const AgentObservation* LightAhead(const std::vector<AgentObservation>& observed, const GroundedOptions& o) {
+  for (const AgentObservation& a : observed) {
+    if (!a.light.empty() && a.x > 0 && std::fabs(a.y) < o.light_lateral_m && a.distance_m < o.light_range_m) return &a;
+  }
+  return nullptr;
+}
+
 std::string DescribeScene(const ClipInput& clip, const std::vector<AgentObservation>& observed,
                           const GroundedOptions& o) {
-  const std::vector<std::string> described = DescribeNearest(observed, o.max_agents);
+  const AgentObservation* light = LightAhead(observed, o);
+  std::vector<AgentObservation> others;  // the light is described on its own
+  for (const AgentObservation& a : observed) {
+    if (a.light.empty()) others.push_back(a);
+  }
+  const std::vector<std::string> described = DescribeNearest(others, o.max_agents);
   int obstacles = 0, road_users = 0;
-  for (const AgentObservation& a : observed) (a.is_obstacle ? obstacles : road_users) += 1;
-  std::string scene;
+  for (const AgentObservation& a : others) (a.is_obstacle ? obstacles : road_users) += 1;
+  std::string scene =
+      light ? fmt::format(" The traffic light ahead is {}, {:.0f} m away.", light->light, light->distance_m) : "";
   if (!clip.has_agents) {
-    scene = " No annotations are available for this clip.";
+    scene += " No annotations are available for this clip.";
   } else if (described.empty()) {
-    scene = " No road users are annotated nearby.";
+    scene += " No road users are annotated nearby.";
   } else {
-    scene = " Nearby: ";
+    scene += " Nearby: ";
     for (size_t i = 0; i < described.size(); ++i) scene += (i ? "; " : "") + described[i];
     scene += ".";
     if (road_users > static_cast<int>(described.size())) {
@@ -194,6 +211,7 @@ struct Situation {
   const GroundedOptions& o;
   const AgentObservation* pedestrian = nullptr;  // in the path within pedestrian_range_m
   const AgentObservation* lead = nullptr;        // vehicle in the path within lead_range_m
+  const AgentObservation* light = nullptr;       // LightAhead
   std::string route{};                           // CommandText of the command
   bool turning = false;                          // the command is a left or right one
   std::string then_route{};                      // ", then <route> as the route requires" when turning
@@ -231,6 +249,28 @@ Decision StopBehindLead(const Situation& s) {
                       cmd == command::Command::kDecelerateStop
                           ? ", which matches the command to decelerate and stop"
                           : fmt::format("; the route command ({}) resumes once it moves", command::CommandName(cmd)))};
+}
+
+Decision StopAtRedLight(const Situation& s) {
+  const AgentObservation& l = *s.light;
+  if (EgoStopped(s.clip, s.o)) {
+    return {fmt::format("Remain stopped at the red traffic light {:.0f} m ahead until it turns green.", l.distance_m),
+            "The traffic light ahead is red, so the ego must wait at the stop line whatever the route command."};
+  }
+  return {fmt::format("Decelerate and stop at the red traffic light ahead at {:.0f} m, before the stop line.",
+                      l.distance_m),
+          fmt::format("The traffic light ahead is red, {:.0f} m away: at {:.1f} m/s the ego must start braking to stop "
+                      "before the line, whatever the route command ({}).",
+                      l.distance_m, s.clip.speed_mps, command::CommandName(s.clip.command))};
+}
+
+Decision GoOnGreen(const Situation& s) {
+  const AgentObservation& l = *s.light;
+  return {fmt::format("Proceed through the green traffic light ahead at {:.0f} m at a steady speed{}.", l.distance_m,
+                      s.then_route),
+          fmt::format("The traffic light ahead is green, so the ego keeps its right of way and need not brake; the "
+                      "route command is to {}.",
+                      s.route)};
 }
 
 Decision DecelerateAndStop(const Situation& s) {
@@ -285,11 +325,14 @@ Decision Decide(const ClipInput& clip, const std::vector<AgentObservation>& obse
     if (!s.pedestrian && a.is_pedestrian && a.in_path && a.distance_m < o.pedestrian_range_m) s.pedestrian = &a;
     if (!s.lead && a.is_vehicle && a.in_path && a.distance_m < o.lead_range_m) s.lead = &a;
   }
+  s.light = LightAhead(observed, o);
   s.route = std::string(CommandText(clip.command));
   s.turning = clip.command != command::Command::kKeepStraight && clip.command != command::Command::kDecelerateStop;
   s.then_route = s.turning ? fmt::format(", then {} as the route requires", s.route) : "";
   if (s.pedestrian) return YieldToPedestrian(s);
   if (s.lead && s.lead->motion_known && !s.lead->moving && s.lead->distance_m < o.stop_gap_m) return StopBehindLead(s);
+  if (s.light && s.light->light == "red") return StopAtRedLight(s);
+  if (s.light && s.lead == nullptr && clip.command != command::Command::kDecelerateStop) return GoOnGreen(s);
   if (clip.command == command::Command::kDecelerateStop) return DecelerateAndStop(s);
   if (s.turning) return Turn(s);
   return KeepStraight(s);

@@ -2,7 +2,8 @@
 // annotations and ego state, no model and no GPU. It sees what a perfect perception stack would:
 // the boxes at the current keyframe, and their positions half a second later (frame 1) to tell
 // moving from stopped agents. It is a baseline and a fixture, not a VLM: it knows nothing the
-// annotations do not say (no traffic lights, no lanes, no signs).
+// annotations do not say (no lanes, no signs; traffic lights only where the annotations hold
+// them: nusc-synth --traffic-lights writes static_object.traffic_light.{red,green}).
 #pragma once
 
 #include <string>
@@ -24,6 +25,8 @@ struct GroundedOptions {
   double ego_stopped_mps = 0.3;
   double accel_threshold_mps2 = 0.5;
   double yaw_rate_threshold_rps = 0.05;
+  double light_range_m = 80.0;       // a traffic light ahead within this decides stop or go
+  double light_lateral_m = 8.0;      // |y| below this: the ego's own signal, not a side road's
 };
 
 // One agent as the grounded Navigator sees it.
@@ -37,6 +40,7 @@ struct AgentObservation {
   std::string heading;  // for moving agents: "travelling the same way", "oncoming", "crossing"
   bool in_path = false;
   bool is_vehicle = false, is_pedestrian = false, is_cyclist = false, is_obstacle = false;
+  std::string light;  // a traffic light's colour ("red", "green"); empty for every other agent
 };
 
 struct GroundedReply {

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include <fmt/core.h>
+
 namespace navidrive::synth {
 
 const char* ScenarioName(ScenarioKind kind) {
@@ -14,6 +16,7 @@ const char* ScenarioName(ScenarioKind kind) {
     case ScenarioKind::kFollow: return "car following";
     case ScenarioKind::kLaneChange: return "lane change";
     case ScenarioKind::kStartFromStop: return "start from stop";
+    case ScenarioKind::kTrafficLight: return "traffic light";
   }
   return "?";
 }
@@ -60,6 +63,12 @@ double CommandAccel(ScenarioKind kind, const Profile& p, double t, double v) {
     case ScenarioKind::kStartFromStop:
       if (t < p.t1) return v > 0 ? -3.0 : 0.0;
       return v < p.v0 ? p.p1 : 0.5 * (p.v0 - v);
+    case ScenarioKind::kTrafficLight: {
+      // Cruise; at a red light (p2 = 1) brake at p1 from t1 to a stop.
+      if (p.p2 > 0 && t >= p.t1) return v > 0 ? -p.p1 : 0.0;
+      const double target = p.v0 + 1.2 * std::sin(2 * kPi * t / 14.0 + p.phase);
+      return 0.6 * (target - v);
+    }
   }
   return 0;
 }
@@ -141,6 +150,11 @@ Profile DrawProfile(ScenarioKind kind, Rng& rng) {
       p.v0 = rng.Uniform(7, 11);
       p.p1 = rng.Uniform(1.2, 2.2);  // acceleration
       p.t1 = rng.Uniform(3, 9);
+      break;
+    case ScenarioKind::kTrafficLight:
+      p.v0 = rng.Uniform(7, 13);
+      p.p1 = rng.Uniform(1.2, 2.5);       // deceleration at red
+      p.p2 = rng.Chance(0.5) ? 1.0 : 0.0;  // red
       break;
   }
   return p;
@@ -281,16 +295,64 @@ void AddBackgroundAgent(Scenario& sc, const Road& road, Rng& rng) {
 
 }  // namespace
 
+namespace {
+
+// The arc length where the ego first stands still after t (the path's end when it never does).
+double StopArc(const std::vector<EgoState>& ego, const Road& road, double t) {
+  for (size_t i = 0; i < ego.size(); ++i) {
+    if (ego[i].t_s > t && ego[i].speed_mps <= 0.01) return road.ego_s[i];
+  }
+  return road.s_end;
+}
+
+// A kTrafficLight scene: the braking time within the keyframes, the light where a red one makes
+// the ego stop (2-4 m past its stop), the green scene driven through it. Background agents are
+// placed along the green path in both, so they say nothing of the colour.
+Scenario SimulateTrafficLight(const ScenarioOptions& o, Rng& rng) {
+  Scenario sc;
+  sc.kind = ScenarioKind::kTrafficLight;
+  Profile p = DrawProfile(sc.kind, rng);
+  p.t1 = rng.Uniform(o.lead_in_s + 2.5, std::max(o.lead_in_s + 2.5, o.duration_s - o.lead_in_s - 2.0));
+  Profile red = p, green = p;
+  red.p2 = 1, green.p2 = 0;
+  const std::vector<EgoState> red_ego = DriveEgo(sc.kind, red, o, sc.rate_hz);
+  const Road red_road = RoadOf(red_ego);
+  sc.light.red = p.p2 > 0;
+  sc.light.brake_t_s = p.t1;
+  sc.light.s_m = StopArc(red_ego, red_road, p.t1) + rng.Uniform(2.0, 4.0);
+  sc.ego = sc.light.red ? red_ego : DriveEgo(sc.kind, green, o, sc.rate_hz);
+  const Road road = sc.light.red ? red_road : RoadOf(sc.ego);
+  const Road green_road = sc.light.red ? RoadOf(DriveEgo(sc.kind, green, o, sc.rate_hz)) : road;
+  sc.ego_arc_m = road.ego_s;
+  Agent& light = AddAgent(sc, sc.light.red ? kRedLightCategory : kGreenLightCategory, "", 0.4, 0.4, 4.5);
+  for (size_t i = 0; i < sc.ego.size(); ++i) light.track.push_back(OnPath(road.path, sc.light.s_m, -4.5, 0.0, 0.0));
+  for (int k = static_cast<int>(sc.agents.size()); k < o.num_agents; ++k) AddBackgroundAgent(sc, green_road, rng);
+  sc.description = fmt::format("traffic light ({}), {} agents", sc.light.red ? "red" : "green", sc.agents.size());
+  return sc;
+}
+
+}  // namespace
+
 Scenario SimulateScenario(ScenarioKind kind, const ScenarioOptions& o, Rng& rng) {
+  if (kind == ScenarioKind::kTrafficLight) return SimulateTrafficLight(o, rng);
   Scenario sc;
   sc.kind = kind;
   const Profile p = DrawProfile(kind, rng);
   sc.ego = DriveEgo(kind, p, o, sc.rate_hz);
   const Road road = RoadOf(sc.ego);
+  sc.ego_arc_m = road.ego_s;
   AddScenarioAgent(sc, p, road, o, rng);
   for (int k = static_cast<int>(sc.agents.size()); k < o.num_agents; ++k) AddBackgroundAgent(sc, road, rng);
   sc.description = std::string(ScenarioName(kind)) + ", " + std::to_string(sc.agents.size()) + " agents";
   return sc;
+}
+
+double EgoArcAt(const Scenario& s, double t_s) {
+  const double f = std::clamp(t_s * s.rate_hz, 0.0, static_cast<double>(s.ego_arc_m.size() - 1));
+  const auto i = static_cast<size_t>(std::floor(f));
+  if (i + 1 >= s.ego_arc_m.size()) return s.ego_arc_m.back();
+  const double u = f - static_cast<double>(i);
+  return s.ego_arc_m[i] + u * (s.ego_arc_m[i + 1] - s.ego_arc_m[i]);
 }
 
 EgoState EgoAt(const Scenario& s, double t_s) {

@@ -14,7 +14,9 @@ namespace navidrive::synth {
 // util's generator (std:: distributions differ between libraries, and fixtures must not).
 using navidrive::Rng;
 
-enum class ScenarioKind { kCruise, kLeftTurn, kRightTurn, kStop, kFollow, kLaneChange, kStartFromStop };
+// Scenes cycle through the first kNumScenarioKinds kinds. kTrafficLight is outside the cycle: a
+// scene is one only when nusc-synth --traffic-lights asks for it.
+enum class ScenarioKind { kCruise, kLeftTurn, kRightTurn, kStop, kFollow, kLaneChange, kStartFromStop, kTrafficLight };
 inline constexpr int kNumScenarioKinds = 7;
 const char* ScenarioName(ScenarioKind kind);
 
@@ -38,10 +40,26 @@ struct Agent {
   std::vector<AgentState> track;  // one per ego state (same time base)
 };
 
+// nusc-synth's own categories (nuScenes annotates no traffic lights): a signal head at the stop
+// line, its colour fixed for the scene.
+inline constexpr const char* kRedLightCategory = "static_object.traffic_light.red";
+inline constexpr const char* kGreenLightCategory = "static_object.traffic_light.green";
+
+// The signal of a kTrafficLight scene. The ego cruises towards it; at red it brakes from
+// brake_t_s at a constant deceleration and stops at the line, at green it drives on. Before
+// brake_t_s the two are the same motion, so the ego's past cannot tell them apart.
+struct TrafficLight {
+  bool red = false;
+  double s_m = 0;        // arc length of the light along the ego's path
+  double brake_t_s = 0;  // when a red light's braking starts (also drawn for green: the same clock)
+};
+
 struct Scenario {
   ScenarioKind kind;
+  TrafficLight light;  // kTrafficLight only
   double rate_hz = 50.0;
   std::vector<EgoState> ego;
+  std::vector<double> ego_arc_m;  // the ego's arc length along its path, per ego state
   std::vector<Agent> agents;
   std::string description;
 };
@@ -50,12 +68,15 @@ struct ScenarioOptions {
   double duration_s = 21.5;   // covers the keyframes plus margins for CAN messages
   int num_agents = 12;
   double world_x = 1000, world_y = 1000, world_yaw = 0;
+  double lead_in_s = 0.75;  // before the first keyframe (kTrafficLight draws its braking time within the keyframes)
 };
 
 Scenario SimulateScenario(ScenarioKind kind, const ScenarioOptions& options, Rng& rng);
 
 // Ego state at time t (linear interpolation between 50 Hz samples; yaw unwrapped).
 EgoState EgoAt(const Scenario& s, double t_s);
+// The ego's arc length along its path at time t (the same 50 Hz samples as EgoAt).
+double EgoArcAt(const Scenario& s, double t_s);
 AgentState AgentAt(const Scenario& s, const Agent& a, double t_s);
 
 }  // namespace navidrive::synth

@@ -58,6 +58,8 @@ constexpr const char* kCategories[] = {
     "vehicle.truck", "vehicle.construction", "vehicle.emergency.ambulance", "vehicle.emergency.police",
     "vehicle.trailer", "movable_object.barrier", "movable_object.trafficcone", "movable_object.pushable_pullable",
     "movable_object.debris", "static_object.bicycle_rack"};
+// Written to the category table only with --traffic-lights (tokens after kCategories').
+constexpr const char* kLightCategories[] = {kRedLightCategory, kGreenLightCategory};
 constexpr const char* kAttributes[] = {"vehicle.moving",      "vehicle.stopped",     "vehicle.parked",
                                        "cycle.with_rider",    "cycle.without_rider", "pedestrian.sitting_lying_down",
                                        "pedestrian.standing", "pedestrian.moving"};
@@ -163,6 +165,7 @@ std::string Vec(const std::array<double, 3>& v) { return fmt::format("[{}, {}, {
 std::string Quat(const std::array<double, 4>& q) { return fmt::format("[{}, {}, {}, {}]", q[0], q[1], q[2], q[3]); }
 
 int CategoryClass(const std::string& category) {
+  if (category.rfind("static_object.traffic_light", 0) == 0) return 4;
   if (category.rfind("human", 0) == 0) return 1;
   if (category == "vehicle.bicycle") return 2;
   if (category.rfind("movable_object", 0) == 0) return 3;
@@ -185,6 +188,7 @@ struct Writer {
   std::unique_ptr<TableStream> scene, sample, sample_data, ego_pose, instance, annotation;
   SynthStats stats;
   int64_t sample_data_counter = 0, instance_counter = 0, annotation_counter = 0;
+  std::string light_rows{};  // traffic_lights.csv, one row per keyframe of a kTrafficLight scene
 
   std::string Token(uint64_t table, uint64_t index) const { return tok.Make(table, index); }
   std::string CalibToken(int log, int sensor) const { return Token(kTCalib, static_cast<uint64_t>(log) * 64 + sensor); }
@@ -224,11 +228,13 @@ struct Writer {
 
   Status WriteScene(int index, const std::string& name, int log, const std::string& logfile, int64_t t0_us) {
     SceneParts p{Rng(Mix(o.seed * 1000003ull + static_cast<uint64_t>(index) + 17)), {}, log, logfile, t0_us, {}, {}};
-    const auto kind = static_cast<ScenarioKind>((index + o.seed) % kNumScenarioKinds);
+    const auto kind = IsTrafficLightScene(index) ? ScenarioKind::kTrafficLight
+                                                 : static_cast<ScenarioKind>((index + o.seed) % kNumScenarioKinds);
     const int n = o.samples_per_scene;
     ScenarioOptions so;
     so.duration_s = 2 * kLeadIn_s + 0.5 * (n - 1);
     so.num_agents = o.agents_per_scene;
+    so.lead_in_s = kLeadIn_s;
     so.world_x = p.rng.Uniform(300, 2500);
     so.world_y = p.rng.Uniform(300, 2500);
     so.world_yaw = p.rng.Uniform(-kPi, kPi);
@@ -244,10 +250,30 @@ struct Writer {
     NAVI_RETURN_IF_ERROR(WriteSceneAndSamples(index, name, p));
     for (int si = 0; si < kNumSensors; ++si) NAVI_RETURN_IF_ERROR(WriteSensor(si, p));
     NAVI_RETURN_IF_ERROR(WriteAnnotations(p));
+    if (kind == ScenarioKind::kTrafficLight) AddLightRows(name, p);
     if (o.can_bus) NAVI_RETURN_IF_ERROR(WriteCanBus(name, p.sc, t0_us));
     stats.samples += n;
     ++stats.scenes;
     return Status::Ok();
+  }
+
+  // A pure function of (seed, scene index), drawn apart from the scene's stream: without
+  // --traffic-lights every scene is what it was.
+  bool IsTrafficLightScene(int index) const {
+    if (o.traffic_lights <= 0) return false;
+    const uint64_t h = Mix(o.seed * 0x9E3779B97F4A7C15ull + static_cast<uint64_t>(index) + 0x5157);
+    return static_cast<double>(h >> 11) * 0x1.0p-53 < o.traffic_lights;
+  }
+
+  // Per keyframe: how far the light is along the path, and whether a red one's braking has begun.
+  void AddLightRows(const std::string& scene_name, const SceneParts& p) {
+    const TrafficLight& l = p.sc.light;
+    for (size_t k = 0; k < p.key_us.size(); ++k) {
+      const double t = p.TimeS(p.key_us[k]);
+      fmt::format_to(std::back_inserter(light_rows), "{},{},{},{:.2f},{:.2f},{}\n", p.sample_tokens[k], scene_name,
+                     l.red ? "red" : "green", l.s_m - EgoArcAt(p.sc, t), p.EgoAtUs(p.key_us[k]).speed_mps,
+                     l.red && t >= l.brake_t_s ? 1 : 0);
+    }
   }
 
   Status WriteSceneAndSamples(int index, const std::string& name, const SceneParts& p) {
@@ -349,7 +375,7 @@ struct Writer {
         const AgentState s = AgentAt(p.sc, p.sc.agents[a], p.TimeS(p.key_us[k]));
         const double d = std::hypot(s.x - e.x, s.y - e.y);
         const int cls = CategoryClass(p.sc.agents[a].category);
-        const double range = cls == 0 ? 55.0 : cls == 3 ? 35.0 : 45.0;
+        const double range = cls == 0 ? 55.0 : cls == 3 ? 35.0 : cls == 4 ? 80.0 : 45.0;
         if (d <= range) per_agent[a].push_back({static_cast<int>(k), d});
       }
     }
@@ -370,7 +396,8 @@ struct Writer {
     const std::string inst_token = Token(kTInstance, static_cast<uint64_t>(instance_counter++));
     std::vector<std::string> ann_tokens(anns.size());
     for (size_t j = 0; j < anns.size(); ++j) ann_tokens[j] = Token(kTAnnotation, static_cast<uint64_t>(annotation_counter++));
-    const int cat = IndexOf(kCategories, std::size(kCategories), agent.category);
+    int cat = IndexOf(kCategories, std::size(kCategories), agent.category);
+    if (CategoryClass(agent.category) == 4) cat = static_cast<int>(std::size(kCategories)) + IndexOf(kLightCategories, 2, agent.category);
     fmt::format_to(std::back_inserter(instance->Row()),
                    "{{\"token\": \"{}\", \"category_token\": \"{}\", \"nbr_annotations\": {}, "
                    "\"first_annotation_token\": \"{}\", \"last_annotation_token\": \"{}\"}}",
@@ -380,8 +407,8 @@ struct Writer {
     for (size_t j = 0; j < anns.size(); ++j) {
       const AgentState s = AgentAt(p.sc, agent, p.TimeS(p.key_us[anns[j].sample]));
       const double d = anns[j].distance;
-      // Far and small objects are seen less well.
-      const int visibility = d < 20 ? (p.rng.Chance(0.85) ? 4 : 3) : d < 35 ? p.rng.Int(2, 4) : p.rng.Int(1, 3);
+      // Far and small objects are seen less well; a lit signal head is seen.
+      const int visibility = CategoryClass(agent.category) == 4 ? 4 : d < 20 ? (p.rng.Chance(0.85) ? 4 : 3) : d < 35 ? p.rng.Int(2, 4) : p.rng.Int(1, 3);
       const int lidar_pts = std::max(0, static_cast<int>(3000.0 * agent.width_m * agent.height_m / std::max(1.0, d * d)) -
                                             p.rng.Int(0, 2));
       fmt::format_to(std::back_inserter(annotation->Row()),
@@ -546,10 +573,10 @@ struct Writer {
 
   // category and attribute: a token, a name and a made-up description per name.
   template <size_t N>
-  void NameRows(TableStream& t, TableId table, const char* const (&names)[N]) const {
-    for (size_t i = 0; i < N; ++i) {
+  void NameRows(TableStream& t, TableId table, const char* const (&names)[N], size_t first = 0) const {
+    for (size_t i = first; i < first + N; ++i) {
       fmt::format_to(std::back_inserter(t.Row()), "{{\"token\": \"{}\", \"name\": \"{}\", \"description\": \"{}\"}}",
-                     Token(table, i), names[i], std::string("synthetic ") + names[i]);
+                     Token(table, i), names[i - first], std::string("synthetic ") + names[i - first]);
     }
   }
 
@@ -569,7 +596,14 @@ struct Writer {
     NAVI_RETURN_IF_ERROR(WriteTable("calibrated_sensor", [&](TableStream& t) { CalibratedSensorRows(t, num_logs); }));
     NAVI_RETURN_IF_ERROR(WriteTable("log", [&](TableStream& t) { LogRows(t, log_t0); }));
     NAVI_RETURN_IF_ERROR(WriteTable("map", [&](TableStream& t) { MapRows(t, num_logs); }));
-    NAVI_RETURN_IF_ERROR(WriteTable("category", [&](TableStream& t) { NameRows(t, kTCategory, kCategories); }));
+    NAVI_RETURN_IF_ERROR(WriteTable("category", [&](TableStream& t) {
+      NameRows(t, kTCategory, kCategories);
+      if (o.traffic_lights > 0) NameRows(t, kTCategory, kLightCategories, std::size(kCategories));
+    }));
+    if (o.traffic_lights > 0) {
+      NAVI_RETURN_IF_ERROR(WriteFileAtomic(root + "/traffic_lights.csv",
+                                           "sample_token,scene,light,distance_m,speed_mps,braking\n" + light_rows));
+    }
     NAVI_RETURN_IF_ERROR(WriteTable("attribute", [&](TableStream& t) { NameRows(t, kTAttribute, kAttributes); }));
     return WriteTable("visibility", VisibilityRows);
   }
@@ -634,6 +668,9 @@ Status SynthOptions::Check() const {
     return Status::InvalidArgument("--image-size must be within 32..4000 pixels");
   }
   if (jpeg_quality < 1 || jpeg_quality > 100) return Status::InvalidArgument("--jpeg-quality must be 1..100");
+  if (!(traffic_lights >= 0 && traffic_lights <= 1)) {
+    return Status::InvalidArgument("--traffic-lights must be a share in 0..1, not {}", traffic_lights);
+  }
   return Status::Ok();
 }
 

@@ -29,6 +29,12 @@ struct SynthOptions {
   bool sweeps = true;            // non-keyframe sample_data rows at the sensors' rates
   bool can_bus = true;
   bool overwrite = false;
+  // Share of scenes (0..1) that approach a traffic light, half red (the ego stops at the line),
+  // half green (it drives on); the others cycle through the kinds as before. With a share > 0 the
+  // category table gains static_object.traffic_light.{red,green} and the dataroot gains
+  // traffic_lights.csv: per keyframe of those scenes, the light's colour, its distance along the
+  // path (negative once passed), the ego's speed, and whether a red light's braking has begun.
+  double traffic_lights = 0;
   Status Check() const;
 };
 

@@ -128,6 +128,47 @@ TEST(Grounded, TurnsAsCommandedAndFollowsMovingLead) {
   EXPECT_EQ(RunGrounded(stop).action, "Remain stopped and wait until it is appropriate to move.");
 }
 
+// nusc-synth --traffic-lights annotates the signal head at the stop line (right kerb): red means
+// stop whatever the route command says; green, go on; a light behind the ego or on a side road
+// decides nothing and is not mentioned.
+TEST(Grounded, StopsAtARedLightAheadAndDrivesOnAtGreen) {
+  ClipInput red = StraightClip("t5", 9.0);
+  red.command = command::Command::kKeepStraight;
+  red.agents = {MakeAgent(0, "tl", "static_object.traffic_light.red", 40, -4.5),
+                MakeAgent(1, "tl", "static_object.traffic_light.red", 40, -4.5)};
+  const GroundedReply r = RunGrounded(red);
+  EXPECT_EQ(r.perception,
+            "The ego vehicle is driving at 9.0 m/s (32 km/h) at a steady speed, heading straight. The traffic light "
+            "ahead is red, 40 m away. No road users are annotated nearby.");
+  EXPECT_EQ(r.action, "Decelerate and stop at the red traffic light ahead at 40 m, before the stop line.");
+  EXPECT_EQ(r.reasoning,
+            "The traffic light ahead is red, 40 m away: at 9.0 m/s the ego must start braking to stop before the "
+            "line, whatever the route command (Keep_Straight).");
+  EXPECT_EQ(ClassifyAction(r.action), Intent::kStopSlow);
+
+  ClipInput waiting = red;
+  waiting.speed_mps = 0.0;
+  waiting.agents = {MakeAgent(0, "tl", "static_object.traffic_light.red", 3, -4.5)};
+  EXPECT_EQ(RunGrounded(waiting).action, "Remain stopped at the red traffic light 5 m ahead until it turns green.");
+
+  ClipInput green = red;
+  green.agents = {MakeAgent(0, "tl", "static_object.traffic_light.green", 30, -4.5)};
+  const GroundedReply g = RunGrounded(green);
+  EXPECT_EQ(g.action, "Proceed through the green traffic light ahead at 30 m at a steady speed.");
+  EXPECT_EQ(g.reasoning,
+            "The traffic light ahead is green, so the ego keeps its right of way and need not brake; the route "
+            "command is to keep straight.");
+  EXPECT_EQ(ClassifyAction(g.action), Intent::kKeep);
+
+  for (const auto& [x, y] : {std::pair{-10.0, -4.5}, std::pair{30.0, 12.0}, std::pair{95.0, -4.5}}) {
+    ClipInput other = red;
+    other.agents = {MakeAgent(0, "tl", "static_object.traffic_light.red", x, y)};
+    const GroundedReply o = RunGrounded(other);
+    EXPECT_EQ(o.action, "Keep straight and maintain a steady speed.") << x << ", " << y;
+    EXPECT_EQ(o.perception.find("traffic light"), std::string::npos) << o.perception;
+  }
+}
+
 TEST(Score, ClassifiesActionsByEarliestCue) {
   EXPECT_EQ(ClassifyAction("Maintain current speed and continue driving straight ahead."), Intent::kKeep);
   EXPECT_EQ(ClassifyAction("Begin to decelerate further and prepare to stop at the stop line. If safe, signal left."),

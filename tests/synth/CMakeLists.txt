@@ -1,2 +1,3 @@
 find_package(nlohmann_json REQUIRED)
 navidrive_test(synth_test SOURCES synth_test.cc LIBS navidrive_synth navidrive_clip navidrive_shard nlohmann_json::nlohmann_json)
+navidrive_test(synth_traffic_light_test SOURCES traffic_light_test.cc LIBS navidrive_synth nlohmann_json::nlohmann_json)
