@@ -12,10 +12,8 @@
 #include <optional>
 #include <stop_token>
 #include <thread>
-#include <unordered_set>
 
 #include <fmt/core.h>
-#include <fmt/ranges.h>
 
 #include "clip/clips_shard.h"
 #include "clip/sample_tokens.h"
@@ -276,21 +274,17 @@ void FillCameras(const Database& db, const std::array<int32_t, nusc::kNumSlots>&
 // Slices the selected scenes of one dataroot into the clips shard (and the JSONL records).
 class Slicer {
  public:
-  Slicer(const SliceOptions& o, const Database& db, SliceStats* stats, const std::unordered_set<std::string>* listed)
+  Slicer(const SliceOptions& o, const Database& db, SliceStats* stats, SampleTokenFilter* filter)
       : o_(o),
         db_(db),
         stats_(*stats),
         max_gap_us_(static_cast<int64_t>(std::llround(o.max_can_gap_s * 1e6))),
-        listed_(listed) {}
+        filter_(filter) {}
 
   Status Open(Lap& lap);
   Status ReserveAgents(const std::vector<int32_t>& scene_ids);
   Status SliceScene(int32_t scene_id, CanPrefetcher* can_prefetch);
   Status Finish(Lap& lap);
-  // With --sample-tokens: the listed tokens that were no window, counted into the stats and the
-  // first named in a warning.
-  void WarnUnlistedTokens() const;
-
  private:
   bool SkipsBlacklisted() const { return o_.exclude_can_blacklist || o_.ego_state == EgoStateMode::kCanBus; }
   std::string_view CategoryOf(const nusc::SampleAnnotation& ann) const;
@@ -312,39 +306,13 @@ class Slicer {
   std::unique_ptr<ClipsWriter> writer_;
   std::vector<std::vector<Candidate>> candidates_;
   std::vector<ClipsAgent> agents_;  // of the window being written
-  const std::unordered_set<std::string>* listed_;  // --sample-tokens; null: every window
-  std::unordered_set<std::string> found_;          // listed tokens that were windows
+  SampleTokenFilter* filter_;  // --sample-tokens; null: every window
 };
 
 bool Slicer::Listed(const SceneInputs& in, int c) {
-  if (!listed_) return true;
-  const std::string token(db_.samples[in.keyframes[c]].token);
-  if (!listed_->count(token)) {
-    ++stats_.windows_not_listed;
-    return false;
-  }
-  found_.insert(token);
-  return true;
-}
-
-void Slicer::WarnUnlistedTokens() const {
-  if (!listed_) return;
-  stats_.tokens_listed = static_cast<int64_t>(listed_->size());
-  stats_.tokens_not_windows = stats_.tokens_listed - static_cast<int64_t>(found_.size());
-  if (stats_.tokens_not_windows == 0) return;
-  std::vector<std::string> missing;
-  for (const std::string& t : *listed_) {
-    if (!found_.count(t)) missing.push_back(t);
-  }
-  std::sort(missing.begin(), missing.end());
-  missing.resize(std::min<size_t>(missing.size(), 5));
-  // Expected when the list spans splits; a warning when none of it was found.
-  const auto level = found_.empty() ? log::Level::kWarning : log::Level::kInfo;
-  if (log::GetLevel() > level) return;
-  log::Write(level, fmt::format("{}: {} of its {} sample tokens are no window's current keyframe here (samples of other scenes, "
-           "or keyframes without {} past and {} future keyframes in their scene), e.g. {}",
-           o_.sample_tokens_path, stats_.tokens_not_windows, stats_.tokens_listed, kNumPast, kNumFuture,
-           fmt::join(missing, ", ")));
+  if (!filter_ || filter_->Keep(db_.samples[in.keyframes[c]].token)) return true;
+  ++stats_.windows_not_listed;
+  return false;
 }
 
 Status Slicer::Open(Lap& lap) {
@@ -700,11 +668,11 @@ Status RunSlice(const SliceOptions& o, SliceStats* stats_out) {
     can_prefetch = StartCanPrefetch(o, std::move(names));
   }
 
-  std::unordered_set<std::string> listed;
+  std::optional<SampleTokenFilter> filter;
   if (!o.sample_tokens_path.empty()) {
-    NAVI_ASSIGN_OR_RETURN(listed, ReadSampleTokens(o.sample_tokens_path));
+    NAVI_ASSIGN_OR_RETURN(filter, SampleTokenFilter::Open(o.sample_tokens_path));
   }
-  Slicer slicer(o, *db, &stats, o.sample_tokens_path.empty() ? nullptr : &listed);
+  Slicer slicer(o, *db, &stats, filter ? &*filter : nullptr);
   NAVI_RETURN_IF_ERROR(slicer.Open(lap));
   NAVI_RETURN_IF_ERROR(slicer.ReserveAgents(scene_ids));
   Progress progress("slicing scenes", static_cast<int64_t>(scene_ids.size()), "scenes");
@@ -714,7 +682,11 @@ Status RunSlice(const SliceOptions& o, SliceStats* stats_out) {
   }
   NAVI_RETURN_IF_ERROR(slicer.Finish(lap));
   progress.Finish();
-  slicer.WarnUnlistedTokens();
+  if (filter) {
+    filter->LogNotFound(kNumPast, kNumFuture);
+    stats.tokens_listed = filter->listed();
+    stats.tokens_not_windows = filter->not_found();
+  }
   LogSummary(o, stats);
   if (stats_out) *stats_out = stats;
   return Status::Ok();

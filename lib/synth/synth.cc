@@ -13,6 +13,7 @@
 #include "nusc/splits.h"
 #include "synth/render.h"
 #include "synth/scenario.h"
+#include "synth/traffic_lights.h"
 #include "util/file.h"
 #include "util/json.h"
 #include "util/logging.h"
@@ -66,11 +67,7 @@ constexpr const char* kAttributes[] = {"vehicle.moving",      "vehicle.stopped",
 constexpr const char* kLocations[] = {"boston-seaport", "singapore-onenorth", "singapore-queenstown",
                                       "singapore-hollandvillage"};
 
-uint64_t Mix(uint64_t x) {
-  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
-  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
-  return x ^ (x >> 31);
-}
+uint64_t Mix(uint64_t x) { return Rng::Mix(x); }
 
 // 32 hex digits, like nuScenes tokens; a pure function of (seed, table, index).
 class Tokens {
@@ -228,7 +225,7 @@ struct Writer {
 
   Status WriteScene(int index, const std::string& name, int log, const std::string& logfile, int64_t t0_us) {
     SceneParts p{Rng(Mix(o.seed * 1000003ull + static_cast<uint64_t>(index) + 17)), {}, log, logfile, t0_us, {}, {}};
-    const auto kind = IsTrafficLightScene(index) ? ScenarioKind::kTrafficLight
+    const auto kind = IsTrafficLightScene(o.seed, index, o.traffic_lights) ? ScenarioKind::kTrafficLight
                                                  : static_cast<ScenarioKind>((index + o.seed) % kNumScenarioKinds);
     const int n = o.samples_per_scene;
     ScenarioOptions so;
@@ -250,30 +247,15 @@ struct Writer {
     NAVI_RETURN_IF_ERROR(WriteSceneAndSamples(index, name, p));
     for (int si = 0; si < kNumSensors; ++si) NAVI_RETURN_IF_ERROR(WriteSensor(si, p));
     NAVI_RETURN_IF_ERROR(WriteAnnotations(p));
-    if (kind == ScenarioKind::kTrafficLight) AddLightRows(name, p);
+    if (kind == ScenarioKind::kTrafficLight) {
+      std::vector<double> key_t_s;
+      for (int64_t t_us : p.key_us) key_t_s.push_back(p.TimeS(t_us));
+      AppendTrafficLightRows(p.sc, name, p.sample_tokens, key_t_s, &light_rows);
+    }
     if (o.can_bus) NAVI_RETURN_IF_ERROR(WriteCanBus(name, p.sc, t0_us));
     stats.samples += n;
     ++stats.scenes;
     return Status::Ok();
-  }
-
-  // A pure function of (seed, scene index), drawn apart from the scene's stream: without
-  // --traffic-lights every scene is what it was.
-  bool IsTrafficLightScene(int index) const {
-    if (o.traffic_lights <= 0) return false;
-    const uint64_t h = Mix(o.seed * 0x9E3779B97F4A7C15ull + static_cast<uint64_t>(index) + 0x5157);
-    return static_cast<double>(h >> 11) * 0x1.0p-53 < o.traffic_lights;
-  }
-
-  // Per keyframe: how far the light is along the path, and whether a red one's braking has begun.
-  void AddLightRows(const std::string& scene_name, const SceneParts& p) {
-    const TrafficLight& l = p.sc.light;
-    for (size_t k = 0; k < p.key_us.size(); ++k) {
-      const double t = p.TimeS(p.key_us[k]);
-      fmt::format_to(std::back_inserter(light_rows), "{},{},{},{:.2f},{:.2f},{}\n", p.sample_tokens[k], scene_name,
-                     l.red ? "red" : "green", l.s_m - EgoArcAt(p.sc, t), p.EgoAtUs(p.key_us[k]).speed_mps,
-                     l.red && t >= l.brake_t_s ? 1 : 0);
-    }
   }
 
   Status WriteSceneAndSamples(int index, const std::string& name, const SceneParts& p) {
@@ -602,7 +584,7 @@ struct Writer {
     }));
     if (o.traffic_lights > 0) {
       NAVI_RETURN_IF_ERROR(WriteFileAtomic(root + "/traffic_lights.csv",
-                                           "sample_token,scene,light,distance_m,speed_mps,braking\n" + light_rows));
+                                           kTrafficLightsCsvHeader + light_rows));
     }
     NAVI_RETURN_IF_ERROR(WriteTable("attribute", [&](TableStream& t) { NameRows(t, kTAttribute, kAttributes); }));
     return WriteTable("visibility", VisibilityRows);
