@@ -36,6 +36,12 @@ include $(TL_DIR)common.mk
 
 OUT ?= out/traffic-lights
 all: $(OUT)/report.manifest.json
+# PRESET=mini (10 scenes, splits mini_train / mini_val) makes a plumbing run of a minute.
+PRESET ?= trainval
+$(call check_choice,PRESET,trainval mini)
+TRAIN_SPLIT := $(if $(filter mini,$(PRESET)),mini_train,train)
+VAL_SPLIT := $(if $(filter mini,$(PRESET)),mini_val,val)
+VERSION := v1.0-$(PRESET)
 SYNTH_SEED ?= 0
 SAMPLES ?= 24
 AGENTS ?= 24
@@ -57,14 +63,13 @@ FLAGS_reason_only  ?= --reason --no-command
 VARIANTS ?= with_reason command_only other_reason reason_only
 
 SYN := $(OUT)/synth
-VERSION := v1.0-trainval
 comma := ,
 
 # --- the dataset ------------------------------------------------------------------------------
 $(SYN)/traffic_lights.csv: FORCE
 	@mkdir -p $(OUT)
 	$(call run,synth,$(OUT)/synth.manifest.json,,$(SYN),\
-	  $(BIN)/nusc-synth -q --out $(SYN) --overwrite --preset trainval --samples-per-scene $(SAMPLES) \
+	  $(BIN)/nusc-synth -q --out $(SYN) --overwrite --preset $(PRESET) --samples-per-scene $(SAMPLES) \
 	  --agents $(AGENTS) --traffic-lights $(LIGHTS) --no-sweeps --seed $(SYNTH_SEED))
 
 # The event keyframes: light ahead within EVENT_RANGE_M, no braking yet, the ego moving.
@@ -72,15 +77,17 @@ $(OUT)/events.txt: $(SYN)/traffic_lights.csv FORCE
 	$(call run,events,$@.manifest.json,$<,$@,\
 	  sh -c "awk -F$(comma) 'NR > 1 && \$$4 > 0 && \$$4 <= $(EVENT_RANGE_M) && \$$6 == 0 && \$$5 > 1 { print \$$1 }' $< > $@.tmp && mv $@.tmp $@")
 
+split_of = $(if $(filter train,$(1)),$(TRAIN_SPLIT),$(VAL_SPLIT))
 $(OUT)/train/clips.arrow $(OUT)/val/clips.arrow: $(OUT)/%/clips.arrow: $(SYN)/traffic_lights.csv FORCE
 	@mkdir -p $(dir $@)
 	$(call run,slice-$*,$@.manifest.json,$(SYN),$@,\
-	  $(BIN)/nusc-slice -q --dataroot $(SYN) --version $(VERSION) --split $* --agent-radius-m $(RADIUS) --out $@)
+	  $(BIN)/nusc-slice -q --dataroot $(SYN) --version $(VERSION) --split $(call split_of,$*) \
+	  --agent-radius-m $(RADIUS) --out $@)
 
 $(OUT)/events/clips.arrow: $(SYN)/traffic_lights.csv $(OUT)/events.txt FORCE
 	@mkdir -p $(dir $@)
 	$(call run,slice-events,$@.manifest.json,$(SYN) $(OUT)/events.txt,$@,\
-	  $(BIN)/nusc-slice -q --dataroot $(SYN) --version $(VERSION) --split val --agent-radius-m $(RADIUS) \
+	  $(BIN)/nusc-slice -q --dataroot $(SYN) --version $(VERSION) --split $(VAL_SPLIT) --agent-radius-m $(RADIUS) \
 	  --sample-tokens $(OUT)/events.txt --out $@)
 
 $(OUT)/%/commands.arrow: $(OUT)/%/clips.arrow FORCE
