@@ -83,9 +83,9 @@ double CollisionSummary::Averaged(int step) const {
   return acc / (step + 1);
 }
 
-void AddCollision(uint16_t pred_mask, uint16_t gt_mask, CollisionSummary* s) {
+void AddCollision(uint16_t pred_mask, uint16_t gt_mask, CollisionSummary* s, int num_steps) {
   ++s->clips;
-  for (int i = 0; i < kNumFuture; ++i) {
+  for (int i = 0; i < num_steps; ++i) {
     if (gt_mask >> i & 1) {
       ++s->masked[i];
       continue;

@@ -50,6 +50,7 @@ struct CollisionSummary {
   double Averaged(int step) const;
 };
 
-void AddCollision(uint16_t pred_mask, uint16_t gt_mask, CollisionSummary* s);
+// Steps from num_steps on (a 3 s planner's missing waypoints) are not counted at all.
+void AddCollision(uint16_t pred_mask, uint16_t gt_mask, CollisionSummary* s, int num_steps = kNumFuture);
 
 }  // namespace navidrive::eval

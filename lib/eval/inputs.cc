@@ -1,5 +1,6 @@
 #include "eval/inputs.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -184,6 +185,7 @@ class PredictionLoader {
   PredictionSet& p_;
   std::unordered_map<std::string, int> token_count_;
   std::vector<double> cand_;
+  bool horizon_known_ = false;  // p_.num_waypoints set by a usable candidate
 };
 
 int64_t PredictionLoader::ClipRow(const shard::StringView& tokens, const clip::CandidateLists& lists, int64_t i) {
@@ -214,20 +216,33 @@ std::string PredictionLoader::CheckCandidate(const clip::CandidateLists& lists, 
   const int64_t ci = lists.outer.begin(i) + c;
   const int64_t begin = lists.begin(ci), size = lists.size(ci);
   if (!lists.candidates->IsValid(ci)) return "null_candidate";
-  if (size != kValuesPerCandidate) {
-    *detail = fmt::format("candidate {}: {} values = {} points, expected {} (12 x 2)", c, size, size / 2.0,
-                          kValuesPerCandidate);
+  constexpr int kShortValues = 2 * kShortHorizonWaypoints;
+  if (size != kValuesPerCandidate && size != kShortValues) {
+    *detail = fmt::format("candidate {}: {} values = {} points, expected 12 x 2 (6 s) or 6 x 2 (3 s)", c, size,
+                          size / 2.0);
     return "wrong_waypoint_count";
   }
-  for (int v = 0; v < kValuesPerCandidate; ++v) cand_[v] = lists.values[begin + v];
-  if (!AllFinite(cand_.data(), kValuesPerCandidate)) {
+  std::fill(cand_.begin(), cand_.end(), NAN);
+  for (int v = 0; v < size; ++v) cand_[v] = lists.values[begin + v];
+  // 24 values whose last 12 are all NaN: a 3 s candidate padded to the declared width.
+  const bool padded = size == kValuesPerCandidate &&
+                      std::all_of(cand_.begin() + kShortValues, cand_.end(), [](double v) { return std::isnan(v); });
+  const int n = size == kShortValues || padded ? kShortHorizonWaypoints : kNumFuture;
+  if (!AllFinite(cand_.data(), 2 * n)) {
     *detail = fmt::format("candidate {}", c);
     return "non_finite";
   }
-  if (const int v = FirstImplausible(cand_.data(), kValuesPerCandidate); v >= 0) {
+  if (const int v = FirstImplausible(cand_.data(), 2 * n); v >= 0) {
     *detail = fmt::format("candidate {}, waypoint {}: {} = {:g} m, beyond {:g} m", c, v / 2, v % 2 ? "y" : "x", cand_[v],
                           kMaxAbsCoordinateM);
     return "implausible_value";
+  }
+  if (!horizon_known_) {
+    p_.num_waypoints = n;
+    horizon_known_ = true;
+  } else if (n != p_.num_waypoints) {
+    *detail = fmt::format("candidate {}: {} waypoints, the shard's first scored row has {}", c, n, p_.num_waypoints);
+    return "horizon_mismatch";
   }
   return "";
 }

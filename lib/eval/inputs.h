@@ -62,7 +62,8 @@ struct BadInputCounts {
   int64_t rows_scored = 0;
   // reason -> rows excluded for it (each row counted once, under its first reason, in this order):
   // duplicate_token, token_not_in_clips, null_row, no_candidates, fewer_than_k, wrong_waypoint_count,
-  // non_finite, implausible_value (a coordinate beyond kMaxAbsCoordinateM), gt_non_finite
+  // non_finite, implausible_value (a coordinate beyond kMaxAbsCoordinateM), horizon_mismatch (6
+  // waypoints where the shard's first scored row has 12, or the reverse), gt_non_finite
   std::map<std::string, int64_t> excluded;
   int64_t candidates_dropped = 0;  // with drop_invalid_candidates
   int64_t rows_partial_k = 0;
@@ -74,6 +75,9 @@ struct PredictionSet {
   std::string name;
   std::string path;
   int k = 0;  // candidates per scored row (the K of min-of-K)
+  // Waypoints per candidate: 12 (6 s), or 6 (3 s: a candidate of 12 values, or 24 whose last 12
+  // are NaN). The first usable candidate sets it; a row of the other length is excluded.
+  int num_waypoints = kNumFuture;
   std::vector<int64_t> clip_row;        // scored rows -> clips row
   std::vector<int32_t> num_candidates;  // per scored row (== k unless drop_invalid_candidates)
   std::vector<int64_t> offsets;         // per scored row, into xy (in candidates)
@@ -83,8 +87,9 @@ struct PredictionSet {
 };
 
 // The waypoints column may be the declared list<fixed_size_list<float64, 24>> or any
-// list<fixed_size_list<float32|float64, M>> / list<list<float32|float64>>: a candidate whose value
-// count is not 24 is a wrong waypoint count, not a schema error.
+// list<fixed_size_list<float32|float64, M>> / list<list<float32|float64>>: a candidate of 24
+// values is 12 waypoints (or 6 when its last 12 are NaN), one of 12 values is 6 waypoints (a 3 s
+// planner); any other count is a wrong waypoint count, not a schema error.
 Result<PredictionSet> LoadPredictions(const std::string& path, const std::string& name, const ClipTable& clips,
                                       const LoadPredictionOptions& options);
 

@@ -26,26 +26,29 @@ std::string SelectionLabel(Selection s, int k) {
   return fmt::format("{}_of_{}", s == Selection::kMinAde ? "min_ade" : "min_fde", k);
 }
 
-ClipScore ScoreClip(const double* gt, const double* cand, int k, Selection selection) {
+ClipScore ScoreClip(const double* gt, const double* cand, int k, Selection selection, int num_waypoints) {
   ClipScore best;
+  best.num_waypoints = num_waypoints;
   double best_key = INFINITY;
   const int kk = selection == Selection::kSingle ? 1 : k;
+  const int n = num_waypoints;
   std::array<double, kNumFuture> l2;
+  l2.fill(NAN);
   for (int c = 0; c < kk; ++c) {
     const double* p = cand + static_cast<int64_t>(c) * kValuesPerCandidate;
     double sum = 0;
-    for (int i = 0; i < kNumFuture; ++i) {
+    for (int i = 0; i < n; ++i) {
       const double dx = p[2 * i] - gt[2 * i];
       const double dy = p[2 * i + 1] - gt[2 * i + 1];
       l2[i] = std::sqrt(dx * dx + dy * dy);
       sum += l2[i];
     }
-    const double key = selection == Selection::kMinFde ? l2[kNumFuture - 1] : sum;
+    const double key = selection == Selection::kMinFde ? l2[n - 1] : sum;
     // Strict < keeps the first candidate on ties, as Python's min() does.
     if (c == 0 || key < best_key) {
       best_key = key;
       best.l2_m = l2;
-      best.ade_m = sum / kNumFuture;
+      best.ade_m = n == kNumFuture ? sum / kNumFuture : NAN;
       best.fde_m = l2[kNumFuture - 1];
       best.selected = c;
     }
@@ -106,7 +109,7 @@ MetricRow PerClipMetrics(const ClipScore& s, double failure_threshold_m) {
   double prefix[kNumFuture];
   double acc = 0;
   for (int i = 0; i < kNumFuture; ++i) {
-    acc += s.l2_m[i];
+    acc += s.l2_m[i];  // NaN past a 3 s planner's waypoints
     prefix[i] = acc / (i + 1);
   }
   for (int h = 0; h < kNumHorizons; ++h) m[kAtTime1s + h] = s.l2_m[kHorizonIndex[h]];
@@ -115,7 +118,7 @@ MetricRow PerClipMetrics(const ClipScore& s, double failure_threshold_m) {
   m[kAveragedAvg] = (m[kAveraged1s] + m[kAveraged2s] + m[kAveraged3s]) / 3.0;
   m[kAde] = s.ade_m;
   m[kFde] = s.fde_m;
-  m[kFailure] = s.fde_m > failure_threshold_m ? 1.0 : 0.0;
+  m[kFailure] = std::isnan(s.fde_m) ? NAN : s.fde_m > failure_threshold_m ? 1.0 : 0.0;
   return m;
 }
 

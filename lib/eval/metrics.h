@@ -35,16 +35,24 @@ std::string_view MinRuleName(Selection s);               // "ade" | "fde" | "sin
 // "min_ade_of_6", "min_fde_of_6", "single" (min-of-1 is single whatever the rule).
 std::string SelectionLabel(Selection s, int k);
 
+// A 3 s planner (UniAD, VAD, ST-P3) writes 6 waypoints: it is scored at 1 / 2 / 3 s in both
+// conventions, and its 6 s error, ADE, FDE and failure are NaN (shown as "—" / null).
+inline constexpr int kShortHorizonWaypoints = 6;
+
 struct ClipScore {
-  std::array<double, kNumFuture> l2_m{};
-  double ade_m = 0;
-  double fde_m = 0;
+  std::array<double, kNumFuture> l2_m{};  // NaN past num_waypoints
+  double ade_m = 0;                       // NaN unless all 12 waypoints are predicted
+  double fde_m = 0;                       // likewise
   int32_t selected = 0;  // candidate index that was scored
+  int32_t num_waypoints = kNumFuture;
 };
 
-// gt_xy: 24 values (x, y per waypoint); candidates: k x 24. All values must be finite (the
-// loaders exclude rows that are not). kSingle scores candidate 0.
-ClipScore ScoreClip(const double* gt_xy, const double* candidates, int k, Selection selection);
+// gt_xy: 24 values (x, y per waypoint); candidates: k x 24, of which the first num_waypoints
+// (12, or 6 for a 3 s planner) are scored. Those values must be finite (the loaders exclude rows
+// that are not). kSingle scores candidate 0; min-of-K by FDE picks by the error at the last
+// predicted waypoint.
+ClipScore ScoreClip(const double* gt_xy, const double* candidates, int k, Selection selection,
+                    int num_waypoints = kNumFuture);
 
 // Scores n clips whose candidates are stored back to back (k per clip) — the hot loop the
 // benchmark measures.

@@ -97,6 +97,18 @@ Status CheckEntryNamesDistinct(const ReportInputs& in) {
   return Status::Ok();
 }
 
+// A shard of which no row scores is an error, not a report of nulls: the reasons and the first
+// rows say what is wrong with it.
+Status CheckSomethingScored(const PredictionSet& set) {
+  if (set.bad.rows_scored > 0) return Status::Ok();
+  std::string reasons;
+  for (const auto& [reason, n] : set.bad.excluded) reasons += fmt::format("{}{} {}", reasons.empty() ? "" : ", ", n, reason);
+  std::string examples;
+  for (size_t i = 0; i < std::min<size_t>(set.bad.examples.size(), 3); ++i) examples += "\n  " + set.bad.examples[i];
+  return Status::InvalidData("{}: none of its {} rows could be scored ({}){}", set.path, set.bad.rows_total,
+                             reasons.empty() ? "no rows" : reasons, examples);
+}
+
 Result<ReportInputs> LoadReportInputs(const EvalOptions& o) {
   ReportInputs in;
   NAVI_ASSIGN_OR_RETURN(in.clips, LoadClips(o.clips_path));
@@ -118,6 +130,7 @@ Result<ReportInputs> LoadReportInputs(const EvalOptions& o) {
     log::Info("{}: {} rows, {} scored, {} excluded, K = {}", path, set.bad.rows_total, set.bad.rows_scored,
               set.bad.total_excluded(), set.k);
     for (const auto& [reason, n] : set.bad.excluded) log::Warn("{}: excluded {} rows: {}", set.name, n, reason);
+    NAVI_RETURN_IF_ERROR(CheckSomethingScored(set));
     in.sets.push_back(std::move(set));
   }
   NAVI_RETURN_IF_ERROR(CheckEntryNamesDistinct(in));

@@ -27,7 +27,7 @@ void AddScoredRow(Entry& e, int64_t clip_row, int64_t pred_row, const ClipScore&
   const int64_t a0 = clips.agent_offsets[clip_row], a1 = clips.agent_offsets[clip_row + 1];
   const uint16_t mask = CollisionMask(traj, clips.agents.data() + a0, a1 - a0);
   e.collision.push_back(mask);
-  AddCollision(mask, gt_collision[clip_row], &e.collision_summary);
+  AddCollision(mask, gt_collision[clip_row], &e.collision_summary, s.num_waypoints);
 }
 
 // Each clip's ground-truth collisions, the steps every entry's collision rate masks out.
@@ -196,11 +196,12 @@ Entry ScoreModelEntry(const PredictionSet& set, int set_index, Selection rule, c
   e.source = set.path;
   for (int64_t i = 0; i < static_cast<int64_t>(set.clip_row.size()); ++i) {
     const int64_t row = set.clip_row[i];
-    const ClipScore s = ScoreClip(clips.gt(row), set.candidates(i), set.num_candidates[i], rule);
+    const ClipScore s = ScoreClip(clips.gt(row), set.candidates(i), set.num_candidates[i], rule, set.num_waypoints);
     const double* traj = set.candidates(i) + static_cast<int64_t>(s.selected) * kValuesPerCandidate;
     AddScoredRow(e, row, i, s, traj, clips, gt_collision, failure_threshold_m);
     if (clips.has_keyframe_times && clips.nominal_ok[row]) {
-      const ClipScore sn = ScoreClip(clips.nominal_gt(row), set.candidates(i), set.num_candidates[i], rule);
+      const ClipScore sn =
+          ScoreClip(clips.nominal_gt(row), set.candidates(i), set.num_candidates[i], rule, set.num_waypoints);
       e.nominal_metrics.push_back(PerClipMetrics(sn, failure_threshold_m));
     }
   }
@@ -257,6 +258,8 @@ ReportModel ScoreReport(ReportInputs inputs, const EvalOptions& o) {
   if (!m.sanity.cv_entry && !m.sanity.rows.empty()) {
     log::Info("no sanity check against constant velocity: cv is not among the baselines (--baseline)");
   }
+  m.coverage_notes = CoverageNotes(m);
+  for (const std::string& note : m.coverage_notes) log::Warn("{}", note);
   return m;
 }
 

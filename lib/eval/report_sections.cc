@@ -188,6 +188,7 @@ std::vector<Section> ReportSections(const ReportModel& model, const EvalOptions&
   for (const SanityRow& row : model.sanity.rows) {
     if (row.verdict == SanityVerdict::kWorseThanCv) s.push_back({"", SanityWarning(model, row), std::nullopt, "", true});
   }
+  for (const std::string& note : model.coverage_notes) s.push_back({"", note, std::nullopt, "", true});
   s.push_back(MetricSection(model, MetricTable::kAtTime, "L2 at time t (UniAD / NaviDriveVLM convention)", false, o));
   s.push_back(MetricSection(model, MetricTable::kAveraged, "L2 averaged up to t (ST-P3 / VAD convention)", false, o));
   if (model.keyframe_timing.computed) s.push_back(NominalTimeSection(model, o));

@@ -124,6 +124,7 @@ Result<ordered_json> InputsJson(const ReportModel& model, const EvalOptions& o) 
   for (const PredictionSet& s : in.sets) {
     NAVI_ASSIGN_OR_RETURN(std::string h, HashFile(s.path));
     inputs["predictions"][s.name] = {{"path", s.path}, {"hash", h}, {"k", s.k}, {"bad_input", BadInputJson(s.bad)}};
+    if (s.num_waypoints != kNumFuture) inputs["predictions"][s.name]["waypoints"] = s.num_waypoints;
   }
   if (!o.commands_path.empty()) inputs["commands"] = {{"path", o.commands_path}, {"tokens", in.commands.size()}};
   if (!o.reasons_path.empty()) inputs["reasons"] = {{"path", o.reasons_path}, {"tokens", in.reasons.size()}};
@@ -160,9 +161,14 @@ ordered_json SanityJson(const ReportModel& model) {
     r["selection"] = e.selection_label;
     r["verdict"] = std::string(SanityVerdictName(row.verdict));
     if (row.verdict == SanityVerdict::kNotChecked) r["reason"] = row.why_not_checked;
-    r["at_time_avg_m"] = MeanOrNull(e.summary, kAtTimeAvg);
-    r["cv_at_time_avg_m"] =
+    // Over the clips both scored when the check was made; else each one's own mean.
+    const ordered_json cv_own =
         check.cv_entry ? MeanOrNull(model.entries[*check.cv_entry].summary, kAtTimeAvg) : ordered_json(nullptr);
+    r["at_time_avg_m"] = row.common_n ? Num(row.model_avg_m) : MeanOrNull(e.summary, kAtTimeAvg);
+    r["cv_at_time_avg_m"] = row.common_n ? Num(row.cv_avg_m) : cv_own;
+    // Only where the entry and cv scored different clips: the clips the two figures are over.
+    const int64_t cv_n = check.cv_entry ? model.entries[*check.cv_entry].summary.n : 0;
+    if (row.common_n && (row.common_n != e.summary.n || row.common_n != cv_n)) r["common_clips"] = row.common_n;
     entries[e.name] = r;
   }
   j["entries"] = entries;
@@ -187,6 +193,9 @@ Status WriteMetricsJson(const ReportModel& model, const EvalOptions& o) {
       parent[std::string(info.json_name)] = MeanOrNull(e.summary, m);
     }
     j["n"] = e.summary.n;
+    // Only for a 3 s planner, whose figures beyond 3 s are null for that reason.
+    const int waypoints = e.pred_set >= 0 ? model.inputs.sets[e.pred_set].num_waypoints : kNumFuture;
+    if (waypoints != kNumFuture) j["horizon_s"] = waypoints * kStepS;
     metrics[e.name] = j;
   }
   return WriteJson(o, "metrics.json", metrics);

@@ -26,8 +26,9 @@ std::string SanityLines(const ReportModel& model) {
   }
   if (unchecked == check.rows.size()) return "Sanity: not checked (" + check.rows.front().why_not_checked + ").\n";
   if (worse == 0) {
-    text += fmt::format("Sanity: every model entry{} beats constant velocity on the at-time Avg.\n",
-                        unchecked ? " that scored a clip" : "");
+    text += fmt::format("Sanity: every model entry{} beats constant velocity on the at-time Avg.{}\n",
+                        unchecked ? " that scored a clip" : "",
+                        model.coverage_notes.empty() ? "" : " (each on the clips it and cv both scored)");
   }
   return text;
 }
@@ -38,6 +39,7 @@ std::string SummaryText(const ReportModel& model, const EvalOptions& o, const st
   std::string text = fmt::format("eval-l2: {} clips of {}; L2 (m), at time t and averaged up to t\n",
                                  model.inputs.clips.num_rows, o.clips_path);
   text += RenderText(SummarySection(model));
+  for (const std::string& note : model.coverage_notes) text += "Note: " + note + "\n";
   text += SanityLines(model);
   text += "Report: " + (std::filesystem::path(report_dir) / "index.html").string() + "\n";
   return text;

@@ -293,16 +293,41 @@ TEST_F(ReportTest, UsageErrors) {
   EXPECT_FALSE(RunEval(o).ok());
 }
 
-TEST_F(ReportTest, NoScoredRowGivesNullNotNaN) {
+// A predictions shard of which no row scores is an error naming the file, the reasons and the
+// first rows (exit 1), and no report is written.
+TEST_F(ReportTest, AShardOfWhichNothingScoresIsAnError) {
   EvalOptions o = Options();
-  std::vector<TestPrediction> rows = {{"zzz", {std::vector<double>(24, 0.0)}}};
+  std::vector<TestPrediction> rows = {{"zzz", {std::vector<double>(24, 0.0)}}, {"yyy", {std::vector<double>(24, 0.0)}}};
   ASSERT_TRUE(testing::WriteTestPredictions(dir_ + "/empty.arrow", rows).ok());
   o.predictions_paths = {dir_ + "/empty.arrow"};
+  o.out_dir = dir_ + "/nothing";
+  const Status st = RunEval(o);
+  EXPECT_EQ(st.code(), StatusCode::kInvalidData);
+  EXPECT_NE(st.message().find(dir_ + "/empty.arrow: none of its 2 rows could be scored (2 token_not_in_clips)\n  "
+                              "zzz: token_not_in_clips"),
+            std::string::npos)
+      << st.message();
+  EXPECT_FALSE(std::filesystem::exists(o.out_dir));
+}
+
+// An entry that scores no clip (here cv, every clip's ego state NaN) has null figures, not NaN.
+TEST_F(ReportTest, NoScoredClipGivesNullNotNaN) {
+  TestClip a;
+  a.token = "a";
+  a.gt = Straight(2.0);
+  a.speed = std::nan("");
+  ASSERT_TRUE(testing::WriteTestClips(dir_ + "/nan_speed.arrow", {a}).ok());
+  EvalOptions o = Options();
+  o.clips_path = dir_ + "/nan_speed.arrow";
+  o.predictions_paths.clear();
+  o.names.clear();
+  o.commands_path.clear();
+  o.baselines = {Baseline::kConstantVelocity};
   ASSERT_TRUE(RunEval(o).ok());
   const json m = ReadJson(dir_ + "/report/metrics.json");
-  EXPECT_EQ(m["empty"]["n"], 0);
-  EXPECT_TRUE(m["empty"]["ade"].is_null());
-  EXPECT_TRUE(m["empty"]["at_time"]["l2_1s"].is_null());
+  EXPECT_EQ(m["cv"]["n"], 0);
+  EXPECT_TRUE(m["cv"]["ade"].is_null());
+  EXPECT_TRUE(m["cv"]["at_time"]["l2_1s"].is_null());
   auto text = ReadFileToString(dir_ + "/report/metrics.json");
   EXPECT_EQ(text->find("NaN"), std::string::npos);
 }

@@ -109,6 +109,10 @@ struct SanityRow {
   size_t entry = 0;  // index into ReportModel::entries (a model entry)
   SanityVerdict verdict = SanityVerdict::kNotChecked;
   std::string why_not_checked;  // for kNotChecked
+  // The two at-time Avg. compared, over the clips both scored (each entry's own mean when they
+  // scored the same clips).
+  int64_t common_n = 0;
+  double model_avg_m = 0, cv_avg_m = 0;
 };
 struct SanityCheck {
   std::optional<size_t> cv_entry;  // none: cv is not among the baselines
@@ -127,7 +131,12 @@ struct ReportModel {
   PairTable single_pairs;
   KeyframeTiming keyframe_timing;
   SanityCheck sanity;
+  // What the tables cannot show by themselves (report_coverage.cc): a 3 s planner's missing
+  // horizons, entries scored on under 90 % of the clips, entries scored on different clips.
+  std::vector<std::string> coverage_notes;
 };
+
+std::vector<std::string> CoverageNotes(const ReportModel& model);
 
 // The warning line of a row whose verdict is kWorseThanCv (plain text, `code` marks code), as
 // report.md, index.html, stderr and the terminal summary show it.

@@ -1,0 +1,63 @@
+// The report's coverage notes (internal/report_model.h): what a reader of the tables would
+// otherwise miss. Each table row is over its entry's own clips; these notes say when that makes
+// rows incomparable, and a 3 s planner's rows say "—" beyond 3 s for a reason given here.
+#include <algorithm>
+
+#include <fmt/format.h>
+
+#include "eval/internal/report_model.h"
+
+namespace navidrive::eval {
+
+namespace {
+
+constexpr double kLowCoverage = 0.9;
+
+std::vector<int64_t> SortedRows(const Entry& e) {
+  std::vector<int64_t> rows = e.clip_rows;
+  std::sort(rows.begin(), rows.end());
+  return rows;
+}
+
+// "`a` n = 300, `cv` n = 2,399" over the headline entries.
+std::string CountList(const ReportModel& model) {
+  std::string text;
+  for (size_t h : model.headline) {
+    text += fmt::format("{}`{}` n = {}", text.empty() ? "" : ", ", model.entries[h].name, model.entries[h].summary.n);
+  }
+  return text;
+}
+
+}  // namespace
+
+std::vector<std::string> CoverageNotes(const ReportModel& model) {
+  std::vector<std::string> notes;
+  for (const PredictionSet& s : model.inputs.sets) {
+    if (s.num_waypoints == kNumFuture || s.bad.rows_scored == 0) continue;
+    notes.push_back(fmt::format(
+        "`{}` predicts {} s ({} waypoints): it is scored at 1 / 2 / 3 s in both conventions; its 6 s, ADE, FDE and "
+        "failure figures are — and its collision rate ends at 3 s.",
+        s.name, s.num_waypoints / 2, s.num_waypoints));
+  }
+  const int64_t scorable = model.inputs.clips.num_rows - model.gt_non_finite;
+  for (size_t h : model.headline) {
+    const Entry& e = model.entries[h];
+    if (scorable == 0 || e.summary.n >= kLowCoverage * static_cast<double>(scorable)) continue;
+    notes.push_back(fmt::format("`{}` scored {} of the {} clips ({:.1f} %): its figures are over those clips only.",
+                                e.name, e.summary.n, scorable, 100.0 * static_cast<double>(e.summary.n) / scorable));
+  }
+  bool same = true;
+  for (size_t x = 1; x < model.headline.size() && same; ++x) {
+    same = SortedRows(model.entries[model.headline[x]]) == SortedRows(model.entries[model.headline[0]]);
+  }
+  if (!same) {
+    notes.push_back(fmt::format(
+        "The entries were scored on different clips ({}): each row of the L2 tables is over its own entry's clips, "
+        "so rows are not comparable; the paired tables and the sanity verdict compare entries on the clips both "
+        "scored.",
+        CountList(model)));
+  }
+  return notes;
+}
+
+}  // namespace navidrive::eval
