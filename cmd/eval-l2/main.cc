@@ -3,6 +3,7 @@
 #include <cstdio>
 
 #include "eval/paper_import.h"
+#include "eval/planner_import.h"
 #include "eval/report.h"
 #include "util/cli.h"
 #include "util/file.h"
@@ -24,6 +25,33 @@ void AddImportPaper(cli::Tool& tool, eval::PaperImportOptions* io) {
   imp->add_option("--out", io->out_path, "Predictions shard to write")->required();
   imp->add_option("--clips-out", io->clips_out_path, "Also write a clips shard from the lines' gt_waypoints");
   imp->add_option("--scene-name", io->scene_name, "scene_name of the written clips")->capture_default_str();
+}
+
+void AddImport(cli::Tool& tool, eval::PlannerImportOptions* io, std::string* format, std::string* frame) {
+  CLI::App* imp = tool.AddSubcommand(
+      "import",
+      "Another planner's predictions (JSON Lines, CSV, or the NaviDriveVLM inference layout) -> a predictions shard "
+      "keyed by the clips' sample tokens: one or K candidates of 6 (3 s) or 12 (6 s) waypoints at 2 Hz. "
+      "Layouts and frames: docs/eval.md#evaluate-your-planner",
+      [io, format, frame]() -> Status {
+        NAVI_ASSIGN_OR_RETURN(io->format, eval::ParsePlannerFormat(*format));
+        NAVI_ASSIGN_OR_RETURN(io->frame, eval::ParsePlannerFrame(*frame));
+        NAVI_RETURN_IF_ERROR(io->Check());
+        NAVI_RETURN_IF_ERROR(CheckOutputsDistinct({{"--out", io->out_path}},
+                                                  {{"file", io->input_path}, {"--clips", io->clips_path}}));
+        return eval::ImportPlanner(*io);
+      });
+  imp->add_option("file", io->input_path, "Predictions file")->required();
+  imp->add_option("--clips", io->clips_path, "Clips shard whose tokens the rows name (not needed for --format paper)");
+  imp->add_option("--out", io->out_path, "Predictions shard to write")->required();
+  imp->add_option("--format", *format,
+                  "jsonl ({\"token\", \"waypoints\": [[x, y], ...] or K of them, \"scores\"}), csv (token, step, "
+                  "x, y[, candidate, score]), paper, or auto (by extension)")
+      ->capture_default_str();
+  imp->add_option("--frame", *frame,
+                  "ego (x forward, y left: the clips' frame), nuscenes (x right, y forward: UniAD / VAD plans) or "
+                  "global (world coordinates; the clips' ego_pose_world)")
+      ->capture_default_str();
 }
 
 // The report directory replaces what was there: no input may be in it.
@@ -48,6 +76,7 @@ int main(int argc, char** argv) {
                  "  eval-l2 --clips clips.arrow --predictions predictions.arrow --out report/\n"
                  "  eval-l2 --clips clips.arrow --baseline cv --out report/          # baselines only\n"
                  "  eval-l2 --clips C --predictions a.arrow --predictions b.arrow --commands commands.arrow --out R\n"
+                 "  eval-l2 import plans.jsonl --clips clips.arrow --out predictions.arrow   # your planner's output\n"
                  "  eval-l2 import-paper results/inference/run.jsonl --out predictions.arrow --clips-out clips.arrow");
   eval::EvalOptions o;
   std::vector<std::string> baselines;
@@ -92,5 +121,8 @@ int main(int argc, char** argv) {
 
   eval::PaperImportOptions io;
   AddImportPaper(tool, &io);
+  eval::PlannerImportOptions pio;
+  std::string import_format = "auto", import_frame = "ego";
+  AddImport(tool, &pio, &import_format, &import_frame);
   return tool.Run(argc, argv);
 }

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Runs every shell block of README.md and docs/*.md whose fence is marked ```sh runnable, so the
 # documented commands cannot drift from the tools. Each block runs
-#   - in a fresh empty temporary directory, with pipelines/ of the checkout linked into it (blocks
+#   - in a fresh empty temporary directory, with pipelines/ and examples/ of the checkout linked into it (blocks
 #     are written as if run from the checkout root, e.g. `make -f pipelines/nuscenes.mk ...`);
 #   - under bash with `set -euo pipefail`, so any failing command fails the block;
 #   - with PATH=BIN:$PATH, and BIN exported (the make DAGs read it for their tools' directory).
@@ -65,6 +65,7 @@ run_block() {
   local script=$1 where=$2 log=$3 dir
   dir=$(mktemp -d "$work/run.XXXXXX")
   ln -s "$src/pipelines" "$dir/pipelines"
+  ln -s "$src/examples" "$dir/examples"
   { echo "set -euo pipefail"; cat "$script"; } > "$dir.sh"
   (cd "$dir" && PATH="$bin:$PATH" BIN="$bin" timeout "$timeout_s" bash "$dir.sh") > "$log" 2>&1
 }
