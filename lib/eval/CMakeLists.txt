@@ -2,7 +2,7 @@
 # bootstrap intervals, baselines, the importers (the paper's layout, other planners') and the report
 # directory.
 add_library(navidrive_eval STATIC metrics.cc baselines.cc collision.cc bootstrap.cc inputs.cc paper_import.cc
-  planner_import.cc planner_parse.cc
+  planner_import.cc planner_parse.cc comfort.cc
   score_shard.cc report.cc report_score.cc report_dir.cc report_sanity.cc report_coverage.cc report_sections.cc report_table.cc write_json.cc write_markdown.cc
   write_html.cc write_figures.cc write_per_clip.cc write_summary.cc)
 target_include_directories(navidrive_eval PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)

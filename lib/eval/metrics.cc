@@ -100,6 +100,10 @@ const MetricInfo& GetMetricInfo(int metric) {
       {"fde", "FDE: L2 at 6 s", "", "fde", T::kLongHorizon, "FDE (m)"},
       {"failure_rate", "fraction of clips with L2 at 6 s > threshold", "", "failure_rate", T::kLongHorizon,
        "Failure rate (6 s > {threshold_m} m)", true},
+      {"comfort_rate", "fraction of clips whose scored trajectory is comfortable (NAVSIM bounds)", "", "comfort_rate",
+       T::kComfort, "Comfortable", true, true},
+      {"progress", "progress along the ground-truth path, as a fraction of the truth's own", "", "progress",
+       T::kComfort, "Progress", false, true},
   };
   return kInfo[metric];
 }
@@ -119,6 +123,8 @@ MetricRow PerClipMetrics(const ClipScore& s, double failure_threshold_m) {
   m[kAde] = s.ade_m;
   m[kFde] = s.fde_m;
   m[kFailure] = std::isnan(s.fde_m) ? NAN : s.fde_m > failure_threshold_m ? 1.0 : 0.0;
+  m[kComfort] = s.comfortable;
+  m[kProgress] = s.progress;
   return m;
 }
 

@@ -9,6 +9,7 @@
 #pragma once
 
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <string>
 #include <string_view>
@@ -45,6 +46,9 @@ struct ClipScore {
   double fde_m = 0;                       // likewise
   int32_t selected = 0;  // candidate index that was scored
   int32_t num_waypoints = kNumFuture;
+  // Of the scored trajectory (eval/comfort.h), set by the report's scoring: 1 / 0, NaN when unset.
+  double comfortable = NAN;
+  double progress = NAN;  // along the truth, a fraction of the truth's
 };
 
 // gt_xy: 24 values (x, y per waypoint); candidates: k x 24, of which the first num_waypoints
@@ -82,10 +86,12 @@ enum Metric : int {
   kAde,
   kFde,
   kFailure,  // 1 when FDE > threshold
+  kComfort,   // 1 when the scored trajectory is comfortable (eval/comfort.h)
+  kProgress,  // its progress along the truth
   kNumMetrics,
 };
 // The report table that shows a metric as one of its columns.
-enum class MetricTable : uint8_t { kAtTime, kAveraged, kLongHorizon };
+enum class MetricTable : uint8_t { kAtTime, kAveraged, kLongHorizon, kComfort };
 
 // Everything a writer needs to place a metric: a new metric is its Metric value, its line in
 // PerClipMetrics and its row in GetMetricInfo; every writer (JSON, tables, driver-sft score) follows.

@@ -4,6 +4,7 @@
 #include <utility>
 
 #include "eval/baselines.h"
+#include "eval/comfort.h"
 #include "eval/internal/report_model.h"
 #include "util/logging.h"
 
@@ -16,11 +17,23 @@ const double* Entry::Trajectory(int64_t i, const std::vector<PredictionSet>& set
 
 namespace {
 
-void AddScoredRow(Entry& e, int64_t clip_row, int64_t pred_row, const ClipScore& s, const double* traj,
+// The scored trajectory's comfort and its progress along `gt` (eval/comfort.h).
+ClipScore WithQuality(ClipScore s, const double* traj, const double* gt, ComfortTerms* terms = nullptr) {
+  const ComfortTerms t = Comfort(traj, s.num_waypoints);
+  s.comfortable = t.comfortable ? 1.0 : 0.0;
+  s.progress = Progress(traj, gt, s.num_waypoints);
+  if (terms) *terms = t;
+  return s;
+}
+
+void AddScoredRow(Entry& e, int64_t clip_row, int64_t pred_row, const ClipScore& l2, const double* traj,
                   const ClipTable& clips, const std::vector<uint16_t>& gt_collision, double threshold) {
   e.index_of_clip[clip_row] = static_cast<int64_t>(e.clip_rows.size());
   e.clip_rows.push_back(clip_row);
   if (pred_row >= 0) e.pred_rows.push_back(pred_row);
+  ComfortTerms terms;
+  const ClipScore s = WithQuality(l2, traj, clips.gt(clip_row), &terms);
+  e.comfort.push_back(terms);
   e.scores.push_back(s);
   e.metrics.push_back(PerClipMetrics(s, threshold));
   if (!clips.has_agents) return;
@@ -139,6 +152,17 @@ std::vector<size_t> OneTrajectoryEntries(const std::vector<Entry>& entries) {
   return out;
 }
 
+// The share of clips whose ground truth itself is comfortable: the reference for the entries'.
+TruthComfort TruthComfortOf(const ClipTable& clips) {
+  TruthComfort t;
+  for (int64_t r = 0; r < clips.num_rows; ++r) {
+    if (!clips.gt_ok[r]) continue;
+    ++t.clips;
+    t.comfortable += Comfort(clips.gt(r), kNumFuture).comfortable;
+  }
+  return t;
+}
+
 KeyframeTiming MeasureKeyframeTiming(const ClipTable& clips) {
   KeyframeTiming t;
   if (!clips.has_keyframe_times) return t;
@@ -202,7 +226,8 @@ Entry ScoreModelEntry(const PredictionSet& set, int set_index, Selection rule, c
     if (clips.has_keyframe_times && clips.nominal_ok[row]) {
       const ClipScore sn =
           ScoreClip(clips.nominal_gt(row), set.candidates(i), set.num_candidates[i], rule, set.num_waypoints);
-      e.nominal_metrics.push_back(PerClipMetrics(sn, failure_threshold_m));
+      const double* traj_n = set.candidates(i) + static_cast<int64_t>(sn.selected) * kValuesPerCandidate;
+      e.nominal_metrics.push_back(PerClipMetrics(WithQuality(sn, traj_n, clips.nominal_gt(row)), failure_threshold_m));
     }
   }
   return e;
@@ -227,8 +252,8 @@ Entry ScoreBaselineEntry(Baseline b, const std::vector<int64_t>& clip_rows, cons
     AddScoredRow(e, r, -1, ScoreClip(clips.gt(r), traj, 1, Selection::kSingle), traj, clips, gt_collision,
                  failure_threshold_m);
     if (clips.has_keyframe_times && clips.nominal_ok[r]) {
-      e.nominal_metrics.push_back(
-          PerClipMetrics(ScoreClip(clips.nominal_gt(r), traj, 1, Selection::kSingle), failure_threshold_m));
+      const ClipScore sn = ScoreClip(clips.nominal_gt(r), traj, 1, Selection::kSingle);
+      e.nominal_metrics.push_back(PerClipMetrics(WithQuality(sn, traj, clips.nominal_gt(r)), failure_threshold_m));
     }
   }
   for (const auto& [reason, n] : e.excluded) log::Warn("baseline {}: excluded {} clips: {}", e.name, n, reason);
@@ -258,6 +283,7 @@ ReportModel ScoreReport(ReportInputs inputs, const EvalOptions& o) {
   if (!m.sanity.cv_entry && !m.sanity.rows.empty()) {
     log::Info("no sanity check against constant velocity: cv is not among the baselines (--baseline)");
   }
+  m.truth_comfort = TruthComfortOf(clips);
   m.coverage_notes = CoverageNotes(m);
   for (const std::string& note : m.coverage_notes) log::Warn("{}", note);
   return m;

@@ -1,5 +1,7 @@
 // The report's sections built from the model: which tables there are, their columns and cells.
 // report.md and index.html both render exactly these (report_table.cc).
+#include <array>
+#include <cmath>
 #include <string_view>
 #include <utility>
 
@@ -15,6 +17,11 @@ namespace {
 std::string MetricCell(const MetricInfo& info, const Summary& s, int m) {
   if (!s.n) return "—";
   return info.is_rate ? Fmt(100 * s.mean[m], 1) + " %" : Fmt(s.mean[m]);
+}
+
+std::string CiCell(const MetricInfo& info, const Interval& ci) {
+  if (info.is_rate) return fmt::format("[{}, {}] %", Fmt(100 * ci.lo, 1), Fmt(100 * ci.hi, 1));
+  return fmt::format("[{}, {}]", Fmt(ci.lo), Fmt(ci.hi));
 }
 
 // A table of the metrics whose MetricInfo names `table`, one row per entry.
@@ -41,7 +48,7 @@ Section MetricSection(const ReportModel& model, MetricTable table, std::string t
     for (int m : metrics) {
       const MetricInfo& info = GetMetricInfo(m);
       row.push_back(MetricCell(info, s, m));
-      if (info.ci_in_table) row.push_back(s.n ? fmt::format("[{}, {}]", Fmt(ci[m].lo), Fmt(ci[m].hi)) : "—");
+      if (info.ci_in_table) row.push_back(s.n ? CiCell(info, ci[m]) : "—");
     }
     row.push_back(fmt::format("{}", s.n));
     t.rows.push_back(std::move(row));
@@ -81,6 +88,32 @@ Section CollisionSection(const ReportModel& model) {
                                Fmt((at[0] + at[1] + at[2]) / 3, 2), Fmt(av[0], 2), Fmt(av[1], 2), Fmt(av[2], 2),
                                Fmt((av[0] + av[1] + av[2]) / 3, 2)});
   }
+  return sec;
+}
+
+// The comfort rate and progress with their CIs, each term's worst value, and the ground truth's
+// own comfort rate as the reference row.
+Section ComfortSection(const ReportModel& model, const EvalOptions& o) {
+  Section sec = MetricSection(model, MetricTable::kComfort, "Comfort and progress (NAVSIM-style)", false, o);
+  sec.intro = std::string("Protocol: ") + kComfortProtocol;
+  Table& t = *sec.table;
+  const std::string n_column = t.columns.back();
+  t.columns.pop_back();
+  t.columns.insert(t.columns.end(), {"worst lon. accel min / max (m/s²)", "lat. accel (m/s²)", "jerk (m/s³)",
+                                     "lon. jerk (m/s³)", "yaw rate (rad/s)", "yaw accel (rad/s²)", n_column});
+  for (size_t r = 0; r < model.entries.size(); ++r) {
+    const auto worst = WorstComfort(model.entries[r].comfort);
+    std::vector<std::string>& row = t.rows[r];
+    const std::string n = row.back();
+    row.pop_back();
+    row.push_back(Fmt(worst[0], 2) + " / " + Fmt(worst[1], 2));
+    for (int k = 2; k < kNumComfortTerms; ++k) row.push_back(Fmt(worst[k], 2));
+    row.push_back(n);
+  }
+  const TruthComfort& truth = model.truth_comfort;
+  sec.outro = fmt::format("Ground truth: {} of its {} clips are comfortable ({} %): the share a model's rate "
+                          "compares with.",
+                          truth.comfortable, truth.clips, Fmt(100 * truth.rate(), 1));
   return sec;
 }
 
@@ -163,7 +196,8 @@ Section SummarySection(const ReportModel& model) {
   Table t;
   t.columns = {"Method", "Selection"};
   std::vector<int> metrics;
-  for (const auto& [table, label] : {std::pair{MetricTable::kAtTime, "at-time "}, {MetricTable::kAveraged, "averaged "}}) {
+  for (const auto& [table, label] : {std::pair{MetricTable::kAtTime, "at-time "}, {MetricTable::kAveraged, "averaged "},
+                                     {MetricTable::kComfort, ""}}) {
     bool first = true;
     for (int m = 0; m < kNumMetrics; ++m) {
       if (GetMetricInfo(m).table != table) continue;
@@ -193,6 +227,7 @@ std::vector<Section> ReportSections(const ReportModel& model, const EvalOptions&
   s.push_back(MetricSection(model, MetricTable::kAveraged, "L2 averaged up to t (ST-P3 / VAD convention)", false, o));
   if (model.keyframe_timing.computed) s.push_back(NominalTimeSection(model, o));
   s.push_back(MetricSection(model, MetricTable::kLongHorizon, "Long horizon", false, o));
+  s.push_back(ComfortSection(model, o));
   s.push_back(CollisionSection(model));
   if (!model.inputs.sets.empty()) s.push_back(BadInputSection(model));
   for (const Entry& e : model.entries) {

@@ -131,6 +131,15 @@ Result<ordered_json> InputsJson(const ReportModel& model, const EvalOptions& o) 
   return inputs;
 }
 
+// Each comfort term's extreme over the entry's clips (the lowest and highest longitudinal
+// acceleration, the largest absolute value of the others); null without clips.
+ordered_json ComfortWorstJson(const std::vector<ComfortTerms>& terms) {
+  const auto worst = WorstComfort(terms);
+  ordered_json j;
+  for (int k = 0; k < kNumComfortTerms; ++k) j[kComfortTermKeys[k]] = Num(worst[k]);
+  return j;
+}
+
 ordered_json EntryJson(const Entry& e, const ReportModel& model) {
   const ClipTable& clips = model.inputs.clips;
   ordered_json j;
@@ -142,6 +151,7 @@ ordered_json EntryJson(const Entry& e, const ReportModel& model) {
   j["nominal_time_truth"] =
       clips.has_keyframe_times ? SummaryJson(e.nominal_summary, &e.nominal_ci) : ordered_json(nullptr);
   j["collision"] = clips.has_agents ? CollisionJson(e.collision_summary) : ordered_json(nullptr);
+  j["comfort_worst"] = ComfortWorstJson(e.comfort);
   if (!model.inputs.commands.empty()) j["per_command"] = BreakdownJson(e.per_command);
   j["per_scene"] = BreakdownJson(e.per_scene);
   return j;
@@ -209,6 +219,10 @@ Status WriteReportJson(const ReportModel& model, const EvalOptions& o) {
                                      ? ordered_json(kCollisionProtocol)
                                      : ordered_json("not computed: the clips shard has no agents column");
   report["keyframe_timing"] = KeyframeTimingJson(model.keyframe_timing);
+  report["comfort_protocol"] = kComfortProtocol;
+  report["truth_comfort"] = {{"clips", model.truth_comfort.clips},
+                             {"comfortable", model.truth_comfort.comfortable},
+                             {"rate", Num(model.truth_comfort.rate())}};
   report["failure_threshold_m"] = o.failure_threshold_m;
   report["bootstrap"] = {{"resamples", o.bootstrap_resamples}, {"seed", o.seed}, {"interval", "percentile, 95 %"}};
   NAVI_ASSIGN_OR_RETURN(report["inputs"], InputsJson(model, o));

@@ -1,5 +1,5 @@
 navidrive_test(eval_test SOURCES metrics_test.cc inputs_test.cc report_test.cc robustness_test.cc paper_import_test.cc real_data_test.cc
-                       single_pairs_test.cc coverage_test.cc
+                       single_pairs_test.cc coverage_test.cc comfort_test.cc
                LIBS navidrive_eval navidrive_shard nlohmann_json::nlohmann_json)
 # driver-sft score is eval's scoring in driver's layout; a binary of its own so eval_test does not
 # link the driver's data library.

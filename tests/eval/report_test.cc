@@ -144,7 +144,8 @@ TEST_F(ReportTest, MetricsJsonHasTheDesignKeysAndHandValues) {
     std::vector<std::string> keys;
     for (const auto& [k, unused] : v.items()) keys.push_back(k);
     std::sort(keys.begin(), keys.end());  // nlohmann::json keeps keys sorted; the file keeps our order
-    EXPECT_EQ(keys, (std::vector<std::string>{"ade", "at_time", "averaged", "failure_rate", "fde", "n", "selection"}))
+    EXPECT_EQ(keys, (std::vector<std::string>{"ade", "at_time", "averaged", "comfort_rate", "failure_rate", "fde", "n",
+                                              "progress", "selection"}))
         << name;
   }
   // The file keeps the DESIGN.md order.
@@ -153,7 +154,8 @@ TEST_F(ReportTest, MetricsJsonHasTheDesignKeysAndHandValues) {
   const nlohmann::ordered_json file = nlohmann::ordered_json::parse(*text);
   std::vector<std::string> order;
   for (const auto& [k, unused] : file["ramp"].items()) order.push_back(k);
-  EXPECT_EQ(order, (std::vector<std::string>{"selection", "at_time", "averaged", "ade", "fde", "failure_rate", "n"}));
+  EXPECT_EQ(order, (std::vector<std::string>{"selection", "at_time", "averaged", "ade", "fde", "failure_rate",
+                                             "comfort_rate", "progress", "n"}));
 }
 
 TEST_F(ReportTest, ReportJsonLabelsExclusionsCollisionsAndBreakdowns) {
@@ -467,6 +469,7 @@ TEST_F(ReportTest, MarkdownAndHtmlShowTheSameTables) {
                         "L2 averaged up to t (ST-P3 / VAD convention)",
                         "L2 at time t against the truth at the nominal times (diagnostic)",
                         "Long horizon",
+                        "Comfort and progress (NAVSIM-style)",
                         "Collision rate (%)",
                         "Bad input (excluded explicitly, never averaged in)",
                         "Per command (at-time Avg. L2 of 1/2/3 s, m; n in parentheses)",
@@ -475,9 +478,9 @@ TEST_F(ReportTest, MarkdownAndHtmlShowTheSameTables) {
                         "two-sided p)",
                     }));
   EXPECT_EQ(md_tables, html_tables);
-  ASSERT_EQ(md_tables.size(), 9u);
-  EXPECT_EQ(md_tables[4].second.size(), 10u);  // collision: at-time and averaged 1/2/3 s with their Avg.
-  EXPECT_EQ(md_tables[7].second.size(), 9u);   // paired: at-time Avg. and ADE
+  ASSERT_EQ(md_tables.size(), 10u);
+  EXPECT_EQ(md_tables[5].second.size(), 10u);  // collision: at-time and averaged 1/2/3 s with their Avg.
+  EXPECT_EQ(md_tables[8].second.size(), 9u);   // paired: at-time Avg. and ADE
   EXPECT_EQ(md_tables[8].second.size(), 9u);   // paired single trajectories: averaged Avg. and at-time Avg.
   EXPECT_NE(html->find("<td>Keep_Straight</td><td>0.500 (1)</td>"), std::string::npos);
 }
@@ -564,6 +567,8 @@ TEST_F(ReportTest, SanityVerdictByHand) {
 
 // The terminal summary, by hand: model (min-ADE dy 0.5 and 2: 1.25 m at every horizon, both
 // conventions), model.single (dy 1 and 2: 1.5 m), cv and ca_yr exact; both model entries lose to cv.
+// Every trajectory is comfortable (a lateral offset of up to 2 m from the origin: at most 2.1 m/s^2
+// lateral, by tests/eval/comfort_reference.py) and ends level with the truth's end (progress 1).
 TEST_F(ReportTest, SummaryIsAShortTableWithTheVerdictAndThePage) {
   EvalOptions o = Options();
   o.summary = true;
@@ -571,11 +576,16 @@ TEST_F(ReportTest, SummaryIsAShortTableWithTheVerdictAndThePage) {
   ASSERT_TRUE(RunEval(o, &res).ok());
   const std::string expected =
       "eval-l2: 2 clips of " + o.clips_path + "; L2 (m), at time t and averaged up to t\n"
-      "Method        Selection     at-time 1s     2s     3s   Avg.  averaged 1s     2s     3s   Avg.  n\n"
-      "model         min_ade_of_2       1.250  1.250  1.250  1.250        1.250  1.250  1.250  1.250  2\n"
-      "model.single  single             1.500  1.500  1.500  1.500        1.500  1.500  1.500  1.500  2\n"
-      "cv            single             0.000  0.000  0.000  0.000        0.000  0.000  0.000  0.000  2\n"
-      "ca_yr         single             0.000  0.000  0.000  0.000        0.000  0.000  0.000  0.000  2\n"
+      "Method        Selection     at-time 1s     2s     3s   Avg.  averaged 1s     2s     3s   Avg.  Comfortable  "
+      "Progress  n\n"
+      "model         min_ade_of_2       1.250  1.250  1.250  1.250        1.250  1.250  1.250  1.250      100.0 %     "
+      "1.000  2\n"
+      "model.single  single             1.500  1.500  1.500  1.500        1.500  1.500  1.500  1.500      100.0 %     "
+      "1.000  2\n"
+      "cv            single             0.000  0.000  0.000  0.000        0.000  0.000  0.000  0.000      100.0 %     "
+      "1.000  2\n"
+      "ca_yr         single             0.000  0.000  0.000  0.000        0.000  0.000  0.000  0.000      100.0 %     "
+      "1.000  2\n"
       "Warning: `model` (min_ade_of_2) is worse than constant velocity on the headline at-time Avg. L2 (mean of "
       "1/2/3 s): 1.250 m against 0.000 m for `cv`.\n"
       "Warning: `model.single` (single) is worse than constant velocity on the headline at-time Avg. L2 (mean of "

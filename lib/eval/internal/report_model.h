@@ -14,6 +14,7 @@
 
 #include "eval/bootstrap.h"
 #include "eval/collision.h"
+#include "eval/comfort.h"
 #include "eval/inputs.h"
 #include "eval/metrics.h"
 #include "eval/report.h"
@@ -52,6 +53,7 @@ struct Entry {
   std::vector<ClipScore> scores;
   std::vector<MetricRow> metrics;
   std::vector<uint16_t> collision;   // per scored clip (when the clips have agents)
+  std::vector<ComfortTerms> comfort;  // per scored clip: the scored trajectory's extremes
   std::vector<double> baseline_xy;   // baselines: n x 24
   CollisionSummary collision_summary;
   std::map<std::string, int64_t> excluded;  // baselines: reason -> clips
@@ -88,6 +90,12 @@ struct PairRow {
 struct PairTable {
   std::vector<PairedMetric> metrics;
   std::vector<PairRow> rows;
+};
+
+// How many of the clips' ground truths are comfortable (eval/comfort.h).
+struct TruthComfort {
+  int64_t clips = 0, comfortable = 0;
+  double rate() const { return clips ? static_cast<double>(comfortable) / clips : NAN; }
 };
 
 // How far the clips' keyframes are from their nominal times at 1, 2 and 3 s.
@@ -131,6 +139,7 @@ struct ReportModel {
   PairTable single_pairs;
   KeyframeTiming keyframe_timing;
   SanityCheck sanity;
+  TruthComfort truth_comfort;
   // What the tables cannot show by themselves (report_coverage.cc): a 3 s planner's missing
   // horizons, entries scored on under 90 % of the clips, entries scored on different clips.
   std::vector<std::string> coverage_notes;

@@ -34,6 +34,16 @@ inline constexpr const char* kCollisionProtocol =
     "Steps where the ground-truth trajectory itself collides are masked out (numerator and denominator). "
     "at_time: rate at the step of t; averaged: mean of the per-step rates up to t.";
 
+inline constexpr const char* kComfortProtocol =
+    "NAVSIM's comfort terms from the trajectory alone: the ego at the origin at 0 s and the waypoints every "
+    "0.5 s, differentiated by a Savitzky-Golay filter (window 5, order 2); comfortable when at every point the "
+    "longitudinal acceleration is in (-4.05, 2.40) m/s^2, |lateral acceleration| < 4.89 m/s^2, |jerk| < "
+    "8.37 m/s^3, |longitudinal jerk| < 4.13 m/s^3, |yaw rate| < 0.95 rad/s and |yaw acceleration| < 1.93 "
+    "rad/s^2. Progress: the arc length along the ground-truth path at the point nearest the plan's last "
+    "waypoint, over the truth's length to the same time (at most 1; 1 where the truth moves under 1 m). The "
+    "worst columns are each term's extreme over the entry's clips: the lowest and highest longitudinal "
+    "acceleration, the largest absolute value of the others.";
+
 // How a paired table names a metric it compares: in its column header ("Δ at-time Avg. L2 (m)")
 // and as report.json's label of the comparison.
 struct PairedMetricText {
