@@ -1,4 +1,5 @@
-// index.html: the same sections as report.md, then the figures, on one page.
+// index.html: the same sections as report.md on one page, the summary figures beside the headline
+// table at the top, the sample clips' figures at the end.
 #include <filesystem>
 
 #include <fmt/core.h>
@@ -18,6 +19,7 @@ constexpr const char* kHead =
     "child(2){text-align:left}figure{display:inline-block;margin:8px;vertical-align:top}img{max-width:100%;border:"
     "1px solid #ccc}.sample{border-top:1px solid #ddd;padding-top:8px}.note{color:#555;max-width:1100px}"
     ".warning{color:#900;background:#fee;border:1px solid #c66;padding:6px 10px;max-width:1100px}"
+    ".top{display:flex;flex-wrap:wrap;gap:16px;align-items:flex-start}.top figure{margin:0;flex:1 1 420px;max-width:640px}"
     "</style></head><body>\n";
 
 std::string FigureHtml(const Figure& f) {
@@ -25,14 +27,27 @@ std::string FigureHtml(const Figure& f) {
                      HtmlEscape(f.alt), HtmlParagraphText(f.caption));
 }
 
-std::string FiguresHtml(const FigureIndex& figures) {
-  if (figures.blocks.empty() && figures.glb_file.empty()) return "";
-  std::string h = "<h2>Figures</h2>\n";
+// The figures of the whole report (L2 against the horizon, per command).
+std::string SummaryFiguresHtml(const FigureIndex& figures) {
+  std::string h;
   for (const FigureBlock& b : figures.blocks) {
+    if (b.is_sample) continue;
+    for (const Figure& f : b.figures) h += FigureHtml(f);
+  }
+  return h;
+}
+
+// The sample clips' figures and the 3D view.
+std::string SampleFiguresHtml(const FigureIndex& figures) {
+  std::string h;
+  for (const FigureBlock& b : figures.blocks) {
+    if (!b.is_sample) continue;
     std::string block;
     for (const Figure& f : b.figures) block += FigureHtml(f);
-    h += (b.is_sample ? "<div class=\"sample\">" + block + "</div>" : block) + "\n";
+    h += "<div class=\"sample\">" + block + "</div>\n";
   }
+  if (h.empty() && figures.glb_file.empty()) return "";
+  h = "<h2>Sample clips</h2>\n" + h;
   if (!figures.glb_file.empty()) {
     h += fmt::format(
         "<p>3D view of clip <code>{}</code> (glTF 2 binary: ego trajectory, candidates, agent boxes): <a "
@@ -50,8 +65,16 @@ Status WriteHtml(const std::vector<Section>& sections, const FigureIndex& figure
   h += "<h1>eval-l2 report</h1>\n";
   h += fmt::format("<p class=\"note\">Clips <code>{}</code>: {} rows. {}</p>\n", HtmlEscape(o.clips_path),
                    model.inputs.clips.num_rows, HtmlEscape(kProtocol));
-  for (const Section& s : sections) h += RenderHtml(s);
-  h += FiguresHtml(figures);
+  // The warnings, then the headline table with the summary figures beside it, then the rest.
+  size_t i = 0;
+  while (i < sections.size() && sections[i].is_warning) h += RenderHtml(sections[i++]);
+  const std::string top_figures = SummaryFiguresHtml(figures);
+  if (i < sections.size()) {
+    h += top_figures.empty() ? RenderHtml(sections[i++])
+                             : "<div class=\"top\"><div>" + RenderHtml(sections[i++]) + "</div>" + top_figures + "</div>\n";
+  }
+  for (; i < sections.size(); ++i) h += RenderHtml(sections[i]);
+  h += SampleFiguresHtml(figures);
   h += "<p class=\"note\">Also here: <a href=\"metrics.json\">metrics.json</a>, <a href=\"report.json\">report.json</a> "
        "(CIs, per-scene and per-command breakdowns), <a href=\"report.md\">report.md</a>, per_clip.arrow.</p>\n";
   h += "</body></html>\n";

@@ -46,12 +46,6 @@ double NiceStep(double range, int target) {
   return 10 * mag;
 }
 
-std::string TickLabel(double v, double step) {
-  const int decimals = step >= 1 ? 0 : static_cast<int>(std::ceil(-std::log10(step) + 1e-9));
-  if (std::fabs(v) < step * 1e-6) v = 0;  // no "-0"
-  return fmt::format("{:.{}f}", v, std::min(decimals, 3));
-}
-
 struct Axes {
   cv::Rect area;
   double x0, x1, y0, y1;
@@ -94,6 +88,21 @@ void DrawFrame(cv::Mat& img, const Axes& ax, const std::string& title, const std
   if (py >= 0 && py + rotated.rows <= img.rows) rotated.copyTo(img(cv::Rect(px, py, rotated.cols, rotated.rows)));
 }
 
+// The legend's size: a swatch, a gap and the longest name, one 20 px row per name.
+cv::Size LegendSize(const std::vector<std::string>& names) {
+  int text = 0;
+  for (const std::string& n : names) text = std::max(text, TextWidth(n, 0.45));
+  return {28 + text, static_cast<int>(names.size()) * 20};
+}
+
+void SetLayout(FigureLayout* layout, const cv::Mat& img, const cv::Rect& axes, cv::Point legend_at,
+               const std::vector<std::string>& names) {
+  if (!layout) return;
+  const cv::Size legend = LegendSize(names);
+  *layout = {img.cols,        img.rows,        axes.x,       axes.y, axes.width, axes.height, legend_at.x,
+             legend_at.y - 10, legend.width, legend.height};
+}
+
 void DrawLegend(cv::Mat& img, const std::vector<std::string>& names, cv::Point at) {
   for (size_t i = 0; i < names.size(); ++i) {
     const int y = at.y + static_cast<int>(i) * 20;
@@ -103,6 +112,17 @@ void DrawLegend(cv::Mat& img, const std::vector<std::string>& names, cv::Point a
 }
 
 }  // namespace
+
+std::string TickLabel(double v, double step) {
+  int decimals = 0;
+  while (decimals < 3) {
+    const double scaled = step * std::pow(10.0, decimals);
+    if (std::fabs(scaled - std::round(scaled)) < 1e-6 * std::max(1.0, scaled)) break;
+    ++decimals;
+  }
+  if (std::fabs(v) < step * 1e-6) v = 0;  // no "-0"
+  return fmt::format("{:.{}f}", v, decimals);
+}
 
 std::string AsciiFold(const std::string& text) {
   // OpenCV's Hershey fonts draw ASCII only: map the punctuation VLMs like, drop the rest.
@@ -174,8 +194,11 @@ std::vector<std::string> WrapText(const std::string& text, size_t max_chars) {
 }
 
 Status WriteLinePlot(const std::string& path, const std::string& title, const std::string& x_label,
-                     const std::string& y_label, const std::vector<Series>& series) {
-  cv::Mat img(480, 760, CV_8UC3, kWhite);
+                     const std::string& y_label, const std::vector<Series>& series, FigureLayout* layout) {
+  std::vector<std::string> names;
+  for (const Series& s : series) names.push_back(s.name);
+  const cv::Point legend_at(585, 70);
+  cv::Mat img(480, std::max(760, legend_at.x + LegendSize(names).width + 12), CV_8UC3, kWhite);
   double x0 = INFINITY, x1 = -INFINITY, y1 = 0;
   for (const Series& s : series) {
     for (size_t i = 0; i < s.x.size(); ++i) {
@@ -190,10 +213,8 @@ Status WriteLinePlot(const std::string& path, const std::string& title, const st
   if (y1 <= 0) y1 = 1;
   Axes ax{cv::Rect(70, 50, 500, 370), 0.0, x1, 0.0, y1 * 1.08};
   DrawFrame(img, ax, title, x_label, y_label, true);
-  std::vector<std::string> names;
   for (size_t k = 0; k < series.size(); ++k) {
     const Series& s = series[k];
-    names.push_back(s.name);
     cv::Point prev;
     bool have = false;
     for (size_t i = 0; i < s.x.size(); ++i) {
@@ -208,15 +229,17 @@ Status WriteLinePlot(const std::string& path, const std::string& title, const st
       have = true;
     }
   }
-  DrawLegend(img, names, {585, 70});
+  DrawLegend(img, names, legend_at);
+  SetLayout(layout, img, ax.area, legend_at, names);
   return WritePng(path, img);
 }
 
 Status WriteBarChart(const std::string& path, const std::string& title, const std::string& y_label,
                      const std::vector<std::string>& categories, const std::vector<std::string>& series_names,
-                     const std::vector<std::vector<double>>& values) {
+                     const std::vector<std::vector<double>>& values, FigureLayout* layout) {
   const int width = std::max(760, 140 + static_cast<int>(categories.size()) * 110);
-  cv::Mat img(500, width + 180, CV_8UC3, kWhite);
+  const cv::Point legend_at(width - 10, 70);
+  cv::Mat img(500, std::max(width + 180, legend_at.x + LegendSize(series_names).width + 12), CV_8UC3, kWhite);
   double y1 = 0;
   for (const auto& row : values) {
     for (double v : row) {
@@ -240,7 +263,8 @@ Status WriteBarChart(const std::string& path, const std::string& title, const st
     const std::string& label = categories[c];
     Text(img, label, {p.x - TextWidth(label, 0.4) / 2, p.y + 18}, 0.4);
   }
-  DrawLegend(img, series_names, {width - 10, 70});
+  DrawLegend(img, series_names, legend_at);
+  SetLayout(layout, img, ax.area, legend_at, series_names);
   return WritePng(path, img);
 }
 
@@ -274,7 +298,7 @@ void DrawPath(cv::Mat& img, const Axes& ax, const std::vector<double>& xy, cv::S
 
 }  // namespace
 
-Status WriteBevPlot(const std::string& path, const BevScene& scene) {
+Status WriteBevPlot(const std::string& path, const BevScene& scene, FigureLayout* layout) {
   cv::Mat img(760, 560, CV_8UC3, kWhite);
   // Extent: everything drawn, at least 20 m ahead and +-10 m.
   double xmin = -8, xmax = 20, ymin = -10, ymax = 10;
@@ -304,23 +328,27 @@ Status WriteBevPlot(const std::string& path, const BevScene& scene) {
   for (size_t i = 0; i < scene.notes.size() && i < 3; ++i) {
     Text(img, scene.notes[i], {60, 18 + static_cast<int>(i) * 15}, 0.4);
   }
+  // Drawn on a copy whose axes area alone is kept: a far agent is cut at the frame.
+  cv::Mat layer = img.clone();
   for (const BevBox& a : scene.agents) {
     if (a.frame == 0) {
-      DrawBox(img, ax, a, cv::Scalar(60, 60, 60), 2);
+      DrawBox(layer, ax, a, cv::Scalar(60, 60, 60), 2);
     } else {
       const int shade = 150 + std::min(90, a.frame * 7);
-      DrawBox(img, ax, a, cv::Scalar(shade, shade, 255), 1);
+      DrawBox(layer, ax, a, cv::Scalar(shade, shade, 255), 1);
     }
   }
   for (size_t k = 0; k < scene.candidates.size(); ++k) {
     if (static_cast<int>(k) == scene.selected) continue;
-    DrawPath(img, ax, scene.candidates[k], cv::Scalar(230, 170, 120), 1, false);
+    DrawPath(layer, ax, scene.candidates[k], cv::Scalar(230, 170, 120), 1, false);
   }
   if (scene.selected >= 0 && scene.selected < static_cast<int>(scene.candidates.size())) {
-    DrawPath(img, ax, scene.candidates[scene.selected], cv::Scalar(200, 80, 20), 2, true);
+    DrawPath(layer, ax, scene.candidates[scene.selected], cv::Scalar(200, 80, 20), 2, true);
   }
-  DrawPath(img, ax, scene.gt_xy, cv::Scalar(40, 160, 40), 2, true);
-  DrawBox(img, ax, BevBox{0, 0, 4.084, 1.85, 0, 0}, cv::Scalar(0, 0, 0), 2);
+  DrawPath(layer, ax, scene.gt_xy, cv::Scalar(40, 160, 40), 2, true);
+  DrawBox(layer, ax, BevBox{0, 0, 4.084, 1.85, 0, 0}, cv::Scalar(0, 0, 0), 2);
+  layer(area).copyTo(img(area));
+  cv::rectangle(img, area, kBlack, 1);
   const int ly = 745;
   cv::line(img, {60, ly - 4}, {85, ly - 4}, cv::Scalar(40, 160, 40), 2);
   Text(img, "ground truth", {90, ly}, 0.4);
@@ -330,6 +358,8 @@ Status WriteBevPlot(const std::string& path, const BevScene& scene) {
   Text(img, "other candidates", {320, ly}, 0.4);
   cv::rectangle(img, cv::Rect(445, ly - 9, 10, 10), cv::Scalar(60, 60, 60), 1);
   Text(img, "agents", {460, ly}, 0.4);
+  if (layout) *layout = {img.cols, img.rows, area.x, area.y, area.width, area.height, 60, ly - 10,
+                         460 + TextWidth("agents", 0.4) - 60, 14};
   return WritePng(path, img);
 }
 

@@ -79,6 +79,45 @@ TEST(Plots, PngsAreWrittenAndNotBlank) {
   }
 }
 
+TEST(Plots, TickLabelsCarryTheirStepsDecimals) {
+  EXPECT_EQ(TickLabel(2.5, 2.5), "2.5");
+  EXPECT_EQ(TickLabel(12.5, 2.5), "12.5");
+  EXPECT_EQ(TickLabel(10, 2.5), "10.0");
+  EXPECT_EQ(TickLabel(10, 2), "10");
+  EXPECT_EQ(TickLabel(0.75, 0.25), "0.75");
+  EXPECT_EQ(TickLabel(-1e-12, 1), "0");
+}
+
+// Long legend names fit inside the image (its last column stays white), and a BEV agent far
+// outside the axes is cut at the frame: above the axes the image is white.
+TEST(Plots, LegendsFitAndTheBevKeepsToItsAxes) {
+  const std::string dir = eval::testing::TempDir("viz_layout");
+  const std::vector<std::string> names = {"driver-tiny (min_ade_of_6)", "driver-tiny.single (single)",
+                                          "a model with a long ablation name (min_ade_of_6)"};
+  std::vector<Series> series;
+  for (const std::string& n : names) series.push_back({n, {1, 2, 3}, {0.5, 2.5, 12.36}});
+  FigureLayout line, bar, bev;
+  ASSERT_TRUE(WriteLinePlot(dir + "/line.png", "L2", "t (s)", "L2 (m)", series, &line).ok());
+  ASSERT_TRUE(WriteBarChart(dir + "/bar.png", "per command", "L2 (m)", {"Keep_Straight"}, names, {{1}, {2}, {3}}, &bar)
+                  .ok());
+  for (const auto& [file, l] : {std::pair{"line.png", line}, std::pair{"bar.png", bar}}) {
+    EXPECT_LE(l.legend_x + l.legend_width, l.width) << file;
+    cv::Mat img = cv::imread(dir + "/" + file);
+    ASSERT_EQ(img.cols, l.width) << file;
+    EXPECT_EQ(cv::countNonZero(cv::Scalar::all(255) - img.col(img.cols - 1).reshape(1)), 0) << file << ": text at the edge";
+  }
+  BevScene scene;
+  scene.gt_xy = Line(0);
+  scene.candidates = {Line(0.1)};
+  scene.selected = 0;
+  scene.agents = {{200, 0, 60, 40, 0.3, 0}, {-150, 80, 30, 30, 0, 2}};
+  ASSERT_TRUE(WriteBevPlot(dir + "/bev.png", scene, &bev).ok());
+  cv::Mat img = cv::imread(dir + "/bev.png");
+  ASSERT_EQ(img.rows, bev.height);
+  const cv::Mat above = img(cv::Rect(0, 0, img.cols, bev.axes_y - 3)).clone().reshape(1);
+  EXPECT_EQ(cv::countNonZero(cv::Scalar::all(255) - above), 0) << "something is drawn above the axes";
+}
+
 TEST(Plots, CameraOverlayDrawsProjectedWaypoints) {
   const std::string dir = eval::testing::TempDir("viz_camera");
   cv::Mat grey(900, 1600, CV_8UC3, cv::Scalar(128, 128, 128));

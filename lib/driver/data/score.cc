@@ -18,13 +18,13 @@ Status ScoreOptions::Check() const {
 
 namespace {
 
-// Every metric but the failure rate, laid out as driver-sft score always has: the metrics.json
-// groups, with each group's "avg" beside it as <group>_avg.
+// Every L2 metric but the failure rate, laid out as driver-sft score always has: the metrics.json
+// groups, with each group's "avg" beside it as <group>_avg (comfort and progress are eval-l2's).
 ordered_json SummaryJson(const eval::Summary& s, const char* selection) {
   ordered_json j;
   j["selection"] = selection;
   for (int m = 0; m < eval::kNumMetrics; ++m) {
-    if (m == eval::kFailure) continue;
+    if (m == eval::kFailure || m == eval::kComfort || m == eval::kProgress) continue;
     const eval::MetricInfo& info = eval::GetMetricInfo(m);
     const ordered_json v = s.n ? ordered_json(s.mean[m]) : ordered_json(nullptr);
     if (info.json_group.empty()) {
