@@ -89,7 +89,7 @@ Result<driver::TrainOptions> TrainOptionsFrom(const TrainFlags& f) {
   if (f.layers > 0) o.model.n_layers = f.layers;
   if (f.width > 0) o.model.d_model = f.width, o.model.d_ff = 4 * f.width;
   if (f.heads > 0) o.model.n_heads = f.heads;
-  if (f.context > 0) o.model.context = f.context;
+  if (f.context > 0) o.model.context = f.context, o.context_given = true;
   if (f.ego_tokens >= 0) o.model.ego_tokens = f.ego_tokens;
   o.model.image = o.prompt.image;
   o.model.max_step_m = f.max_step_m;

@@ -53,6 +53,10 @@ struct TrainOptions {
   ShardPaths val;  // val.clips empty: no validation
   PromptOptions prompt;
   ModelConfig model;
+  // model.context was given (--context): it is not sized from the data, and an example longer
+  // than it is an error. Otherwise, with reasoning in the prompt, the context grows from the
+  // preset's to hold the longest example whole (rounded up to 64 tokens).
+  bool context_given = false;
   std::string out_dir;
   int epochs = 3;
   int grad_accum = 16;

@@ -7,9 +7,11 @@
 #include <string>
 #include <vector>
 
+#include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
 #include "driver/driver.h"
+#include "driver/model/model_dir.h"
 #include "driver/train/tfevents.h"
 #include "event_file_reader.h"
 #include "shard/reader.h"
@@ -273,7 +275,10 @@ TEST(Train, NanLossStopsWithStepNamed) {
       << r.status().ToString();
 }
 
-TEST(Train, LongReasoningIsTruncatedAndCounted) {
+// A prompt with reasoning is never cut: the context grows from the preset's to the longest
+// example, rounded up to 64 (config.json says so, and predict reads it); a --context that cannot
+// hold it, or one that cannot hold even the prompt without reasoning, is an error.
+TEST(Train, TheContextIsSizedToTheLongestReasoning) {
   auto rows = FourRows();
   std::string long_reason;
   for (int i = 0; i < 200; ++i) long_reason += "very long reasoning ";
@@ -282,11 +287,28 @@ TEST(Train, LongReasoningIsTruncatedAndCounted) {
   WriteShards(data, rows);
   TrainOptions o = TinyTrain(data, TempDir("long_model"));
   o.max_steps = 1;
+  const int preset = o.model.context;
   auto r = Train(o);
   ASSERT_TRUE(r.ok()) << r.status().ToString();
-  EXPECT_EQ(r->truncated_prompts, 1);
-  o.model.context = 64;  // not even the prompt without reasoning fits
+  EXPECT_EQ(r->truncated_prompts, 0);
+  EXPECT_GT(r->longest_sequence, preset);
+  const auto dir = ReadModelDir(o.out_dir);
+  ASSERT_TRUE(dir.ok()) << dir.status().ToString();
+  EXPECT_EQ(dir->model.context, (r->longest_sequence + 63) / 64 * 64);
+
+  o.context_given = true;  // --context: as given, or an error naming the example
+  o.model.context = preset;
   o.out_dir = TempDir("long_model2").string();
+  auto too_short = Train(o);
+  ASSERT_FALSE(too_short.ok());
+  EXPECT_NE(too_short.status().message().find("token " + rows[0].token + ": its example is "), std::string::npos)
+      << too_short.status().ToString();
+  EXPECT_NE(too_short.status().message().find(fmt::format("over the context of {} (--context)", preset)),
+            std::string::npos)
+      << too_short.status().ToString();
+  o.prompt.reason = false;
+  o.model.context = 64;  // not even the prompt without reasoning fits
+  o.out_dir = TempDir("long_model3").string();
   auto bad = Train(o);
   ASSERT_FALSE(bad.ok());
   EXPECT_NE(bad.status().message().find("context"), std::string::npos) << bad.status().ToString();

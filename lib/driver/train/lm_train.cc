@@ -3,6 +3,7 @@
 // gradient-accumulated AdamW steps with a validation loss and a checkpoint per epoch.
 #include <algorithm>
 #include <chrono>
+#include <limits>
 #include <cmath>
 #include <filesystem>
 #include <numeric>
@@ -82,6 +83,7 @@ class LmTraining {
 
   Status Prepare() {
     NAVI_RETURN_IF_ERROR(PrepareTokenizer());
+    NAVI_RETURN_IF_ERROR(SizeContext());
     NAVI_RETURN_IF_ERROR(WriteConfig());
     NAVI_RETURN_IF_ERROR(EncodeExamples());
     NAVI_RETURN_IF_ERROR(LoadPrefixInputs());
@@ -147,6 +149,38 @@ class LmTraining {
       if (ranks_.root()) NAVI_RETURN_IF_ERROR(tok_.Save(tok_path));
     }
     mc_.vocab_size = tok_.vocab_size();
+    return Status::Ok();
+  }
+
+  // A prompt with reasoning is never cut: the context grows to the longest example (rounded up to
+  // 64 tokens) unless it is fixed (--context, or --init's model), where an example that does not
+  // fit is an error naming it. A --resume sizes it as its first run did (the same data).
+  Status SizeContext() {
+    if (!data_.prompt.reason) return Status::Ok();
+    ModelConfig unbounded = mc_;
+    unbounded.context = std::numeric_limits<int>::max() / 2;
+    PromptEncoder probe(tok_, unbounded, data_.prompt.image);
+    int64_t longest = 0;
+    std::string token;
+    for (const auto* set : {&data_.train, &data_.val}) {
+      for (const Example& e : *set) {
+        NAVI_ASSIGN_OR_RETURN(const Encoded enc, probe.Full(e));
+        if (static_cast<int64_t>(enc.ids.size()) > longest) longest = static_cast<int64_t>(enc.ids.size()), token = e.token;
+      }
+    }
+    if (longest <= mc_.context) return Status::Ok();
+    if (o_.context_given || !o_.init_dir.empty()) {
+      return Status::InvalidArgument(
+          "token {}: its example is {} tokens with the reasoning, over the context of {} ({}): its reasoning would "
+          "be cut; {}",
+          token, longest, mc_.context, o_.context_given ? "--context" : "--init's model",
+          o_.context_given ? fmt::format("give --context {} or more, or leave it out to size it from the data", longest)
+                           : "fine-tune from a model with a longer context");
+    }
+    const int sized = static_cast<int>((longest + 63) / 64 * 64);
+    log::Info("context: {} tokens (the preset's {}), to hold the longest example whole (token {}, {} tokens)", sized,
+              mc_.context, token, longest);
+    mc_.context = sized;
     return Status::Ok();
   }
 
