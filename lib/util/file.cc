@@ -13,6 +13,7 @@
 #include <filesystem>
 
 #include "util/logging.h"
+#include "util/output_path.h"
 
 namespace navidrive {
 namespace {
@@ -35,7 +36,8 @@ Status WriteAll(int fd, const uint8_t* data, int64_t size, const std::string& pa
 }  // namespace
 
 Result<std::unique_ptr<MappedFile>> MappedFile::Open(const std::string& path) {
-  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  // O_NONBLOCK: a FIFO with no writer would block open() for ever; it is refused below instead.
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK);
   if (fd < 0) {
     if (errno == ENOENT) return Status::NotFound("{}: no such file", path);
     return Status::IOError("{}: cannot open: {}", path, ErrnoText());
@@ -47,7 +49,12 @@ Result<std::unique_ptr<MappedFile>> MappedFile::Open(const std::string& path) {
   }
   if (!S_ISREG(st.st_mode)) {
     ::close(fd);
-    return Status::IOError("{}: not a regular file", path);
+    if (S_ISFIFO(st.st_mode)) {
+      return Status::IOError("{}: is a FIFO (named pipe); an input must be a regular file (save the stream to a file)",
+                             path);
+    }
+    return Status::IOError("{}: {}; an input must be a regular file", path,
+                           S_ISDIR(st.st_mode) ? "is a directory" : "not a regular file");
   }
   std::unique_ptr<MappedFile> file(new MappedFile());
   file->path_ = path;
@@ -70,9 +77,12 @@ MappedFile::~MappedFile() {
 }
 
 Result<std::unique_ptr<AtomicFile>> AtomicFile::Create(const std::string& final_path) {
+  const std::filesystem::path given(final_path);
+  if (given.filename().empty()) return Status::InvalidArgument("output path '{}' names no file", final_path);
+  NAVI_ASSIGN_OR_RETURN(const OutputPath target, ResolveOutputPath(final_path));
+  if (target.kind == OutputPath::Kind::kStream) return OpenStream(target);
   static std::atomic<int> counter{0};
-  const std::filesystem::path final_fs(final_path);
-  if (final_fs.filename().empty()) return Status::InvalidArgument("output path '{}' names no file", final_path);
+  const std::filesystem::path final_fs(target.path);
   const std::filesystem::path dir = final_fs.has_parent_path() ? final_fs.parent_path() : ".";
   std::error_code ec;
   if (!std::filesystem::is_directory(dir, ec)) {
@@ -80,14 +90,26 @@ Result<std::unique_ptr<AtomicFile>> AtomicFile::Create(const std::string& final_
     return Status::IOError("{}: output directory '{}' {}", final_path, dir.string(),
                            exists ? "is not a directory" : "does not exist");
   }
-  RemoveStaleTemps(final_path);
+  RemoveStaleTemps(target.path);
   std::unique_ptr<AtomicFile> file(new AtomicFile());
-  file->final_path_ = final_path;
-  file->temp_path_ = (dir / ("." + final_fs.filename().string() + ".tmp-" + std::to_string(::getpid()) + "-" +
+  file->final_path_ = target.path;
+  file->temp_path_ = (dir / (TempPrefix(final_fs.filename().string()) + std::to_string(::getpid()) + "-" +
                              std::to_string(counter.fetch_add(1))))
                          .string();
   file->fd_ = ::open(file->temp_path_.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
   if (file->fd_ < 0) return Status::IOError("{}: cannot create temp file: {}", file->temp_path_, ErrnoText());
+  file->buffer_ = std::make_unique<uint8_t[]>(kWriteBufferBytes);
+  return file;
+}
+
+Result<std::unique_ptr<AtomicFile>> AtomicFile::OpenStream(const OutputPath& target) {
+  std::unique_ptr<AtomicFile> file(new AtomicFile());
+  file->final_path_ = target.path;
+  file->temp_path_ = target.path;
+  file->stream_ = true;
+  file->fd_ = target.inherited_fd >= 0 ? ::fcntl(target.inherited_fd, F_DUPFD_CLOEXEC, 0)
+                                       : ::open(target.path.c_str(), O_WRONLY | O_NOCTTY | O_CLOEXEC);
+  if (file->fd_ < 0) return Status::IOError("{}: cannot open for writing: {}", target.path, ErrnoText());
   file->buffer_ = std::make_unique<uint8_t[]>(kWriteBufferBytes);
   return file;
 }
@@ -99,7 +121,7 @@ void AtomicFile::Abandon() {
   done_ = true;
   if (fd_ >= 0) ::close(fd_);
   fd_ = -1;
-  ::unlink(temp_path_.c_str());
+  if (!stream_) ::unlink(temp_path_.c_str());
 }
 
 Status AtomicFile::FlushBuffer() {
@@ -138,6 +160,7 @@ Status AtomicFile::WriteZeros(int64_t count) {
 Status AtomicFile::Commit() {
   if (done_) return Status::Internal("{}: committed twice", final_path_);
   NAVI_RETURN_IF_ERROR(FlushBuffer());
+  if (stream_) return CloseStream();
   if (::fsync(fd_) != 0) return Status::IOError("{}: fsync failed: {}", temp_path_, ErrnoText());
   if (::close(fd_) != 0) {
     fd_ = -1;
@@ -155,6 +178,14 @@ Status AtomicFile::Commit() {
     ::fsync(dir_fd);  // durability of the rename; failure here cannot un-rename, so it is not an error
     ::close(dir_fd);
   }
+  return Status::Ok();
+}
+
+Status AtomicFile::CloseStream() {
+  done_ = true;
+  const int fd = fd_;
+  fd_ = -1;
+  if (::close(fd) != 0) return Status::IOError("{}: close failed: {}", final_path_, ErrnoText());
   return Status::Ok();
 }
 
@@ -193,7 +224,7 @@ bool IsAlive(long pid) {
 
 // The pid of a sibling temp `.<name>.tmp-<pid>[-<n>]` of the file named `name`, or -1.
 long TempOwnerPid(std::string_view sibling, std::string_view name) {
-  const std::string prefix = "." + std::string(name) + ".tmp-";
+  const std::string prefix = TempPrefix(name);
   if (sibling.substr(0, prefix.size()) != prefix) return -1;
   std::string_view rest = sibling.substr(prefix.size());
   const size_t dash = rest.find('-');
@@ -284,7 +315,8 @@ void SyncDirectory(const std::filesystem::path& dir) {
 
 Result<std::unique_ptr<AtomicDirectory>> AtomicDirectory::Create(const std::string& final_path) {
   namespace fs = std::filesystem;
-  const fs::path final_fs(WithoutTrailingSlash(final_path));
+  NAVI_ASSIGN_OR_RETURN(const std::string resolved, ResolveOutputDirectory(WithoutTrailingSlash(final_path)));
+  const fs::path final_fs(resolved);
   const std::string name = final_fs.filename().string();
   if (name.empty() || name == "." || name == "..") {
     return Status::InvalidArgument("output directory '{}': name the directory itself, not '.', '..' or '/'",
@@ -301,7 +333,7 @@ Result<std::unique_ptr<AtomicDirectory>> AtomicDirectory::Create(const std::stri
   RemoveStaleTemps(final_fs.string());
   std::unique_ptr<AtomicDirectory> dir(new AtomicDirectory());
   dir->final_path_ = final_fs.string();
-  dir->temp_path_ = (parent / ("." + name + ".tmp-" + std::to_string(::getpid()))).string();
+  dir->temp_path_ = (parent / (TempPrefix(name) + std::to_string(::getpid()))).string();
   fs::remove_all(dir->temp_path_, ec);
   if (!fs::create_directory(dir->temp_path_, ec)) {
     return Status::IOError("{}: cannot create temp directory {}: {}", final_path, dir->temp_path_,

@@ -8,6 +8,7 @@
 #include <string_view>
 #include <vector>
 
+#include "util/output_path.h"
 #include "util/status.h"
 
 namespace navidrive {
@@ -34,6 +35,8 @@ class MappedFile {
 
 // Buffered writer to `<dir>/.<name>.tmp-<pid>-<n>`; Commit() flushes, fsyncs, renames onto the
 // final path and fsyncs the directory. Destroying an uncommitted AtomicFile deletes the temp file.
+// The final path is resolved by ResolveOutputPath: a symlink's target is the file replaced, and a
+// character device, FIFO or /dev/stdout is written directly (Commit() only flushes and closes).
 class AtomicFile {
  public:
   static Result<std::unique_ptr<AtomicFile>> Create(const std::string& final_path);
@@ -53,7 +56,9 @@ class AtomicFile {
 
  private:
   AtomicFile() = default;
+  static Result<std::unique_ptr<AtomicFile>> OpenStream(const OutputPath& target);
   Status FlushBuffer();
+  Status CloseStream();
 
   std::string final_path_;
   std::string temp_path_;
@@ -62,6 +67,7 @@ class AtomicFile {
   std::unique_ptr<uint8_t[]> buffer_;
   int64_t buffered_ = 0;
   bool done_ = false;
+  bool stream_ = false;  // a device or FIFO written as it is: no temp, no rename
 };
 
 // A path a tool was given, with the flag that named it, so a refusal can name both.

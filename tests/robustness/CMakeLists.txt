@@ -12,8 +12,12 @@ add_test(NAME robustness.Paths.OutputNeverDestroysAnInput
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/path_attacks.sh ${CMAKE_BINARY_DIR}/bin)
 add_test(NAME robustness.Messages.NameTheRealCause
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/message_attacks.sh ${CMAKE_BINARY_DIR}/bin)
+# Device and link attacks: a device, FIFO, /dev/stdout or symlink as an output is written through,
+# never replaced; long names and paths; a FIFO as an input.
+add_test(NAME robustness.Paths.DevicesAndLinksAreWrittenThrough
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/device_attacks.sh ${CMAKE_BINARY_DIR}/bin)
 set_tests_properties(robustness.Paths.OutputNeverDestroysAnInput robustness.Messages.NameTheRealCause
-                     PROPERTIES TIMEOUT 300)
+                     robustness.Paths.DevicesAndLinksAreWrittenThrough PROPERTIES TIMEOUT 300)
 navidrive_test(robustness_driver_test SOURCES driver_values_test.cc LIBS navidrive_shard)
 add_dependencies(robustness_driver_test driver-sft command-labeler)
 
