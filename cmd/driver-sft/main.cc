@@ -148,7 +148,9 @@ void AddTrainFlags(CLI::App* t, TrainFlags* f) {
   t->add_option("--weight-decay", f->o.weight_decay, "AdamW weight decay")->capture_default_str();
   t->add_option("--clip", f->o.clip_norm, "Gradient norm clip")->capture_default_str();
   t->add_option("--seed", f->o.seed, "Seed of initialization and data order")->capture_default_str();
-  t->add_flag("--resume", f->o.resume, "Continue from the last checkpoint in --out");
+  t->add_flag("--resume", f->o.resume, "Continue from the last checkpoint in --out (the same run: seed, schedule)");
+  t->add_flag("--overwrite", f->o.overwrite,
+              "--out may hold another training run: remove it first (without this, such a directory is refused)");
   t->add_option("--init", f->o.init_dir,
                 "Fine-tune a trained Driver LM directory: its architecture, tokenizer and weights (model flags "
                 "ignored), fresh optimizer and schedule");

@@ -94,6 +94,9 @@ Status CheckMaxStep(double max_step_m) {
 Status TrainOptions::Check() const {
   if (train.clips.empty()) return Status::InvalidArgument("--clips is required");
   if (out_dir.empty()) return Status::InvalidArgument("--out is required");
+  if (resume && overwrite) {
+    return Status::InvalidArgument("--resume continues the run in --out, --overwrite replaces it: give one of them");
+  }
   NAVI_RETURN_IF_ERROR(CheckThreads(threads));
   NAVI_RETURN_IF_ERROR(CheckMaxStep(model.max_step_m));
   NAVI_RETURN_IF_ERROR(CheckSchedule(*this));

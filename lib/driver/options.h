@@ -64,6 +64,8 @@ struct TrainOptions {
   double clip_norm = 1.0;
   uint64_t seed = 0;
   bool resume = false;
+  // --out may hold another run: it is removed first (without this, such a directory is refused).
+  bool overwrite = false;
   // A trained Driver LM directory to start from (fine-tuning): its model config and tokenizer
   // replace the preset's, its weights the random initialization; optimizer and schedule start
   // fresh. The prompt options may differ (e.g. reasoning added), the image encoder may not.

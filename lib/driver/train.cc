@@ -1,6 +1,7 @@
 // driver-sft train: what every model kind shares — the options, the runtime, the ranks of a
 // data-parallel run, the examples — then the kind's own training (driver_model.h).
 #include <filesystem>
+#include <optional>
 
 #include <fmt/format.h>
 
@@ -18,6 +19,68 @@ namespace navidrive::driver {
 
 namespace {
 
+// --out as this run may take it: a directory holding another run is refused unless --overwrite
+// (which removes that run: its checkpoints never mix with this one's) or --resume of the same
+// run (the seed and the schedule and examples of checkpoints/run.json). Nothing is written
+// before these checks, so a refusal leaves the directory as it was.
+Status ClaimOutDir(const TrainOptions& o, const RunIdentity& id) {
+  if (!HoldsRun(o.out_dir)) return Status::Ok();
+  if (o.overwrite) {
+    log::Info("--overwrite: removing the training run in {} (its checkpoints included)", o.out_dir);
+    return RemoveRun(o.out_dir);
+  }
+  if (!o.resume && !HoldsWeights(o.out_dir)) {
+    // Killed or failed before its first epoch: nothing of it to keep, and nothing to mix.
+    log::Info("{}: removing the files of a run that left no weights (killed or failed before its first epoch)",
+              o.out_dir);
+    return RemoveRun(o.out_dir);
+  }
+  if (!o.resume) {
+    return Status::InvalidArgument(
+        "--out {} already holds a training run (config.json, checkpoints/, ...): give --overwrite to replace it, or "
+        "--resume to continue it",
+        o.out_dir);
+  }
+  NAVI_ASSIGN_OR_RETURN(const std::optional<RunIdentity> old, ReadRunIdentity(o.out_dir));
+  if (!old) {
+    log::Warn("--resume: {} has no {} (an earlier version's run): the seed of its checkpoints is not checked",
+              o.out_dir, kRunIdentityFile);
+    return Status::Ok();
+  }
+  if (old->seed != id.seed) {
+    return Status::InvalidArgument(
+        "--resume: the checkpoints in {} belong to a run with --seed {}, not --seed {}: continuing them would mix two "
+        "runs (give --seed {}, or --overwrite to start over)",
+        o.out_dir, old->seed, id.seed, old->seed);
+  }
+  if (old->schedule_hash != id.schedule_hash) {
+    return Status::InvalidArgument(
+        "--resume: the checkpoints in {} were trained on other examples or with other schedule options (--lr, "
+        "--batch-size, --grad-accum, --warmup-frac, --min-lr-frac, --weight-decay, --clip, --init) than these "
+        "(--overwrite starts over)",
+        o.out_dir);
+  }
+  return Status::Ok();
+}
+
+// The training examples as one text, for the fingerprints below.
+std::string ExamplesText(const TrainingSet& data) {
+  std::string s;
+  for (const std::vector<Example>* set : {&data.train, &data.val}) {
+    for (const Example& e : *set) s += e.token + '\n' + e.system + e.reasoning + e.user + e.target + '\n';
+    s += '|';
+  }
+  return s;
+}
+
+// What --resume must find unchanged besides the model (config.json's fingerprint): the seed, the
+// schedule but for its length (--epochs and --max-steps may grow), the examples.
+RunIdentity IdentityOf(const TrainOptions& o, const TrainingSet& data) {
+  const std::string schedule = fmt::format("{} {} {} {} {} {} {} {}|", o.grad_accum, o.batch_size, o.lr, o.warmup_frac,
+                                           o.min_lr_frac, o.weight_decay, o.clip_norm, o.init_dir);
+  return {o.seed, HashBytes(schedule + ExamplesText(data))};
+}
+
 // Only rank 0 writes: the directory and the exported examples.
 Result<TrainingSet> LoadTrainingSet(const TrainOptions& o, const PromptOptions& prompt, bool root) {
   TrainingSet data;
@@ -29,7 +92,10 @@ Result<TrainingSet> LoadTrainingSet(const TrainOptions& o, const PromptOptions& 
     NAVI_ASSIGN_OR_RETURN(data.val, AssembleExamples(vp, prompt, true));
   }
   if (root) {
+    const RunIdentity id = IdentityOf(o, data);
+    NAVI_RETURN_IF_ERROR(ClaimOutDir(o, id));
     NAVI_RETURN_IF_ERROR(CreateMarkedModelDir(o.out_dir));
+    NAVI_RETURN_IF_ERROR(WriteRunIdentity(o.out_dir, id));
   }
   if (root && !o.export_jsonl.empty()) NAVI_RETURN_IF_ERROR(WriteChatJsonl(data.train, o.export_jsonl));
   log::Info("{} training examples{}", data.train.size(),
@@ -50,11 +116,7 @@ std::string TrainingFingerprint(const TrainOptions& o, const TrainingSet& data) 
   std::string s = ConfigJson(o.model, data.prompt, "");
   s += fmt::format("|{} {} {} {} {} {} {} {} {} {} {} {}|", o.epochs, o.grad_accum, o.batch_size, o.lr, o.warmup_frac,
                    o.min_lr_frac, o.weight_decay, o.clip_norm, o.seed, o.max_steps, o.resume, o.init_dir);
-  for (const std::vector<Example>* set : {&data.train, &data.val}) {
-    for (const Example& e : *set) s += e.token + '\n' + e.system + e.reasoning + e.user + e.target + '\n';
-    s += '|';
-  }
-  return HashBytes(s);
+  return HashBytes(s + ExamplesText(data));
 }
 
 Result<TrainSummary> TrainRank(const TrainOptions& o, Collective& ranks) {
@@ -63,10 +125,20 @@ Result<TrainSummary> TrainRank(const TrainOptions& o, Collective& ranks) {
               o.dist.master_addr, o.dist.master_port);
   }
   const std::unique_ptr<DriverModel> model = MakeDriverModel(o.model.kind);
+  const bool was_complete = o.resume && IsCompleteModelDir(o.out_dir);
   NAVI_ASSIGN_OR_RETURN(const TrainingSet data, LoadTrainingSet(o, model->TrainingPrompt(o), ranks.root()));
   if (ranks.root()) WarnOfTruthOverBound(o, data);
   NAVI_RETURN_IF_ERROR(ranks.Agree("training options and examples", TrainingFingerprint(o, data)));
-  NAVI_ASSIGN_OR_RETURN(TrainSummary summary, model->Train(o, data, ranks));
+  Result<TrainSummary> summary = model->Train(o, data, ranks);
+  if (!summary.ok()) {
+    // A resume refused before it trained (other model options, a tokenizer that does not match)
+    // leaves a finished model as it was: without the marker LoadTrainingSet gave it.
+    const StatusCode code = summary.status().code();
+    if (ranks.root() && was_complete && (code == StatusCode::kInvalidArgument || code == StatusCode::kInvalidData)) {
+      (void)MarkComplete(o.out_dir);
+    }
+    return summary.status();
+  }
   if (ranks.root()) NAVI_RETURN_IF_ERROR(MarkComplete(o.out_dir));
   return summary;
 }

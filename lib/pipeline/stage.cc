@@ -216,6 +216,31 @@ Status WriteManifest(const StageSpec& spec, json manifest) {
   return WriteFileAtomic(spec.manifest_path, manifest.dump(2) + "\n");
 }
 
+// Before a rerun: the directory outputs the previous run of this stage wrote and nobody changed
+// since (their hash is the old manifest's) are stale, and a tool must not find the old run's files
+// in them (driver-sft train refuses a directory holding a run). Files are replaced atomically by
+// their writers and are left to them; an output edited since, or not in the manifest, is kept.
+void RemoveStaleDirectoryOutputs(const StageSpec& spec) {
+  auto text = ReadFileToString(spec.manifest_path);
+  if (!text.ok()) return;
+  const json manifest = json::parse(*text, nullptr, false);
+  if (manifest.is_discarded() || !manifest.is_object() || !manifest.contains("outputs")) return;
+  const json& old_outputs = manifest["outputs"];
+  if (!old_outputs.is_object()) return;
+  for (const std::string& out : spec.outputs) {
+    std::error_code ec;
+    if (fs::is_symlink(out, ec) || !fs::is_directory(out, ec) || !old_outputs.contains(out)) continue;
+    auto h = HashPath(out);
+    if (!h.ok() || old_outputs[out] != *h) continue;
+    fs::remove_all(out, ec);
+    if (ec) {
+      log::Warn("{}: cannot remove the previous run's {}: {}", spec.name, out, ec.message());
+    } else {
+      log::Info("{}: removed the previous run's {} (stale: the stage runs again)", spec.name, out);
+    }
+  }
+}
+
 }  // namespace
 
 Status RunStage(const StageSpec& spec, StageResult* result) {
@@ -233,6 +258,7 @@ Status RunStage(const StageSpec& spec, StageResult* result) {
   }
   NAVI_ASSIGN_OR_RETURN(json key, Key(spec));
   log::Info("{}: running ({})", spec.name, result->reason);
+  RemoveStaleDirectoryOutputs(spec);
   // A stale manifest must not survive a failed run.
   std::error_code ec;
   fs::remove(spec.manifest_path, ec);

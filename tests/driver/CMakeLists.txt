@@ -5,7 +5,7 @@ navidrive_test(driver_test
           model_config_test.cc model_dir_test.cc token_pick_test.cc predictions_writer_test.cc
           train_test.cc predict_test.cc mlp_test.cc distributed_test.cc
           step_bound_test.cc step_bound_predict_test.cc lanes_test.cc ensemble_test.cc decoder_test.cc attention_loops_test.cc
-          softmax_rows_test.cc
+          softmax_rows_test.cc retrain_test.cc
   LIBS navidrive_driver nlohmann_json::nlohmann_json
   TEST_PROPERTIES TIMEOUT 120)
 

@@ -172,5 +172,33 @@ TEST(Stage, FailedCommandIsDescribed) {
   EXPECT_NE(st.message().find("`/bin/sh` exited with code 3"), std::string::npos) << st.message();
 }
 
+// A directory output of the stage's previous run (driver-sft train's model) is removed before the
+// stage runs again, so the tool never finds the old run's files in it; one edited since is kept.
+TEST(Stage, RerunStartsFromNoneOfThePreviousRunsDirectory) {
+  Sandbox s;
+  Write(s("in.txt"), "x\n");
+  StageSpec spec;
+  spec.name = "train";
+  spec.manifest_path = s("model.manifest.json");
+  spec.inputs = {s("in.txt")};
+  spec.outputs = {s("model")};
+  // Like train without --overwrite: refuses a directory that holds a run's file.
+  const std::string body = "test ! -e \"$0/config.json\" || exit 2; mkdir -p \"$0\" && cp \"$1\" \"$0/config.json\"";
+  spec.command = {"/bin/sh", "-c", body, s("model"), s("in.txt")};
+  StageResult r;
+  ASSERT_TRUE(RunStage(spec, &r).ok());
+  Write(s("in.txt"), "y\n");
+  const Status rerun = RunStage(spec, &r);
+  ASSERT_TRUE(rerun.ok()) << rerun.ToString();
+  EXPECT_TRUE(r.ran);
+  EXPECT_EQ(ReadFileToString(s("model/config.json")).value(), "y\n");
+  // Edited by hand since the last run: the stage reruns, and the directory is not removed under it.
+  Write(s("model/notes.txt"), "mine");
+  Write(s("in.txt"), "z\n");
+  EXPECT_FALSE(RunStage(spec, &r).ok());
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_EQ(ReadFileToString(s("model/notes.txt")).value(), "mine");
+}
+
 }  // namespace
 }  // namespace navidrive::pipeline

@@ -366,8 +366,9 @@ TEST_F(KillTest, TrainModelDirIsMarkedUntilModelPtIsWritten) {
   }
   EXPECT_GE(killed, n / 2) << "the runs ended before the kills (directory at " << dir_s << " s of " << run_s << " s)";
   EXPECT_GT(marked, 0) << "no kill fell between the first file and model.pt";
-  // A rerun over a killed run's directory trains the model whole, and predict reads it.
-  ASSERT_TRUE(Succeeded(RunFor(train, 0)));
+  // A rerun over a killed run's directory (--overwrite: it holds that run's files) trains the model
+  // whole, and predict reads it.
+  ASSERT_TRUE(Succeeded(RunFor(train + " --overwrite", 0)));
   EXPECT_FALSE(fs::exists(model + "/INCOMPLETE"));
   EXPECT_TRUE(Succeeded(RunFor(predict, 0)));
   for (const auto& e : fs::recursive_directory_iterator(model)) {

@@ -1,6 +1,8 @@
 #include "driver/model/model_dir.h"
 
 #include <cmath>
+#include <string_view>
+#include <vector>
 #include <filesystem>
 
 #include <nlohmann/json.hpp>
@@ -161,6 +163,84 @@ Status MarkComplete(const std::string& dir) {
   std::error_code ec;
   fs::remove(fs::path(dir) / kIncompleteMarker, ec);
   if (ec) return Status::IOError("{}: cannot remove {}: {}", dir, kIncompleteMarker, ec.message());
+  return Status::Ok();
+}
+
+bool IsCompleteModelDir(const std::string& dir) {
+  std::error_code ec;
+  return fs::exists(fs::path(dir) / "model.pt", ec) && !fs::exists(fs::path(dir) / kIncompleteMarker, ec);
+}
+
+Status WriteRunIdentity(const std::string& dir, const RunIdentity& id) {
+  const fs::path path = fs::path(dir) / kRunIdentityFile;
+  std::error_code ec;
+  fs::create_directories(path.parent_path(), ec);
+  if (ec) return Status::IOError("{}: cannot create {}: {}", dir, path.parent_path().string(), ec.message());
+  const nlohmann::ordered_json j = {{"seed", id.seed}, {"schedule_hash", id.schedule_hash}};
+  return WriteFileAtomic(path.string(), j.dump(2) + "\n");
+}
+
+Result<std::optional<RunIdentity>> ReadRunIdentity(const std::string& dir) {
+  const std::string path = (fs::path(dir) / kRunIdentityFile).string();
+  std::error_code ec;
+  if (!fs::exists(path, ec)) return std::optional<RunIdentity>();
+  NAVI_ASSIGN_OR_RETURN(const std::string text, ReadFileToString(path));
+  const nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
+  RunIdentity id;
+  if (j.is_discarded() || !j.is_object() || !j.contains("seed") || !j["seed"].is_number_unsigned() ||
+      !j.contains("schedule_hash") || !j["schedule_hash"].is_string()) {
+    return Status::InvalidData("{}: not a run identity (seed, schedule_hash)", path);
+  }
+  id.seed = j["seed"].get<uint64_t>();
+  id.schedule_hash = j["schedule_hash"].get<std::string>();
+  return std::optional<RunIdentity>(id);
+}
+
+namespace {
+
+// The files of a run in its model directory (driver.h), and its TensorBoard event files.
+constexpr const char* kRunFiles[] = {"config.json", "tokenizer.json", "model.pt", "metrics.csv", "checkpoints",
+                                     kIncompleteMarker};
+bool IsEventFile(const std::string& name) { return name.rfind("events.out.tfevents.", 0) == 0; }
+
+}  // namespace
+
+bool HoldsRun(const std::string& dir) {
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec)) return false;
+  for (const char* name : kRunFiles) {
+    if (fs::exists(fs::symlink_status(fs::path(dir) / name, ec))) return true;
+  }
+  for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
+    if (IsEventFile(it->path().filename().string())) return true;
+  }
+  return false;
+}
+
+bool HoldsWeights(const std::string& dir) {
+  std::error_code ec;
+  if (fs::exists(fs::path(dir) / "model.pt", ec)) return true;
+  for (fs::directory_iterator it(fs::path(dir) / "checkpoints", ec), end; !ec && it != end; it.increment(ec)) {
+    if (it->path().extension() == ".pt") return true;
+  }
+  return false;
+}
+
+Status RemoveRun(const std::string& dir) {
+  // Marked first: a run killed while the old one is removed leaves a directory predict refuses.
+  NAVI_RETURN_IF_ERROR(MarkIncomplete(dir));
+  std::vector<fs::path> doomed;
+  std::error_code ec;
+  for (const char* name : kRunFiles) {
+    if (name != std::string_view(kIncompleteMarker)) doomed.push_back(fs::path(dir) / name);
+  }
+  for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
+    if (IsEventFile(it->path().filename().string())) doomed.push_back(it->path());
+  }
+  for (const fs::path& p : doomed) {
+    fs::remove_all(p, ec);
+    if (ec) return Status::IOError("{}: cannot remove {}: {}", dir, p.string(), ec.message());
+  }
   return Status::Ok();
 }
 

@@ -3,6 +3,8 @@
 // to the config.
 #pragma once
 
+#include <cstdint>
+#include <optional>
 #include <string>
 
 #include "driver/data/dataset.h"
@@ -45,6 +47,28 @@ Status MarkIncomplete(const std::string& dir);
 // point never leaves an unmarked directory without model.pt.
 Status CreateMarkedModelDir(const std::string& dir);
 Status MarkComplete(const std::string& dir);
+// A directory with model.pt and without the marker: a finished model.
+bool IsCompleteModelDir(const std::string& dir);
+
+// What ties a directory's checkpoints to the run that wrote them, beyond config.json's fingerprint
+// (which the checkpoints hold): the seed and a hash of the schedule and the training examples.
+// Kept in DIR/checkpoints/run.json, beside the checkpoints it describes.
+struct RunIdentity {
+  uint64_t seed = 0;
+  std::string schedule_hash;
+};
+inline constexpr char kRunIdentityFile[] = "checkpoints/run.json";
+Status WriteRunIdentity(const std::string& dir, const RunIdentity& id);
+// std::nullopt: the directory has none (written before there was one).
+Result<std::optional<RunIdentity>> ReadRunIdentity(const std::string& dir);
+
+// Whether `dir` holds any file a training run writes (config.json, model.pt, checkpoints/, ...).
+bool HoldsRun(const std::string& dir);
+// Whether it holds weights of one: model.pt or a checkpoint (a run killed or failed before its
+// first epoch ended has none).
+bool HoldsWeights(const std::string& dir);
+// Removes those files, checkpoints included; anything else in `dir` stays.
+Status RemoveRun(const std::string& dir);
 
 // The step bound predict decodes under (0: none): --max-step-m, else the model's own; none for
 // the ego-MLP (it decodes no text) and with --unconstrained (the bound reads the grammar's
