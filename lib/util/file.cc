@@ -401,23 +401,81 @@ std::string AtomicFileSet::TempPath(const std::string& name) const {
   return (std::filesystem::path(temp_->path()) / name).string();
 }
 
-Status AtomicFileSet::Commit() {
-  namespace fs = std::filesystem;
+namespace {
+
+namespace fs = std::filesystem;
+
+// Whether `dir` is the working directory of this process or of its parent (the shell it was run
+// from): exchanged for a new directory, it would leave them in a removed one.
+bool IsWorkingDirectory(const fs::path& dir) {
+  struct stat d {}, w {};
+  if (::stat(dir.c_str(), &d) != 0) return false;
+  for (const std::string& cwd : {std::string("."), "/proc/" + std::to_string(::getppid()) + "/cwd"}) {
+    if (::stat(cwd.c_str(), &w) == 0 && w.st_dev == d.st_dev && w.st_ino == d.st_ino) return true;
+  }
+  return false;
+}
+
+// Fills `to` with hard links to everything under `from` (directories made, symlinks copied) but
+// the top-level names in `skip`: the rest of the directory, to go along when `to` replaces it.
+// False, with `why`, where that cannot be done (a special file, another file system inside).
+bool LinkTree(const fs::path& from, const fs::path& to, const std::vector<std::string>& skip, std::string* why) {
   std::error_code ec;
-  if (!fs::exists(fs::symlink_status(temp_->final_path(), ec))) return temp_->Commit();
+  for (fs::recursive_directory_iterator it(from, ec), end; !ec && it != end; it.increment(ec)) {
+    const fs::path rel = it->path().lexically_relative(from);  // fs::relative would follow symlinks
+    if (std::find(skip.begin(), skip.end(), rel.begin()->string()) != skip.end()) {
+      it.disable_recursion_pending();
+      continue;
+    }
+    const fs::file_status st = it->symlink_status(ec);
+    if (ec) break;
+    if (fs::is_symlink(st)) {
+      fs::copy_symlink(it->path(), to / rel, ec);
+    } else if (fs::is_directory(st)) {
+      fs::create_directory(to / rel, ec);
+    } else if (fs::is_regular_file(st)) {
+      fs::create_hard_link(it->path(), to / rel, ec);
+    } else {
+      *why = it->path().string() + " is neither a file, a directory nor a symlink";
+      return false;
+    }
+    if (ec) break;
+  }
+  if (ec) *why = ec.message();
+  return !ec;
+}
+
+}  // namespace
+
+Status AtomicFileSet::Commit() {
+  std::error_code ec;
+  const fs::path final_dir(temp_->final_path());
+  if (!fs::exists(fs::symlink_status(final_dir, ec))) return temp_->Commit();
   std::vector<fs::path> files;
   for (fs::directory_iterator it(temp_->path(), ec), end; !ec && it != end; it.increment(ec)) {
     files.push_back(it->path());
   }
   if (ec) return Status::IOError("{}: cannot list: {}", temp_->path(), ec.message());
   std::sort(files.begin(), files.end());
+  std::vector<std::string> names;
+  for (const fs::path& f : files) names.push_back(f.filename().string());
+  // The directory's own files join the set by hard links, and the new directory replaces the old
+  // in one exchange: a kill leaves the old set or the new, never a mix.
+  std::string why = "it is the working directory of this process or of the shell";
+  if (!IsWorkingDirectory(final_dir) && LinkTree(final_dir, temp_->path(), names, &why)) return temp_->Commit();
+  std::vector<fs::path> linked;  // what LinkTree made before it stopped: not part of the set
+  for (fs::directory_iterator it(temp_->path(), ec), end; !ec && it != end; it.increment(ec)) {
+    if (std::find(names.begin(), names.end(), it->path().filename().string()) == names.end()) linked.push_back(*it);
+  }
+  for (const fs::path& p : linked) fs::remove_all(p, ec);
+  log::Info("{}: {}: the set's files are renamed into it one by one", final_dir.string(), why);
   for (const fs::path& from : files) {
-    const fs::path to = fs::path(temp_->final_path()) / from.filename();
+    const fs::path to = final_dir / from.filename();
     if (::rename(from.c_str(), to.c_str()) != 0) {
       return Status::IOError("{}: rename from {} failed: {}", to.string(), from.string(), ErrnoText());
     }
   }
-  SyncDirectory(temp_->final_path());
+  SyncDirectory(final_dir);
   fs::remove(temp_->path(), ec);  // emptied; were it left, temp_ would remove it when destroyed
   return Status::Ok();
 }

@@ -121,9 +121,12 @@ class AtomicDirectory {
 // import-navidrive's four shards): written under path() and put in place by Commit() only once
 // every one of them is written, so a failed or killed run leaves none of them under its final
 // name. A `dir` that does not exist yet appears whole (the temp directory `.<dir>.tmp-<pid>` beside
-// it is renamed); into an existing `dir`, which may hold files of its own, the set's files are
-// renamed one by one (a window of a few renames). Create() makes the parent directories and
-// removes the temps of killed runs; destroying an uncommitted set removes its temp directory.
+// it is renamed); an existing `dir`, which may hold files and directories of its own, is replaced
+// whole too: its own entries are hard-linked into the temp directory, which is then exchanged with
+// it. (Where that cannot be done, e.g. `dir` is the working directory of the tool or of its shell,
+// the set's files are renamed in one by one, a window of a few renames, and the log says why.)
+// Create() makes the parent directories and removes the temps of killed runs; destroying an
+// uncommitted set removes its temp directory.
 class AtomicFileSet {
  public:
   static Result<std::unique_ptr<AtomicFileSet>> Create(const std::string& dir);

@@ -3,6 +3,7 @@
 // set that is dropped, files of the directory's own kept, temps of killed runs removed.
 #include <gtest/gtest.h>
 
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -93,6 +94,41 @@ TEST(AtomicFileSet, TempOfAKilledRunIsRemoved) {
   ASSERT_TRUE((*set)->Commit().ok());
   EXPECT_EQ(Names(base), std::set<std::string>{"out"});
   EXPECT_TRUE(Names(base + "/out").empty());
+}
+
+// Into an existing directory the set is put in place in one step: the new directory, holding the
+// set and hard links to the old one's own entries (files, subdirectories, symlinks), is exchanged
+// with it. A kill can leave the old set or the new one, never a mix of the two.
+TEST(AtomicFileSet, ExistingDirectoryIsReplacedInOneStepWithItsOwnEntries) {
+  const std::string dir = Scratch("whole");
+  ASSERT_TRUE(WriteFileAtomic(dir + "/mine.txt", "mine").ok());
+  ASSERT_TRUE(WriteFileAtomic(dir + "/x.arrow", "old x").ok());
+  ASSERT_TRUE(WriteFileAtomic(dir + "/y.arrow", "old y").ok());
+  fs::create_directories(dir + "/variant/model");
+  ASSERT_TRUE(WriteFileAtomic(dir + "/variant/model/model.pt", "weights").ok());
+  fs::create_symlink("mine.txt", dir + "/link.txt");
+  struct stat before {}, mine_before {};
+  ASSERT_EQ(::stat(dir.c_str(), &before), 0);
+  ASSERT_EQ(::stat((dir + "/mine.txt").c_str(), &mine_before), 0);
+
+  auto set = AtomicFileSet::Create(dir);
+  ASSERT_TRUE(set.ok()) << set.status().ToString();
+  ASSERT_TRUE(WriteFileAtomic((*set)->TempPath("x.arrow"), "new x").ok());
+  ASSERT_TRUE(WriteFileAtomic((*set)->TempPath("y.arrow"), "new y").ok());
+  ASSERT_TRUE((*set)->Commit().ok());
+
+  struct stat after {}, mine_after {};
+  ASSERT_EQ(::stat(dir.c_str(), &after), 0);
+  EXPECT_NE(after.st_ino, before.st_ino) << "the files were renamed in one by one, not the directory in whole";
+  EXPECT_EQ(Names(dir), (std::set<std::string>{"link.txt", "mine.txt", "variant", "x.arrow", "y.arrow"}));
+  EXPECT_EQ(Read(dir + "/x.arrow"), "new x");
+  EXPECT_EQ(Read(dir + "/y.arrow"), "new y");
+  EXPECT_EQ(Read(dir + "/variant/model/model.pt"), "weights");
+  EXPECT_TRUE(fs::is_symlink(dir + "/link.txt"));
+  EXPECT_EQ(Read(dir + "/link.txt"), "mine");
+  ASSERT_EQ(::stat((dir + "/mine.txt").c_str(), &mine_after), 0);
+  EXPECT_EQ(mine_after.st_ino, mine_before.st_ino) << "the directory's own file was copied, not linked";
+  EXPECT_EQ(Names(fs::path(dir).parent_path().string()), std::set<std::string>{"whole"}) << "a temp was left";
 }
 
 }  // namespace
