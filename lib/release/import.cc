@@ -1,4 +1,5 @@
 // import-navidrive: a released JSONL file -> the four shards of one run.
+#include <algorithm>
 #include <charconv>
 #include <set>
 #include <unordered_set>
@@ -70,38 +71,93 @@ Status Complete(const ImportOptions& o, const SceneFinder* scenes, ImportRow* ro
   return Status::Ok();
 }
 
+// The JSON values of one line, whitespace between them dropped: "{...} {...}" is two (a file
+// joined without newlines), and text that is not a value becomes a piece of its own, which the
+// parser then refuses with the line.
+std::vector<std::string_view> SplitJsonValues(std::string_view line) {
+  std::vector<std::string_view> values;
+  size_t start = std::string_view::npos;
+  int depth = 0;
+  bool in_string = false, escaped = false;
+  for (size_t i = 0; i < line.size(); ++i) {
+    const char c = line[i];
+    if (start == std::string_view::npos) {
+      if (c == ' ' || c == '\t' || c == '\r') continue;
+      start = i;
+    }
+    if (in_string) {
+      if (escaped) {
+        escaped = false;
+      } else if (c == '\\') {
+        escaped = true;
+      } else if (c == '"') {
+        in_string = false;
+      }
+      continue;
+    }
+    if (c == '"') in_string = true;
+    if (c == '{' || c == '[') ++depth;
+    if ((c == '}' || c == ']') && --depth == 0) {
+      values.push_back(line.substr(start, i + 1 - start));
+      start = std::string_view::npos;
+    }
+  }
+  if (start != std::string_view::npos) values.push_back(line.substr(start));
+  return values;
+}
+
+// The lines of `text`, ended by LF, CRLF or a lone CR (JSON text holds none of them raw), after a
+// UTF-8 byte-order mark, which is skipped.
+std::vector<std::string_view> SplitLines(std::string_view text) {
+  if (text.substr(0, 3) == "\xEF\xBB\xBF") text.remove_prefix(3);
+  std::vector<std::string_view> lines;
+  size_t pos = 0;
+  while (pos < text.size()) {
+    const size_t end = std::min(text.find_first_of("\r\n", pos), text.size());
+    lines.push_back(text.substr(pos, end - pos));
+    pos = end + (text.substr(end, 2) == "\r\n" ? 2 : 1);
+  }
+  return lines;
+}
+
+// One record of line `line_no`: a usable row appended to `rows`, else counted and logged.
+void ReadRecord(const ImportOptions& o, std::string_view value, int64_t line_no, const SceneFinder* scenes,
+                std::unordered_set<std::string>* seen, std::vector<ImportRow>* rows, ImportStats* stats,
+                int64_t* unusable) {
+  constexpr int64_t kLoggedRows = 20;
+  ++stats->lines;
+  ImportRow row;
+  std::string why;
+  Status st = ParseNavidriveLine(value, &row.rec, &why, o.skip_bad_reason);
+  if (st.ok() && !seen->insert(row.rec.token).second) {
+    why = "duplicate token";
+    st = Status::InvalidData("token {} appeared before", row.rec.token);
+  }
+  if (st.ok()) st = Complete(o, scenes, &row, &why, stats);
+  if (!st.ok()) {
+    ++stats->unusable[why];
+    if ((*unusable)++ < kLoggedRows) log::Warn("{}:{}: unusable row ({}): {}", o.jsonl_path, line_no, why, st.message());
+    return;
+  }
+  rows->push_back(std::move(row));
+}
+
 // The usable records of the file, in order; each unusable one logged with its line (the first 20)
-// and counted in `stats` by reason.
-Result<std::vector<ImportRow>> ReadRecords(const ImportOptions& o, const std::string& text, const SceneFinder* scenes,
+// and counted in `stats` by reason. A line holding several records has each read, and is named.
+Result<std::vector<ImportRow>> ReadRecords(const ImportOptions& o, std::string_view text, const SceneFinder* scenes,
                                            ImportStats* stats) {
   constexpr int64_t kLoggedRows = 20;
   std::vector<ImportRow> rows;
   std::unordered_set<std::string> seen;
-  size_t pos = 0;
-  int64_t line_no = 0;
-  int64_t unusable = 0;
-  while (pos < text.size()) {
-    size_t end = text.find('\n', pos);
-    if (end == std::string::npos) end = text.size();
-    std::string_view line(text.data() + pos, end - pos);
-    pos = end + 1;
+  int64_t line_no = 0, unusable = 0, joined_lines = 0;
+  for (std::string_view line : SplitLines(text)) {
     ++line_no;
-    if (line.find_first_not_of(" \t\r") == std::string_view::npos) continue;
-    ++stats->lines;
-    ImportRow row;
-    std::string why;
-    Status st = ParseNavidriveLine(line, &row.rec, &why, o.skip_bad_reason);
-    if (st.ok() && !seen.insert(row.rec.token).second) {
-      why = "duplicate token";
-      st = Status::InvalidData("token {} appeared before", row.rec.token);
+    const std::vector<std::string_view> values = SplitJsonValues(line);
+    if (values.size() > 1 && joined_lines++ < kLoggedRows) {
+      log::Warn("{}:{}: {} JSON values on one line (the layout is one record a line): each is read as a record",
+                o.jsonl_path, line_no, values.size());
     }
-    if (st.ok()) st = Complete(o, scenes, &row, &why, stats);
-    if (!st.ok()) {
-      ++stats->unusable[why];
-      if (unusable++ < kLoggedRows) log::Warn("{}:{}: unusable row ({}): {}", o.jsonl_path, line_no, why, st.message());
-      continue;
-    }
-    rows.push_back(std::move(row));
+    for (std::string_view value : values) ReadRecord(o, value, line_no, scenes, &seen, &rows, stats, &unusable);
   }
   if (unusable > kLoggedRows) log::Warn("{}: {} more unusable rows not listed", o.jsonl_path, unusable - kLoggedRows);
   stats->rows = static_cast<int64_t>(rows.size());

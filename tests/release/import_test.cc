@@ -224,5 +224,65 @@ TEST(Import, EveryLayoutRowByRowAndBadReasoningByLine) {
   EXPECT_EQ(commands->commands[1], command::Command::kHardLeft);      // endpoint (15, 15)
 }
 
+// The tokens of a shard, row by row.
+std::vector<std::string> Tokens(const std::string& path) {
+  auto r = shard::ShardReader::Open(path);
+  EXPECT_TRUE(r.ok());
+  auto tokens = shard::ReadStringColumn(**r, "token");
+  EXPECT_TRUE(tokens.ok());
+  std::vector<std::string> out;
+  for (const auto& t : *tokens) out.push_back(t.value_or(""));
+  return out;
+}
+
+// Four records written as editors and scripts write files: two joined on one line, CR-only and
+// CRLF line ends, a byte-order mark. Each record is read once; text after a record that is no
+// record is counted unusable, not dropped.
+TEST(Import, JoinedLinesLineEndsAndAByteOrderMarkLoseNoRecord) {
+  std::string past, fut;
+  for (int i = 0; i < 4; ++i) past += (i ? ", " : "") + fmt::format("({:.2f}, 0.00, 0.00)", -2.5 * (4 - i));
+  for (int i = 0; i < 12; ++i) fut += (i ? ", " : "") + fmt::format("({:.2f}, 0.00, 0.00)", 2.5 * (i + 1));
+  const std::string extra = R"(, "command": "<Keep_Straight>", "reasons": ["Perception: clear road."])";
+  std::vector<std::string> recs;
+  for (const char* token : {"a", "b", "c", "d"}) {
+    std::string r = Record(token, past, fut, extra);
+    r.pop_back();  // the newline: each variant puts its own
+    recs.push_back(r);
+  }
+  const std::vector<std::string> all = {"a", "b", "c", "d"};
+  const std::map<std::string, std::string> variants = {
+      {"joined", recs[0] + recs[1] + "\n" + recs[2] + "\n" + recs[3] + "\n"},
+      {"joined_space", recs[0] + " " + recs[1] + "  " + recs[2] + "\n" + recs[3]},
+      {"cr", recs[0] + "\r" + recs[1] + "\r" + recs[2] + "\r" + recs[3] + "\r"},
+      {"crlf", recs[0] + "\r\n" + recs[1] + "\r\n\r\n" + recs[2] + "\r\n" + recs[3] + "\r\n"},
+      {"bom", "\xEF\xBB\xBF" + recs[0] + "\n" + recs[1] + "\n" + recs[2] + "\n" + recs[3] + "\n"},
+  };
+  const std::string dir = TempDir("line_ends");
+  for (const auto& [name, text] : variants) {
+    const std::string input = dir + "/" + name + ".jsonl";
+    std::ofstream(input, std::ios::binary) << text;
+    ImportOptions o;
+    o.jsonl_path = input;
+    o.out_dir = dir + "/" + name;
+    ImportStats stats;
+    const Status st = ImportNavidrive(o, &stats);
+    ASSERT_TRUE(st.ok()) << name << ": " << st.ToString();
+    EXPECT_EQ(stats.lines, 4) << name;
+    EXPECT_EQ(stats.rows, 4) << name;
+    EXPECT_EQ(Tokens(o.out_dir + "/clips.arrow"), all) << name;
+  }
+  // A record followed by text that is none: the text is an unusable record of its own.
+  const std::string input = dir + "/trailing.jsonl";
+  std::ofstream(input, std::ios::binary) << recs[0] + " trailing\n" + recs[1] + "\n";
+  ImportOptions o;
+  o.jsonl_path = input;
+  o.out_dir = dir + "/trailing";
+  ImportStats stats;
+  ASSERT_TRUE(ImportNavidrive(o, &stats).ok());
+  EXPECT_EQ(stats.lines, 3);
+  EXPECT_EQ(stats.rows, 2);
+  EXPECT_EQ(stats.unusable["malformed JSON"], 1);
+}
+
 }  // namespace
 }  // namespace navidrive::release
