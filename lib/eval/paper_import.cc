@@ -14,6 +14,7 @@
 #include "eval/metrics.h"
 #include "shard/declared.h"
 #include "shard/writer.h"
+#include "util/file.h"
 #include "util/hash.h"
 #include "util/logging.h"
 
@@ -218,13 +219,16 @@ Status ImportPaperLayout(const PaperImportOptions& o, PaperImportStats* stats_ou
   params["unusable_candidates"] = st.candidates_unusable;
   Provenance from{ParamsJsonText(params), ""};
   NAVI_ASSIGN_OR_RETURN(from.input_hash, HashFile(o.input_path));
+  // Refused before either output is written: a failed run leaves neither.
+  if (!o.clips_out_path.empty() && st.rows_with_gt != st.rows) {
+    return Status::InvalidData("{}: --clips-out needs gt_waypoints on every line ({} of {} have it)", o.input_path,
+                               st.rows_with_gt, st.rows);
+  }
   NAVI_RETURN_IF_ERROR(WritePredictions(rows, o.out_path, from));
   if (!o.clips_out_path.empty()) {
-    if (st.rows_with_gt != st.rows) {
-      return Status::InvalidData("{}: --clips-out needs gt_waypoints on every line ({} of {} have it)", o.input_path,
-                                 st.rows_with_gt, st.rows);
-    }
-    NAVI_RETURN_IF_ERROR(WriteClips(rows, o, from));
+    const Status clips = WriteClips(rows, o, from);
+    if (!clips.ok()) RemoveWrittenOutput(o.out_path);
+    NAVI_RETURN_IF_ERROR(clips);
   }
   log::Info("import-paper: {} lines -> {} rows ({} with ground truth), {} candidates of which {} unusable (NaN)",
             st.lines, st.rows, st.rows_with_gt, st.candidates, st.candidates_unusable);

@@ -16,7 +16,12 @@ Status SliceWithRecords(const clip::SliceOptions& options, const std::string& na
   ExportOptions records;
   records.clips_path = options.out_path;
   records.out_path = navidrive_jsonl;
-  return ExportNavidrive(records);
+  const Status exported = ExportNavidrive(records);
+  if (!exported.ok()) {
+    // A failed run leaves no output: the clips shard goes with the records it was written for.
+    RemoveWrittenOutput(options.out_path);
+  }
+  return exported;
 }
 
 }  // namespace navidrive::release

@@ -189,6 +189,12 @@ Status AtomicFile::CloseStream() {
   return Status::Ok();
 }
 
+void RemoveWrittenOutput(const std::string& path) {
+  const Result<OutputPath> target = ResolveOutputPath(path);
+  if (!target.ok() || target->kind != OutputPath::Kind::kFile) return;
+  if (::unlink(target->path.c_str()) == 0) log::Info("removed {}: the run that wrote it failed", path);
+}
+
 Result<std::string> ReadFileToString(const std::string& path) {
   NAVI_ASSIGN_OR_RETURN(auto file, MappedFile::Open(path));
   return std::string(file->view());

@@ -141,6 +141,11 @@ class AtomicFileSet {
   std::unique_ptr<AtomicDirectory> temp_;
 };
 
+// Removes the file output `path` that this run wrote before it failed (a tool with two outputs
+// whose second failed), so that a failed run leaves no output; a device, FIFO or /dev/stdout it
+// wrote to is left alone, a symlink's target is what goes.
+void RemoveWrittenOutput(const std::string& path);
+
 Result<std::string> ReadFileToString(const std::string& path);
 // Atomically replaces `path` with `content`.
 Status WriteFileAtomic(const std::string& path, std::string_view content);

@@ -150,6 +150,29 @@ std::string ClipsWith(const std::string& dir, double value, const std::string& t
   return path;
 }
 
+// A run that fails writes nothing: nusc-slice whose --navidrive-jsonl is a directory (refused
+// before the clips are sliced), import-paper whose --clips-out cannot be written (refused before
+// --out is).
+TEST_F(SliceAttack, FailedRunsLeaveNoOutput) {
+  std::filesystem::create_directories(dir_ + "/records");
+  const ToolRun slice = RunTool("nusc-slice", "-q --dataroot " + dir_ + "/dataroot --version v1.0-mini --out " + dir_ +
+                                                  "/clips.arrow --navidrive-jsonl " + dir_ + "/records");
+  EXPECT_EQ(slice.exit_code, 1) << slice.err;
+  EXPECT_NE(slice.err.find(dir_ + "/records: is a directory"), std::string::npos) << slice.err;
+  EXPECT_FALSE(std::filesystem::exists(dir_ + "/clips.arrow")) << "the failed run left its clips shard";
+
+  std::string waypoints = "[";
+  for (int k = 0; k < 12; ++k) waypoints += (k ? ", " : "") + ("[" + std::to_string(k + 1) + ", 0]");
+  waypoints += "]";
+  std::ofstream(dir_ + "/paper.jsonl") << R"({"token": "t0", "predicted_output": )" << waypoints << "}\n";
+  const ToolRun paper = RunTool("eval-l2", "-q import-paper " + dir_ + "/paper.jsonl --out " + dir_ + "/p.arrow --clips-out " +
+                                               dir_ + "/c.arrow");
+  EXPECT_EQ(paper.exit_code, 1) << paper.err;
+  EXPECT_NE(paper.err.find("--clips-out needs gt_waypoints"), std::string::npos) << paper.err;
+  EXPECT_FALSE(std::filesystem::exists(dir_ + "/p.arrow")) << "the failed run left its --out";
+  EXPECT_FALSE(std::filesystem::exists(dir_ + "/c.arrow"));
+}
+
 TEST(ActionFitAttack, AbsurdWaypointsAreCountedInvalid) {
   const std::string dir = TestDir("actionfit_far");
   const std::string clips = ClipsWith(dir, 1e300);
