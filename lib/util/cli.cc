@@ -2,6 +2,7 @@
 
 #include <charconv>
 
+#include "util/interrupt.h"
 #include "util/logging.h"
 #include "util/version.h"
 
@@ -109,6 +110,8 @@ int Tool::Run(int argc, char** argv) {
     std::fprintf(stderr, "Run '%s --help' for usage.\n", name_.c_str());
     return kExitUsageError;
   }
+  // Ctrl-C or a SIGTERM removes this process's temps before it ends (util/interrupt.h).
+  InstallInterruptCleanup();
   if (quiet_) log::SetLevel(log::Level::kWarning);
   if (verbose_) log::SetLevel(log::Level::kDebug);
 

@@ -12,6 +12,7 @@
 #include <cstring>
 #include <filesystem>
 
+#include "util/interrupt.h"
 #include "util/logging.h"
 #include "util/output_path.h"
 
@@ -98,6 +99,7 @@ Result<std::unique_ptr<AtomicFile>> AtomicFile::Create(const std::string& final_
                          .string();
   file->fd_ = ::open(file->temp_path_.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
   if (file->fd_ < 0) return Status::IOError("{}: cannot create temp file: {}", file->temp_path_, ErrnoText());
+  RegisterTemp(file->temp_path_);
   file->buffer_ = std::make_unique<uint8_t[]>(kWriteBufferBytes);
   return file;
 }
@@ -121,7 +123,9 @@ void AtomicFile::Abandon() {
   done_ = true;
   if (fd_ >= 0) ::close(fd_);
   fd_ = -1;
-  if (!stream_) ::unlink(temp_path_.c_str());
+  if (stream_) return;
+  ::unlink(temp_path_.c_str());
+  UnregisterTemp(temp_path_);
 }
 
 Status AtomicFile::FlushBuffer() {
@@ -171,6 +175,7 @@ Status AtomicFile::Commit() {
     return Status::IOError("{}: rename from {} failed: {}", final_path_, temp_path_, ErrnoText());
   }
   done_ = true;
+  UnregisterTemp(temp_path_);
   const std::filesystem::path final_fs(final_path_);
   const std::string dir = final_fs.has_parent_path() ? final_fs.parent_path().string() : ".";
   const int dir_fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
@@ -345,13 +350,16 @@ Result<std::unique_ptr<AtomicDirectory>> AtomicDirectory::Create(const std::stri
     return Status::IOError("{}: cannot create temp directory {}: {}", final_path, dir->temp_path_,
                            ec ? ec.message() : "it exists");
   }
+  RegisterTemp(dir->temp_path_);
   return dir;
 }
 
 AtomicDirectory::~AtomicDirectory() {
-  if (done_) return;
-  std::error_code ec;
-  std::filesystem::remove_all(temp_path_, ec);
+  if (!done_) {
+    std::error_code ec;
+    std::filesystem::remove_all(temp_path_, ec);
+  }
+  UnregisterTemp(temp_path_);
 }
 
 Status AtomicDirectory::Commit() {
