@@ -9,11 +9,13 @@
 #include <string>
 #include <string_view>
 #include <thread>
+#include <vector>
 
 #include <fmt/core.h>
 #include <nlohmann/json.hpp>
 
 #include "util/logging.h"
+#include "util/redact.h"
 #include "util/rng.h"
 
 namespace navidrive::navi {
@@ -140,14 +142,19 @@ std::string ErrorBodyMessage(std::string_view body) {
 }
 
 std::string ChatCompletionsUrl(const std::string& endpoint) {
-  std::string url = endpoint;
+  // The path goes before a query ("...?key=K"): http://h/v1?key=K -> http://h/v1/chat/completions?key=K.
+  const size_t scheme = endpoint.find("://");
+  const size_t query_at =
+      std::min(endpoint.find_first_of("?#", scheme == std::string::npos ? 0 : scheme + 3), endpoint.size());
+  const std::string query = endpoint.substr(query_at);
+  std::string url = endpoint.substr(0, query_at);
   while (!url.empty() && url.back() == '/') url.pop_back();
   auto ends_with = [&](std::string_view suffix) {
     return url.size() >= suffix.size() && url.compare(url.size() - suffix.size(), suffix.size(), suffix) == 0;
   };
-  if (ends_with("/chat/completions")) return url;
-  if (ends_with("/v1")) return url + "/chat/completions";
-  return url + "/v1/chat/completions";
+  if (ends_with("/chat/completions")) return url + query;
+  if (ends_with("/v1")) return url + "/chat/completions" + query;
+  return url + "/v1/chat/completions" + query;
 }
 
 namespace {
@@ -293,6 +300,8 @@ void RedactSecret(const std::string& secret, std::string* text) {
 
 struct ChatClient::Impl {
   std::string url;
+  std::string shown_url;  // url without its credentials: what logs and errors say
+  std::vector<std::string> url_secrets;
   std::string api_key;
   RetryPolicy policy;
   Throttle* throttle = nullptr;
@@ -327,6 +336,8 @@ Result<std::unique_ptr<ChatClient>> ChatClient::Create(std::string url, std::str
   c->impl_ = std::make_unique<Impl>();
   Impl& m = *c->impl_;
   m.url = std::move(url);
+  m.shown_url = RedactUrl(m.url);
+  m.url_secrets = UrlSecrets(m.url);
   m.api_key = std::move(api_key);
   m.policy = policy;
   m.throttle = throttle;
@@ -371,6 +382,8 @@ ChatClient::Impl::Attempt ChatClient::Impl::Post(const std::string& request_json
   RedactSecret(api_key, &a.body);
   RedactSecret(api_key, &a.curl_error);
   if (a.retry_after) RedactSecret(api_key, &*a.retry_after);
+  for (std::string* text : {&a.body, &a.curl_error}) RedactSecrets(url_secrets, text);
+  if (a.retry_after) RedactSecrets(url_secrets, &*a.retry_after);
   return a;
 }
 
@@ -385,13 +398,13 @@ double ChatClient::Impl::RetryDelay(int attempt, const std::optional<std::string
     if (parsed.ok()) {
       retry_after = *parsed;
     } else {
-      log::Warn("{}: {}; using the backoff instead", url, parsed.status().message());
+      log::Warn("{}: {}; using the backoff instead", shown_url, parsed.status().message());
     }
   }
   // --backoff-max-s bounds every wait, the server's included: a user who says 5 s means it.
   const double cap = policy.backoff_max_s;
   if (retry_after > cap) {
-    log::Warn("{}: Retry-After asks for {:.0f} s; waiting {:.0f} s (the cap, --backoff-max-s)", url, retry_after, cap);
+    log::Warn("{}: Retry-After asks for {:.0f} s; waiting {:.0f} s (the cap, --backoff-max-s)", shown_url, retry_after, cap);
   }
   if (retry_after >= 0) {
     const double ra = std::min(retry_after, cap);
@@ -417,12 +430,12 @@ Result<ChatReply> ChatClient::Complete(const std::string& request_json, CallStat
     if (a.rc != CURLE_OK) {
       last_error = a.curl_error;
       ++st.transport_errors;
-      if (!IsTransient(a.rc)) return Status::IOError("{}: {}", m.url, last_error);
+      if (!IsTransient(a.rc)) return Status::IOError("{}: {}", m.shown_url, last_error);
     } else {
       st.latencies_s.push_back(a.latency_s);
       if (a.http_status >= 200 && a.http_status < 300) {
         auto reply = ParseChatResponse(a.body);
-        if (!reply.ok()) return Status::InvalidData("{}: {}", m.url, reply.status().message());
+        if (!reply.ok()) return Status::InvalidData("{}: {}", m.shown_url, reply.status().message());
         return reply;
       }
       last_error = fmt::format("HTTP {}: {}", a.http_status, ErrorBodyMessage(a.body));
@@ -431,16 +444,16 @@ Result<ChatReply> ChatClient::Complete(const std::string& request_json, CallStat
       } else if (a.http_status >= 500) {
         ++st.http_5xx;
       } else if (a.http_status != 408) {
-        return Status::IOError("{}: {}", m.url, last_error);
+        return Status::IOError("{}: {}", m.shown_url, last_error);
       }
     }
     if (attempt == m.policy.max_retries) break;
     const double delay = m.RetryDelay(attempt, a.retry_after);
-    log::Debug("{}: attempt {} failed ({}); retrying in {:.2f} s", m.url, attempt + 1, last_error, delay);
+    log::Debug("{}: attempt {} failed ({}); retrying in {:.2f} s", m.shown_url, attempt + 1, last_error, delay);
     ++st.retries;
     std::this_thread::sleep_for(std::chrono::duration<double>(delay));
   }
-  return Status::IOError("{}: giving up after {} attempts; last error: {}", m.url, m.policy.max_retries + 1,
+  return Status::IOError("{}: giving up after {} attempts; last error: {}", m.shown_url, m.policy.max_retries + 1,
                          last_error);
 }
 

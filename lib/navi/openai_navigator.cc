@@ -22,6 +22,7 @@
 #include "util/hash.h"
 #include "util/logging.h"
 #include "util/progress.h"
+#include "util/redact.h"
 
 namespace navidrive::navi::internal {
 namespace {
@@ -371,7 +372,7 @@ void LogStats(const NaviGenStats& stats, int64_t sent) {
 }
 
 Result<std::vector<NaviRow>> OpenAiNavigator::Generate(const std::vector<ClipInput>& clips, NaviGenStats* stats) {
-  log::Info("openai backend: {} model {} ({} clips x {} samples, concurrency {}, cache {}, prompts {})", url_,
+  log::Info("openai backend: {} model {} ({} clips x {} samples, concurrency {}, cache {}, prompts {})", RedactUrl(url_),
             o_.model, clips.size(), o_.samples, o_.concurrency, cache_.enabled() ? cache_.dir() : "off",
             templates_.source);
   work_.clear();
@@ -411,7 +412,7 @@ Status CheckOpenAiOptions(const NaviGenOptions& o) {
     return Status::InvalidArgument("--backend openai needs --model (the name the server knows the model by)");
   }
   if (o.endpoint.rfind("http://", 0) != 0 && o.endpoint.rfind("https://", 0) != 0) {
-    return Status::InvalidArgument("--endpoint '{}': expected an http:// or https:// URL", o.endpoint);
+    return Status::InvalidArgument("--endpoint '{}': expected an http:// or https:// URL", RedactUrl(o.endpoint));
   }
   if (o.samples < 1 || o.samples > 64) return Status::InvalidArgument("--samples {}: expected 1..64", o.samples);
   if (o.concurrency < 1 || o.concurrency > 256) {

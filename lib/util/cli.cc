@@ -4,6 +4,7 @@
 
 #include "util/interrupt.h"
 #include "util/logging.h"
+#include "util/redact.h"
 #include "util/version.h"
 
 namespace navidrive::cli {
@@ -89,6 +90,8 @@ std::string EffectiveOptions(const CLI::App& app) {
     if (flag.rfind("--", 0) != 0) {
       for (const std::string& l : opt->get_lnames()) flag = "--" + l;
     }
+    // A URL's credentials (an --endpoint's user:password@, ?key=) never reach the log.
+    if (value.find("://") != std::string::npos) value = RedactUrl(value);
     out += (out.empty() ? "" : " ") + flag + "=" + value;
   }
   return out;

@@ -551,6 +551,41 @@ TEST(OpenAi, EchoedApiKeyIsRedactedEverywhere) {
   }
 }
 
+// Credentials in the endpoint URL (user:password@, ?key=): the server gets them, but neither the
+// log nor the shard's error column shows them, even when the server echoes them back.
+TEST(OpenAi, EndpointCredentialsAreRedactedEverywhere) {
+  const std::string password = "sk-url-5ecret9d", query_key = "qk-5ecret8e";
+  FakeOpenAiServer server([&](int, const nlohmann::json& req) {
+    FakeReply r;
+    if (ClipOf(req) == 0) {
+      r.status = 400;
+      r.raw_body = FakeOpenAiServer::ErrorJson("bad request ?key=" + query_key + " as u:" + password, "invalid_request_error");
+    } else {
+      r.content = "Perception: clear.\n\nAction: Keep straight.\n\nReasoning: none.";
+    }
+    return r;
+  });
+  std::string endpoint = server.endpoint();  // http://127.0.0.1:<port>/v1
+  endpoint.insert(endpoint.find("://") + 3, "u:" + password + "@");
+  endpoint += "?key=" + query_key;
+  RunDir run("url_redact", 2, endpoint);
+  ::testing::internal::CaptureStderr();
+  const Status st = RunNaviGen(run.o);
+  const std::string log_text = ::testing::internal::GetCapturedStderr();
+  ASSERT_TRUE(st.ok()) << st.ToString();
+  EXPECT_EQ(server.requests(), 2) << "the query key did not reach the server's route";
+  for (const std::string& secret : {password, query_key}) {
+    EXPECT_EQ(log_text.find(secret), std::string::npos) << log_text;
+    for (const auto& v : ReadColumn(run.o.out_path, "error")) {
+      if (!v) continue;
+      EXPECT_EQ(v->find(secret), std::string::npos) << *v;
+    }
+  }
+  EXPECT_NE(log_text.find("http://[redacted]@127.0.0.1"), std::string::npos) << log_text;
+  EXPECT_NE(ReadColumn(run.o.out_path, "error")[0]->find("[redacted]"), std::string::npos);
+  EXPECT_EQ(ChatCompletionsUrl("http://h/v1?key=K#f"), "http://h/v1/chat/completions?key=K#f");
+}
+
 TEST(OpenAi, UnitPieces) {
   EXPECT_EQ(ChatCompletionsUrl("http://h:8000"), "http://h:8000/v1/chat/completions");
   EXPECT_EQ(ChatCompletionsUrl("http://h:8000/v1/"), "http://h:8000/v1/chat/completions");
