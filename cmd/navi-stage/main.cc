@@ -24,6 +24,10 @@ int main(int argc, char** argv) {
   app.add_option("--optional-in", spec.optional_inputs, "An input that may be absent, e.g. DATAROOT/can_bus (repeat)");
   app.add_option("--out", spec.outputs, "An output file or directory (repeat)")->required();
   app.add_flag("--force", spec.force, "Run even when up to date");
+  bool no_wait = false;
+  app.add_flag("--no-wait", no_wait,
+               "When another navi-stage runs this stage (the same --manifest), fail at once naming its pid instead of "
+               "waiting for it");
   // The Slurm executor (pipelines/slurm.mk) asks this on the submit host, so that a stage which is
   // up to date is never submitted.
   bool check_only = false;
@@ -36,6 +40,7 @@ int main(int argc, char** argv) {
   constexpr int kWouldRun = 3;
   tool.SetMainBody([&]() -> Status {
     if (spec.name.empty() && !spec.command.empty()) spec.name = spec.command[0];
+    spec.wait = !no_wait;
     NAVI_RETURN_IF_ERROR(spec.Check());
     if (check_only) {
       std::string reason;

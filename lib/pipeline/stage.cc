@@ -11,6 +11,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "pipeline/stage_lock.h"
 #include "util/file.h"
 #include "util/hash.h"
 #include "util/logging.h"
@@ -246,6 +247,7 @@ void RemoveStaleDirectoryOutputs(const StageSpec& spec) {
 Status RunStage(const StageSpec& spec, StageResult* result) {
   NAVI_RETURN_IF_ERROR(spec.Check());
   *result = StageResult{};
+  NAVI_ASSIGN_OR_RETURN(const auto lock, StageLock::Acquire(spec.manifest_path, spec.name, spec.wait));
   if (spec.force) {
     result->reason = "forced";
   } else {

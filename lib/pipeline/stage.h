@@ -23,6 +23,9 @@ struct StageSpec {
   std::vector<std::string> outputs;  // files or directories the command writes
   std::vector<std::string> command;  // argv; command[0] is resolved on PATH
   bool force = false;
+  // Another run of this stage (the same manifest) holds its lock (stage_lock.h): wait for it, or
+  // (false: --no-wait) fail at once naming its pid.
+  bool wait = true;
   Status Check() const;
 };
 
@@ -39,8 +42,9 @@ Result<std::string> HashPath(const std::string& path);
 // Whether the stage is up to date; `reason` says why not.
 Result<bool> IsUpToDate(const StageSpec& spec, std::string* reason);
 
-// Runs the stage unless up to date. A failing command leaves no manifest (and its exit code in
-// the result, with an error status naming the stage), so the next make run retries it.
+// Runs the stage unless up to date, holding the stage's lock throughout (one run at a time per
+// manifest). A failing command leaves no manifest (and its exit code in the result, with an error
+// status naming the stage), so the next make run retries it.
 Status RunStage(const StageSpec& spec, StageResult* result);
 
 }  // namespace navidrive::pipeline

@@ -5,7 +5,11 @@
 #include <filesystem>
 #include <fstream>
 
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include "pipeline/stage.h"
+#include "pipeline/stage_lock.h"
 #include "util/file.h"
 
 namespace navidrive::pipeline {
@@ -198,6 +202,58 @@ TEST(Stage, RerunStartsFromNoneOfThePreviousRunsDirectory) {
   EXPECT_FALSE(RunStage(spec, &r).ok());
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_EQ(ReadFileToString(s("model/notes.txt")).value(), "mine");
+}
+
+// Two runs on one manifest: the second waits for the first (it says so, naming the holder's pid)
+// and runs after it, or with --no-wait fails at once naming it; the lock file goes with the lock.
+TEST(Stage, ASecondRunOnOneManifestWaitsOrFailsNamingTheHolder) {
+  Sandbox s;
+  Write(s("in.txt"), "x\n");
+  // The waiting run, in a child forked before the lock is taken (so it holds no copy of it), its
+  // log on a pipe; it starts when told through `go`.
+  int log_pipe[2], go[2];
+  ASSERT_EQ(::pipe(log_pipe), 0);
+  ASSERT_EQ(::pipe(go), 0);
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    ::dup2(log_pipe[1], 2);
+    char start;
+    if (::read(go[0], &start, 1) != 1) ::_exit(2);
+    StageResult wr;
+    ::_exit(RunStage(CopyStage(s), &wr).ok() && wr.ran ? 0 : 1);
+  }
+  ::close(log_pipe[1]);
+  auto held = StageLock::Acquire(s("out.manifest.json"), "holder", true);
+  ASSERT_TRUE(held.ok()) << held.status().ToString();
+  StageSpec spec = CopyStage(s);
+  spec.wait = false;
+  StageResult r;
+  const Status refused = RunStage(spec, &r);
+  EXPECT_EQ(refused.code(), StatusCode::kAborted) << refused.ToString();
+  EXPECT_NE(refused.message().find("another navi-stage (pid " + std::to_string(::getpid()) + ") is running it"),
+            std::string::npos)
+      << refused.message();
+  EXPECT_EQ(Runs(s), 0);
+
+  ASSERT_EQ(::write(go[1], "g", 1), 1);
+  std::string log_text;
+  char c;
+  // Its log up to the end of the line that says it waits.
+  while (!(log_text.find("waiting for") != std::string::npos && log_text.back() == '\n') &&
+         ::read(log_pipe[0], &c, 1) == 1) {
+    log_text += c;
+  }
+  EXPECT_NE(log_text.find("waiting for navi-stage pid " + std::to_string(::getpid())), std::string::npos) << log_text;
+  EXPECT_EQ(Runs(s), 0) << "the waiting run ran its command under another's lock";
+  held->reset();  // released: the waiter goes on
+  int status = 0;
+  ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << status;
+  for (int fd : {log_pipe[0], go[0], go[1]}) ::close(fd);
+  EXPECT_EQ(Runs(s), 1);
+  EXPECT_FALSE(fs::exists(StageLock::LockPath(s("out.manifest.json"))));
+  ASSERT_TRUE(RunStage(spec, &r).ok());  // free again: --no-wait runs (up to date)
+  EXPECT_FALSE(r.ran);
 }
 
 }  // namespace
