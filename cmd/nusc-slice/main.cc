@@ -119,6 +119,9 @@ void AddImport(cli::Tool& tool, ImportFlags* f) {
   import_cmd->add_option("--max-scene-gap-ms", f->max_scene_gap_ms,
                          "With --dataroot: the farthest a keyframe may be from a record's CAM_FRONT time")
       ->capture_default_str();
+  import_cmd->add_option("--max-line-bytes", f->o.max_line_bytes,
+                         "A longer line is counted unusable, not parsed (a corrupt file or one of another kind)")
+      ->capture_default_str();
   import_cmd->add_option("--on-bad-reason", f->on_bad_reason,
                          "A reasons field that is empty, not text or over 64 kB: error (the row is unusable, named "
                          "with its line) or skip (the row is kept without reasoning and counted)")

@@ -5,6 +5,8 @@
 #include <cmath>
 #include <thread>
 
+#include "util/logging.h"
+
 namespace navidrive::driver {
 
 const char* DeviceName(Device device) { return device == Device::kCuda ? "cuda" : "cpu"; }
@@ -39,14 +41,9 @@ Result<Selection> ParseSelection(std::string_view name) {
 
 namespace {
 
-// Training's torch threads: 0 (torch's default) up to the machine's cores; more only contend (a
-// training step at --threads 1000 ran over 60 s, 7.4 s at 2).
+// Training's torch threads: 0 (torch's default) or more; TrainThreads caps them at the cores.
 Status CheckThreads(int threads) {
-  const int cores = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
-  if (threads < 0 || threads > cores) {
-    return Status::InvalidArgument("--threads must be in [0, {}] (0: the default; this machine has {} cores), not {}",
-                                   cores, cores, threads);
-  }
+  if (threads < 0) return Status::InvalidArgument("--threads must be >= 0 (0: the default), not {}", threads);
   return Status::Ok();
 }
 
@@ -90,6 +87,14 @@ Status CheckMaxStep(double max_step_m) {
 }
 
 }  // namespace
+
+int TrainThreads(int threads) {
+  const int cores = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  if (threads <= cores) return threads;
+  log::Warn("--threads {}: this machine has {} cores, and more threads only contend: training uses {}", threads,
+            cores, cores);
+  return cores;
+}
 
 Status TrainOptions::Check() const {
   if (train.clips.empty()) return Status::InvalidArgument("--clips is required");

@@ -84,6 +84,10 @@ struct TrainOptions {
   Status Check() const;
 };
 
+// The torch threads training runs with: `threads` up to the machine's cores, capped there with a
+// warning (a step at --threads 1000 on 2 cores ran over 60 s, 7.4 s at 2).
+int TrainThreads(int threads);
+
 struct TrainSummary {
   std::vector<double> step_losses;  // per optimizer step: mean NLL per target token
   std::vector<double> val_losses;   // per epoch (empty without validation)

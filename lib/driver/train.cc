@@ -145,7 +145,7 @@ Result<TrainSummary> TrainRank(const TrainOptions& o, Collective& ranks) {
 
 Result<TrainSummary> TrainChecked(const TrainOptions& o) {
   NAVI_RETURN_IF_ERROR(o.Check());
-  NAVI_RETURN_IF_ERROR(PrepareRuntime(o.device, o.threads));
+  NAVI_RETURN_IF_ERROR(PrepareRuntime(o.device, TrainThreads(o.threads)));
   Result<std::unique_ptr<Collective>> connected = Collective::Connect(o.dist, o.device);
   if (!connected.ok()) return connected.status().WithContext(fmt::format("rank {}", o.dist.rank));
   const std::unique_ptr<Collective> ranks = std::move(connected).value();

@@ -39,6 +39,7 @@ Status RetryPolicy::Check() const {
   if (!(request_timeout_s > 0) || !(connect_timeout_s > 0)) {
     return Status::InvalidArgument("--timeout-s and --connect-timeout-s must be > 0");
   }
+  if (max_reply_bytes < 1024) return Status::InvalidArgument("--max-reply-bytes {}: expected >= 1024", max_reply_bytes);
   return Status::Ok();
 }
 
@@ -256,8 +257,20 @@ namespace {
 
 std::once_flag g_curl_init;
 
+// The reply body, up to a cap: past it the transfer is stopped (CURLE_WRITE_ERROR) and marked.
+struct BodySink {
+  std::string* body;
+  int64_t max_bytes;
+  bool over = false;
+};
+
 size_t WriteBody(char* data, size_t size, size_t n, void* user) {
-  static_cast<std::string*>(user)->append(data, size * n);
+  auto* sink = static_cast<BodySink*>(user);
+  if (static_cast<int64_t>(sink->body->size() + size * n) > sink->max_bytes) {
+    sink->over = true;
+    return 0;
+  }
+  sink->body->append(data, size * n);
   return size * n;
 }
 
@@ -359,7 +372,8 @@ ChatClient::Impl::Attempt ChatClient::Impl::Post(const std::string& request_json
   curl_easy_setopt(h, CURLOPT_POSTFIELDSIZE_LARGE, static_cast<curl_off_t>(request_json.size()));
   curl_easy_setopt(h, CURLOPT_HTTPHEADER, headers);
   curl_easy_setopt(h, CURLOPT_WRITEFUNCTION, WriteBody);
-  curl_easy_setopt(h, CURLOPT_WRITEDATA, &a.body);
+  BodySink sink{&a.body, policy.max_reply_bytes};
+  curl_easy_setopt(h, CURLOPT_WRITEDATA, &sink);
   curl_easy_setopt(h, CURLOPT_HEADERFUNCTION, ReadHeader);
   curl_easy_setopt(h, CURLOPT_HEADERDATA, &a.retry_after);
   curl_easy_setopt(h, CURLOPT_ERRORBUFFER, errbuf);
@@ -372,7 +386,10 @@ ChatClient::Impl::Attempt ChatClient::Impl::Post(const std::string& request_json
   const auto t0 = std::chrono::steady_clock::now();
   a.rc = curl_easy_perform(h);
   a.latency_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  if (a.rc != CURLE_OK) {
+  if (sink.over) {
+    a.curl_error = fmt::format("the reply passed {} bytes (--max-reply-bytes): not read further", policy.max_reply_bytes);
+    a.body.clear();
+  } else if (a.rc != CURLE_OK) {
     a.curl_error = fmt::format("{} ({})", errbuf[0] ? errbuf : curl_easy_strerror(a.rc), curl_easy_strerror(a.rc));
   } else {
     curl_easy_getinfo(h, CURLINFO_RESPONSE_CODE, &a.http_status);

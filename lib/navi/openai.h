@@ -32,6 +32,9 @@ struct RetryPolicy {
   double backoff_max_s = 30.0;    // also caps a server's Retry-After (either form; logged)
   double request_timeout_s = 120.0;
   double connect_timeout_s = 10.0;
+  // A reply longer than this is cut off and the request fails (a server gone wrong, not an answer:
+  // a Navigator's reply is a few kB).
+  int64_t max_reply_bytes = 8ll << 20;
   Status Check() const;
 };
 

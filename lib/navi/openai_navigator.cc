@@ -447,6 +447,9 @@ void AddOpenAiFlags(CLI::App* app, NaviGenOptions* o) {
       ->capture_default_str();
   app->add_option("--timeout-s", o->retry.request_timeout_s, "Per-request timeout")->capture_default_str();
   app->add_option("--connect-timeout-s", o->retry.connect_timeout_s)->capture_default_str();
+  app->add_option("--max-reply-bytes", o->retry.max_reply_bytes,
+                  "Fail a request whose reply is longer than this (a server gone wrong)")
+      ->capture_default_str();
   app->add_option("--cache-dir", o->cache_dir, "Reply cache (default: navi-cache next to --out)");
   app->add_flag("--no-cache", o->no_cache, "Neither read nor write the reply cache");
   app->add_option("--image-max-side", o->image.max_side, "Resize so the longest image side is at most this")

@@ -58,13 +58,15 @@ void AddRecord(std::string_view line, ReplayTable* t) {
 }  // namespace
 
 Result<ReplayTable> LoadReplay(const std::string& path) {
-  NAVI_ASSIGN_OR_RETURN(const std::string content, ReadFileToString(path));
+  // Mapped, not copied: a file of gigabytes (a wrong --replay) costs no memory of its size.
+  NAVI_ASSIGN_OR_RETURN(const auto file, MappedFile::Open(path));
+  const std::string_view content = file->view();
   ReplayTable t;
   t.path = path;
   size_t pos = 0;
   while (pos < content.size()) {
     size_t eol = content.find('\n', pos);
-    if (eol == std::string::npos) eol = content.size();
+    if (eol == std::string_view::npos) eol = content.size();
     const std::string_view line(content.data() + pos, eol - pos);
     pos = eol + 1;
     ++t.lines;

@@ -152,6 +152,15 @@ Result<std::vector<ImportRow>> ReadRecords(const ImportOptions& o, std::string_v
   int64_t line_no = 0, unusable = 0, joined_lines = 0;
   for (std::string_view line : SplitLines(text)) {
     ++line_no;
+    if (static_cast<int64_t>(line.size()) > o.max_line_bytes) {
+      ++stats->lines;
+      ++stats->unusable["line over --max-line-bytes"];
+      if (unusable++ < kLoggedRows) {
+        log::Warn("{}:{}: unusable row: the line is {} bytes, over --max-line-bytes {}", o.jsonl_path, line_no,
+                  line.size(), o.max_line_bytes);
+      }
+      continue;
+    }
     const std::vector<std::string_view> values = SplitJsonValues(line);
     if (values.size() > 1 && joined_lines++ < kLoggedRows) {
       log::Warn("{}:{}: {} JSON values on one line (the layout is one record a line): each is read as a record",
@@ -292,19 +301,20 @@ Status ImportOptions::Check() const {
   if (jsonl_path.empty()) return Status::InvalidArgument("import-navidrive: give the JSONL file");
   if (out_dir.empty()) return Status::InvalidArgument("import-navidrive: --out DIR is required");
   if (max_scene_gap_us <= 0) return Status::InvalidArgument("--max-scene-gap-ms must be > 0");
+  if (max_line_bytes < 1) return Status::InvalidArgument("--max-line-bytes must be >= 1");
   return Status::Ok();
 }
 
 Status ImportNavidrive(const ImportOptions& o, ImportStats* stats_out) {
   NAVI_RETURN_IF_ERROR(o.Check());
-  NAVI_ASSIGN_OR_RETURN(std::string text, ReadFileToString(o.jsonl_path));
+  NAVI_ASSIGN_OR_RETURN(const auto file, MappedFile::Open(o.jsonl_path));
   NAVI_ASSIGN_OR_RETURN(std::string input_hash, HashFile(o.jsonl_path));
   std::unique_ptr<SceneFinder> scenes;
   if (!o.dataroot.empty()) {
     NAVI_ASSIGN_OR_RETURN(scenes, SceneFinder::Open(o.dataroot, o.version, o.max_scene_gap_us));
   }
   ImportStats stats;
-  NAVI_ASSIGN_OR_RETURN(const std::vector<ImportRow> rows, ReadRecords(o, text, scenes.get(), &stats));
+  NAVI_ASSIGN_OR_RETURN(const std::vector<ImportRow> rows, ReadRecords(o, file->view(), scenes.get(), &stats));
   int64_t unusable = 0;
   const std::string reasons = UnusableSummary(stats, &unusable);
   if (rows.empty()) {

@@ -70,6 +70,9 @@ struct ImportOptions {
   // A reasons field that is empty or not text: refused with its line (false), or the row kept
   // without reasoning and counted (true, --on-bad-reason skip).
   bool skip_bad_reason = false;
+  // A line longer than this is no record (a file of another kind, a corrupt one): it is counted
+  // unusable with its line number, not parsed. The file itself is read through a map, not a copy.
+  int64_t max_line_bytes = 16ll << 20;
   Status Check() const;
 };
 

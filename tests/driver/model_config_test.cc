@@ -1,6 +1,9 @@
 // The model configuration (model_config.h) and its choices' names.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <thread>
+
 #include "driver/driver.h"
 #include "driver/data/model_config.h"
 
@@ -69,10 +72,12 @@ TEST(TrainOptions, CheckNamesTheFlag) {
   EXPECT_NE(o.Check().message().find("--model mlp needs --commands"), std::string::npos);
   o.prompt.command = true, o.train.commands = "k.arrow", o.model.kind = ModelKind::kLm;
   ASSERT_TRUE(o.Check().ok()) << o.Check().ToString();
-  o.threads = 100000;  // more than any machine's cores
-  EXPECT_NE(o.Check().message().find("--threads must be in [0, "), std::string::npos) << o.Check().ToString();
+  o.threads = 100000;  // more than any machine's cores: capped at them, with a warning
+  EXPECT_TRUE(o.Check().ok()) << o.Check().ToString();
+  EXPECT_EQ(TrainThreads(100000), static_cast<int>(std::max(1u, std::thread::hardware_concurrency())));
+  EXPECT_EQ(TrainThreads(1), 1);
   o.threads = -1;
-  EXPECT_FALSE(o.Check().ok());
+  EXPECT_NE(o.Check().message().find("--threads must be >= 0"), std::string::npos) << o.Check().ToString();
   o.threads = 0;
   o.prompt.reason_from = ReasonFrom::kOtherScene;
   EXPECT_TRUE(o.Check().ok()) << o.Check().ToString();

@@ -586,6 +586,26 @@ TEST(OpenAi, EndpointCredentialsAreRedactedEverywhere) {
   EXPECT_EQ(ChatCompletionsUrl("http://h/v1?key=K#f"), "http://h/v1/chat/completions?key=K#f");
 }
 
+// A reply past --max-reply-bytes is not read further: that row fails naming the limit, the others
+// are unaffected.
+TEST(OpenAi, AnOverlongReplyIsCutOffAndNamed) {
+  FakeOpenAiServer server([&](int, const nlohmann::json& req) {
+    FakeReply r;
+    r.content = ClipOf(req) == 0 ? "Perception: " + std::string(200000, 'x')
+                                 : "Perception: clear.\n\nAction: Keep straight.\n\nReasoning: none.";
+    return r;
+  });
+  RunDir run("long_reply", 2, server.endpoint());
+  run.o.retry.max_reply_bytes = 64 << 10;
+  const Status st = RunNaviGen(run.o);
+  ASSERT_TRUE(st.ok()) << st.ToString();
+  const auto errors = ReadColumn(run.o.out_path, "error");
+  ASSERT_EQ(errors.size(), 2u);
+  ASSERT_TRUE(errors[0].has_value());
+  EXPECT_NE(errors[0]->find("the reply passed 65536 bytes (--max-reply-bytes)"), std::string::npos) << *errors[0];
+  EXPECT_FALSE(errors[1].has_value()) << *errors[1];
+}
+
 TEST(OpenAi, UnitPieces) {
   EXPECT_EQ(ChatCompletionsUrl("http://h:8000"), "http://h:8000/v1/chat/completions");
   EXPECT_EQ(ChatCompletionsUrl("http://h:8000/v1/"), "http://h:8000/v1/chat/completions");

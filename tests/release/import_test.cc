@@ -284,5 +284,25 @@ TEST(Import, JoinedLinesLineEndsAndAByteOrderMarkLoseNoRecord) {
   EXPECT_EQ(stats.unusable["malformed JSON"], 1);
 }
 
+// A line past --max-line-bytes is counted unusable with its line, not parsed; the others import.
+TEST(Import, AnOverlongLineIsCountedNotParsed) {
+  std::string past, fut;
+  for (int i = 0; i < 4; ++i) past += (i ? ", " : "") + fmt::format("({:.2f}, 0.00, 0.00)", -2.5 * (4 - i));
+  for (int i = 0; i < 12; ++i) fut += (i ? ", " : "") + fmt::format("({:.2f}, 0.00, 0.00)", 2.5 * (i + 1));
+  const std::string extra = R"(, "command": "<Keep_Straight>", "reasons": [")" + std::string(3000, 'r') + R"("])";
+  const std::string dir = TempDir("long_line");
+  ImportOptions o;
+  o.jsonl_path = dir + "/in.jsonl";
+  o.out_dir = dir + "/out";
+  o.max_line_bytes = 2000;
+  const std::string ok = R"(, "command": "<Keep_Straight>", "reasons": ["Perception: clear road."])";
+  std::ofstream(o.jsonl_path) << Record("a", past, fut, ok) << Record("b", past, fut, extra);
+  ImportStats stats;
+  ASSERT_TRUE(ImportNavidrive(o, &stats).ok());
+  EXPECT_EQ(stats.lines, 2);
+  EXPECT_EQ(stats.rows, 1);
+  EXPECT_EQ(stats.unusable["line over --max-line-bytes"], 1);
+}
+
 }  // namespace
 }  // namespace navidrive::release
