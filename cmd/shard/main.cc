@@ -101,13 +101,29 @@ struct CatOptions {
   int64_t offset = 0;
   int64_t limit = -1;
   bool union_runs = false;
+  // The flags given on the command line, of those that apply to one mode only.
+  std::vector<std::string> print_flags;  // --format, --offset, --limit
+  std::vector<std::string> out_flags;    // --union, --compression, --batch-rows
+  Status Check() const;
 };
 
-Status WriteCat(const CatOptions& o) {
-  if (o.offset != 0 || o.limit != -1) {
-    return Status::InvalidArgument("--offset and --limit choose rows to print; --out writes every row of "
-                                   "every file (drop them, or print the rows instead)");
+// A flag of the other mode is a usage error naming both, never silently ignored.
+Status CatOptions::Check() const {
+  if (limit < -1) return Status::InvalidArgument("--limit must be -1 (all rows) or >= 0, not {}", limit);
+  if (!out.empty() && !print_flags.empty()) {
+    return Status::InvalidArgument("{} chooses how rows are printed; --out writes every row of every file as a "
+                                   "shard (drop {}, or print the rows instead)",
+                                   print_flags.front(), print_flags.front());
   }
+  if (out.empty() && !out_flags.empty()) {
+    return Status::InvalidArgument("{} applies to the shard --out writes; without --out the rows are printed (give "
+                                   "--out FILE, or drop {})",
+                                   out_flags.front(), out_flags.front());
+  }
+  return Status::Ok();
+}
+
+Status WriteCat(const CatOptions& o) {
   std::vector<FlagPath> inputs;
   for (const std::string& f : o.files) inputs.push_back({"input", f});
   NAVI_RETURN_IF_ERROR(CheckOutputsDistinct({{"--out", o.out}}, inputs));
@@ -120,6 +136,7 @@ Status WriteCat(const CatOptions& o) {
 }
 
 Status PrintCat(const CatOptions& o) {
+  NAVI_RETURN_IF_ERROR(o.Check());
   if (!o.out.empty()) return WriteCat(o);
   DumpOptions dump;
   dump.format = ParseRowFormat(o.format);
@@ -147,6 +164,14 @@ void AddCat(cli::Tool& tool, CatOptions* o) {
                 "output lists each source's metadata under navidrive.union_sources");
   cmd->add_option("--compression", o->compression, "With --out: none, zstd or lz4")->capture_default_str();
   cmd->add_option("--batch-rows", o->batch_rows, "With --out: rows per record batch")->capture_default_str();
+  cmd->parse_complete_callback([o, cmd] {
+    for (const char* flag : {"--format", "--offset", "--limit"}) {
+      if (cmd->count(flag) > 0) o->print_flags.emplace_back(flag);
+    }
+    for (const char* flag : {"--union", "--compression", "--batch-rows"}) {
+      if (cmd->count(flag) > 0) o->out_flags.emplace_back(flag);
+    }
+  });
 }
 
 // ---- stats, validate ----

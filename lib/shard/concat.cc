@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <map>
+#include <string_view>
 
 #include <nlohmann/json.hpp>
 
@@ -54,6 +55,27 @@ Status WriteConcatenation(const std::vector<std::unique_ptr<ShardReader>>& reade
   return writer->Finish();
 }
 
+// Every token in one input only, and once: a concatenation or a union of the same file twice, or
+// of a whole run and one of its parts, would repeat rows under one token. (Shards without a token
+// column are not keyed, and pass.)
+Status CheckDistinctTokens(const std::vector<std::unique_ptr<ShardReader>>& readers, std::string_view what) {
+  std::map<std::string, std::string, std::less<>> source_of_token;
+  for (const auto& r : readers) {
+    if (r->schema().FieldIndex("token") < 0) continue;
+    NAVI_ASSIGN_OR_RETURN(auto tokens, ReadStringColumn(*r, "token"));
+    for (size_t row = 0; row < tokens.size(); ++row) {
+      if (!tokens[row]) continue;
+      auto [it, added] = source_of_token.emplace(*tokens[row], r->path());
+      if (!added) {
+        return Status::InvalidData("token {} is in both {} and {} (its row {}): {} joins distinct rows (a file, "
+                                   "or a whole run and one of its parts, given twice?)",
+                                   *tokens[row], it->second, r->path(), row, what);
+      }
+    }
+  }
+  return Status::Ok();
+}
+
 }  // namespace
 
 Status UnionShards(const std::vector<std::string>& inputs, const std::string& out_path, const WriterOptions& options) {
@@ -61,24 +83,16 @@ Status UnionShards(const std::vector<std::string>& inputs, const std::string& ou
   ReaderOptions read_options;
   read_options.check_utf8 = true;
   std::vector<std::unique_ptr<ShardReader>> readers;
-  std::map<std::string, std::string> source_of_token;
   nlohmann::ordered_json sources = nlohmann::ordered_json::array();
   for (const std::string& path : inputs) {
     NAVI_ASSIGN_OR_RETURN(auto r, ShardReader::Open(path, read_options));
     if (!readers.empty()) NAVI_RETURN_IF_ERROR(CheckSameSchema(*readers[0], *r));
-    if (r->schema().FieldIndex("token") >= 0) {
-      NAVI_ASSIGN_OR_RETURN(auto tokens, ReadStringColumn(*r, "token"));
-      for (const auto& t : tokens) {
-        if (!t) continue;
-        auto [it, added] = source_of_token.emplace(*t, path);
-        if (!added) return Status::InvalidData("token {} is in both {} and {}: a union joins disjoint rows", *t, it->second, path);
-      }
-    }
     nlohmann::ordered_json meta = nlohmann::ordered_json::object();
     for (const auto& [k, v] : r->schema().metadata) meta[k] = v;
     sources.push_back({{"path", path}, {"rows", r->num_rows()}, {"metadata", meta}});
     readers.push_back(std::move(r));
   }
+  NAVI_RETURN_IF_ERROR(CheckDistinctTokens(readers, "a union"));
   // The first source's schema, its run metadata replaced by every source's: the union was made by
   // none of their runs alone.
   Schema schema = readers[0]->schema();
@@ -126,6 +140,7 @@ Status ConcatShards(const std::vector<std::string>& inputs, const std::string& o
     }
     readers.push_back(std::move(r));
   }
+  NAVI_RETURN_IF_ERROR(CheckDistinctTokens(readers, "a concatenation"));
   // Parts of a sharded run must be all of 0/N .. N-1/N, in order; the merged file is whole.
   Schema merged_schema = readers[0]->schema();
   const auto first_part = merged_schema.GetMetadata(kMetaPart);

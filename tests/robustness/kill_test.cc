@@ -109,6 +109,9 @@ class KillTest : public ::testing::Test {
         Bin("nusc-slice") + " -q --dataroot " + in + "root --version v1.0-mini --out " + in + "clips.arrow",
         Bin("command-labeler") + " -q --clips " + in + "clips.arrow --out " + in + "commands.arrow",
         Bin("navi-gen") + " -q --clips " + in + "clips.arrow --out " + in + "reasons.arrow",
+        // two parts of one run, for shard cat (which refuses a file given twice)
+        Bin("navi-gen") + " -q --clips " + in + "clips.arrow --shard 0/2 --out " + in + "reasons_0.arrow",
+        Bin("navi-gen") + " -q --clips " + in + "clips.arrow --shard 1/2 --out " + in + "reasons_1.arrow",
         Bin("action-fit") + " -q --clips " + in + "clips.arrow --out " + in + "actions.arrow",
         Bin("action-fit") + " -q integrate --actions " + in + "actions.arrow --clips " + in + "clips.arrow --out " +
             in + "predictions.arrow",
@@ -468,11 +471,11 @@ const std::vector<FileWriter>& FileWriters() {
        {"paper.jsonl"}},
       {"shard_cat_out",
        [](const std::string& o, const In& in) {
-         return KillCase{Bin("shard") + " cat --out " + o + "/cat.arrow --compression zstd " + in("clips.arrow") + " " +
-                             in("clips.arrow"),
+         return KillCase{Bin("shard") + " cat --out " + o + "/cat.arrow --compression zstd " + in("reasons_0.arrow") +
+                             " " + in("reasons_1.arrow"),
                          {o + "/cat.arrow"}};
        },
-       {"clips.arrow"}},
+       {"reasons_0.arrow", "reasons_1.arrow"}},
   };
   return writers;
 }

@@ -381,13 +381,15 @@ TEST_F(ToolFuzz, IntegrateWritesNoNanTrajectory) {
 
 // A failed split left train_clips.arrow and val_clips.arrow behind; so could a killed one.
 TEST_F(ToolFuzz, FailedSplitLeavesNothing) {
-  const ToolRun twice = RunTool("shard", "cat --out " + dir_ + "/twice.arrow " + seeds_->Path("commands.arrow") + " " +
-                                             seeds_->Path("commands.arrow"));
-  ASSERT_EQ(twice.exit_code, 0) << twice.err;
+  // A reasons shard of half the clips: not row-aligned with them (shard cat of one file twice, the
+  // way this was made before, is refused now).
+  const ToolRun half = RunTool("navi-gen", "-q --clips " + seeds_->Path("clips.arrow") + " --shard 0/2 --out " + dir_ +
+                                               "/half.arrow");
+  ASSERT_EQ(half.exit_code, 0) << half.err;
   const ToolRun run = RunTool("driver-sft", "split " + seeds_->Path("clips.arrow") + " " + dir_ +
-                                                "/twice.arrow --val-scenes 1 --out-dir " + dir_ + "/sp");
+                                                "/half.arrow --val-scenes 1 --out-dir " + dir_ + "/sp");
   EXPECT_EQ(run.exit_code, 1) << run.err;
-  EXPECT_NE(run.err.find(dir_ + "/twice.arrow"), std::string::npos) << run.err;
+  EXPECT_NE(run.err.find(dir_ + "/half.arrow"), std::string::npos) << run.err;
   EXPECT_FALSE(fs::exists(dir_ + "/sp"));
   EXPECT_FALSE(HasTemp(dir_ + "/sp"));
 }

@@ -282,5 +282,31 @@ TEST(ShardToolAttack, UnionJoinsRunsAndRefusesSharedTokens) {
   EXPECT_EQ(std::count(head.out.begin(), head.out.end(), '\n'), 5) << head.out;
 }
 
+// shard cat --out of one file twice would write every row twice under one token: refused, naming
+// the token and both files. A flag of the other mode (printing / writing) is a usage error.
+TEST(ShardToolAttack, CatRefusesRepeatedTokensAndFlagsOfTheOtherMode) {
+  const std::string dir = TestDir("cat_twice");
+  std::filesystem::create_directories(dir);
+  const std::string clips = ClipsWith(dir, 1.0);
+  const ToolRun twice = RunTool("shard", "cat --out " + dir + "/m.arrow " + clips + " " + clips);
+  EXPECT_EQ(twice.exit_code, 1) << twice.err;
+  EXPECT_NE(twice.err.find("token tok0 is in both " + clips + " and " + clips), std::string::npos) << twice.err;
+  EXPECT_FALSE(std::filesystem::exists(dir + "/m.arrow"));
+  const std::vector<std::pair<std::string, std::string>> misuse = {
+      {"cat --format csv --out " + dir + "/m.arrow " + clips, "--format chooses how rows are printed"},
+      {"cat --union " + clips, "--union applies to the shard --out writes"},
+      {"cat --compression zstd " + clips, "--compression applies to the shard --out writes"},
+      {"cat --batch-rows 2 " + clips, "--batch-rows applies to the shard --out writes"},
+      {"cat --limit -2 " + clips, "--limit must be -1 (all rows) or >= 0, not -2"},
+  };
+  for (const auto& [args, message] : misuse) {
+    const ToolRun run = RunTool("shard", args);
+    EXPECT_EQ(run.exit_code, 2) << args << ": " << run.err;
+    EXPECT_NE(run.err.find(message), std::string::npos) << args << ": " << run.err;
+    EXPECT_TRUE(run.out.empty()) << args << ": printed rows";
+  }
+  EXPECT_FALSE(std::filesystem::exists(dir + "/m.arrow"));
+}
+
 }  // namespace
 }  // namespace navidrive::robustness
