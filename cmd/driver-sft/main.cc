@@ -77,6 +77,7 @@ struct TrainFlags {
               reason_from = "own";
   int vocab = 0, layers = 0, width = 0, heads = 0, context = 0, ego_tokens = -1, dist_timeout_s = 60;
   double max_step_m = driver::kDefaultMaxStepM;
+  CLI::Option* reason_flag = nullptr;  // --reason / --no-reason, to tell a given --reason from the default
 };
 
 Result<driver::TrainOptions> TrainOptionsFrom(const TrainFlags& f) {
@@ -99,6 +100,10 @@ Result<driver::TrainOptions> TrainOptionsFrom(const TrainFlags& f) {
   NAVI_ASSIGN_OR_RETURN(o.step, driver::ParseTrainStep(f.step));
   NAVI_ASSIGN_OR_RETURN(o.dist, driver::DistributedFromEnvironment());
   o.dist.timeout_s = f.dist_timeout_s;
+  if (o.model.kind == driver::ModelKind::kMlp && f.reason_flag->count() > 0 && o.prompt.reason) {
+    return Status::InvalidArgument("--reason puts reasoning into the LM's prompt; --model mlp reads only the ego "
+                                   "state and the command (drop --reason, or train --model lm)");
+  }
   NAVI_RETURN_IF_ERROR(o.Check());
   return o;
 }
@@ -116,6 +121,7 @@ Status RunTrain(const TrainFlags& f) {
 void AddTrainFlags(CLI::App* t, TrainFlags* f) {
   AddShardFlags(t, &f->o.train, true);
   AddPromptFlags(t, &f->o.prompt, &f->target, &f->reason_from);
+  f->reason_flag = t->get_option("--reason");
   t->add_option("--val-clips", f->o.val.clips, "Validation clips shard (validation loss per epoch)");
   t->add_option("--val-commands", f->o.val.commands, "Validation commands shard");
   t->add_option("--val-reasons", f->o.val.reasons, "Validation reasons shard");
@@ -186,6 +192,7 @@ struct PredictFlags {
   std::string select = "risk", device = "cpu", decoder = "shared-prefix";
   double max_step_m = 0;
   CLI::Option* max_step_flag = nullptr;
+  CLI::Option* select_flag = nullptr;
   std::vector<std::string> models;
 };
 
@@ -199,6 +206,11 @@ Result<driver::PredictOptions> PredictOptionsFrom(const PredictFlags& f) {
   NAVI_ASSIGN_OR_RETURN(o.device, driver::ParseDevice(f.device));
   NAVI_ASSIGN_OR_RETURN(o.decoder, driver::ParseDecoder(f.decoder));
   if (f.max_step_flag->count() > 0) o.max_step_m = f.max_step_m;
+  if (f.select_flag->count() > 0 && o.samples == 0) {
+    return Status::InvalidArgument("--select {} chooses candidates from --samples M; without --samples there is "
+                                   "nothing to choose from (give --samples, or drop --select)",
+                                   f.select);
+  }
   NAVI_RETURN_IF_ERROR(o.Check());
   return o;
 }
@@ -227,7 +239,7 @@ void AddPredictFlags(CLI::App* p, PredictFlags* f) {
                 "Decode M >= K samples per clip and write K candidates chosen from them: candidate 0 their "
                 "coordinate-wise median, 1..K-1 by --select (replaces --greedy-first; 0: off)")
       ->capture_default_str();
-  p->add_option("--select", f->select,
+  f->select_flag = p->add_option("--select", f->select,
                 "With --samples: risk = the K-1 candidates (from the cluster means and the samples) that lower the "
                 "mean at-time L2 at 1/2/3 s the samples expect when each, as the truth, picks its nearest by ADE "
                 "(4-6 s are not charged and come out worse), then (waypoint targets) each one's first 3 s the "

@@ -42,7 +42,25 @@ void AddBackendFlag(CLI::App& app, navi::NaviGenOptions* o) {
       ->check(CLI::IsMember(names));
 }
 
-void AddGenerateFlags(CLI::App& app, navi::NaviGenOptions* o) {
+// The flags each backend added, to refuse those of a backend other than the chosen one.
+using BackendFlags = std::vector<std::pair<navi::Backend, std::vector<const CLI::Option*>>>;
+
+// A flag of another backend (--samples with --backend grounded) is a usage error, not ignored.
+Status CheckBackendFlags(const BackendFlags& flags, navi::Backend chosen) {
+  for (const auto& [backend, options] : flags) {
+    if (backend == chosen) continue;
+    for (const CLI::Option* opt : options) {
+      if (opt->count() == 0) continue;
+      return Status::InvalidArgument("{} is a flag of --backend {}; this run's backend is {} (drop {}, or give "
+                                     "--backend {})",
+                                     opt->get_name(), navi::BackendName(backend), navi::BackendName(chosen),
+                                     opt->get_name(), navi::BackendName(backend));
+    }
+  }
+  return Status::Ok();
+}
+
+void AddGenerateFlags(CLI::App& app, navi::NaviGenOptions* o, BackendFlags* backend_flags) {
   app.add_option("--clips", o->clips_path, "Clips shard");
   app.add_option("--commands", o->commands_path,
                  "Commands shard for the prompt's route instruction (default: the endpoint rule on wp_future)")
@@ -51,7 +69,11 @@ void AddGenerateFlags(CLI::App& app, navi::NaviGenOptions* o) {
   AddBackendFlag(app, o);
   app.add_option("--dataroot", o->dataroot, "nuScenes dataroot the clips' image paths are relative to");
   for (const navi::NavigatorEntry& e : navi::Navigators()) {
-    if (e.add_flags) e.add_flags(&app, o);
+    if (!e.add_flags) continue;
+    const size_t before = app.get_options().size();
+    e.add_flags(&app, o);
+    const auto all = app.get_options();
+    backend_flags->emplace_back(e.backend, std::vector<const CLI::Option*>(all.begin() + before, all.end()));
   }
   app.add_flag("--strict", o->strict, "Fail (writing nothing) when any clip has an error instead of marking it");
   cli::Tool::AddShardFlag(&app, &o->shard);
@@ -62,8 +84,12 @@ void AddGenerateFlags(CLI::App& app, navi::NaviGenOptions* o) {
 int main(int argc, char** argv) {
   cli::Tool tool("navi-gen", Description());
   navi::NaviGenOptions o;
-  AddGenerateFlags(tool.app(), &o);
-  tool.SetMainBody([&]() { return navi::RunNaviGen(o); });
+  BackendFlags backend_flags;
+  AddGenerateFlags(tool.app(), &o, &backend_flags);
+  tool.SetMainBody([&]() -> Status {
+    NAVI_RETURN_IF_ERROR(CheckBackendFlags(backend_flags, o.backend));
+    return navi::RunNaviGen(o);
+  });
 
   navi::ScoreOptions score;
   CLI::App* score_cmd = tool.AddSubcommand(

@@ -73,6 +73,10 @@ Status CheckInputs(const TrainOptions& o) {
     return Status::InvalidArgument("--commands is required with --command (or pass --no-command)");
   }
   if (!lm && o.train.commands.empty()) return Status::InvalidArgument("--model mlp needs --commands (its one-hot input)");
+  if (!lm && o.prompt.target == Target::kActions) {
+    return Status::InvalidArgument("--target actions is the LM's: --model mlp predicts waypoints from the ego state "
+                                   "and the command (drop --target actions, or train --model lm)");
+  }
   if (o.prompt.target == Target::kActions && o.train.actions.empty()) {
     return Status::InvalidArgument("--actions is required with --target actions");
   }

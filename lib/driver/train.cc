@@ -110,6 +110,16 @@ void WarnOfTruthOverBound(const TrainOptions& o, const TrainingSet& data) {
   if (!warning.empty()) log::Warn("{}", warning);
 }
 
+// Shards the ego-MLP does not read (a pipeline passes the same ones to every model kind): said,
+// so that nobody takes them for used.
+void WarnOfUnreadShards(const TrainOptions& o) {
+  if (o.model.kind != ModelKind::kMlp) return;
+  for (const auto& [flag, path] : {std::pair{"--reasons", &o.train.reasons}, {"--actions", &o.train.actions},
+                                   {"--val-reasons", &o.val.reasons}, {"--val-actions", &o.val.actions}}) {
+    if (!path->empty()) log::Warn("{} {}: not read: --model mlp reads only the ego state and the command", flag, *path);
+  }
+}
+
 // What every rank must share to train one model: the model and prompt options, the schedule,
 // and the examples themselves (each rank reads the shards on its own).
 std::string TrainingFingerprint(const TrainOptions& o, const TrainingSet& data) {
@@ -127,7 +137,10 @@ Result<TrainSummary> TrainRank(const TrainOptions& o, Collective& ranks) {
   const std::unique_ptr<DriverModel> model = MakeDriverModel(o.model.kind);
   const bool was_complete = o.resume && IsCompleteModelDir(o.out_dir);
   NAVI_ASSIGN_OR_RETURN(const TrainingSet data, LoadTrainingSet(o, model->TrainingPrompt(o), ranks.root()));
-  if (ranks.root()) WarnOfTruthOverBound(o, data);
+  if (ranks.root()) {
+    WarnOfTruthOverBound(o, data);
+    WarnOfUnreadShards(o);
+  }
   NAVI_RETURN_IF_ERROR(ranks.Agree("training options and examples", TrainingFingerprint(o, data)));
   Result<TrainSummary> summary = model->Train(o, data, ranks);
   if (!summary.ok()) {

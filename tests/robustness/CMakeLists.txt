@@ -3,7 +3,7 @@
 # row or token, never in a shard that looks fine.
 navidrive_test(robustness_test SOURCES tool_run.cc value_attacks_test.cc
                LIBS navidrive_synth navidrive_shard nlohmann_json::nlohmann_json)
-add_dependencies(robustness_test nusc-slice command-labeler action-fit shard eval-l2)
+add_dependencies(robustness_test nusc-slice command-labeler action-fit shard eval-l2 driver-sft navi-gen navi-stage)
 
 # Path attacks (an output that is an input under another spelling, outputs that collide, a manifest
 # that is an input or an output) and message attacks (missing inputs, a child's signal, a BOM, kills

@@ -308,5 +308,30 @@ TEST(ShardToolAttack, CatRefusesRepeatedTokensAndFlagsOfTheOtherMode) {
   EXPECT_FALSE(std::filesystem::exists(dir + "/m.arrow"));
 }
 
+// A flag that does not apply to the chosen mode, or a value out of its range, is a usage error
+// (exit 2) that names the flag, never silently ignored.
+TEST(ToolAttack, FlagsOfAnotherModeAndValuesOutOfRangeAreUsageErrors) {
+  const std::string dir = TestDir("flags_of_another_mode");
+  const std::string clips = ClipsWith(dir, 1.0);
+  ASSERT_EQ(RunTool("command-labeler", "-q --clips " + clips + " --out " + dir + "/k.arrow").exit_code, 0);
+  const std::string k = dir + "/k.arrow", train = "train --model mlp --clips " + clips + " --commands " + k;
+  const std::vector<std::pair<std::string, std::pair<std::string, std::string>>> attacks = {
+      {"driver-sft", {train + " --target actions --actions " + k + " --out " + dir + "/m1",
+                      "--target actions is the LM's"}},
+      {"driver-sft", {train + " --reason --reasons " + k + " --out " + dir + "/m2", "--reason puts reasoning"}},
+      {"driver-sft", {"predict --model " + dir + "/m0 --clips " + clips + " --select clusters --out " + dir + "/p.arrow",
+                      "--select clusters chooses candidates from --samples"}},
+      {"navi-gen", {"--clips " + clips + " --samples 0 --out " + dir + "/r.arrow",
+                    "--samples is a flag of --backend openai; this run's backend is grounded"}},
+      {"navi-gen", {"--clips " + clips + " --concurrency -3 --out " + dir + "/r.arrow", "--concurrency is a flag of"}},
+  };
+  for (const auto& [tool, attack] : attacks) {
+    const ToolRun run = RunTool(tool, attack.first);
+    EXPECT_EQ(run.exit_code, 2) << tool << " " << attack.first << ": " << run.err;
+    EXPECT_NE(run.err.find(attack.second), std::string::npos) << tool << " " << attack.first << ": " << run.err;
+  }
+  for (const char* out : {"m1", "m2", "p.arrow", "r.arrow", "rep"}) EXPECT_FALSE(std::filesystem::exists(dir + "/" + out)) << out;
+}
+
 }  // namespace
 }  // namespace navidrive::robustness
