@@ -71,6 +71,11 @@ Result<std::unique_ptr<PredictionsReader>> PredictionsReader::Open(const std::st
   options.check_utf8 = true;  // tokens a stage copies into its output
   NAVI_ASSIGN_OR_RETURN(r->shard_, shard::ShardReader::Open(path, options));
   NAVI_ASSIGN_OR_RETURN(r->token_, r->shard_->ColumnIndex("token"));
+  // A shard of another kind (clips, commands) given as predictions: say what it is.
+  const auto kind = r->shard_->schema().GetMetadata(shard::kMetaSchema);
+  if (kind && *kind != "predictions" && r->shard_->schema().FieldIndex("waypoints") < 0) {
+    return Status::InvalidData("{}: is a {} shard, not a predictions shard (no column 'waypoints')", path, *kind);
+  }
   NAVI_ASSIGN_OR_RETURN(r->waypoints_, r->shard_->ColumnIndex("waypoints"));
   NAVI_RETURN_IF_ERROR(CheckSchema(r->shard_->schema(), path, r->token_, r->waypoints_));
   return r;

@@ -50,6 +50,12 @@ Status EvalOptions::Check() const {
     return Status::InvalidArgument("--name given {} times for {} --predictions", names.size(),
                                    predictions_paths.size());
   }
+  for (const std::string& name : names) {
+    if (name.find_first_not_of(" \t") == std::string::npos) {
+      return Status::InvalidArgument("--name '{}': a model's name is the row label of every table: give some text",
+                                     name);
+    }
+  }
   if (min_by == Selection::kSingle) return Status::InvalidArgument("--min-by must be ade or fde");
   if (k < 0) return Status::InvalidArgument("--k must be >= 0");
   if (!(failure_threshold_m > 0)) return Status::InvalidArgument("--failure-threshold-m must be > 0");

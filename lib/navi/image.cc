@@ -20,6 +20,7 @@ Status ImageEncodeOptions::Check() const {
   if (jpeg_quality < 1 || jpeg_quality > 100) {
     return Status::InvalidArgument("--jpeg-quality {}: expected 1..100", jpeg_quality);
   }
+  if (max_file_bytes < 1) return Status::InvalidArgument("--max-image-bytes {}: expected >= 1", max_file_bytes);
   return Status::Ok();
 }
 

@@ -31,6 +31,10 @@ Status StageSpec::Check() const {
   for (const std::string& in : inputs) others.push_back({"--in", in});
   for (const std::string& in : optional_inputs) others.push_back({"--optional-in", in});
   for (const std::string& out : outputs) others.push_back({"--out", out});
+  std::vector<FlagPath> ins, outs;
+  for (const std::string& in : inputs) ins.push_back({"--in", in});
+  for (const std::string& out : outputs) outs.push_back({"--out", out});
+  NAVI_RETURN_IF_ERROR(CheckOutputsDistinct(outs, ins));
   for (const FlagPath& other : others) {
     if (SameFile(manifest_path, other.path)) {
       return Status::InvalidArgument("--manifest {} is the same file as {} {}", manifest_path, other.flag, other.path);

@@ -84,7 +84,8 @@ Status ParseToken(value& v, NavidriveRecord* rec, SeenFields* seen) {
     return Bad("token", e);
   }
   rec->token = std::string(s);
-  seen->token = !rec->token.empty();
+  if (rec->token.empty()) return Status::InvalidData("field 'token' is present but empty");
+  seen->token = true;
   return Status::Ok();
 }
 

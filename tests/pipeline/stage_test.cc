@@ -256,5 +256,15 @@ TEST(Stage, ASecondRunOnOneManifestWaitsOrFailsNamingTheHolder) {
   EXPECT_FALSE(r.ran);
 }
 
+TEST(Stage, AnInputThatIsAnOutputIsRefused) {
+  Sandbox s;
+  Write(s("in.txt"), "x\n");
+  StageSpec spec = CopyStage(s);
+  spec.outputs = {s("./in.txt")};
+  const Status st = spec.Check();
+  EXPECT_EQ(st.code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(st.message().find("is the same file as --in"), std::string::npos) << st.message();
+}
+
 }  // namespace
 }  // namespace navidrive::pipeline

@@ -304,5 +304,23 @@ TEST(Import, AnOverlongLineIsCountedNotParsed) {
   EXPECT_EQ(stats.unusable["line over --max-line-bytes"], 1);
 }
 
+// A token that is there but empty is named as such, not as a missing field.
+TEST(Import, AnEmptyTokenIsNotAMissingOne) {
+  std::string past, fut;
+  for (int i = 0; i < 4; ++i) past += (i ? ", " : "") + fmt::format("({:.2f}, 0.00, 0.00)", -2.5 * (4 - i));
+  for (int i = 0; i < 12; ++i) fut += (i ? ", " : "") + fmt::format("({:.2f}, 0.00, 0.00)", 2.5 * (i + 1));
+  const std::string extra = R"(, "command": "<Keep_Straight>", "reasons": ["Perception: clear road."])";
+  const std::string dir = TempDir("empty_token");
+  ImportOptions o;
+  o.jsonl_path = dir + "/in.jsonl";
+  o.out_dir = dir + "/out";
+  std::ofstream(o.jsonl_path) << Record("", past, fut, extra) << Record("b", past, fut, extra);
+  ImportStats stats;
+  ASSERT_TRUE(ImportNavidrive(o, &stats).ok());
+  EXPECT_EQ(stats.rows, 1);
+  EXPECT_EQ(stats.unusable["malformed token"], 1);
+  EXPECT_EQ(stats.unusable.count("missing token"), 0u);
+}
+
 }  // namespace
 }  // namespace navidrive::release

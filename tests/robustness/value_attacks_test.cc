@@ -324,6 +324,12 @@ TEST(ToolAttack, FlagsOfAnotherModeAndValuesOutOfRangeAreUsageErrors) {
       {"navi-gen", {"--clips " + clips + " --samples 0 --out " + dir + "/r.arrow",
                     "--samples is a flag of --backend openai; this run's backend is grounded"}},
       {"navi-gen", {"--clips " + clips + " --concurrency -3 --out " + dir + "/r.arrow", "--concurrency is a flag of"}},
+      {"navi-gen", {"--clips " + clips + " --backend openai --model m --max-image-bytes -1 --out " + dir + "/r.arrow",
+                    "--max-image-bytes -1: expected >= 1"}},
+      {"eval-l2", {"--clips " + clips + " --predictions " + clips + " --name '' --out " + dir + "/rep",
+                   "--name '': a model's name"}},
+      {"navi-stage", {"--manifest " + dir + "/m.json --in " + clips + " --out " + dir + "/./clips.arrow -- true",
+                      "is the same file as --in"}},
   };
   for (const auto& [tool, attack] : attacks) {
     const ToolRun run = RunTool(tool, attack.first);
@@ -331,6 +337,10 @@ TEST(ToolAttack, FlagsOfAnotherModeAndValuesOutOfRangeAreUsageErrors) {
     EXPECT_NE(run.err.find(attack.second), std::string::npos) << tool << " " << attack.first << ": " << run.err;
   }
   for (const char* out : {"m1", "m2", "p.arrow", "r.arrow", "rep"}) EXPECT_FALSE(std::filesystem::exists(dir + "/" + out)) << out;
+  // A shard of another kind as --predictions: said what it is, not only which column it lacks.
+  const ToolRun kind = RunTool("eval-l2", "--clips " + clips + " --predictions " + k + " --out " + dir + "/rep");
+  EXPECT_EQ(kind.exit_code, 1) << kind.err;
+  EXPECT_NE(kind.err.find(k + ": is a commands shard, not a predictions shard"), std::string::npos) << kind.err;
 }
 
 }  // namespace
