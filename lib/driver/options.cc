@@ -5,6 +5,8 @@
 #include <cmath>
 #include <thread>
 
+#include "util/logging.h"
+
 namespace navidrive::driver {
 
 const char* DeviceName(Device device) { return device == Device::kCuda ? "cuda" : "cpu"; }
@@ -39,14 +41,9 @@ Result<Selection> ParseSelection(std::string_view name) {
 
 namespace {
 
-// Training's torch threads: 0 (torch's default) up to the machine's cores; more only contend (a
-// training step at --threads 1000 ran over 60 s, 7.4 s at 2).
+// Training's torch threads: 0 (torch's default) or more; TrainThreads caps them at the cores.
 Status CheckThreads(int threads) {
-  const int cores = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
-  if (threads < 0 || threads > cores) {
-    return Status::InvalidArgument("--threads must be in [0, {}] (0: the default; this machine has {} cores), not {}",
-                                   cores, cores, threads);
-  }
+  if (threads < 0) return Status::InvalidArgument("--threads must be >= 0 (0: the default), not {}", threads);
   return Status::Ok();
 }
 
@@ -76,6 +73,10 @@ Status CheckInputs(const TrainOptions& o) {
     return Status::InvalidArgument("--commands is required with --command (or pass --no-command)");
   }
   if (!lm && o.train.commands.empty()) return Status::InvalidArgument("--model mlp needs --commands (its one-hot input)");
+  if (!lm && o.prompt.target == Target::kActions) {
+    return Status::InvalidArgument("--target actions is the LM's: --model mlp predicts waypoints from the ego state "
+                                   "and the command (drop --target actions, or train --model lm)");
+  }
   if (o.prompt.target == Target::kActions && o.train.actions.empty()) {
     return Status::InvalidArgument("--actions is required with --target actions");
   }
@@ -91,9 +92,20 @@ Status CheckMaxStep(double max_step_m) {
 
 }  // namespace
 
+int TrainThreads(int threads) {
+  const int cores = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  if (threads <= cores) return threads;
+  log::Warn("--threads {}: this machine has {} cores, and more threads only contend: training uses {}", threads,
+            cores, cores);
+  return cores;
+}
+
 Status TrainOptions::Check() const {
   if (train.clips.empty()) return Status::InvalidArgument("--clips is required");
   if (out_dir.empty()) return Status::InvalidArgument("--out is required");
+  if (resume && overwrite) {
+    return Status::InvalidArgument("--resume continues the run in --out, --overwrite replaces it: give one of them");
+  }
   NAVI_RETURN_IF_ERROR(CheckThreads(threads));
   NAVI_RETURN_IF_ERROR(CheckMaxStep(model.max_step_m));
   NAVI_RETURN_IF_ERROR(CheckSchedule(*this));

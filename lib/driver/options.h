@@ -68,6 +68,8 @@ struct TrainOptions {
   double clip_norm = 1.0;
   uint64_t seed = 0;
   bool resume = false;
+  // --out may hold another run: it is removed first (without this, such a directory is refused).
+  bool overwrite = false;
   // A trained Driver LM directory to start from (fine-tuning): its model config and tokenizer
   // replace the preset's, its weights the random initialization; optimizer and schedule start
   // fresh. The prompt options may differ (e.g. reasoning added), the image encoder may not.
@@ -85,6 +87,10 @@ struct TrainOptions {
   DistributedOptions dist;
   Status Check() const;
 };
+
+// The torch threads training runs with: `threads` up to the machine's cores, capped there with a
+// warning (a step at --threads 1000 on 2 cores ran over 60 s, 7.4 s at 2).
+int TrainThreads(int threads);
 
 struct TrainSummary {
   std::vector<double> step_losses;  // per optimizer step: mean NLL per target token

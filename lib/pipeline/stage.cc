@@ -11,6 +11,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "pipeline/stage_lock.h"
 #include "util/file.h"
 #include "util/hash.h"
 #include "util/logging.h"
@@ -30,6 +31,10 @@ Status StageSpec::Check() const {
   for (const std::string& in : inputs) others.push_back({"--in", in});
   for (const std::string& in : optional_inputs) others.push_back({"--optional-in", in});
   for (const std::string& out : outputs) others.push_back({"--out", out});
+  std::vector<FlagPath> ins, outs;
+  for (const std::string& in : inputs) ins.push_back({"--in", in});
+  for (const std::string& out : outputs) outs.push_back({"--out", out});
+  NAVI_RETURN_IF_ERROR(CheckOutputsDistinct(outs, ins));
   for (const FlagPath& other : others) {
     if (SameFile(manifest_path, other.path)) {
       return Status::InvalidArgument("--manifest {} is the same file as {} {}", manifest_path, other.flag, other.path);
@@ -216,11 +221,37 @@ Status WriteManifest(const StageSpec& spec, json manifest) {
   return WriteFileAtomic(spec.manifest_path, manifest.dump(2) + "\n");
 }
 
+// Before a rerun: the directory outputs the previous run of this stage wrote and nobody changed
+// since (their hash is the old manifest's) are stale, and a tool must not find the old run's files
+// in them (driver-sft train refuses a directory holding a run). Files are replaced atomically by
+// their writers and are left to them; an output edited since, or not in the manifest, is kept.
+void RemoveStaleDirectoryOutputs(const StageSpec& spec) {
+  auto text = ReadFileToString(spec.manifest_path);
+  if (!text.ok()) return;
+  const json manifest = json::parse(*text, nullptr, false);
+  if (manifest.is_discarded() || !manifest.is_object() || !manifest.contains("outputs")) return;
+  const json& old_outputs = manifest["outputs"];
+  if (!old_outputs.is_object()) return;
+  for (const std::string& out : spec.outputs) {
+    std::error_code ec;
+    if (fs::is_symlink(out, ec) || !fs::is_directory(out, ec) || !old_outputs.contains(out)) continue;
+    auto h = HashPath(out);
+    if (!h.ok() || old_outputs[out] != *h) continue;
+    fs::remove_all(out, ec);
+    if (ec) {
+      log::Warn("{}: cannot remove the previous run's {}: {}", spec.name, out, ec.message());
+    } else {
+      log::Info("{}: removed the previous run's {} (stale: the stage runs again)", spec.name, out);
+    }
+  }
+}
+
 }  // namespace
 
 Status RunStage(const StageSpec& spec, StageResult* result) {
   NAVI_RETURN_IF_ERROR(spec.Check());
   *result = StageResult{};
+  NAVI_ASSIGN_OR_RETURN(const auto lock, StageLock::Acquire(spec.manifest_path, spec.name, spec.wait));
   if (spec.force) {
     result->reason = "forced";
   } else {
@@ -233,6 +264,7 @@ Status RunStage(const StageSpec& spec, StageResult* result) {
   }
   NAVI_ASSIGN_OR_RETURN(json key, Key(spec));
   log::Info("{}: running ({})", spec.name, result->reason);
+  RemoveStaleDirectoryOutputs(spec);
   // A stale manifest must not survive a failed run.
   std::error_code ec;
   fs::remove(spec.manifest_path, ec);

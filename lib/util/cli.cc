@@ -2,7 +2,9 @@
 
 #include <charconv>
 
+#include "util/interrupt.h"
 #include "util/logging.h"
+#include "util/redact.h"
 #include "util/version.h"
 
 namespace navidrive::cli {
@@ -88,6 +90,8 @@ std::string EffectiveOptions(const CLI::App& app) {
     if (flag.rfind("--", 0) != 0) {
       for (const std::string& l : opt->get_lnames()) flag = "--" + l;
     }
+    // A URL's credentials (an --endpoint's user:password@, ?key=) never reach the log.
+    if (value.find("://") != std::string::npos) value = RedactUrl(value);
     out += (out.empty() ? "" : " ") + flag + "=" + value;
   }
   return out;
@@ -109,6 +113,8 @@ int Tool::Run(int argc, char** argv) {
     std::fprintf(stderr, "Run '%s --help' for usage.\n", name_.c_str());
     return kExitUsageError;
   }
+  // Ctrl-C or a SIGTERM removes this process's temps before it ends (util/interrupt.h).
+  InstallInterruptCleanup();
   if (quiet_) log::SetLevel(log::Level::kWarning);
   if (verbose_) log::SetLevel(log::Level::kDebug);
 

@@ -12,7 +12,9 @@
 #include <cstring>
 #include <filesystem>
 
+#include "util/interrupt.h"
 #include "util/logging.h"
+#include "util/output_path.h"
 
 namespace navidrive {
 namespace {
@@ -35,7 +37,8 @@ Status WriteAll(int fd, const uint8_t* data, int64_t size, const std::string& pa
 }  // namespace
 
 Result<std::unique_ptr<MappedFile>> MappedFile::Open(const std::string& path) {
-  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  // O_NONBLOCK: a FIFO with no writer would block open() for ever; it is refused below instead.
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK);
   if (fd < 0) {
     if (errno == ENOENT) return Status::NotFound("{}: no such file", path);
     return Status::IOError("{}: cannot open: {}", path, ErrnoText());
@@ -47,7 +50,12 @@ Result<std::unique_ptr<MappedFile>> MappedFile::Open(const std::string& path) {
   }
   if (!S_ISREG(st.st_mode)) {
     ::close(fd);
-    return Status::IOError("{}: not a regular file", path);
+    if (S_ISFIFO(st.st_mode)) {
+      return Status::IOError("{}: is a FIFO (named pipe); an input must be a regular file (save the stream to a file)",
+                             path);
+    }
+    return Status::IOError("{}: {}; an input must be a regular file", path,
+                           S_ISDIR(st.st_mode) ? "is a directory" : "not a regular file");
   }
   std::unique_ptr<MappedFile> file(new MappedFile());
   file->path_ = path;
@@ -70,9 +78,12 @@ MappedFile::~MappedFile() {
 }
 
 Result<std::unique_ptr<AtomicFile>> AtomicFile::Create(const std::string& final_path) {
+  const std::filesystem::path given(final_path);
+  if (given.filename().empty()) return Status::InvalidArgument("output path '{}' names no file", final_path);
+  NAVI_ASSIGN_OR_RETURN(const OutputPath target, ResolveOutputPath(final_path));
+  if (target.kind == OutputPath::Kind::kStream) return OpenStream(target);
   static std::atomic<int> counter{0};
-  const std::filesystem::path final_fs(final_path);
-  if (final_fs.filename().empty()) return Status::InvalidArgument("output path '{}' names no file", final_path);
+  const std::filesystem::path final_fs(target.path);
   const std::filesystem::path dir = final_fs.has_parent_path() ? final_fs.parent_path() : ".";
   std::error_code ec;
   if (!std::filesystem::is_directory(dir, ec)) {
@@ -80,14 +91,27 @@ Result<std::unique_ptr<AtomicFile>> AtomicFile::Create(const std::string& final_
     return Status::IOError("{}: output directory '{}' {}", final_path, dir.string(),
                            exists ? "is not a directory" : "does not exist");
   }
-  RemoveStaleTemps(final_path);
+  RemoveStaleTemps(target.path);
   std::unique_ptr<AtomicFile> file(new AtomicFile());
-  file->final_path_ = final_path;
-  file->temp_path_ = (dir / ("." + final_fs.filename().string() + ".tmp-" + std::to_string(::getpid()) + "-" +
+  file->final_path_ = target.path;
+  file->temp_path_ = (dir / (TempPrefix(final_fs.filename().string()) + std::to_string(::getpid()) + "-" +
                              std::to_string(counter.fetch_add(1))))
                          .string();
   file->fd_ = ::open(file->temp_path_.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
   if (file->fd_ < 0) return Status::IOError("{}: cannot create temp file: {}", file->temp_path_, ErrnoText());
+  RegisterTemp(file->temp_path_);
+  file->buffer_ = std::make_unique<uint8_t[]>(kWriteBufferBytes);
+  return file;
+}
+
+Result<std::unique_ptr<AtomicFile>> AtomicFile::OpenStream(const OutputPath& target) {
+  std::unique_ptr<AtomicFile> file(new AtomicFile());
+  file->final_path_ = target.path;
+  file->temp_path_ = target.path;
+  file->stream_ = true;
+  file->fd_ = target.inherited_fd >= 0 ? ::fcntl(target.inherited_fd, F_DUPFD_CLOEXEC, 0)
+                                       : ::open(target.path.c_str(), O_WRONLY | O_NOCTTY | O_CLOEXEC);
+  if (file->fd_ < 0) return Status::IOError("{}: cannot open for writing: {}", target.path, ErrnoText());
   file->buffer_ = std::make_unique<uint8_t[]>(kWriteBufferBytes);
   return file;
 }
@@ -99,7 +123,9 @@ void AtomicFile::Abandon() {
   done_ = true;
   if (fd_ >= 0) ::close(fd_);
   fd_ = -1;
+  if (stream_) return;
   ::unlink(temp_path_.c_str());
+  UnregisterTemp(temp_path_);
 }
 
 Status AtomicFile::FlushBuffer() {
@@ -138,6 +164,7 @@ Status AtomicFile::WriteZeros(int64_t count) {
 Status AtomicFile::Commit() {
   if (done_) return Status::Internal("{}: committed twice", final_path_);
   NAVI_RETURN_IF_ERROR(FlushBuffer());
+  if (stream_) return CloseStream();
   if (::fsync(fd_) != 0) return Status::IOError("{}: fsync failed: {}", temp_path_, ErrnoText());
   if (::close(fd_) != 0) {
     fd_ = -1;
@@ -148,6 +175,7 @@ Status AtomicFile::Commit() {
     return Status::IOError("{}: rename from {} failed: {}", final_path_, temp_path_, ErrnoText());
   }
   done_ = true;
+  UnregisterTemp(temp_path_);
   const std::filesystem::path final_fs(final_path_);
   const std::string dir = final_fs.has_parent_path() ? final_fs.parent_path().string() : ".";
   const int dir_fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
@@ -156,6 +184,20 @@ Status AtomicFile::Commit() {
     ::close(dir_fd);
   }
   return Status::Ok();
+}
+
+Status AtomicFile::CloseStream() {
+  done_ = true;
+  const int fd = fd_;
+  fd_ = -1;
+  if (::close(fd) != 0) return Status::IOError("{}: close failed: {}", final_path_, ErrnoText());
+  return Status::Ok();
+}
+
+void RemoveWrittenOutput(const std::string& path) {
+  const Result<OutputPath> target = ResolveOutputPath(path);
+  if (!target.ok() || target->kind != OutputPath::Kind::kFile) return;
+  if (::unlink(target->path.c_str()) == 0) log::Info("removed {}: the run that wrote it failed", path);
 }
 
 Result<std::string> ReadFileToString(const std::string& path) {
@@ -193,7 +235,7 @@ bool IsAlive(long pid) {
 
 // The pid of a sibling temp `.<name>.tmp-<pid>[-<n>]` of the file named `name`, or -1.
 long TempOwnerPid(std::string_view sibling, std::string_view name) {
-  const std::string prefix = "." + std::string(name) + ".tmp-";
+  const std::string prefix = TempPrefix(name);
   if (sibling.substr(0, prefix.size()) != prefix) return -1;
   std::string_view rest = sibling.substr(prefix.size());
   const size_t dash = rest.find('-');
@@ -284,7 +326,8 @@ void SyncDirectory(const std::filesystem::path& dir) {
 
 Result<std::unique_ptr<AtomicDirectory>> AtomicDirectory::Create(const std::string& final_path) {
   namespace fs = std::filesystem;
-  const fs::path final_fs(WithoutTrailingSlash(final_path));
+  NAVI_ASSIGN_OR_RETURN(const std::string resolved, ResolveOutputDirectory(WithoutTrailingSlash(final_path)));
+  const fs::path final_fs(resolved);
   const std::string name = final_fs.filename().string();
   if (name.empty() || name == "." || name == "..") {
     return Status::InvalidArgument("output directory '{}': name the directory itself, not '.', '..' or '/'",
@@ -301,19 +344,22 @@ Result<std::unique_ptr<AtomicDirectory>> AtomicDirectory::Create(const std::stri
   RemoveStaleTemps(final_fs.string());
   std::unique_ptr<AtomicDirectory> dir(new AtomicDirectory());
   dir->final_path_ = final_fs.string();
-  dir->temp_path_ = (parent / ("." + name + ".tmp-" + std::to_string(::getpid()))).string();
+  dir->temp_path_ = (parent / (TempPrefix(name) + std::to_string(::getpid()))).string();
   fs::remove_all(dir->temp_path_, ec);
   if (!fs::create_directory(dir->temp_path_, ec)) {
     return Status::IOError("{}: cannot create temp directory {}: {}", final_path, dir->temp_path_,
                            ec ? ec.message() : "it exists");
   }
+  RegisterTemp(dir->temp_path_);
   return dir;
 }
 
 AtomicDirectory::~AtomicDirectory() {
-  if (done_) return;
-  std::error_code ec;
-  std::filesystem::remove_all(temp_path_, ec);
+  if (!done_) {
+    std::error_code ec;
+    std::filesystem::remove_all(temp_path_, ec);
+  }
+  UnregisterTemp(temp_path_);
 }
 
 Status AtomicDirectory::Commit() {
@@ -369,23 +415,81 @@ std::string AtomicFileSet::TempPath(const std::string& name) const {
   return (std::filesystem::path(temp_->path()) / name).string();
 }
 
-Status AtomicFileSet::Commit() {
-  namespace fs = std::filesystem;
+namespace {
+
+namespace fs = std::filesystem;
+
+// Whether `dir` is the working directory of this process or of its parent (the shell it was run
+// from): exchanged for a new directory, it would leave them in a removed one.
+bool IsWorkingDirectory(const fs::path& dir) {
+  struct stat d {}, w {};
+  if (::stat(dir.c_str(), &d) != 0) return false;
+  for (const std::string& cwd : {std::string("."), "/proc/" + std::to_string(::getppid()) + "/cwd"}) {
+    if (::stat(cwd.c_str(), &w) == 0 && w.st_dev == d.st_dev && w.st_ino == d.st_ino) return true;
+  }
+  return false;
+}
+
+// Fills `to` with hard links to everything under `from` (directories made, symlinks copied) but
+// the top-level names in `skip`: the rest of the directory, to go along when `to` replaces it.
+// False, with `why`, where that cannot be done (a special file, another file system inside).
+bool LinkTree(const fs::path& from, const fs::path& to, const std::vector<std::string>& skip, std::string* why) {
   std::error_code ec;
-  if (!fs::exists(fs::symlink_status(temp_->final_path(), ec))) return temp_->Commit();
+  for (fs::recursive_directory_iterator it(from, ec), end; !ec && it != end; it.increment(ec)) {
+    const fs::path rel = it->path().lexically_relative(from);  // fs::relative would follow symlinks
+    if (std::find(skip.begin(), skip.end(), rel.begin()->string()) != skip.end()) {
+      it.disable_recursion_pending();
+      continue;
+    }
+    const fs::file_status st = it->symlink_status(ec);
+    if (ec) break;
+    if (fs::is_symlink(st)) {
+      fs::copy_symlink(it->path(), to / rel, ec);
+    } else if (fs::is_directory(st)) {
+      fs::create_directory(to / rel, ec);
+    } else if (fs::is_regular_file(st)) {
+      fs::create_hard_link(it->path(), to / rel, ec);
+    } else {
+      *why = it->path().string() + " is neither a file, a directory nor a symlink";
+      return false;
+    }
+    if (ec) break;
+  }
+  if (ec) *why = ec.message();
+  return !ec;
+}
+
+}  // namespace
+
+Status AtomicFileSet::Commit() {
+  std::error_code ec;
+  const fs::path final_dir(temp_->final_path());
+  if (!fs::exists(fs::symlink_status(final_dir, ec))) return temp_->Commit();
   std::vector<fs::path> files;
   for (fs::directory_iterator it(temp_->path(), ec), end; !ec && it != end; it.increment(ec)) {
     files.push_back(it->path());
   }
   if (ec) return Status::IOError("{}: cannot list: {}", temp_->path(), ec.message());
   std::sort(files.begin(), files.end());
+  std::vector<std::string> names;
+  for (const fs::path& f : files) names.push_back(f.filename().string());
+  // The directory's own files join the set by hard links, and the new directory replaces the old
+  // in one exchange: a kill leaves the old set or the new, never a mix.
+  std::string why = "it is the working directory of this process or of the shell";
+  if (!IsWorkingDirectory(final_dir) && LinkTree(final_dir, temp_->path(), names, &why)) return temp_->Commit();
+  std::vector<fs::path> linked;  // what LinkTree made before it stopped: not part of the set
+  for (fs::directory_iterator it(temp_->path(), ec), end; !ec && it != end; it.increment(ec)) {
+    if (std::find(names.begin(), names.end(), it->path().filename().string()) == names.end()) linked.push_back(*it);
+  }
+  for (const fs::path& p : linked) fs::remove_all(p, ec);
+  log::Info("{}: {}: the set's files are renamed into it one by one", final_dir.string(), why);
   for (const fs::path& from : files) {
-    const fs::path to = fs::path(temp_->final_path()) / from.filename();
+    const fs::path to = final_dir / from.filename();
     if (::rename(from.c_str(), to.c_str()) != 0) {
       return Status::IOError("{}: rename from {} failed: {}", to.string(), from.string(), ErrnoText());
     }
   }
-  SyncDirectory(temp_->final_path());
+  SyncDirectory(final_dir);
   fs::remove(temp_->path(), ec);  // emptied; were it left, temp_ would remove it when destroyed
   return Status::Ok();
 }

@@ -8,6 +8,7 @@
 #include <string_view>
 #include <vector>
 
+#include "util/output_path.h"
 #include "util/status.h"
 
 namespace navidrive {
@@ -34,6 +35,8 @@ class MappedFile {
 
 // Buffered writer to `<dir>/.<name>.tmp-<pid>-<n>`; Commit() flushes, fsyncs, renames onto the
 // final path and fsyncs the directory. Destroying an uncommitted AtomicFile deletes the temp file.
+// The final path is resolved by ResolveOutputPath: a symlink's target is the file replaced, and a
+// character device, FIFO or /dev/stdout is written directly (Commit() only flushes and closes).
 class AtomicFile {
  public:
   static Result<std::unique_ptr<AtomicFile>> Create(const std::string& final_path);
@@ -53,7 +56,9 @@ class AtomicFile {
 
  private:
   AtomicFile() = default;
+  static Result<std::unique_ptr<AtomicFile>> OpenStream(const OutputPath& target);
   Status FlushBuffer();
+  Status CloseStream();
 
   std::string final_path_;
   std::string temp_path_;
@@ -62,6 +67,7 @@ class AtomicFile {
   std::unique_ptr<uint8_t[]> buffer_;
   int64_t buffered_ = 0;
   bool done_ = false;
+  bool stream_ = false;  // a device or FIFO written as it is: no temp, no rename
 };
 
 // A path a tool was given, with the flag that named it, so a refusal can name both.
@@ -115,9 +121,12 @@ class AtomicDirectory {
 // import-navidrive's four shards): written under path() and put in place by Commit() only once
 // every one of them is written, so a failed or killed run leaves none of them under its final
 // name. A `dir` that does not exist yet appears whole (the temp directory `.<dir>.tmp-<pid>` beside
-// it is renamed); into an existing `dir`, which may hold files of its own, the set's files are
-// renamed one by one (a window of a few renames). Create() makes the parent directories and
-// removes the temps of killed runs; destroying an uncommitted set removes its temp directory.
+// it is renamed); an existing `dir`, which may hold files and directories of its own, is replaced
+// whole too: its own entries are hard-linked into the temp directory, which is then exchanged with
+// it. (Where that cannot be done, e.g. `dir` is the working directory of the tool or of its shell,
+// the set's files are renamed in one by one, a window of a few renames, and the log says why.)
+// Create() makes the parent directories and removes the temps of killed runs; destroying an
+// uncommitted set removes its temp directory.
 class AtomicFileSet {
  public:
   static Result<std::unique_ptr<AtomicFileSet>> Create(const std::string& dir);
@@ -131,6 +140,11 @@ class AtomicFileSet {
   AtomicFileSet() = default;
   std::unique_ptr<AtomicDirectory> temp_;
 };
+
+// Removes the file output `path` that this run wrote before it failed (a tool with two outputs
+// whose second failed), so that a failed run leaves no output; a device, FIFO or /dev/stdout it
+// wrote to is left alone, a symlink's target is what goes.
+void RemoveWrittenOutput(const std::string& path);
 
 Result<std::string> ReadFileToString(const std::string& path);
 // Atomically replaces `path` with `content`.

@@ -3,7 +3,7 @@
 # row or token, never in a shard that looks fine.
 navidrive_test(robustness_test SOURCES tool_run.cc value_attacks_test.cc
                LIBS navidrive_synth navidrive_shard nlohmann_json::nlohmann_json)
-add_dependencies(robustness_test nusc-slice command-labeler action-fit shard)
+add_dependencies(robustness_test nusc-slice command-labeler action-fit shard eval-l2 driver-sft navi-gen navi-stage)
 
 # Path attacks (an output that is an input under another spelling, outputs that collide, a manifest
 # that is an input or an output) and message attacks (missing inputs, a child's signal, a BOM, kills
@@ -12,8 +12,12 @@ add_test(NAME robustness.Paths.OutputNeverDestroysAnInput
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/path_attacks.sh ${CMAKE_BINARY_DIR}/bin)
 add_test(NAME robustness.Messages.NameTheRealCause
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/message_attacks.sh ${CMAKE_BINARY_DIR}/bin)
+# Device and link attacks: a device, FIFO, /dev/stdout or symlink as an output is written through,
+# never replaced; long names and paths; a FIFO as an input.
+add_test(NAME robustness.Paths.DevicesAndLinksAreWrittenThrough
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/device_attacks.sh ${CMAKE_BINARY_DIR}/bin)
 set_tests_properties(robustness.Paths.OutputNeverDestroysAnInput robustness.Messages.NameTheRealCause
-                     PROPERTIES TIMEOUT 300)
+                     robustness.Paths.DevicesAndLinksAreWrittenThrough PROPERTIES TIMEOUT 300)
 navidrive_test(robustness_driver_test SOURCES driver_values_test.cc LIBS navidrive_shard)
 add_dependencies(robustness_driver_test driver-sft command-labeler)
 

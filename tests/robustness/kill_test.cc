@@ -109,6 +109,9 @@ class KillTest : public ::testing::Test {
         Bin("nusc-slice") + " -q --dataroot " + in + "root --version v1.0-mini --out " + in + "clips.arrow",
         Bin("command-labeler") + " -q --clips " + in + "clips.arrow --out " + in + "commands.arrow",
         Bin("navi-gen") + " -q --clips " + in + "clips.arrow --out " + in + "reasons.arrow",
+        // two parts of one run, for shard cat (which refuses a file given twice)
+        Bin("navi-gen") + " -q --clips " + in + "clips.arrow --shard 0/2 --out " + in + "reasons_0.arrow",
+        Bin("navi-gen") + " -q --clips " + in + "clips.arrow --shard 1/2 --out " + in + "reasons_1.arrow",
         Bin("action-fit") + " -q --clips " + in + "clips.arrow --out " + in + "actions.arrow",
         Bin("action-fit") + " -q integrate --actions " + in + "actions.arrow --clips " + in + "clips.arrow --out " +
             in + "predictions.arrow",
@@ -366,8 +369,9 @@ TEST_F(KillTest, TrainModelDirIsMarkedUntilModelPtIsWritten) {
   }
   EXPECT_GE(killed, n / 2) << "the runs ended before the kills (directory at " << dir_s << " s of " << run_s << " s)";
   EXPECT_GT(marked, 0) << "no kill fell between the first file and model.pt";
-  // A rerun over a killed run's directory trains the model whole, and predict reads it.
-  ASSERT_TRUE(Succeeded(RunFor(train, 0)));
+  // A rerun over a killed run's directory (--overwrite: it holds that run's files) trains the model
+  // whole, and predict reads it.
+  ASSERT_TRUE(Succeeded(RunFor(train + " --overwrite", 0)));
   EXPECT_FALSE(fs::exists(model + "/INCOMPLETE"));
   EXPECT_TRUE(Succeeded(RunFor(predict, 0)));
   for (const auto& e : fs::recursive_directory_iterator(model)) {
@@ -467,11 +471,11 @@ const std::vector<FileWriter>& FileWriters() {
        {"paper.jsonl"}},
       {"shard_cat_out",
        [](const std::string& o, const In& in) {
-         return KillCase{Bin("shard") + " cat --out " + o + "/cat.arrow --compression zstd " + in("clips.arrow") + " " +
-                             in("clips.arrow"),
+         return KillCase{Bin("shard") + " cat --out " + o + "/cat.arrow --compression zstd " + in("reasons_0.arrow") +
+                             " " + in("reasons_1.arrow"),
                          {o + "/cat.arrow"}};
        },
-       {"clips.arrow"}},
+       {"reasons_0.arrow", "reasons_1.arrow"}},
   };
   return writers;
 }

@@ -150,6 +150,29 @@ std::string ClipsWith(const std::string& dir, double value, const std::string& t
   return path;
 }
 
+// A run that fails writes nothing: nusc-slice whose --navidrive-jsonl is a directory (refused
+// before the clips are sliced), import-paper whose --clips-out cannot be written (refused before
+// --out is).
+TEST_F(SliceAttack, FailedRunsLeaveNoOutput) {
+  std::filesystem::create_directories(dir_ + "/records");
+  const ToolRun slice = RunTool("nusc-slice", "-q --dataroot " + dir_ + "/dataroot --version v1.0-mini --out " + dir_ +
+                                                  "/clips.arrow --navidrive-jsonl " + dir_ + "/records");
+  EXPECT_EQ(slice.exit_code, 1) << slice.err;
+  EXPECT_NE(slice.err.find(dir_ + "/records: is a directory"), std::string::npos) << slice.err;
+  EXPECT_FALSE(std::filesystem::exists(dir_ + "/clips.arrow")) << "the failed run left its clips shard";
+
+  std::string waypoints = "[";
+  for (int k = 0; k < 12; ++k) waypoints += (k ? ", " : "") + ("[" + std::to_string(k + 1) + ", 0]");
+  waypoints += "]";
+  std::ofstream(dir_ + "/paper.jsonl") << R"({"token": "t0", "predicted_output": )" << waypoints << "}\n";
+  const ToolRun paper = RunTool("eval-l2", "-q import-paper " + dir_ + "/paper.jsonl --out " + dir_ + "/p.arrow --clips-out " +
+                                               dir_ + "/c.arrow");
+  EXPECT_EQ(paper.exit_code, 1) << paper.err;
+  EXPECT_NE(paper.err.find("--clips-out needs gt_waypoints"), std::string::npos) << paper.err;
+  EXPECT_FALSE(std::filesystem::exists(dir_ + "/p.arrow")) << "the failed run left its --out";
+  EXPECT_FALSE(std::filesystem::exists(dir_ + "/c.arrow"));
+}
+
 TEST(ActionFitAttack, AbsurdWaypointsAreCountedInvalid) {
   const std::string dir = TestDir("actionfit_far");
   const std::string clips = ClipsWith(dir, 1e300);
@@ -257,6 +280,67 @@ TEST(ShardToolAttack, UnionJoinsRunsAndRefusesSharedTokens) {
   EXPECT_NE(schema.out.find("another-run"), std::string::npos) << schema.out;
   const ToolRun head = RunTool("shard", "head -n 10 " + dir + "/ac.arrow");
   EXPECT_EQ(std::count(head.out.begin(), head.out.end(), '\n'), 5) << head.out;
+}
+
+// shard cat --out of one file twice would write every row twice under one token: refused, naming
+// the token and both files. A flag of the other mode (printing / writing) is a usage error.
+TEST(ShardToolAttack, CatRefusesRepeatedTokensAndFlagsOfTheOtherMode) {
+  const std::string dir = TestDir("cat_twice");
+  std::filesystem::create_directories(dir);
+  const std::string clips = ClipsWith(dir, 1.0);
+  const ToolRun twice = RunTool("shard", "cat --out " + dir + "/m.arrow " + clips + " " + clips);
+  EXPECT_EQ(twice.exit_code, 1) << twice.err;
+  EXPECT_NE(twice.err.find("token tok0 is in both " + clips + " and " + clips), std::string::npos) << twice.err;
+  EXPECT_FALSE(std::filesystem::exists(dir + "/m.arrow"));
+  const std::vector<std::pair<std::string, std::string>> misuse = {
+      {"cat --format csv --out " + dir + "/m.arrow " + clips, "--format chooses how rows are printed"},
+      {"cat --union " + clips, "--union applies to the shard --out writes"},
+      {"cat --compression zstd " + clips, "--compression applies to the shard --out writes"},
+      {"cat --batch-rows 2 " + clips, "--batch-rows applies to the shard --out writes"},
+      {"cat --limit -2 " + clips, "--limit must be -1 (all rows) or >= 0, not -2"},
+  };
+  for (const auto& [args, message] : misuse) {
+    const ToolRun run = RunTool("shard", args);
+    EXPECT_EQ(run.exit_code, 2) << args << ": " << run.err;
+    EXPECT_NE(run.err.find(message), std::string::npos) << args << ": " << run.err;
+    EXPECT_TRUE(run.out.empty()) << args << ": printed rows";
+  }
+  EXPECT_FALSE(std::filesystem::exists(dir + "/m.arrow"));
+}
+
+// A flag that does not apply to the chosen mode, or a value out of its range, is a usage error
+// (exit 2) that names the flag, never silently ignored.
+TEST(ToolAttack, FlagsOfAnotherModeAndValuesOutOfRangeAreUsageErrors) {
+  const std::string dir = TestDir("flags_of_another_mode");
+  const std::string clips = ClipsWith(dir, 1.0);
+  ASSERT_EQ(RunTool("command-labeler", "-q --clips " + clips + " --out " + dir + "/k.arrow").exit_code, 0);
+  const std::string k = dir + "/k.arrow", train = "train --model mlp --clips " + clips + " --commands " + k;
+  const std::vector<std::pair<std::string, std::pair<std::string, std::string>>> attacks = {
+      {"driver-sft", {train + " --target actions --actions " + k + " --out " + dir + "/m1",
+                      "--target actions is the LM's"}},
+      {"driver-sft", {train + " --reason --reasons " + k + " --out " + dir + "/m2", "--reason puts reasoning"}},
+      {"driver-sft", {"predict --model " + dir + "/m0 --clips " + clips + " --select clusters --out " + dir + "/p.arrow",
+                      "--select clusters chooses candidates from --samples"}},
+      {"navi-gen", {"--clips " + clips + " --samples 0 --out " + dir + "/r.arrow",
+                    "--samples is a flag of --backend openai; this run's backend is grounded"}},
+      {"navi-gen", {"--clips " + clips + " --concurrency -3 --out " + dir + "/r.arrow", "--concurrency is a flag of"}},
+      {"navi-gen", {"--clips " + clips + " --backend openai --model m --max-image-bytes -1 --out " + dir + "/r.arrow",
+                    "--max-image-bytes -1: expected >= 1"}},
+      {"eval-l2", {"--clips " + clips + " --predictions " + clips + " --name '' --out " + dir + "/rep",
+                   "--name '': a model's name"}},
+      {"navi-stage", {"--manifest " + dir + "/m.json --in " + clips + " --out " + dir + "/./clips.arrow -- true",
+                      "is the same file as --in"}},
+  };
+  for (const auto& [tool, attack] : attacks) {
+    const ToolRun run = RunTool(tool, attack.first);
+    EXPECT_EQ(run.exit_code, 2) << tool << " " << attack.first << ": " << run.err;
+    EXPECT_NE(run.err.find(attack.second), std::string::npos) << tool << " " << attack.first << ": " << run.err;
+  }
+  for (const char* out : {"m1", "m2", "p.arrow", "r.arrow", "rep"}) EXPECT_FALSE(std::filesystem::exists(dir + "/" + out)) << out;
+  // A shard of another kind as --predictions: said what it is, not only which column it lacks.
+  const ToolRun kind = RunTool("eval-l2", "--clips " + clips + " --predictions " + k + " --out " + dir + "/rep");
+  EXPECT_EQ(kind.exit_code, 1) << kind.err;
+  EXPECT_NE(kind.err.find(k + ": is a commands shard, not a predictions shard"), std::string::npos) << kind.err;
 }
 
 }  // namespace
