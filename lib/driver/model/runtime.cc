@@ -19,6 +19,8 @@ void KeepLargeAllocationsInTheHeap() {
   (void)once;
 }
 
+void ReleaseFreeHeapPages() { malloc_trim(0); }
+
 // OpenBLAS keeps its own thread pool, sized to the machine whatever torch's thread count: with
 // --threads 1 every small matrix product of a decode step was still handed to a second thread
 // and waited for (predict at --samples 96 ran 2x slower on a loaded 2-core machine, with the

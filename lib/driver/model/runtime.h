@@ -16,5 +16,8 @@ void SetBlasThreads(int threads);
 
 // The allocator setting alone (benchmarks).
 void KeepLargeAllocationsInTheHeap();
+// Hands the heap's free pages back to the kernel (malloc_trim): called between epochs, so that
+// blocks freed in one epoch's pattern of batch shapes do not stay resident into the next.
+void ReleaseFreeHeapPages();
 
 }  // namespace navidrive::driver

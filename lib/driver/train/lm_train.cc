@@ -13,6 +13,7 @@
 
 #include "clip/row_shards.h"
 #include "driver/model/model_dir.h"
+#include "driver/model/runtime.h"
 #include "driver/train/metrics_log.h"
 #include "util/file.h"
 #include "util/hash.h"
@@ -96,7 +97,10 @@ class LmTraining {
 
   Result<TrainSummary> Run() {
     const auto t0 = std::chrono::steady_clock::now();
-    for (int epoch = start_epoch_; epoch < o_.epochs && !stop_; ++epoch) NAVI_RETURN_IF_ERROR(Epoch(epoch));
+    for (int epoch = start_epoch_; epoch < o_.epochs && !stop_; ++epoch) {
+      NAVI_RETURN_IF_ERROR(Epoch(epoch));
+      ReleaseFreeHeapPages();
+    }
     sum_.steps = step_;
     sum_.tokens = tokens_;
     sum_.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
