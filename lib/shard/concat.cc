@@ -55,22 +55,23 @@ Status WriteConcatenation(const std::vector<std::unique_ptr<ShardReader>>& reade
   return writer->Finish();
 }
 
-// Every token in one input only, and once: a concatenation or a union of the same file twice, or
-// of a whole run and one of its parts, would repeat rows under one token. (Shards without a token
-// column are not keyed, and pass.)
+// Every token in one input only: a concatenation or a union of the same file twice, or of a whole
+// run and one of its parts, would repeat rows under one token. (A shard may repeat a token in its
+// own rows, as eval-l2's per_clip.arrow does, one row per entry; shards without a token column
+// are not keyed, and pass.)
 Status CheckDistinctTokens(const std::vector<std::unique_ptr<ShardReader>>& readers, std::string_view what) {
-  std::map<std::string, std::string, std::less<>> source_of_token;
-  for (const auto& r : readers) {
-    if (r->schema().FieldIndex("token") < 0) continue;
-    NAVI_ASSIGN_OR_RETURN(auto tokens, ReadStringColumn(*r, "token"));
+  std::map<std::string, size_t, std::less<>> input_of_token;
+  for (size_t in = 0; in < readers.size(); ++in) {
+    const ShardReader& r = *readers[in];
+    if (r.schema().FieldIndex("token") < 0) continue;
+    NAVI_ASSIGN_OR_RETURN(auto tokens, ReadStringColumn(r, "token"));
     for (size_t row = 0; row < tokens.size(); ++row) {
       if (!tokens[row]) continue;
-      auto [it, added] = source_of_token.emplace(*tokens[row], r->path());
-      if (!added) {
-        return Status::InvalidData("token {} is in both {} and {} (its row {}): {} joins distinct rows (a file, "
-                                   "or a whole run and one of its parts, given twice?)",
-                                   *tokens[row], it->second, r->path(), row, what);
-      }
+      auto [it, added] = input_of_token.emplace(*tokens[row], in);
+      if (added || it->second == in) continue;
+      return Status::InvalidData("token {} is in both {} and {} (its row {}): {} joins distinct rows (a file, or a "
+                                 "whole run and one of its parts, given twice?)",
+                                 *tokens[row], readers[it->second]->path(), r.path(), row, what);
     }
   }
   return Status::Ok();
