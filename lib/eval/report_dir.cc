@@ -45,6 +45,8 @@ Status CheckReplaceableReportDir(const std::string& out_dir) {
 }
 
 Result<std::unique_ptr<AtomicDirectory>> CreateReportDir(const std::string& out_dir) {
+  // a path past PATH_MAX, said so
+  if (const auto checked = ResolveOutputDirectory(out_dir); !checked.ok()) return checked.status();
   std::string trimmed = out_dir;
   while (trimmed.size() > 1 && trimmed.back() == '/') trimmed.pop_back();
   const fs::path parent = fs::path(trimmed).parent_path();

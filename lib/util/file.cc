@@ -399,6 +399,8 @@ Status AtomicDirectory::Commit() {
 
 Result<std::unique_ptr<AtomicFileSet>> AtomicFileSet::Create(const std::string& dir) {
   namespace fs = std::filesystem;
+  // checked before its parents are made
+  if (const auto checked = ResolveOutputDirectory(dir); !checked.ok()) return checked.status();
   fs::path final_fs(WithoutTrailingSlash(dir));
   const std::string name = final_fs.filename().string();
   // "--out-dir ." is a directory with a name too (the temp must be a sibling of it).

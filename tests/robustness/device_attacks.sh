@@ -73,6 +73,13 @@ rc=0; "$bin/command-labeler" --clips clips.arrow --out "${deep}x.arrow" 2> err.l
 [ "$rc" -eq 2 ] || fail "a path over PATH_MAX: exit $rc, not 2"
 grep -q 'PATH_MAX' err.log || fail "a path over PATH_MAX: $(tail -n 2 err.log)"
 grep -q 'does not exist' err.log && fail "a path over PATH_MAX reported as a missing directory"
+# The same for the directory outputs, whose parents are made first.
+for tool in "eval-l2 --clips clips.arrow --baseline cv --no-figures --out ${deep}report" \
+            "driver-sft split clips.arrow commands.arrow --val-scenes 1 --out-dir ${deep}split"; do
+  attack
+  rc=0; "$bin"/$tool 2> err.log || rc=$?
+  [ "$rc" -eq 2 ] && grep -q 'PATH_MAX' err.log || fail "${tool%% *} into a path over PATH_MAX: exit $rc: $(tail -c 300 err.log)"
+done
 
 # A FIFO as an input, with no writer: refused at once, naming it (timeout: a blocked read is the failure).
 mkfifo in.arrow in.jsonl
