@@ -198,6 +198,7 @@ Result<ClipsBatch> ClipsReader::ReadBatch(int b) const {
   NAVI_ASSIGN_OR_RETURN(out.batch, shard_->ReadBatch(b));
   out.first_row = first_rows_.at(b);
   out.num_rows = out.batch.num_rows;
+  NAVI_RETURN_IF_ERROR(shard::CheckDeclaredNotNull(out.batch, shard_->schema(), path(), kKind, out.first_row));
   NAVI_RETURN_IF_ERROR(ReadRequired(&out));
   NAVI_RETURN_IF_ERROR(ReadOptional(&out));
   return out;

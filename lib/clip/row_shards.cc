@@ -21,6 +21,7 @@ Result<TokenStrings> ReadTokenStrings(const std::string& path, std::string_view 
   NAVI_ASSIGN_OR_RETURN(auto reader, shard::ShardReader::Open(path, Utf8Checked()));
   if (check == KindCheck::kDeclared) {
     NAVI_RETURN_IF_ERROR(shard::CheckDeclared(reader->schema(), path, kind));
+    NAVI_RETURN_IF_ERROR(shard::CheckDeclaredNotNull(*reader, kind));
   } else if (auto declared = reader->schema().GetMetadata(shard::kMetaSchema); declared && *declared != kind) {
     log::Warn("{}: schema metadata says '{}', reading it as {}", path, *declared, kind);
   }
@@ -44,6 +45,7 @@ Result<ReasonRows> ReadReasons(const std::string& path, KindCheck check) {
 Result<ActionRows> ReadActions(const std::string& path) {
   NAVI_ASSIGN_OR_RETURN(auto reader, shard::ShardReader::Open(path, Utf8Checked()));
   NAVI_RETURN_IF_ERROR(shard::CheckDeclared(reader->schema(), path, "actions"));
+  NAVI_RETURN_IF_ERROR(shard::CheckDeclaredNotNull(*reader, "actions"));
   ActionRows out;
   out.path = path;
   NAVI_ASSIGN_OR_RETURN(out.tokens, shard::ReadStringColumn(*reader, "token"));

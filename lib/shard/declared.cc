@@ -1,5 +1,7 @@
 #include "shard/declared.h"
 
+#include "shard/reader.h"
+
 #include <nlohmann/json.hpp>
 
 #include "util/logging.h"
@@ -128,6 +130,39 @@ Status CheckDeclared(const Schema& schema, const std::string& path, std::string_
   for (const std::string& p : problems) msg += " " + p + ";";
   msg.pop_back();
   return Status(StatusCode::kInvalidData, msg);
+}
+
+Status CheckDeclaredNotNull(const RecordBatch& batch, const Schema& schema, const std::string& path,
+                            std::string_view kind, int64_t first_row) {
+  NAVI_ASSIGN_OR_RETURN(const DeclaredSchema* declared, FindDeclaredSchema(kind));
+  for (const DeclaredColumn& c : declared->columns) {
+    if (c.nullable || c.optional) continue;
+    const int i = schema.FieldIndex(c.name);
+    if (i < 0 || batch.column(i).null_count == 0) continue;
+    const ArrayData& column = batch.column(i);
+    int64_t row = 0;
+    while (row < batch.num_rows && column.IsValid(row)) ++row;
+    std::string token;
+    const int t = schema.FieldIndex("token");
+    if (t >= 0 && t != i) {
+      auto tokens = AsString(batch.column(t));
+      if (tokens.ok() && tokens->IsValid(row)) token = fmt::format(" (token {})", (*tokens)[row]);
+    }
+    return Status::InvalidData("{}: row {}{}: column '{}' is null, but a {} shard's '{}' may not be (schemas/{}.json; "
+                               "was the shard edited by another writer?)",
+                               path, first_row + row, token, c.name, kind, c.name, kind);
+  }
+  return Status::Ok();
+}
+
+Status CheckDeclaredNotNull(const ShardReader& reader, std::string_view kind) {
+  int64_t first_row = 0;
+  for (int b = 0; b < reader.num_batches(); ++b) {
+    NAVI_ASSIGN_OR_RETURN(const RecordBatch batch, reader.ReadBatch(b));
+    NAVI_RETURN_IF_ERROR(CheckDeclaredNotNull(batch, reader.schema(), reader.path(), kind, first_row));
+    first_row += batch.num_rows;
+  }
+  return Status::Ok();
 }
 
 }  // namespace navidrive::shard

@@ -14,6 +14,9 @@
 
 namespace navidrive::shard {
 
+class ShardReader;
+struct RecordBatch;
+
 struct DeclaredColumn {
   std::string name;
   DataType type;
@@ -44,5 +47,13 @@ Result<const DeclaredSchema*> FindDeclaredSchema(std::string_view name);
 // schema and version, every declared required column is present with the declared type. The
 // error lists every mismatch.
 Status CheckDeclared(const Schema& schema, const std::string& path, std::string_view kind);
+
+// Refuses a null in a required column the kind declares not null (a shard edited in polars, say):
+// names the file, the column, the row (`first_row` is the batch's first) and its token. Optional
+// columns are their typed readers' to check.
+Status CheckDeclaredNotNull(const RecordBatch& batch, const Schema& schema, const std::string& path,
+                            std::string_view kind, int64_t first_row);
+// The same over every batch of `reader`.
+Status CheckDeclaredNotNull(const ShardReader& reader, std::string_view kind);
 
 }  // namespace navidrive::shard

@@ -192,6 +192,73 @@ TEST(ClipsReader, NamesTheFileAndColumnOfANullWaypointItem) {
   EXPECT_EQ(batch.status().message(), path + ": column 'wp_future' has 1 null items");
 }
 
+// A two-row clips shard whose row 1 has a null in `null_column` (a token, a speed: what a polars
+// edit leaves), as another writer would write it.
+std::string ClipsWithANull(const std::string& name, const std::string& null_column) {
+  const std::string path = TempPath(name);
+  const shard::DeclaredSchema* clips = shard::FindDeclaredSchema("clips").value();
+  shard::Schema schema = clips->ToSchema();
+  clips->BaseMetadata("test").StampOnto(&schema);
+  auto w = shard::ShardWriter::Open(path, schema);
+  EXPECT_TRUE(w.ok());
+  auto& b = (*w)->builder();
+  for (int row = 0; row < 2; ++row) {
+    const test_common::ClipsShardRow r = Row("t" + std::to_string(row), row);
+    for (const char* column : {"token", "scene_name", "ego_state_source"}) {
+      auto& s = b.column<shard::StringBuilder>(column);
+      if (row == 1 && null_column == column) {
+        s.AppendNull();
+      } else {
+        EXPECT_TRUE(s.Append(std::string(column) == "token" ? r.token : "x").ok());
+      }
+    }
+    b.column<shard::NumericBuilder<int64_t>>("timestamp_us").Append(r.timestamp_us);
+    b.column<shard::FixedSizeListBuilder>("wp_past").AppendValues(r.wp_past.data());
+    b.column<shard::FixedSizeListBuilder>("wp_future").AppendValues(r.wp_future.data());
+    auto& speed = b.column<shard::NumericBuilder<double>>("speed_mps");
+    row == 1 && null_column == "speed_mps" ? speed.AppendNull() : speed.Append(r.speed_mps);
+    b.column<shard::FixedSizeListBuilder>("accel_mps2").AppendValues(r.accel_mps2.data());
+    b.column<shard::NumericBuilder<double>>("yaw_rate_rps").Append(r.yaw_rate_rps);
+    EXPECT_TRUE((*w)->EndRows(1).ok());
+  }
+  EXPECT_TRUE((*w)->Finish().ok());
+  return path;
+}
+
+TEST(ClipsReader, RefusesANullInAColumnDeclaredNotNullNamingRowAndColumn) {
+  const std::string speed = ClipsWithANull("null_speed.arrow", "speed_mps");
+  auto reader = ClipsReader::Open(speed);
+  ASSERT_TRUE(reader.ok()) << reader.status().ToString();
+  auto batch = (*reader)->ReadBatch(0);
+  ASSERT_FALSE(batch.ok()) << "a null speed was read as whatever the masked buffer holds";
+  EXPECT_NE(batch.status().message().find(speed + ": row 1 (token t1): column 'speed_mps' is null"),
+            std::string::npos)
+      << batch.status().message();
+  const std::string token = ClipsWithANull("null_token.arrow", "token");
+  auto tokens = ClipsReader::Open(token);
+  ASSERT_TRUE(tokens.ok());
+  auto token_batch = (*tokens)->ReadBatch(0);
+  ASSERT_FALSE(token_batch.ok()) << "a null token was read as \"\"";
+  EXPECT_NE(token_batch.status().message().find("row 1: column 'token' is null"), std::string::npos)
+      << token_batch.status().message();
+  // The row-aligned kinds too: a null token in a commands shard.
+  const std::string commands = TempPath("null_token_commands.arrow");
+  const shard::DeclaredSchema* kind = shard::FindDeclaredSchema("commands").value();
+  shard::Schema schema = kind->ToSchema();
+  kind->BaseMetadata("test").StampOnto(&schema);
+  auto w = shard::ShardWriter::Open(commands, schema);
+  ASSERT_TRUE(w.ok());
+  auto& b = (*w)->builder();
+  ASSERT_TRUE(b.column<shard::StringBuilder>("token").Append("t0").ok());
+  b.column<shard::StringBuilder>("token").AppendNull();
+  for (int i = 0; i < 2; ++i) ASSERT_TRUE(b.column<shard::StringBuilder>("command").Append("Keep_Straight").ok());
+  ASSERT_TRUE((*w)->EndRows(2).ok());
+  ASSERT_TRUE((*w)->Finish().ok());
+  auto read = ReadTokenStrings(commands, "commands", "command");
+  ASSERT_FALSE(read.ok());
+  EXPECT_NE(read.status().message().find("row 1: column 'token' is null"), std::string::npos) << read.status().message();
+}
+
 // Every column the slicer writes is declared, with the declared type; the declared required
 // columns alone make ToSchema(), which other writers start from.
 TEST(ClipsWriter, WritesEveryDeclaredColumnWithItsDeclaredType) {
