@@ -66,6 +66,11 @@ int main(int argc, char** argv) {
   app.add_flag("--drop-invalid-candidates", o.drop_invalid_candidates,
                "Score a row on its usable candidates instead of excluding it when one is unusable");
   app.add_option("--failure-threshold-m", o.failure_threshold_m, "Failure: L2 at 6 s above this")->capture_default_str();
+  app.add_option("--max-speed-mps", o.plausible.max_speed_mps,
+                 "A clip whose speed is over this is excluded from the baselines (a corrupt value)")
+      ->capture_default_str();
+  app.add_option("--max-accel-mps2", o.plausible.max_accel_mps2, "The same for either acceleration component")
+      ->capture_default_str();
   app.add_option("--bootstrap", o.bootstrap_resamples, "Bootstrap resamples for the 95 % CIs and paired p-values")
       ->capture_default_str();
   app.add_option("--seed", o.seed, "Bootstrap seed")->capture_default_str();

@@ -122,6 +122,15 @@ void AddImport(cli::Tool& tool, ImportFlags* f) {
   import_cmd->add_option("--max-line-bytes", f->o.max_line_bytes,
                          "A longer line is counted unusable, not parsed (a corrupt file or one of another kind)")
       ->capture_default_str();
+  import_cmd->add_option("--max-speed-mps", f->o.plausible.max_speed_mps,
+                         "A record whose |vel_val| is over this is counted unusable (a corrupt value)")
+      ->capture_default_str();
+  import_cmd->add_option("--max-accel-mps2", f->o.plausible.max_accel_mps2,
+                         "The same for either acc_val component")
+      ->capture_default_str();
+  import_cmd->add_option("--max-waypoint-step-m", f->o.plausible.max_step_m,
+                         "The same for a step between waypoints 0.5 s apart (a pose that teleports)")
+      ->capture_default_str();
   import_cmd->add_option("--on-bad-reason", f->on_bad_reason,
                          "A reasons field that is empty, not text or over 64 kB: error (the row is unusable, named "
                          "with its line) or skip (the row is kept without reasoning and counted)")

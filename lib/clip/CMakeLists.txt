@@ -5,7 +5,7 @@
 # The typed clips shard (layout constants, reader, writer), the token-keyed shards beside it and
 # the scene split: a library of its own on shard alone, so that every stage reading clips links it
 # without pulling in the slicer.
-add_library(navidrive_clips_shard STATIC clips_shard.cc predictions_shard.cc row_shards.cc scene_split.cc)
+add_library(navidrive_clips_shard STATIC clips_shard.cc plausibility.cc predictions_shard.cc row_shards.cc scene_split.cc)
 target_include_directories(navidrive_clips_shard PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_link_libraries(navidrive_clips_shard PUBLIC navidrive_shard navidrive_util PRIVATE nlohmann_json::nlohmann_json)
 

@@ -76,7 +76,8 @@ ClipTable EmptyClipTable(const clip::ClipsReader& reader) {
 }
 
 // Token, ground truth (x, y of each future waypoint) and ego state of clip `row`.
-Status AddTruthAndEgo(const clip::ClipsBatch& b, int64_t i, int64_t row, ClipTable* t) {
+Status AddTruthAndEgo(const clip::ClipsBatch& b, int64_t i, int64_t row, const clip::PlausibilityBounds& plausible,
+                      ClipTable* t) {
   std::string token(b.token[i]);
   if (!t->row_of_token.emplace(token, row).second) {
     return Status::InvalidData("{}: duplicate clip token {} (rows {} and {})", t->path, token, t->row_of_token[token],
@@ -95,7 +96,8 @@ Status AddTruthAndEgo(const clip::ClipsBatch& b, int64_t i, int64_t row, ClipTab
   t->speed_mps[row] = speed;
   t->accel_x_mps2[row] = accel_x;
   t->yaw_rate_rps[row] = yaw_rate;
-  t->ego_ok[row] = std::isfinite(speed) && std::isfinite(accel_x) && std::isfinite(yaw_rate);
+  t->ego_ok[row] = std::isfinite(speed) && std::isfinite(accel_x) && std::isfinite(yaw_rate) &&
+                   clip::ImplausibleEgoState(speed, accel_x, b.accel_mps2.at(i, 1), plausible).empty();
   return Status::Ok();
 }
 
@@ -135,14 +137,14 @@ void AddFrontCamera(const clip::ClipsBatch& b, int64_t i, int64_t row, ClipTable
 
 }  // namespace
 
-Result<ClipTable> LoadClips(const std::string& path) {
+Result<ClipTable> LoadClips(const std::string& path, const clip::PlausibilityBounds& plausible) {
   NAVI_ASSIGN_OR_RETURN(auto reader, clip::ClipsReader::Open(path));
   ClipTable t = EmptyClipTable(*reader);
   for (int b = 0; b < reader->num_batches(); ++b) {
     NAVI_ASSIGN_OR_RETURN(clip::ClipsBatch batch, reader->ReadBatch(b));
     for (int64_t i = 0; i < batch.num_rows; ++i) {
       const int64_t row = batch.first_row + i;
-      NAVI_RETURN_IF_ERROR(AddTruthAndEgo(batch, i, row, &t));
+      NAVI_RETURN_IF_ERROR(AddTruthAndEgo(batch, i, row, plausible, &t));
       if (t.has_keyframe_times) AddKeyframeTimes(*batch.keyframe_time_s, i, row, &t);
       if (t.has_agents) AddAgents(*batch.agents, i, &t);
       if (t.has_cameras) AddFrontCamera(batch, i, row, &t);

@@ -9,6 +9,7 @@
 #include <unordered_map>
 #include <vector>
 
+#include "clip/plausibility.h"
 #include "eval/collision.h"
 #include "eval/metrics.h"
 #include "util/status.h"
@@ -48,7 +49,8 @@ struct ClipTable {
 
 // Fails on an unreadable shard, a schema that is not the declared clips schema, or duplicate
 // tokens (a clips shard is keyed by token).
-Result<ClipTable> LoadClips(const std::string& path);
+// A clip whose ego state passes `plausible` is not ego_ok: the baselines exclude it, saying so.
+Result<ClipTable> LoadClips(const std::string& path, const clip::PlausibilityBounds& plausible = {});
 
 struct LoadPredictionOptions {
   int k = 0;  // use the first k candidates of each row; 0: all (the first scored row's count)

@@ -59,6 +59,7 @@ Status EvalOptions::Check() const {
   if (min_by == Selection::kSingle) return Status::InvalidArgument("--min-by must be ade or fde");
   if (k < 0) return Status::InvalidArgument("--k must be >= 0");
   if (!(failure_threshold_m > 0)) return Status::InvalidArgument("--failure-threshold-m must be > 0");
+  NAVI_RETURN_IF_ERROR(plausible.Check());
   if (bootstrap_resamples < 0) return Status::InvalidArgument("--bootstrap must be >= 0");
   if (num_samples < 0) return Status::InvalidArgument("--samples must be >= 0");
   if (predictions_paths.empty() && baselines.empty()) {
@@ -105,7 +106,7 @@ Status CheckEntryNamesDistinct(const ReportInputs& in) {
 
 Result<ReportInputs> LoadReportInputs(const EvalOptions& o) {
   ReportInputs in;
-  NAVI_ASSIGN_OR_RETURN(in.clips, LoadClips(o.clips_path));
+  NAVI_ASSIGN_OR_RETURN(in.clips, LoadClips(o.clips_path, o.plausible));
   log::Info("clips: {} rows from {}{}{}", in.clips.num_rows, o.clips_path, in.clips.has_agents ? ", with agents" : "",
             in.clips.has_cameras ? ", with cameras" : "");
   if (!o.commands_path.empty()) {

@@ -19,6 +19,7 @@
 #include <string>
 #include <vector>
 
+#include "clip/plausibility.h"
 #include "eval/baselines.h"
 #include "eval/metrics.h"
 #include "util/status.h"
@@ -27,6 +28,8 @@ namespace navidrive::eval {
 
 struct EvalOptions {
   std::string clips_path;
+  // A clip whose speed or acceleration pass these is excluded from the baselines (ego_state_implausible).
+  clip::PlausibilityBounds plausible;
   std::vector<std::string> predictions_paths;
   std::vector<std::string> names;  // one per predictions path; default: the file's stem
   // Built-in baselines, in report order; empty for none. Both by default, so a report always has

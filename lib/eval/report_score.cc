@@ -45,7 +45,11 @@ std::vector<uint16_t> GtCollisions(const ClipTable& clips) {
 // Why a baseline cannot score clips row r, or nullptr when it can.
 const char* BaselineExclusion(const ClipTable& clips, int64_t r) {
   if (!clips.gt_ok[r]) return "gt_non_finite";
-  if (!clips.ego_ok[r]) return "ego_state_non_finite";
+  if (!clips.ego_ok[r]) {
+    const bool finite = std::isfinite(clips.speed_mps[r]) && std::isfinite(clips.accel_x_mps2[r]) &&
+                        std::isfinite(clips.yaw_rate_rps[r]);
+    return finite ? "ego_state_implausible" : "ego_state_non_finite";
+  }
   return nullptr;
 }
 

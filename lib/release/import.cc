@@ -129,6 +129,15 @@ void ReadRecord(const ImportOptions& o, std::string_view value, int64_t line_no,
   ImportRow row;
   std::string why;
   Status st = ParseNavidriveLine(value, &row.rec, &why, o.skip_bad_reason);
+  if (st.ok()) {
+    const NavidriveRecord& r = row.rec;
+    std::string implausible = ImplausibleEgoState(r.vel_val, r.acc_val[0], r.acc_val[1], o.plausible);
+    if (implausible.empty()) implausible = ImplausibleStep(r.wp_past.data(), r.wp_future.data(), o.plausible);
+    if (!implausible.empty()) {
+      why = "implausible values";
+      st = Status::InvalidData("token {}: {}", r.token, implausible);
+    }
+  }
   if (st.ok() && !seen->insert(row.rec.token).second) {
     why = "duplicate token";
     st = Status::InvalidData("token {} appeared before", row.rec.token);
@@ -302,6 +311,7 @@ Status ImportOptions::Check() const {
   if (out_dir.empty()) return Status::InvalidArgument("import-navidrive: --out DIR is required");
   if (max_scene_gap_us <= 0) return Status::InvalidArgument("--max-scene-gap-ms must be > 0");
   if (max_line_bytes < 1) return Status::InvalidArgument("--max-line-bytes must be >= 1");
+  NAVI_RETURN_IF_ERROR(plausible.Check());
   return Status::Ok();
 }
 

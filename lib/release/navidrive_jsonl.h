@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "clip/clips_layout.h"
+#include "clip/plausibility.h"
 #include "command/labeler.h"
 #include "util/status.h"
 
@@ -73,6 +74,8 @@ struct ImportOptions {
   // A line longer than this is no record (a file of another kind, a corrupt one): it is counted
   // unusable with its line number, not parsed. The file itself is read through a map, not a copy.
   int64_t max_line_bytes = 16ll << 20;
+  // A record whose speed, acceleration or waypoint steps pass these is counted unusable.
+  clip::PlausibilityBounds plausible;
   Status Check() const;
 };
 

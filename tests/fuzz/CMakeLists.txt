@@ -7,7 +7,8 @@ set(SANITIZE -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-fr
 # lib/clip and eval's loaders (torch-free, so they fit in here) are compiled in too.
 set(KIND_READER_SOURCES
   ${CMAKE_SOURCE_DIR}/lib/clip/clips_shard.cc ${CMAKE_SOURCE_DIR}/lib/clip/predictions_shard.cc
-  ${CMAKE_SOURCE_DIR}/lib/clip/row_shards.cc ${CMAKE_SOURCE_DIR}/lib/eval/inputs.cc
+  ${CMAKE_SOURCE_DIR}/lib/clip/row_shards.cc ${CMAKE_SOURCE_DIR}/lib/clip/plausibility.cc
+  ${CMAKE_SOURCE_DIR}/lib/eval/inputs.cc
   ${CMAKE_SOURCE_DIR}/lib/eval/metrics.cc ${CMAKE_SOURCE_DIR}/lib/eval/collision.cc
   ${CMAKE_SOURCE_DIR}/tests/common/clips_shard.cc)
 add_executable(shard_fuzz_test shard_fuzz_test.cc kind_fuzz_test.cc ${NAVIDRIVE_SHARD_SOURCES} ${UTIL_SOURCES}

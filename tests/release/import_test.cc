@@ -322,5 +322,37 @@ TEST(Import, AnEmptyTokenIsNotAMissingOne) {
   EXPECT_EQ(stats.unusable.count("missing token"), 0u);
 }
 
+// A finite but absurd value is no record: a speed of 1e300 m/s or a 500 m teleport between two
+// waypoints is counted unusable with its line, the bounds as given.
+TEST(Import, ImplausibleSpeedsAndStepsAreCountedUnusable) {
+  std::string past, fut, jump;
+  for (int i = 0; i < 4; ++i) past += (i ? ", " : "") + fmt::format("({:.2f}, 0.00, 0.00)", -2.5 * (4 - i));
+  for (int i = 0; i < 12; ++i) {
+    fut += (i ? ", " : "") + fmt::format("({:.2f}, 0.00, 0.00)", 2.5 * (i + 1));
+    jump += (i ? ", " : "") + fmt::format("({:.2f}, 0.00, 0.00)", 2.5 * (i + 1) + (i >= 6 ? 500.0 : 0.0));
+  }
+  const std::string ok = R"(, "command": "<Keep_Straight>", "reasons": ["Perception: clear road."])";
+  std::string fast = Record("fast", past, fut, ok);
+  const std::string slow_vel = "\"vel_val\": 5.0";
+  fast.replace(fast.find(slow_vel), slow_vel.size(), "\"vel_val\": 1e300");
+  const std::string dir = TempDir("implausible");
+  ImportOptions o;
+  o.jsonl_path = dir + "/in.jsonl";
+  o.out_dir = dir + "/out";
+  std::ofstream(o.jsonl_path) << Record("a", past, fut, ok) << fast << Record("jump", past, jump, ok);
+  ImportStats stats;
+  ASSERT_TRUE(ImportNavidrive(o, &stats).ok());
+  EXPECT_EQ(stats.lines, 3);
+  EXPECT_EQ(stats.rows, 1);
+  EXPECT_EQ(stats.unusable["implausible values"], 2);
+  // The bounds are the user's: under 4 m/s, the records' 5 m/s is implausible too.
+  o.out_dir = dir + "/slow";
+  o.plausible.max_speed_mps = 4;
+  std::ofstream(o.jsonl_path) << Record("a", past, fut, ok) << Record("b", past, fut, ok);
+  const Status none = ImportNavidrive(o);
+  EXPECT_EQ(none.code(), StatusCode::kInvalidData);
+  EXPECT_NE(none.message().find("no usable rows out of 2 (implausible values: 2)"), std::string::npos) << none.message();
+}
+
 }  // namespace
 }  // namespace navidrive::release

@@ -343,5 +343,27 @@ TEST(ToolAttack, FlagsOfAnotherModeAndValuesOutOfRangeAreUsageErrors) {
   EXPECT_NE(kind.err.find(k + ": is a commands shard, not a predictions shard"), std::string::npos) << kind.err;
 }
 
+// A speed of 1e300 m/s was scored: the cv and ca_yr baselines printed "—" for every figure with
+// no word of why. The clip is excluded from them now, under its reason, and the others score.
+TEST(EvalAttack, AnImplausibleSpeedIsExcludedFromTheBaselinesSayingWhy) {
+  const std::string dir = TestDir("eval_implausible_speed");
+  std::vector<test_common::ClipsShardRow> rows(3);
+  for (size_t r = 0; r < rows.size(); ++r) {
+    rows[r].token = "tok" + std::to_string(r);
+    for (int k = 0; k < 12; ++k) rows[r].wp_future[3 * k] = 2.0 * (k + 1);
+    for (int k = 0; k < 4; ++k) rows[r].wp_past[3 * k] = -2.0 * (4 - k);
+    rows[r].speed_mps = 4;
+  }
+  rows[1].speed_mps = 1e300;
+  test_common::ClipsShardColumns columns;
+  columns.agents = false;
+  ASSERT_TRUE(test_common::WriteClipsShard(dir + "/clips.arrow", rows, columns).ok());
+  const ToolRun run = RunTool("eval-l2", "--clips " + dir + "/clips.arrow --baseline cv --no-figures --out " + dir + "/rep");
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_NE(run.err.find("baseline cv: excluded 1 clips: ego_state_implausible"), std::string::npos) << run.err;
+  const nlohmann::json metrics = ReadJson(dir + "/rep/metrics.json");
+  EXPECT_NE(metrics.dump().find("\"n\":2"), std::string::npos) << metrics.dump();
+}
+
 }  // namespace
 }  // namespace navidrive::robustness
