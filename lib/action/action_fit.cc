@@ -10,6 +10,7 @@
 
 #include "action/metrics.h"
 #include "clip/clips_shard.h"
+#include "clip/plausibility.h"
 #include "clip/row_shards.h"
 #include "nusc/geometry.h"
 #include "shard/declared.h"
@@ -189,9 +190,15 @@ RowFit ActionFitter::Fit(const clip::ClipsBatch& batch, int64_t i) const {
   r.past_input.speed_mps = r.past_nulls ? std::nan("") : r.input.speed_mps;
   r.past_input.accel_mps2 = r.input.accel_mps2;
   r.past = paper ? FitPaperPast(r.past_input, paper_) : FitConsistentPast(r.past_input, consistent_);
-  // Finite values no road holds (a corrupt pose upstream) pass the fits' own checks.
+  // Finite values no road holds (a corrupt pose or CAN message upstream) pass the fits' own checks.
+  const std::string ego = clip::ImplausibleEgoState(r.input.speed_mps, r.input.accel_mps2, batch.accel_mps2.at(i, 1),
+                                                    clip::PlausibilityBounds{});
   auto refuse_absurd = [&](const clip::Float64Rows& column, bool nulls, FitResult* f) {
     if (nulls || f->status == FitStatus::kInvalidInput) return;
+    if (!ego.empty()) {
+      *f = FitResult{FitStatus::kInvalidInput, fmt::format("clips row {}: {}", batch.first_row + i, ego), {}, 0};
+      return;
+    }
     if (const Status v = clip::CheckWaypoints(batch, column, i); !v.ok()) {
       *f = FitResult{FitStatus::kInvalidInput, v.message(), {}, 0};
     }

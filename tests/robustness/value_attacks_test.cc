@@ -185,6 +185,28 @@ TEST(ActionFitAttack, AbsurdWaypointsAreCountedInvalid) {
   EXPECT_NE(head.out.find("invalid_input"), std::string::npos) << head.out;
 }
 
+// A CAN speed of 1e300 m/s gave a round-trip ADE of 2.7e297 m with exit 0: the clip is an invalid
+// input now, named with its row and the bound.
+TEST(ActionFitAttack, AnImplausibleSpeedIsCountedInvalid) {
+  const std::string dir = TestDir("actionfit_fast");
+  std::vector<test_common::ClipsShardRow> rows(3);
+  for (size_t r = 0; r < rows.size(); ++r) {
+    rows[r].token = "tok" + std::to_string(r);
+    for (int k = 0; k < 12; ++k) rows[r].wp_future[3 * k] = 2.0 * (k + 1);
+    for (int k = 0; k < 4; ++k) rows[r].wp_past[3 * k] = -2.0 * (4 - k);
+    rows[r].speed_mps = 4;
+  }
+  rows[1].speed_mps = 1e300;
+  test_common::ClipsShardColumns columns;
+  columns.agents = false;
+  ASSERT_TRUE(test_common::WriteClipsShard(dir + "/clips.arrow", rows, columns).ok());
+  const ToolRun run = RunTool("action-fit", "--clips " + dir + "/clips.arrow --out " + dir + "/actions.arrow");
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_NE(run.err.find("row 1 (token tok1): clips row 1: speed 1e+300 m/s is beyond 100 m/s"), std::string::npos)
+      << run.err;
+  EXPECT_EQ(run.err.find("e+29"), std::string::npos) << run.err;  // no absurd round trip reported
+}
+
 TEST(CommandLabelerAttack, NanRowIsAnErrorNamingRowAndToken) {
   const std::string dir = TestDir("labeler_nan");
   const std::string clips = ClipsWith(dir, std::numeric_limits<double>::quiet_NaN());
