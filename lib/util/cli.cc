@@ -92,6 +92,11 @@ std::string EffectiveOptions(const CLI::App& app) {
     }
     // A URL's credentials (an --endpoint's user:password@, ?key=) never reach the log.
     if (value.find("://") != std::string::npos) value = RedactUrl(value);
+    // A negative flag given ("--no-agents", stored as false) is logged as given, not as "--no-agents=false".
+    if (opt->count() > 0 && flag.rfind("--no-", 0) == 0 && value == "false") {
+      out += (out.empty() ? "" : " ") + flag;
+      continue;
+    }
     out += (out.empty() ? "" : " ") + flag + "=" + value;
   }
   return out;

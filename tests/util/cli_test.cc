@@ -46,5 +46,25 @@ TEST(Progress, HumanReadableUnits) {
   EXPECT_EQ(HumanDuration(7260), "2h01m");
 }
 
+// The options line on stderr: a negative flag that was given reads as given, a URL without its
+// credentials.
+TEST(Cli, EffectiveOptionsLineSaysWhatWasGiven) {
+  cli::Tool tool("t", "test");
+  bool agents = true;
+  std::string endpoint;
+  tool.app().add_flag("!--no-agents", agents, "no agents");
+  tool.app().add_option("--endpoint", endpoint, "a URL");
+  tool.SetMainBody([] { return Status::Ok(); });
+  const char* argv[] = {"t", "--no-agents", "--endpoint", "http://u:sk-5ecret@h/v1"};
+  ::testing::internal::CaptureStderr();
+  EXPECT_EQ(tool.Run(4, const_cast<char**>(argv)), 0);
+  const std::string log = ::testing::internal::GetCapturedStderr();
+  EXPECT_FALSE(agents);
+  EXPECT_NE(log.find(" --no-agents "), std::string::npos) << log;
+  EXPECT_EQ(log.find("--no-agents=false"), std::string::npos) << log;
+  EXPECT_NE(log.find("--endpoint=http://[redacted]@h/v1"), std::string::npos) << log;
+  EXPECT_EQ(log.find("sk-5ecret"), std::string::npos) << log;
+}
+
 }  // namespace
 }  // namespace navidrive::cli
