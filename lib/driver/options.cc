@@ -49,6 +49,9 @@ Status CheckThreads(int threads) {
 
 Status CheckSchedule(const TrainOptions& o) {
   if (o.epochs < 1) return Status::InvalidArgument("--epochs must be >= 1");
+  if (o.max_steps == 0 || o.max_steps < -1) {
+    return Status::InvalidArgument("--max-steps must be -1 (all of them) or >= 1, not {}", o.max_steps);
+  }
   if (o.grad_accum < 1 || o.batch_size < 1) return Status::InvalidArgument("--grad-accum and --batch-size must be >= 1");
   if (!(o.lr > 0) || !(o.weight_decay >= 0) || !(o.clip_norm > 0)) {
     return Status::InvalidArgument("--lr, --clip must be > 0, --weight-decay >= 0");

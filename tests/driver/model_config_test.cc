@@ -79,6 +79,12 @@ TEST(TrainOptions, CheckNamesTheFlag) {
   o.threads = -1;
   EXPECT_NE(o.Check().message().find("--threads must be >= 0"), std::string::npos) << o.Check().ToString();
   o.threads = 0;
+  for (const int64_t steps : {0, -2}) {  // 0 trained every step: a limit that limited nothing
+    o.max_steps = steps;
+    EXPECT_NE(o.Check().message().find("--max-steps must be -1 (all of them) or >= 1"), std::string::npos) << steps;
+  }
+  o.max_steps = -1;
+  o.threads = 0;
   o.prompt.reason_from = ReasonFrom::kOtherScene;
   EXPECT_TRUE(o.Check().ok()) << o.Check().ToString();
   o.prompt.reason = false;  // nothing to move: a flag that would do nothing is refused
