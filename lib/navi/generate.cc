@@ -169,6 +169,11 @@ Status RunNaviGen(const NaviGenOptions& o, NaviGenStats* stats_out) {
     return Status::IOError("no row got any reasoning ({} written with every row's error); first: {}", o.out_path,
                            stats.first_errors.empty() ? "?" : stats.first_errors.front());
   }
+  // Text on every row but an error on every row too (no reply had its sections): nothing usable.
+  if (stats.rows > 0 && stats.rows_with_error == stats.rows) {
+    return Status::IOError("every row has an error ({} written with them); first: {}", o.out_path,
+                           stats.first_errors.empty() ? "?" : stats.first_errors.front());
+  }
   return Status::Ok();
 }
 

@@ -606,6 +606,23 @@ TEST(OpenAi, AnOverlongReplyIsCutOffAndNamed) {
   EXPECT_FALSE(errors[1].has_value()) << *errors[1];
 }
 
+// Replies without their sections on every row: the run is a failure (exit 1), not "done", though
+// the shard keeps each row's text and error for a look.
+TEST(OpenAi, NoReplyWithItsSectionsIsAFailedRun) {
+  FakeOpenAiServer server([&](int, const nlohmann::json&) {
+    FakeReply r;
+    r.content = "I cannot see the road.";
+    return r;
+  });
+  RunDir run("no_sections", 2, server.endpoint());
+  const Status st = RunNaviGen(run.o);
+  EXPECT_EQ(st.code(), StatusCode::kIOError) << st.ToString();
+  EXPECT_NE(st.message().find("every row has an error"), std::string::npos) << st.message();
+  const auto errors = ReadColumn(run.o.out_path, "error");
+  ASSERT_EQ(errors.size(), 2u);
+  for (const auto& e : errors) EXPECT_TRUE(e.has_value());
+}
+
 TEST(OpenAi, UnitPieces) {
   EXPECT_EQ(ChatCompletionsUrl("http://h:8000"), "http://h:8000/v1/chat/completions");
   EXPECT_EQ(ChatCompletionsUrl("http://h:8000/v1/"), "http://h:8000/v1/chat/completions");
