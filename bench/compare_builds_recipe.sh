@@ -24,6 +24,8 @@ PREDS=
 for seed in $SEEDS; do
   for build in a b; do
     bin=$A; [ $build = b ] && bin=$B
+    # a rerun retrains (train refuses a directory holding a run; an older build has no --overwrite)
+    rm -rf "lm-$build-s$seed" "mlp-$build-s$seed"
     # shellcheck disable=SC2086
     "$bin/driver-sft" train --clips split/train_clips.arrow --commands split/train_commands.arrow $LM \
       --target actions --actions split/train_actions.arrow --val-actions split/val_actions.arrow \

@@ -17,6 +17,8 @@ trap 'rm -rf "$work"' EXIT
 . "$(dirname "$0")/recipe_flags.sh"
 LM="$RECIPE_LM --target actions --epochs 1 --seed 0"
 one() {  # side bin flags -> tokens/s
+  # each rep a fresh run (train refuses a directory holding one; an older build has no --overwrite)
+  rm -rf "${work:?}/$1"
   # shellcheck disable=SC2086
   "$2/driver-sft" -q train --clips "$SPLIT/train_clips.arrow" --commands "$SPLIT/train_commands.arrow" \
     --actions "$SPLIT/train_actions.arrow" $LM --max-steps "$STEPS" $3 --out "$work/$1" > "$work/$1.json"

@@ -36,7 +36,7 @@ train_seeds() {  # every seed's model at once, each on one core: traj-act-sSEED,
     # shellcheck disable=SC2086
     "$BIN/driver-sft" train --clips split/train_clips.arrow --commands split/train_commands.arrow $LM \
       --target actions --actions split/train_actions.arrow --val-actions split/val_actions.arrow --epochs 8 \
-      --seed "$seed" --out "traj-act-s$seed" > "train-s$seed.log" 2>&1 &
+      --seed "$seed" --overwrite --out "traj-act-s$seed" > "train-s$seed.log" 2>&1 &
     pids="${pids:-} $!"
   done
   failed=0
@@ -47,7 +47,7 @@ MODELS=
 for seed in $SEEDS; do MODELS="$MODELS --model traj-act-s$seed"; done
 stage train train_seeds
 stage train-mlp "$BIN/driver-sft" train --clips split/train_clips.arrow --commands split/train_commands.arrow \
-  --no-reason --model mlp --epochs 30 --batch-size 32 --grad-accum 1 --lr 2e-3 --threads 1 --out traj-mlp
+  --no-reason --model mlp --epochs 30 --batch-size 32 --grad-accum 1 --lr 2e-3 --threads 1 --overwrite --out traj-mlp
 stage predict-mlp "$BIN/driver-sft" predict --model traj-mlp --clips split/val_clips.arrow \
   --commands split/val_commands.arrow --out mlp.arrow
 # shellcheck disable=SC2086
