@@ -26,6 +26,7 @@ Status SamplingParams::Check() const {
   }
   if (!(top_p > 0 && top_p <= 1)) return Status::InvalidArgument("--top-p {}: expected (0, 1]", top_p);
   if (max_tokens < 1) return Status::InvalidArgument("--max-tokens {}: expected >= 1", max_tokens);
+  if (seed < -1) return Status::InvalidArgument("--seed {}: expected -1 (none sent) or >= 0", seed);
   return Status::Ok();
 }
 

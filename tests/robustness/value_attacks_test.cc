@@ -348,6 +348,8 @@ TEST(ToolAttack, FlagsOfAnotherModeAndValuesOutOfRangeAreUsageErrors) {
       {"navi-gen", {"--clips " + clips + " --concurrency -3 --out " + dir + "/r.arrow", "--concurrency is a flag of"}},
       {"navi-gen", {"--clips " + clips + " --backend openai --model m --max-image-bytes -1 --out " + dir + "/r.arrow",
                     "--max-image-bytes -1: expected >= 1"}},
+      {"navi-gen", {"--clips " + clips + " --backend openai --model m --seed -5 --out " + dir + "/r.arrow",
+                    "--seed -5: expected -1 (none sent) or >= 0"}},
       {"eval-l2", {"--clips " + clips + " --predictions " + clips + " --name '' --out " + dir + "/rep",
                    "--name '': a model's name"}},
       {"navi-stage", {"--manifest " + dir + "/m.json --in " + clips + " --out " + dir + "/./clips.arrow -- true",
