@@ -57,5 +57,31 @@ TEST(DriverValues, AbsurdWaypointIsAValueErrorNamingTheToken) {
   std::filesystem::remove_all(dir);
 }
 
+// A speed of 1e300 m/s (a corrupt CAN message) went into the ego features and the prompt: train
+// and predict refuse it naming the token and the bound.
+TEST(DriverValues, ImplausibleSpeedIsAValueErrorNamingTheToken) {
+  const std::string dir = ::testing::TempDir() + "driver_values_speed_" + std::to_string(::getpid());
+  std::filesystem::create_directories(dir);
+  std::vector<test_common::ClipsShardRow> rows(4);
+  for (size_t i = 0; i < rows.size(); ++i) {
+    rows[i].token = "tok" + std::to_string(i);
+    rows[i].speed_mps = 5;
+    for (int k = 0; k < 12; ++k) rows[i].wp_future[3 * k] = 2.5 * (k + 1);
+  }
+  rows[1].speed_mps = 1e300;
+  test_common::ClipsShardColumns columns;
+  columns.agents = false;
+  ASSERT_TRUE(test_common::WriteClipsShard(dir + "/clips.arrow", rows, columns).ok());
+  std::string err;
+  ASSERT_EQ(RunBuiltTool("command-labeler", "-q --clips " + dir + "/clips.arrow --out " + dir + "/commands.arrow", &err), 0)
+      << err;
+  const int rc = RunBuiltTool("driver-sft", "train -q --clips " + dir + "/clips.arrow --commands " + dir +
+                                       "/commands.arrow --no-reason --preset tiny --epochs 1 --out " + dir + "/model",
+                     &err);
+  EXPECT_EQ(rc, 1) << err;
+  EXPECT_NE(err.find("row 1 (token tok1): speed 1e+300 m/s is beyond 100 m/s"), std::string::npos) << err;
+  std::filesystem::remove_all(dir);
+}
+
 }  // namespace
 }  // namespace navidrive

@@ -11,6 +11,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "clip/plausibility.h"
 #include "clip/clips_shard.h"
 #include "clip/row_shards.h"
 #include "command/command.h"
@@ -180,6 +181,9 @@ Status ClipExample(const clip::ClipsBatch& b, int64_t i, const std::string& path
     if (!std::isfinite(x)) {
       return Status::InvalidData("{}: row {} (token {}) has a non-finite ego state", path, b.first_row + i, e->token);
     }
+  }
+  if (const std::string why = clip::ImplausibleEgoState(v, ax, ay, clip::PlausibilityBounds{}); !why.empty()) {
+    return Status::InvalidData("{}: row {} (token {}): {}", path, b.first_row + i, e->token, why);
   }
   NAVI_RETURN_IF_ERROR(CheckWaypoints(p, clip::kPastWidth, "wp_past", path, b.first_row + i, e->token));
   NAVI_RETURN_IF_ERROR(CheckWaypoints(f, clip::kFutureWidth, "wp_future", path, b.first_row + i, e->token));
