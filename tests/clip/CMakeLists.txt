@@ -1,2 +1,3 @@
+navidrive_test(clip_plausibility_test SOURCES plausibility_test.cc LIBS navidrive_clips_shard)
 navidrive_test(clip_test SOURCES clip_test.cc LIBS navidrive_clip navidrive_release navidrive_command navidrive_synth nlohmann_json::nlohmann_json)
-navidrive_test(clips_shard_test SOURCES clips_shard_test.cc plausibility_test.cc LIBS navidrive_clips_shard)
+navidrive_test(clips_shard_test SOURCES clips_shard_test.cc LIBS navidrive_clips_shard)

@@ -2,6 +2,7 @@
 #include <vector>
 
 #include "driver/model/checkpoint.h"
+#include "util/interrupt.h"
 
 namespace navidrive::driver {
 
@@ -19,8 +20,10 @@ Status SaveCheckpoint(const std::string& path, torch::nn::Module& module, const 
       archive.write("optimizer", opt);
     }
     const std::string tmp = path + ".tmp";
+    RegisterTemp(tmp);  // an interrupt removes it (util/interrupt.h)
     archive.save_to(tmp);
     std::filesystem::rename(tmp, path);
+    UnregisterTemp(tmp);
   } catch (const std::exception& e) {
     return Status::IOError("writing checkpoint {}: {}", path, e.what());
   }
