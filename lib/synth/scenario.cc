@@ -293,10 +293,6 @@ void AddBackgroundAgent(Scenario& sc, const Road& road, Rng& rng) {
   }
 }
 
-}  // namespace
-
-namespace {
-
 // The arc length where the ego first stands still after t (the path's end when it never does).
 double StopArc(const std::vector<EgoState>& ego, const Road& road, double t) {
   for (size_t i = 0; i < ego.size(); ++i) {
