@@ -181,6 +181,7 @@ Status RunEval(const EvalOptions& o, EvalResult* result) {
   NAVI_RETURN_IF_ERROR(CheckReplaceableReportDir(o.out_dir));
   NAVI_ASSIGN_OR_RETURN(ReportInputs inputs, LoadReportInputs(o));
   const ReportModel model = ScoreReport(std::move(inputs), o);
+  NAVI_RETURN_IF_ERROR(CheckCommonClips(model));
   // Written beside --out and renamed into place whole: a failed or killed run leaves no report.
   NAVI_ASSIGN_OR_RETURN(const auto dir, CreateReportDir(o.out_dir));
   EvalOptions in_temp = o;

@@ -2,6 +2,7 @@
 // otherwise miss. Each table row is over its entry's own clips; these notes say when that makes
 // rows incomparable, and a 3 s planner's rows say "—" beyond 3 s for a reason given here.
 #include <algorithm>
+#include <iterator>
 
 #include <fmt/format.h>
 
@@ -29,6 +30,20 @@ std::string CountList(const ReportModel& model) {
 }
 
 }  // namespace
+
+Status CheckCommonClips(const ReportModel& model) {
+  if (model.headline.size() < 2) return Status::Ok();
+  std::vector<int64_t> common = SortedRows(model.entries[model.headline[0]]);
+  for (size_t x = 1; x < model.headline.size() && !common.empty(); ++x) {
+    const std::vector<int64_t> rows = SortedRows(model.entries[model.headline[x]]);
+    std::vector<int64_t> both;
+    std::set_intersection(common.begin(), common.end(), rows.begin(), rows.end(), std::back_inserter(both));
+    common = std::move(both);
+  }
+  if (!common.empty()) return Status::Ok();
+  return Status::InvalidData("the entries share no clip ({}): no comparison between them is possible",
+                             CountList(model));
+}
 
 std::vector<std::string> CoverageNotes(const ReportModel& model) {
   std::vector<std::string> notes;

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 
 #include <nlohmann/json.hpp>
@@ -123,6 +124,27 @@ TEST_F(CoverageTest, EntriesOnDifferentClipsAreComparedOnTheCommonOnes) {
                                 "scored)"),
             std::string::npos)
       << result.summary;
+}
+
+// Two models on disjoint clips and no baseline to bridge them: nothing can be compared, exit 1.
+TEST_F(CoverageTest, NoCommonClipIsAnError) {
+  std::vector<TestClip> clips(2);
+  for (int i = 0; i < 2; ++i) {
+    clips[i].token = "c" + std::to_string(i);
+    clips[i].gt = Straight(2.0);
+    clips[i].speed = 2.0;
+  }
+  ASSERT_TRUE(testing::WriteTestClips(dir_ + "/two.arrow", clips).ok());
+  ASSERT_TRUE(testing::WriteTestPredictions(dir_ + "/a.arrow", {{"c0", {Shifted(1.0)}}}).ok());
+  ASSERT_TRUE(testing::WriteTestPredictions(dir_ + "/b.arrow", {{"c1", {Shifted(1.0)}}}).ok());
+  EvalOptions o = Options(dir_ + "/two.arrow");
+  o.baselines.clear();
+  o.predictions_paths = {dir_ + "/a.arrow", dir_ + "/b.arrow"};
+  o.out_dir = dir_ + "/disjoint";
+  const Status st = RunEval(o);
+  EXPECT_EQ(st.code(), StatusCode::kInvalidData);
+  EXPECT_NE(st.message().find("the entries share no clip (`a` n = 1, `b` n = 1)"), std::string::npos) << st.message();
+  EXPECT_FALSE(std::filesystem::exists(o.out_dir));
 }
 
 }  // namespace
