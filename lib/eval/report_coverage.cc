@@ -32,10 +32,14 @@ std::string CountList(const ReportModel& model) {
 }  // namespace
 
 Status CheckCommonClips(const ReportModel& model) {
-  if (model.headline.size() < 2) return Status::Ok();
-  std::vector<int64_t> common = SortedRows(model.entries[model.headline[0]]);
-  for (size_t x = 1; x < model.headline.size() && !common.empty(); ++x) {
-    const std::vector<int64_t> rows = SortedRows(model.entries[model.headline[x]]);
+  std::vector<size_t> scored;  // an entry that scored nothing (a baseline without ego state) is said so elsewhere
+  for (size_t h : model.headline) {
+    if (model.entries[h].summary.n > 0) scored.push_back(h);
+  }
+  if (scored.size() < 2) return Status::Ok();
+  std::vector<int64_t> common = SortedRows(model.entries[scored[0]]);
+  for (size_t x = 1; x < scored.size() && !common.empty(); ++x) {
+    const std::vector<int64_t> rows = SortedRows(model.entries[scored[x]]);
     std::vector<int64_t> both;
     std::set_intersection(common.begin(), common.end(), rows.begin(), rows.end(), std::back_inserter(both));
     common = std::move(both);
@@ -61,9 +65,17 @@ std::vector<std::string> CoverageNotes(const ReportModel& model) {
     notes.push_back(fmt::format("`{}` scored {} of the {} clips ({:.1f} %): its figures are over those clips only.",
                                 e.name, e.summary.n, scorable, 100.0 * static_cast<double>(e.summary.n) / scorable));
   }
-  bool same = true;
-  for (size_t x = 1; x < model.headline.size() && same; ++x) {
-    same = SortedRows(model.entries[model.headline[x]]) == SortedRows(model.entries[model.headline[0]]);
+  bool same = true;  // over the entries that scored clips (one that scored none says so above)
+  std::vector<int64_t> first;
+  bool have_first = false;
+  for (size_t h : model.headline) {
+    if (model.entries[h].summary.n == 0) continue;
+    std::vector<int64_t> rows = SortedRows(model.entries[h]);
+    if (!have_first) {
+      first = std::move(rows), have_first = true;
+    } else {
+      same = same && rows == first;
+    }
   }
   if (!same) {
     notes.push_back(fmt::format(

@@ -146,7 +146,7 @@ struct ReportModel {
 };
 
 std::vector<std::string> CoverageNotes(const ReportModel& model);
-// An error when two or more headline entries were scored and no clip is common to all of them.
+// An error when two or more headline entries scored clips and no clip is common to all of them.
 Status CheckCommonClips(const ReportModel& model);
 
 // The warning line of a row whose verdict is kWorseThanCv (plain text, `code` marks code), as
