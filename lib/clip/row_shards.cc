@@ -42,16 +42,13 @@ Result<ReasonRows> ReadReasons(const std::string& path, KindCheck check) {
   return out;
 }
 
-Result<ActionRows> ReadActions(const std::string& path) {
-  NAVI_ASSIGN_OR_RETURN(auto reader, shard::ShardReader::Open(path, Utf8Checked()));
-  NAVI_RETURN_IF_ERROR(shard::CheckDeclared(reader->schema(), path, "actions"));
-  NAVI_RETURN_IF_ERROR(shard::CheckDeclaredNotNull(*reader, "actions"));
-  ActionRows out;
-  out.path = path;
-  NAVI_ASSIGN_OR_RETURN(out.tokens, shard::ReadStringColumn(*reader, "token"));
-  NAVI_ASSIGN_OR_RETURN(const int c, reader->ColumnIndex("actions_future"));
-  for (int b = 0; b < reader->num_batches(); ++b) {
-    NAVI_ASSIGN_OR_RETURN(shard::RecordBatch batch, reader->ReadBatch(b));
+namespace {
+
+// Every row of a list<fixed_size_list<float64, 2>> column: its pairs, and 0 where it is null.
+Status ReadPairLists(const shard::ShardReader& reader, int c, const std::string& path,
+                     std::vector<std::vector<std::array<double, 2>>>* pairs, std::vector<uint8_t>* valid) {
+  for (int b = 0; b < reader.num_batches(); ++b) {
+    NAVI_ASSIGN_OR_RETURN(shard::RecordBatch batch, reader.ReadBatch(b));
     auto list = shard::AsList(batch.column(c));
     if (!list.ok()) return list.status().WithContext(path);
     auto values = shard::AsFlatFixedSizeList<double>(*list->child, 2);
@@ -61,9 +58,26 @@ Result<ActionRows> ReadActions(const std::string& path) {
       if (list->IsValid(i)) {
         for (int64_t k = list->begin(i); k < list->end(i); ++k) row.push_back({(*values)[2 * k], (*values)[2 * k + 1]});
       }
-      out.pairs.push_back(std::move(row));
-      out.valid.push_back(list->IsValid(i) ? 1 : 0);
+      pairs->push_back(std::move(row));
+      if (valid) valid->push_back(list->IsValid(i) ? 1 : 0);
     }
+  }
+  return Status::Ok();
+}
+
+}  // namespace
+
+Result<ActionRows> ReadActions(const std::string& path) {
+  NAVI_ASSIGN_OR_RETURN(auto reader, shard::ShardReader::Open(path, Utf8Checked()));
+  NAVI_RETURN_IF_ERROR(shard::CheckDeclared(reader->schema(), path, "actions"));
+  NAVI_RETURN_IF_ERROR(shard::CheckDeclaredNotNull(*reader, "actions"));
+  ActionRows out;
+  out.path = path;
+  NAVI_ASSIGN_OR_RETURN(out.tokens, shard::ReadStringColumn(*reader, "token"));
+  NAVI_ASSIGN_OR_RETURN(const int c, reader->ColumnIndex("actions_future"));
+  NAVI_RETURN_IF_ERROR(ReadPairLists(*reader, c, path, &out.pairs, &out.valid));
+  if (const int p = reader->schema().FieldIndex("actions_past"); p >= 0) {
+    NAVI_RETURN_IF_ERROR(ReadPairLists(*reader, p, path, &out.past, nullptr));
   }
   return out;
 }

@@ -43,6 +43,8 @@ struct ActionRows {
   std::vector<std::optional<std::string>> tokens;
   std::vector<std::vector<std::array<double, 2>>> pairs;
   std::vector<uint8_t> valid;  // 0 where actions_future is null
+  // The optional actions_past column (action-fit, import-navidrive): empty without it.
+  std::vector<std::vector<std::array<double, 2>>> past;
 };
 Result<ActionRows> ReadActions(const std::string& path);
 

@@ -226,9 +226,14 @@ Status ImportWriters::Open(const std::string& out_dir, const std::string& params
     meta->params_json = params;
     meta->input_hashes = {{"navidrive_jsonl", input_hash}};
   };
-  auto open = [&](const char* kind) -> Result<std::unique_ptr<shard::ShardWriter>> {
+  // The actions shard also carries the records' action_past, as action-fit's actions_past column.
+  auto open = [&](const char* kind, bool with_past = false) -> Result<std::unique_ptr<shard::ShardWriter>> {
     NAVI_ASSIGN_OR_RETURN(const shard::DeclaredSchema* d, shard::FindDeclaredSchema(kind));
     shard::Schema schema = d->ToSchema();
+    if (with_past) {
+      schema.fields.push_back({"actions_past", schema.fields[schema.FieldIndex("actions_future")].type, false,
+                               {{"unit", "m/s^2, 1/m"}}});
+    }
     shard::ShardMetadata meta = d->BaseMetadata("nusc-slice");
     stamp(&meta);
     meta.StampOnto(&schema);
@@ -242,7 +247,7 @@ Status ImportWriters::Open(const std::string& out_dir, const std::string& params
   NAVI_ASSIGN_OR_RETURN(clips, ClipsWriter::Open(out_dir + "/clips.arrow", options, std::move(meta)));
   NAVI_ASSIGN_OR_RETURN(commands, open("commands"));
   NAVI_ASSIGN_OR_RETURN(reasons, open("reasons"));
-  NAVI_ASSIGN_OR_RETURN(actions, open("actions"));
+  NAVI_ASSIGN_OR_RETURN(actions, open("actions", /*with_past=*/true));
   return Status::Ok();
 }
 
@@ -278,6 +283,9 @@ Status ImportWriters::Append(const ImportRow& import_row) {
   auto& act = actions->column<shard::ListBuilder>("actions_future");
   act.Append();
   for (const auto& a : r.action_future) act.child_as<shard::FixedSizeListBuilder>().AppendValues(a.data());
+  auto& past = actions->column<shard::ListBuilder>("actions_past");
+  past.Append();
+  for (const auto& a : r.action_past) past.child_as<shard::FixedSizeListBuilder>().AppendValues(a.data());
   return actions->EndRows(1);
 }
 

@@ -67,13 +67,13 @@ std::string FormatRecordLine(const ExportRecord& r) {
     AppendJsonString(r.image_paths[i], &out);
   }
   out += "]";
-  if (!r.action_future.empty()) {
-    std::string actions;
-    for (size_t i = 0; i < r.action_future.size(); ++i) {
-      actions += fmt::format("{}({:.4f}, {:.4f})", i ? ", " : "", r.action_future[i][0], r.action_future[i][1]);
-    }
-    out += ", \"action_future\": ";
-    AppendJsonString(actions, &out);
+  // The released order: action_past, then action_future.
+  for (const auto& [key, pairs] : {std::pair{"action_past", &r.action_past}, std::pair{"action_future", &r.action_future}}) {
+    if (pairs->empty()) continue;
+    std::string text;
+    for (size_t i = 0; i < pairs->size(); ++i) text += fmt::format("{}({:.4f}, {:.4f})", i ? ", " : "", (*pairs)[i][0], (*pairs)[i][1]);
+    out += fmt::format(", \"{}\": ", key);
+    AppendJsonString(text, &out);
   }
   if (r.reason) {
     out += ", \"reasons\": [";
@@ -92,13 +92,14 @@ Status ExportOptions::Check() const {
 
 namespace {
 
-// actions_future of every row, row-aligned with the clips.
-Result<std::vector<std::vector<std::array<double, 2>>>> ReadActionLists(const std::string& path,
-                                                                         const std::vector<std::string>& clip_tokens,
-                                                                         const std::string& clips_path) {
+// The actions shard (actions_future and, where it has them, actions_past), row-aligned with the
+// clips; no rows when no path is given.
+Result<ActionRows> ReadAlignedActions(const std::string& path, const std::vector<std::string>& clip_tokens,
+                                      const std::string& clips_path) {
+  if (path.empty()) return ActionRows{};
   NAVI_ASSIGN_OR_RETURN(ActionRows rows, ReadActions(path));
   NAVI_RETURN_IF_ERROR(CheckRowAligned(clip_tokens, clips_path, rows.tokens, path));
-  return std::move(rows.pairs);
+  return rows;
 }
 
 // The commands shard's names, row-aligned with the clips; nothing when no path is given.
@@ -146,10 +147,7 @@ Status ExportNavidrive(const ExportOptions& o) {
   NAVI_ASSIGN_OR_RETURN(const std::vector<std::string> tokens, clips->ReadTokens());
   NAVI_ASSIGN_OR_RETURN(const auto commands, ReadCommandNames(o.commands_path, tokens, o.clips_path));
   NAVI_ASSIGN_OR_RETURN(const auto reasons, ReadReasonTexts(o.reasons_path, tokens, o.clips_path));
-  std::vector<std::vector<std::array<double, 2>>> actions;
-  if (!o.actions_path.empty()) {
-    NAVI_ASSIGN_OR_RETURN(actions, ReadActionLists(o.actions_path, tokens, o.clips_path));
-  }
+  NAVI_ASSIGN_OR_RETURN(const ActionRows actions, ReadAlignedActions(o.actions_path, tokens, o.clips_path));
 
   NAVI_ASSIGN_OR_RETURN(auto file, AtomicFile::Create(o.out_path));
   int64_t row = 0;
@@ -163,7 +161,8 @@ Status ExportNavidrive(const ExportOptions& o) {
         rec.command = command::CommandName(
             command::ClassifyEndpoint(rec.wp_future[kEndpointX], rec.wp_future[kEndpointY], {}));
       }
-      if (!actions.empty()) rec.action_future = actions[row];
+      if (!actions.pairs.empty()) rec.action_future = actions.pairs[row];
+      if (!actions.past.empty()) rec.action_past = actions.past[row];
       if (!reasons.empty()) rec.reason = reasons[row];
       NAVI_RETURN_IF_ERROR(file->Write(FormatRecordLine(rec)));
     }

@@ -35,7 +35,8 @@ struct ExportRecord {
   double speed_mps = 0, accel_mps2[2] = {0, 0}, yaw_rate_rps = 0;
   std::vector<std::string> image_paths;  // 6 or none
   // Written only when present (an actions shard / a reasons shard was given).
-  std::vector<std::array<double, 2>> action_future;  // "(a, k), ..." with 4 decimals
+  std::vector<std::array<double, 2>> action_past;    // "(a, k), ..." with 4 decimals
+  std::vector<std::array<double, 2>> action_future;  // likewise
   std::optional<std::string> reason;                  // "reasons": [text]
 };
 std::string FormatRecordLine(const ExportRecord& r);  // one line, with '\n'
@@ -105,6 +106,7 @@ struct NavidriveRecord {
   double vel_val = 0;
   std::array<double, 2> acc_val{};
   double yr_val = 0;
+  std::vector<std::array<double, 2>> action_past;  // the records' past controls; empty when absent
   std::vector<std::array<double, 2>> action_future;
   std::vector<std::string> image_paths;
   std::optional<std::string> reason;

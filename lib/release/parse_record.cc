@@ -138,14 +138,15 @@ Status ParseAccel(value& v, NavidriveRecord* rec, SeenFields* seen) {
   return Status::Ok();
 }
 
-Status ParseActionFuture(value& v, NavidriveRecord* rec) {
+// "action_past" / "action_future": "(a, k), ..." pairs.
+Status ParseActionPairs(value& v, const char* field, std::vector<std::array<double, 2>>* out) {
   std::string_view s;
-  if (auto e = v.get_string().get(s)) return Bad("action_future", e);
+  if (auto e = v.get_string().get(s)) return Bad(field, e);
   double buf[2 * 64];
   int n = 0;
-  if (!ParseTuples(s, 2, buf, &n, 64)) return Status::InvalidData("field 'action_future': expected (a, k) tuples");
-  rec->action_future.resize(n);
-  for (int i = 0; i < n; ++i) rec->action_future[i] = {buf[2 * i], buf[2 * i + 1]};
+  if (!ParseTuples(s, 2, buf, &n, 64)) return Status::InvalidData("field '{}': expected (a, k) tuples", field);
+  out->resize(n);
+  for (int i = 0; i < n; ++i) (*out)[i] = {buf[2 * i], buf[2 * i + 1]};
   return Status::Ok();
 }
 
@@ -219,7 +220,8 @@ Status ParseField(std::string_view key, value& v, NavidriveRecord* rec, SeenFiel
     return Status::Ok();
   }
   if (key == "acc_val") return ParseAccel(v, rec, seen);
-  if (key == "action_future") return ParseActionFuture(v, rec);
+  if (key == "action_future") return ParseActionPairs(v, "action_future", &rec->action_future);
+  if (key == "action_past") return ParseActionPairs(v, "action_past", &rec->action_past);
   if (key == "image_paths") return ParseImagePaths(v, rec);
   if (key == "reasons") return ParseReasons(v, rec, skip_bad_reason, why);
   return Status::Ok();

@@ -356,3 +356,35 @@ TEST(Import, ImplausibleSpeedsAndStepsAreCountedUnusable) {
 
 }  // namespace
 }  // namespace navidrive::release
+
+namespace navidrive::release {
+namespace {
+
+// The released mini records through import and export: every record's action_past and
+// action_future come back as the file wrote them (the paper's 4-decimal text).
+TEST(Import, ActionsPastAndFutureRoundTripThroughExport) {
+  const std::string records = kData + "/navidrive-reasons/nuscenes_reasons_mini_Qwen_8B.jsonl";
+  if (!std::filesystem::exists(records)) GTEST_SKIP() << records << " absent";
+  const std::string dir = TempDir("round_trip");
+  ImportOptions io;
+  io.jsonl_path = records;
+  io.out_dir = dir + "/imported";
+  ASSERT_TRUE(ImportNavidrive(io).ok());
+  ExportOptions eo;
+  eo.clips_path = io.out_dir + "/clips.arrow";
+  eo.actions_path = io.out_dir + "/actions.arrow";
+  eo.out_path = dir + "/back.jsonl";
+  ASSERT_TRUE(ExportNavidrive(eo).ok());
+  std::map<std::string, nlohmann::json> source;
+  for (const auto& r : ReadJsonl(records)) source[r["token"].is_array() ? r["token"][0] : r["token"]] = r;
+  const auto back = ReadJsonl(eo.out_path);
+  ASSERT_EQ(back.size(), 195u);
+  for (const auto& b : back) {
+    const nlohmann::json& s = source.at(b["token"].is_array() ? b["token"][0] : b["token"]);
+    EXPECT_EQ(b["action_past"], s["action_past"]) << b["token"];
+    EXPECT_EQ(b["action_future"], s["action_future"]) << b["token"];
+  }
+}
+
+}  // namespace
+}  // namespace navidrive::release
