@@ -79,6 +79,14 @@ void AddSliceFlags(CLI::App* app, SliceFlags* f) {
   app->add_option("--agent-radius-m", f->o.agent_radius_m, "Agents within this distance")->capture_default_str();
   app->add_option("--min-visibility", f->o.min_visibility, "Agents with at least this visibility level (1-4)")
       ->capture_default_str();
+  app->add_option("--max-speed-mps", f->o.plausible.max_speed_mps,
+                  "A window whose ego speed is over this is left out, counted and named (a corrupt CAN message)")
+      ->capture_default_str();
+  app->add_option("--max-accel-mps2", f->o.plausible.max_accel_mps2, "The same for either acceleration component")
+      ->capture_default_str();
+  app->add_option("--max-waypoint-step-m", f->o.plausible.max_step_m,
+                  "The same for a step between waypoints 0.5 s apart (a pose that teleports)")
+      ->capture_default_str();
   app->add_option("--sample-tokens", f->o.sample_tokens_path,
                   "Only the windows whose current keyframe's sample token this file lists (one per line; '#' "
                   "comments), e.g. a benchmark's samples or nusc-synth's traffic_lights.csv events");

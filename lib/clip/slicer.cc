@@ -17,6 +17,7 @@
 
 #include "clip/clips_shard.h"
 #include "clip/sample_tokens.h"
+#include "clip/slice_report.h"
 #include "nusc/can_bus.h"
 #include "nusc/splits.h"
 #include "nusc/tables.h"
@@ -155,26 +156,6 @@ void EgoStateFromPoses(const SceneInputs& in, int c, Window* w) {
   w->ego.yaw_rate_rps = nusc::WrapAngle(0 - p1[2]) / dt0;
 }
 
-std::string ParamsJson(const SliceOptions& o) {
-  const char* mode = o.ego_state == EgoStateMode::kAuto ? "auto" : o.ego_state == EgoStateMode::kCanBus ? "can_bus" : "ego_pose";
-  const Json params = {{"version", o.version},
-                       {"split", o.split},
-                       {"scenes", o.scenes},
-                       {"ego_state", mode},
-                       {"max_can_gap_s", o.max_can_gap_s},
-                       {"exclude_can_blacklist", o.exclude_can_blacklist},
-                       {"agents", o.agents},
-                       {"agent_radius_m", o.agent_radius_m},
-                       {"min_visibility", o.min_visibility},
-                       {"max_heading_step_rad", o.max_heading_step_rad},
-                       {"drop_heading_jumps", o.drop_heading_jumps},
-                       {"num_past", kNumPast},
-                       {"num_future", kNumFuture}};
-  if (o.sample_tokens_path.empty()) return DumpSpaced(params);
-  Json with_list = params;
-  with_list["sample_tokens"] = o.sample_tokens_path;  // only when given: the default params stay as they were
-  return DumpSpaced(with_list);
-}
 
 Result<std::string> HashTables(const Database& db) {
   Hasher h;
@@ -298,6 +279,8 @@ class Slicer {
   void WarnHeadingJumps(const SceneInputs& in, const HeadingJumps& jumps, int64_t windows) const;
   // With --sample-tokens: whether window c is listed (and then remembered as found).
   bool Listed(const SceneInputs& in, int c);
+  // Whether window c breaks the plausible bounds (then counted, and its token kept if among the first).
+  bool Implausible(const SceneInputs& in, int c, const Window& w);
 
   const SliceOptions& o_;
   const Database& db_;
@@ -309,6 +292,17 @@ class Slicer {
   SampleTokenFilter* filter_;  // --sample-tokens; null: every window
 };
 
+bool Slicer::Implausible(const SceneInputs& in, int c, const Window& w) {
+  std::string why = ImplausibleEgoState(w.ego.speed_mps, w.ego.accel_mps2[0], w.ego.accel_mps2[1], o_.plausible);
+  if (why.empty()) why = ImplausibleStep(w.wp_past, w.wp_future, o_.plausible);
+  if (why.empty()) return false;
+  ++stats_.windows_implausible;
+  if (stats_.implausible_examples.size() < 5) {
+    stats_.implausible_examples.push_back(fmt::format("{}: {}", db_.samples[in.keyframes[c]].token, why));
+  }
+  return true;
+}
+
 bool Slicer::Listed(const SceneInputs& in, int c) {
   if (!filter_ || filter_->Keep(db_.samples[in.keyframes[c]].token)) return true;
   ++stats_.windows_not_listed;
@@ -319,7 +313,7 @@ Status Slicer::Open(Lap& lap) {
   ClipsWriterOptions options;
   for (int c = 0; c < kNumOptionalColumns; ++c) options.columns.push_back(static_cast<ClipsColumn>(c));
   NAVI_ASSIGN_OR_RETURN(shard::ShardMetadata meta, ClipsWriter::Metadata("nusc-slice"));
-  meta.params_json = ParamsJson(o_);
+  meta.params_json = SliceParamsJson(o_);
   NAVI_ASSIGN_OR_RETURN(std::string tables_hash, HashTables(db_));
   meta.input_hashes = {{"dataroot_tables", tables_hash}};
   log::Debug("timing: table hashes in {}", lap());
@@ -457,6 +451,7 @@ Status Slicer::SliceScene(int32_t scene_id, CanPrefetcher* can_prefetch) {
     Window w;
     FillWaypoints(in, c, &w);
     NAVI_RETURN_IF_ERROR(EgoState(in, c, &w));
+    if (Implausible(in, c, w)) continue;
     NAVI_RETURN_IF_ERROR(WriteWindow(in, c, w));
     ++stats_.windows;
     ++(w.from_can ? stats_.windows_can_bus : stats_.windows_ego_pose);
@@ -555,8 +550,10 @@ void Slicer::WarnHeadingJumps(const SceneInputs& in, const HeadingJumps& jumps, 
 
 Status Slicer::Finish(Lap& lap) {
   if (stats_.windows == 0) {
-    return Status::InvalidData("{}: no windows: every selected scene is shorter than {} keyframes or excluded",
-                               db_.TablePath("scene"), kWindow);
+    return Status::InvalidData(
+        "{}: no windows: every selected scene is shorter than {} keyframes or excluded, or its windows were left "
+        "out ({} past the plausible bounds, {} across a heading jump, {} not in --sample-tokens)",
+        db_.TablePath("scene"), kWindow, stats_.windows_implausible, stats_.windows_dropped, stats_.windows_not_listed);
   }
   log::Debug("timing: slicing (CAN bus, windows, agents, column building) in {}", lap());
   NAVI_RETURN_IF_ERROR(writer_->Finish());
@@ -604,21 +601,6 @@ std::unique_ptr<CanPrefetcher> StartCanPrefetch(const SliceOptions& o, std::vect
   return std::make_unique<CanPrefetcher>(o.dataroot, std::move(names));
 }
 
-void LogSummary(const SliceOptions& o, const SliceStats& stats) {
-  log::Info("{} clips from {} scenes -> {} (ego state: {} can_bus, {} ego_pose{}); skipped scenes: {} shorter than {} "
-            "keyframes, {} CAN-blacklisted, {} not in the dataroot; {} agent boxes{}{}",
-            stats.windows, stats.scenes_used, o.out_path, stats.windows_can_bus, stats.windows_ego_pose,
-            stats.can_gap_fallbacks ? fmt::format(", {} for lack of a CAN message within {} s", stats.can_gap_fallbacks,
-                                                  o.max_can_gap_s)
-                                    : "",
-            stats.scenes_too_short, kWindow, stats.scenes_blacklisted, stats.scenes_missing, stats.agents,
-            stats.windows_heading_jump
-                ? fmt::format("; {} windows span a heading jump ({} left out)", stats.windows_heading_jump, stats.windows_dropped)
-                : "",
-            o.sample_tokens_path.empty()
-                ? ""
-                : fmt::format("; {} windows not in {}", stats.windows_not_listed, o.sample_tokens_path));
-}
 
 }  // namespace
 
@@ -641,7 +623,7 @@ Status SliceOptions::Check() const {
   if (!(agent_radius_m > 0)) return Status::InvalidArgument("--agent-radius-m must be > 0");
   if (min_visibility < 0 || min_visibility > 4) return Status::InvalidArgument("--min-visibility must be 0..4");
   if (!(max_heading_step_rad >= 0)) return Status::InvalidArgument("--max-heading-step must be >= 0 (0: no check)");
-  return Status::Ok();
+  return plausible.Check();
 }
 
 Status RunSlice(const SliceOptions& o, SliceStats* stats_out) {
@@ -687,7 +669,7 @@ Status RunSlice(const SliceOptions& o, SliceStats* stats_out) {
     stats.tokens_listed = filter->listed();
     stats.tokens_not_windows = filter->not_found();
   }
-  LogSummary(o, stats);
+  LogSliceSummary(o, stats);
   if (stats_out) *stats_out = stats;
   return Status::Ok();
 }

@@ -41,6 +41,7 @@
 #include <vector>
 
 #include "clip/clips_layout.h"  // kNumPast, kNumFuture, kWindow
+#include "clip/plausibility.h"
 #include "util/status.h"
 
 namespace navidrive::clip {
@@ -64,6 +65,9 @@ struct SliceOptions {
   // Optional: only the windows whose current keyframe's sample token this file lists
   // (clip/sample_tokens.h); listed tokens that are no window's are counted and the first named.
   std::string sample_tokens_path;
+  // A window whose ego state or waypoints break these bounds (a corrupt CAN message, a pose that
+  // teleports) is left out, counted and its first tokens named.
+  PlausibilityBounds plausible;
   Status Check() const;
 };
 
@@ -82,6 +86,8 @@ struct SliceStats {
   int64_t windows_not_listed = 0;    // left out: not in --sample-tokens
   int64_t tokens_listed = 0;         // in --sample-tokens
   int64_t tokens_not_windows = 0;    // of those, no window's current keyframe
+  int64_t windows_implausible = 0;   // left out: an ego state or a step past the plausible bounds
+  std::vector<std::string> implausible_examples;  // "token: why", the first 5
 };
 
 Result<EgoStateMode> ParseEgoStateMode(std::string_view text);  // auto | can_bus | ego_pose

@@ -1,4 +1,7 @@
 // --backend grounded: RunGrounded (navi/grounded.h) on every clip.
+#include <cmath>
+
+#include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
 #include "navi/grounded.h"
@@ -18,14 +21,26 @@ class GroundedNavigator final : public Navigator {
     std::vector<NaviRow> rows(clips.size());
     int64_t without_agents = 0;
     Progress progress("grounded reasoning", static_cast<int64_t>(clips.size()), "clips");
+    int64_t not_finite = 0;
     for (size_t i = 0; i < clips.size(); ++i) {
-      const GroundedReply g = RunGrounded(clips[i], options_);
+      const ClipInput& c = clips[i];
+      // A text from a NaN speed ("driving at nan m/s") is no reasoning: the row says why instead.
+      if (!std::isfinite(c.speed_mps) || !std::isfinite(c.accel_mps2[0]) || !std::isfinite(c.yaw_rate_rps)) {
+        rows[i].error = fmt::format("ego state not finite (speed {}, acceleration {}, yaw rate {})", c.speed_mps,
+                                    c.accel_mps2[0], c.yaw_rate_rps);
+        rows[i].samples.emplace_back(std::nullopt);
+        if (not_finite++ < 5) log::Warn("{}: row {} (token {}): {}", clips_path_, c.row, c.token, rows[i].error);
+        progress.Add(1);
+        continue;
+      }
+      const GroundedReply g = RunGrounded(c, options_);
       rows[i].SetReply(g.text);
       rows[i].samples.emplace_back(g.text);
       without_agents += clips[i].has_agents ? 0 : 1;
       progress.Add(1);
     }
     progress.Finish();
+    if (not_finite > 0) log::Warn("{}: {} of {} clips have no finite ego state: no reasoning for them", clips_path_, not_finite, clips.size());
     if (without_agents > 0) {
       log::Warn("{}: {} of {} clips have no agents column (slice with annotations for a grounded Perception)",
                 clips_path_, without_agents, clips.size());

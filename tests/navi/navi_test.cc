@@ -1,6 +1,7 @@
 // Grounded, replay, prompts, images, sections and score — everything of navi-gen but HTTP.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <map>
 #include <fstream>
@@ -238,6 +239,29 @@ TEST(Image, ResizesReencodesAndReportsBadFiles) {
   auto oversized = EncodeImageFile(dir + "/a.jpg", o);
   EXPECT_NE(oversized.status().message().find("byte limit"), std::string::npos);
   std::filesystem::remove_all(dir);
+}
+
+// A clip whose speed is NaN gets no reasoning but an error saying why (never "driving at nan
+// m/s"); the other clips are written as usual.
+TEST(Generate, GroundedRowWithANanSpeedSaysWhyInsteadOfReasoning) {
+  const std::string dir = testing::TempDir("grounded_nan");
+  ClipInput ok = StraightClip("ok", 5.0);
+  ClipInput nan = StraightClip("nan", 5.0);
+  nan.speed_mps = std::nan("");
+  testing::WriteClips(dir + "/clips.arrow", {ok, nan});
+  NaviGenOptions o;
+  o.clips_path = dir + "/clips.arrow";
+  o.out_path = dir + "/reasons.arrow";
+  NaviGenStats stats;
+  ASSERT_TRUE(RunNaviGen(o, &stats).ok());
+  EXPECT_EQ(stats.rows_with_error, 1);
+  const auto text = ReadColumn(o.out_path, "text");
+  const auto error = ReadColumn(o.out_path, "error");
+  ASSERT_EQ(text.size(), 2u);
+  EXPECT_TRUE(text[0].has_value());
+  EXPECT_FALSE(text[1].has_value());
+  ASSERT_TRUE(error[1].has_value());
+  EXPECT_EQ(error[1]->rfind("ego state not finite (speed nan", 0), 0u) << *error[1];
 }
 
 TEST(Generate, GroundedShardColumnsMetadataAndShardsMergeByteForByte) {
