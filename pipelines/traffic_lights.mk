@@ -56,11 +56,7 @@ MLP_FLAGS ?= --model mlp --no-reason --epochs 30 --batch-size 32 --grad-accum 1 
 PREDICT_FLAGS ?= --k 6 --samples 64 --temperature 1 --top-p 1 --max-step-m 25 --threads 1
 BOOTSTRAP ?= 1000
 
-FLAGS_with_reason  ?= --reason --command
-FLAGS_command_only ?= --no-reason --command
-FLAGS_other_reason ?= --reason --reason-from other-scene --command
-FLAGS_reason_only  ?= --reason --no-command
-VARIANTS ?= with_reason command_only other_reason reason_only
+include $(TL_DIR)reasoning_variants.mk
 
 SYN := $(OUT)/synth
 comma := ,

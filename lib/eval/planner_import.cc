@@ -14,6 +14,7 @@
 #include "eval/internal/planner_rows.h"
 #include "eval/metrics.h"
 #include "eval/paper_import.h"
+#include "nusc/geometry.h"
 #include "shard/declared.h"
 #include "shard/writer.h"
 #include "util/hash.h"
@@ -42,7 +43,7 @@ Result<std::unordered_map<std::string, ClipRef>> ReadClipRefs(const std::string&
         const double* p = batch.ego_pose_world->row(i);  // tx, ty, tz, qw, qx, qy, qz
         r.has_pose = true;
         r.tx = p[0], r.ty = p[1];
-        r.yaw = std::atan2(2 * (p[3] * p[6] + p[4] * p[5]), 1 - 2 * (p[5] * p[5] + p[6] * p[6]));
+        r.yaw = nusc::YawOf({p[3], p[4], p[5], p[6]});
       }
       refs.emplace(std::string(batch.token[i]), r);
     }

@@ -164,12 +164,17 @@ class LmTraining {
     ModelConfig unbounded = mc_;
     unbounded.context = std::numeric_limits<int>::max() / 2;
     PromptEncoder probe(tok_, unbounded, data_.prompt.image);
+    // Uncut, these are the encodings EncodeExamples would make once the context holds them all.
+    NAVI_ASSIGN_OR_RETURN(train_enc_, probe.FullAll(data_.train));
+    NAVI_ASSIGN_OR_RETURN(val_enc_, probe.FullAll(data_.val));
+    encoded_ = true;
     int64_t longest = 0;
     std::string token;
-    for (const auto* set : {&data_.train, &data_.val}) {
-      for (const Example& e : *set) {
-        NAVI_ASSIGN_OR_RETURN(const Encoded enc, probe.Full(e));
-        if (static_cast<int64_t>(enc.ids.size()) > longest) longest = static_cast<int64_t>(enc.ids.size()), token = e.token;
+    for (const auto& [set, examples] : {std::pair{&train_enc_, &data_.train}, std::pair{&val_enc_, &data_.val}}) {
+      for (const Encoded& enc : *set) {
+        if (static_cast<int64_t>(enc.ids.size()) > longest) {
+          longest = static_cast<int64_t>(enc.ids.size()), token = (*examples)[enc.example].token;
+        }
       }
     }
     if (longest <= mc_.context) return Status::Ok();
@@ -210,6 +215,10 @@ class LmTraining {
   }
 
   Status EncodeExamples() {
+    if (encoded_) {  // by SizeContext, with nothing cut
+      ReportLengths();
+      return Status::Ok();
+    }
     PromptEncoder enc(tok_, mc_, data_.prompt.image);
     NAVI_ASSIGN_OR_RETURN(train_enc_, enc.FullAll(data_.train));
     sum_.truncated_prompts = enc.truncated();
@@ -442,6 +451,7 @@ class LmTraining {
   ModelConfig mc_;
   std::string init_config_, fingerprint_;
   std::vector<Encoded> train_enc_, val_enc_;
+  bool encoded_ = false;  // train_enc_ and val_enc_ made by SizeContext
   std::vector<torch::Tensor> train_img_, val_img_;
   torch::Tensor train_ego_, val_ego_;
   PrefixInputs train_in_, val_in_;

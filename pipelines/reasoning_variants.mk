@@ -1,0 +1,12 @@
+# The reasoning ablation's variants, shared by reasoning.mk (real records) and traffic_lights.mk
+# (the controlled positive): the Driver flags of each, by name.
+#   with_reason   (a) reasoning + command
+#   command_only  (b) command, no reasoning
+#   other_reason  (c) reasoning of a clip of another scene + command: the same texts, their
+#                     information about the clip gone (driver-sft --reason-from other-scene)
+#   reason_only   (d) reasoning, no command
+FLAGS_with_reason  ?= --reason --command
+FLAGS_command_only ?= --no-reason --command
+FLAGS_other_reason ?= --reason --reason-from other-scene --command
+FLAGS_reason_only  ?= --reason --no-command
+VARIANTS ?= with_reason command_only other_reason reason_only
