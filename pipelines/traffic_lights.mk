@@ -1,19 +1,20 @@
 # Can the Driver read the Navigator at all? A controlled positive for the reasoning ablation
 # (pipelines/reasoning.mk): synthetic trainval scenes where the future is decided by something
-# the Navigator sees and the ego's past does not show, a traffic light ahead that is red (the ego
-# brakes to a stop at the line) or green (it drives on).
+# the Navigator sees and the ego's past does not show, a traffic light ahead that turns red (a
+# second later the ego brakes to a stop at the line) or stays green (it drives on).
 #
 #   make -f pipelines/traffic_lights.mk BIN=build/bin [OUT=out/traffic-lights] -j2
 #   make -f pipelines/traffic_lights.mk table
 #
 # The stages:
 #   * nusc-synth --preset trainval --traffic-lights LIGHTS: the official 700 train / 150 val
-#     scene names, a share LIGHTS of them approaching a light (half red, half green; before a red
-#     light's braking starts, the two are the same motion), the others the usual kinds;
-#     DATAROOT/traffic_lights.csv lists every keyframe of those scenes;
+#     scene names, a share LIGHTS of them approaching a light (half turn red, half stay green;
+#     before a red light's braking starts, the two are the same motion), the others the usual
+#     kinds; DATAROOT/traffic_lights.csv lists every keyframe of those scenes;
 #   * train and val clips (nusc-slice, agents within RADIUS m: the light is seen from afar), and
 #     the event clips: the val keyframes with a light ahead within EVENT_RANGE_M whose braking
-#     has not begun and where the ego moves (nusc-slice --sample-tokens);
+#     has not begun and where the ego moves, the light red (braking within a second) or staying
+#     green (nusc-slice --sample-tokens);
 #   * leak-free commands (command-labeler --source past-heading: the endpoint rule would say
 #     "Decelerate Stop" for the red lights and tell every variant the answer), the grounded
 #     Navigator's text (navi-gen: "The traffic light ahead is red, 57 m away. ... Decelerate and
@@ -68,10 +69,13 @@ $(SYN)/traffic_lights.csv: FORCE
 	  $(BIN)/nusc-synth -q --out $(SYN) --overwrite --preset $(PRESET) --samples-per-scene $(SAMPLES) \
 	  --agents $(AGENTS) --traffic-lights $(LIGHTS) --no-sweeps --seed $(SYNTH_SEED))
 
-# The event keyframes: light ahead within EVENT_RANGE_M, no braking yet, the ego moving.
+# The event keyframes: light ahead within EVENT_RANGE_M, no braking yet, the ego moving, and the
+# light red (it turned red under a second ago: the ego will brake) or in a scene where it stays
+# green (the ego drives on). A red scene's keyframes before it turns are left out: what decides
+# their future is not yet visible.
 $(OUT)/events.txt: $(SYN)/traffic_lights.csv FORCE
 	$(call run,events,$@.manifest.json,$<,$@,\
-	  sh -c "awk -F$(comma) 'NR > 1 && \$$4 > 0 && \$$4 <= $(EVENT_RANGE_M) && \$$6 == 0 && \$$5 > 1 { print \$$1 }' $< > $@.tmp && mv $@.tmp $@")
+	  sh -c "awk -F$(comma) 'NR > 1 && \$$4 > 0 && \$$4 <= $(EVENT_RANGE_M) && \$$6 == 0 && \$$5 > 1 && (\$$3 ~ /red/ || \$$7 == 0) { print \$$1 }' $< > $@.tmp && mv $@.tmp $@")
 
 split_of = $(if $(filter train,$(1)),$(TRAIN_SPLIT),$(VAL_SPLIT))
 $(OUT)/train/clips.arrow $(OUT)/val/clips.arrow: $(OUT)/%/clips.arrow: $(SYN)/traffic_lights.csv FORCE

@@ -34,8 +34,9 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_flag("--can-bus,!--no-can-bus", o.can_bus, "Write CAN bus pose and vehicle_monitor files")->capture_default_str();
   app.add_option("--traffic-lights", o.traffic_lights,
-                 "Share of scenes (0..1) approaching a traffic light, half red (the ego stops at the line), half green "
-                 "(it drives on); their keyframes are listed in DATAROOT/traffic_lights.csv")
+                 "Share of scenes (0..1) approaching a traffic light, half turning red (a second later the ego brakes to "
+                 "stop at the line), half staying green (it drives on); their keyframes are listed in "
+                 "DATAROOT/traffic_lights.csv")
       ->capture_default_str();
   app.add_flag("--overwrite", o.overwrite, "Replace --out if it exists");
   tool.SetMainBody([&]() -> Status {

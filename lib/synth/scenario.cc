@@ -301,14 +301,23 @@ double StopArc(const std::vector<EgoState>& ego, const Road& road, double t) {
   return road.s_end;
 }
 
+// A signal head at the light, 4.5 m to the right of the path.
+Agent& AddLight(Scenario& sc, const Road& road, const char* category) {
+  Agent& light = AddAgent(sc, category, "", 0.4, 0.4, 4.5);
+  for (size_t i = 0; i < sc.ego.size(); ++i) light.track.push_back(OnPath(road.path, sc.light.s_m, -4.5, 0.0, 0.0));
+  return light;
+}
+
 // A kTrafficLight scene: the braking time within the keyframes, the light where a red one makes
-// the ego stop (2-4 m past its stop), the green scene driven through it. Background agents are
+// the ego stop (2-4 m past its stop) and turning red kLightReaction_s before the braking, the
+// green scene driven through it. Background agents are
 // placed along the green path in both, so they say nothing of the colour.
 Scenario SimulateTrafficLight(const ScenarioOptions& o, Rng& rng) {
   Scenario sc;
   sc.kind = ScenarioKind::kTrafficLight;
   Profile p = DrawProfile(sc.kind, rng);
-  p.t1 = rng.Uniform(o.lead_in_s + 2.5, std::max(o.lead_in_s + 2.5, o.duration_s - o.lead_in_s - 2.0));
+  // Braking starts early enough that 6 s of keyframes (a clip's future) follow it.
+  p.t1 = rng.Uniform(o.lead_in_s + 2.5, std::max(o.lead_in_s + 2.5, o.duration_s - o.lead_in_s - 6.5));
   Profile red = p, green = p;
   red.p2 = 1, green.p2 = 0;
   const std::vector<EgoState> red_ego = DriveEgo(sc.kind, red, o, sc.rate_hz);
@@ -320,8 +329,9 @@ Scenario SimulateTrafficLight(const ScenarioOptions& o, Rng& rng) {
   const Road road = sc.light.red ? red_road : RoadOf(sc.ego);
   const Road green_road = sc.light.red ? RoadOf(DriveEgo(sc.kind, green, o, sc.rate_hz)) : road;
   sc.ego_arc_m = road.ego_s;
-  Agent& light = AddAgent(sc, sc.light.red ? kRedLightCategory : kGreenLightCategory, "", 0.4, 0.4, 4.5);
-  for (size_t i = 0; i < sc.ego.size(); ++i) light.track.push_back(OnPath(road.path, sc.light.s_m, -4.5, 0.0, 0.0));
+  sc.light.red_t_s = p.t1 - kLightReaction_s;
+  AddLight(sc, road, kGreenLightCategory).to_s = sc.light.red ? sc.light.red_t_s : 1e300;
+  if (sc.light.red) AddLight(sc, road, kRedLightCategory).from_s = sc.light.red_t_s;
   for (int k = static_cast<int>(sc.agents.size()); k < o.num_agents; ++k) AddBackgroundAgent(sc, green_road, rng);
   sc.description = fmt::format("traffic light ({}), {} agents", sc.light.red ? "red" : "green", sc.agents.size());
   return sc;

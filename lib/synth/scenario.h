@@ -38,20 +38,28 @@ struct Agent {
   std::string attribute;  // e.g. vehicle.moving, vehicle.parked, pedestrian.moving
   double width_m, length_m, height_m;
   std::vector<AgentState> track;  // one per ego state (same time base)
+  // The times it exists in, [from_s, to_s): a light that turns red is a green head, then a red one.
+  double from_s = -1e300, to_s = 1e300;
+  bool PresentAt(double t_s) const { return t_s >= from_s && t_s < to_s; }
 };
 
 // nusc-synth's own categories (nuScenes annotates no traffic lights): a signal head at the stop
-// line, its colour fixed for the scene.
+// line, one instance per colour it shows.
 inline constexpr const char* kRedLightCategory = "static_object.traffic_light.red";
 inline constexpr const char* kGreenLightCategory = "static_object.traffic_light.green";
 
-// The signal of a kTrafficLight scene. The ego cruises towards it; at red it brakes from
-// brake_t_s at a constant deceleration and stops at the line, at green it drives on. Before
-// brake_t_s the two are the same motion, so the ego's past cannot tell them apart.
+// The signal of a kTrafficLight scene. The ego cruises towards it. In a red scene the light turns
+// from green to red at red_t_s and the ego, kLightReaction_s later, brakes at a constant
+// deceleration and stops at the line; in a green scene it stays green and the ego drives on.
+// Before brake_t_s the two are the same motion, so the ego's past cannot tell them apart, while
+// from red_t_s the light (what the Navigator sees) does.
+inline constexpr double kLightReaction_s = 1.0;
 struct TrafficLight {
-  bool red = false;
+  bool red = false;      // the scene's light turns red
   double s_m = 0;        // arc length of the light along the ego's path
   double brake_t_s = 0;  // when a red light's braking starts (also drawn for green: the same clock)
+  double red_t_s = 0;    // when it turns red: brake_t_s - kLightReaction_s
+  bool RedAt(double t_s) const { return red && t_s >= red_t_s; }
 };
 
 struct Scenario {

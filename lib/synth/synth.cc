@@ -216,6 +216,7 @@ struct Writer {
     std::vector<Box> BoxesAt(int64_t t_us) const {
       std::vector<Box> boxes;
       for (const Agent& a : sc.agents) {
+        if (!a.PresentAt(TimeS(t_us))) continue;
         const AgentState s = AgentAt(sc, a, TimeS(t_us));
         boxes.push_back({s.x, s.y, s.yaw, a.width_m, a.length_m, a.height_m, CategoryClass(a.category)});
       }
@@ -354,6 +355,7 @@ struct Writer {
     for (size_t k = 0; k < p.key_us.size(); ++k) {
       const EgoState e = p.EgoAtUs(p.key_us[k]);
       for (size_t a = 0; a < p.sc.agents.size(); ++a) {
+        if (!p.sc.agents[a].PresentAt(p.TimeS(p.key_us[k]))) continue;
         const AgentState s = AgentAt(p.sc, p.sc.agents[a], p.TimeS(p.key_us[k]));
         const double d = std::hypot(s.x - e.x, s.y - e.y);
         const int cls = CategoryClass(p.sc.agents[a].category);

@@ -16,9 +16,9 @@ void AppendTrafficLightRows(const Scenario& sc, const std::string& scene_name,
   const TrafficLight& l = sc.light;
   for (size_t k = 0; k < keyframe_t_s.size(); ++k) {
     const double t = keyframe_t_s[k];
-    fmt::format_to(std::back_inserter(*csv), "{},{},{},{:.2f},{:.2f},{}\n", sample_tokens[k], scene_name,
-                   l.red ? "red" : "green", l.s_m - EgoArcAt(sc, t), EgoAt(sc, t).speed_mps,
-                   l.red && t >= l.brake_t_s ? 1 : 0);
+    fmt::format_to(std::back_inserter(*csv), "{},{},{},{:.2f},{:.2f},{},{}\n", sample_tokens[k], scene_name,
+                   l.RedAt(t) ? "red" : "green", l.s_m - EgoArcAt(sc, t), EgoAt(sc, t).speed_mps,
+                   l.red && t >= l.brake_t_s ? 1 : 0, l.red ? 1 : 0);
   }
 }
 

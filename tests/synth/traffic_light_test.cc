@@ -1,5 +1,6 @@
 // nusc-synth --traffic-lights: the signal scenes' tables, their traffic_lights.csv and the ego's
-// motion agree (read back with an independent JSON reader), and the other scenes are unchanged.
+// motion agree (read back with an independent JSON reader), a red light is green until a second
+// before the braking, and the other scenes are unchanged.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -38,22 +39,22 @@ json Table(const std::string& root, const std::string& name) {
 struct LightRow {
   std::string sample, scene, light;
   double distance_m, speed_mps;
-  bool braking;
+  bool braking, turns_red;
 };
 
 std::vector<LightRow> ReadCsv(const std::string& path) {
   std::ifstream in(path);
   std::string line;
   std::getline(in, line);
-  EXPECT_EQ(line, "sample_token,scene,light,distance_m,speed_mps,braking");
+  EXPECT_EQ(line, "sample_token,scene,light,distance_m,speed_mps,braking,turns_red");
   std::vector<LightRow> rows;
   while (std::getline(in, line)) {
     std::stringstream ss(line);
     LightRow r;
-    std::string d, v, b;
+    std::string d, v, b, t;
     std::getline(ss, r.sample, ','), std::getline(ss, r.scene, ','), std::getline(ss, r.light, ',');
-    std::getline(ss, d, ','), std::getline(ss, v, ','), std::getline(ss, b, ',');
-    r.distance_m = std::stod(d), r.speed_mps = std::stod(v), r.braking = b == "1";
+    std::getline(ss, d, ','), std::getline(ss, v, ','), std::getline(ss, b, ','), std::getline(ss, t, ',');
+    r.distance_m = std::stod(d), r.speed_mps = std::stod(v), r.braking = b == "1", r.turns_red = t == "1";
     rows.push_back(r);
   }
   return rows;
@@ -85,15 +86,33 @@ TEST(TrafficLights, TheCsvTheAnnotationsAndTheMotionAgree) {
   ASSERT_EQ(rows.size(), 8u * 40u);
   std::map<std::string, std::vector<LightRow>> by_scene;
   for (const LightRow& r : rows) by_scene[r.scene].push_back(r);
-  int red = 0, green = 0;
+  int red = 0, green = 0, turned = 0;  // turned: red scenes whose keyframes see both colours
   for (const auto& [scene, keyframes] : by_scene) {
-    const bool is_red = keyframes[0].light == "red";
+    const bool is_red = keyframes[0].turns_red;
     (is_red ? red : green) += 1;
     for (size_t k = 0; k < keyframes.size(); ++k) {
       const LightRow& r = keyframes[k];
-      EXPECT_EQ(r.light, keyframes[0].light) << scene;
+      EXPECT_EQ(r.turns_red, is_red) << scene;
+      if (!is_red) {
+        EXPECT_EQ(r.light, "green") << scene;
+      }
       if (k > 0) {
         EXPECT_LE(r.distance_m, keyframes[k - 1].distance_m + 1e-9) << scene << " the light moves away";
+        // Green, then red for good; the braking starts a second after it turns (two keyframes).
+        if (keyframes[k - 1].light == "red") {
+          EXPECT_EQ(r.light, "red") << scene;
+        }
+        if (keyframes[k - 1].light == "green" && r.light == "red") ++turned;
+        if (r.braking && !keyframes[k - 1].braking && k >= 2) {
+          EXPECT_EQ(keyframes[k - 1].light, "red") << scene << " keyframe " << k;
+          EXPECT_EQ(keyframes[k - 2].light, "red") << scene << " keyframe " << k;
+          if (k >= 3) {
+            EXPECT_EQ(keyframes[k - 3].light, "green") << scene << " keyframe " << k;
+          }
+        }
+      }
+      if (r.braking) {
+        EXPECT_EQ(r.light, "red") << scene;
       }
       if (!is_red) {
         EXPECT_GT(r.speed_mps, 4.0) << scene << ": a green light never stops the ego";
@@ -124,6 +143,7 @@ TEST(TrafficLights, TheCsvTheAnnotationsAndTheMotionAgree) {
     }
   }
   EXPECT_GT(red, 0);
+  EXPECT_GT(turned, 0);
   EXPECT_GT(green, 0);
 }
 
