@@ -174,6 +174,11 @@ void AddTrainFlags(CLI::App* t, TrainFlags* f) {
                 "A reasons shard whose texts the tokenizer also learns from, beside the training prompts (e.g. a "
                 "model pretrained without reasoning that a later --init fine-tune gives reasoning: prose then gets "
                 "tokens of its own)");
+  t->add_option("--reason-dropout", f->o.reason_dropout,
+                "Joint training with and without the Navigator: each training example's reasoning is left out with "
+                "this probability (drawn once per example from --seed), so one model predicts with --reason and "
+                "with --no-reason; validation keeps every text")
+      ->capture_default_str();
   t->add_option("--max-step-m", f->max_step_m,
                 "Step bound saved in config.json for predict (--model lm): no decoded waypoint more than this many "
                 "meters from the one before (the first from the ego origin); with --target actions, no step whose "
@@ -263,6 +268,9 @@ void AddPredictFlags(CLI::App* p, PredictFlags* f) {
                 "while changes a draw")
       ->capture_default_str();
   p->add_option("--stride", f->o.stride, "Predict every n-th clip")->capture_default_str();
+  p->add_flag("--no-reason", f->o.no_reason,
+              "Leave the reasoning out of the prompt although the model was trained with it (a model trained with "
+              "--reason-dropout drives with the text and without it); --reasons is then not needed");
   p->add_option("--seed", f->o.seed, "Sampling seed")->capture_default_str();
   p->add_option("--threads", f->o.threads,
                 "Decoding threads: that many --batch-size batches of clips decode at once, one core each; the "

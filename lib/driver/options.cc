@@ -111,6 +111,13 @@ Status TrainOptions::Check() const {
   }
   NAVI_RETURN_IF_ERROR(CheckThreads(threads));
   NAVI_RETURN_IF_ERROR(CheckMaxStep(model.max_step_m));
+  if (!(reason_dropout >= 0 && reason_dropout <= 1)) {
+    return Status::InvalidArgument("--reason-dropout must be a probability in [0, 1], not {}", reason_dropout);
+  }
+  if (reason_dropout > 0 && !prompt.reason) {
+    return Status::InvalidArgument("--reason-dropout {} leaves out reasoning that --no-reason already leaves out: "
+                                   "give --reason", reason_dropout);
+  }
   NAVI_RETURN_IF_ERROR(CheckSchedule(*this));
   NAVI_RETURN_IF_ERROR(CheckInputs(*this));
   NAVI_RETURN_IF_ERROR(dist.Check());

@@ -80,6 +80,10 @@ struct TrainOptions {
   int64_t max_steps = -1;  // stop after this many optimizer steps (benchmarks); -1: all
   std::string export_jsonl;  // also write the training examples as chat JSONL here
   std::string tokenizer_reasons;  // a reasons shard whose texts join the tokenizer's corpus
+  // Reasoning dropout (joint training): each training example's reasoning is left out with this
+  // probability, drawn once per example from the seed, so one model learns to drive with the text
+  // and without it. Validation keeps every text. 0: off.
+  double reason_dropout = 0;
   // model.max_step_m is the decode's step bound, saved in config.json (> 0 here); train warns when
   // more than 1 % of the training clips' own truth takes a longer step.
   // This process's rank among the processes of a data-parallel run (world size 1: alone). Each
@@ -126,6 +130,9 @@ struct PredictOptions {
   std::vector<std::string> ensemble;
   ShardPaths shards;  // clips (+ commands / reasons / dataroot as the model's prompt needs)
   std::string out_path;
+  // The prompt leaves out the reasoning the model was trained with (a model trained with
+  // --reason-dropout drives with the text and without it); saved in the shard's params.
+  bool no_reason = false;
   int k = 6;
   bool greedy_first = true;  // candidate 0 is the greedy decode, 1..k-1 sampled (without samples)
   // > 0: decode this many samples per clip (>= k) and write k candidates chosen from them

@@ -48,7 +48,12 @@ Result<PredictSummary> PredictChecked(const PredictOptions& o) {
   // One torch / BLAS thread: predict's parallelism is its decoding lanes (--threads, lanes.h).
   NAVI_RETURN_IF_ERROR(PrepareRuntime(o.device, 1));
   NAVI_ASSIGN_OR_RETURN(const std::vector<ModelDir> models, ReadModels(o));
-  NAVI_ASSIGN_OR_RETURN(const std::vector<Example> ex, StridedExamples(o, models[0].prompt));
+  PromptOptions prompt = models[0].prompt;
+  if (o.no_reason && prompt.reason) {
+    log::Info("--no-reason: the prompts leave out the reasoning {} was trained with", o.model_dir);
+    prompt.reason = false;
+  }
+  NAVI_ASSIGN_OR_RETURN(const std::vector<Example> ex, StridedExamples(o, prompt));
   NAVI_ASSIGN_OR_RETURN(const std::unique_ptr<PredictionsWriter> out, PredictionsWriter::Open(o, models));
   PredictSummary sum;
   const auto t0 = std::chrono::steady_clock::now();

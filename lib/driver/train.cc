@@ -86,6 +86,11 @@ Result<TrainingSet> LoadTrainingSet(const TrainOptions& o, const PromptOptions& 
   TrainingSet data;
   data.prompt = prompt;
   NAVI_ASSIGN_OR_RETURN(data.train, AssembleExamples(o.train, prompt, true));
+  if (o.reason_dropout > 0) {
+    const int64_t dropped = DropReasons(&data.train, o.reason_dropout, o.seed);
+    log::Info("--reason-dropout {}: {} of {} training examples without their reasoning", o.reason_dropout, dropped,
+              data.train.size());
+  }
   if (!o.val.clips.empty()) {
     ShardPaths vp = o.val;
     if (vp.dataroot.empty()) vp.dataroot = o.train.dataroot;

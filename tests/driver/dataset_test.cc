@@ -1,6 +1,7 @@
 // Examples assembled from hand-made shards (dataset.h).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -221,6 +222,39 @@ TEST(Dataset, ReasonFromOtherSceneMovesEveryTextOutOfItsScene) {
   auto bad = AssembleExamples(PathsIn(lop), p, true);
   ASSERT_FALSE(bad.ok());
   EXPECT_NE(bad.status().message().find("scene-00"), std::string::npos) << bad.status().ToString();
+}
+
+// Reasoning dropout: about p of the texts go, the same rows for the same seed, others for another,
+// and the prompts keep everything but the text.
+TEST(Dataset, ReasonDropoutEmptiesAShareOfTheTextsChosenByTheSeed) {
+  const fs::path dir = TempDir("dropout");
+  WriteShards(dir, SceneRows(10, 40));
+  const auto full = AssembleExamples(PathsIn(dir), PromptOptions{}, true);
+  ASSERT_TRUE(full.ok()) << full.status().ToString();
+  auto Dropped = [&](double p, uint64_t seed, int64_t* count) {
+    std::vector<Example> ex = *full;
+    *count = DropReasons(&ex, p, seed);
+    std::vector<bool> gone;
+    for (size_t i = 0; i < ex.size(); ++i) {
+      EXPECT_TRUE(ex[i].reasoning.empty() || ex[i].reasoning == (*full)[i].reasoning);
+      EXPECT_EQ(ex[i].user, (*full)[i].user);
+      EXPECT_EQ(ex[i].target, (*full)[i].target);
+      gone.push_back(ex[i].reasoning.empty());
+    }
+    EXPECT_EQ(std::count(gone.begin(), gone.end(), true), *count);
+    return gone;
+  };
+  int64_t a = 0, b = 0, c = 0, none = 0, all = 0;
+  const auto first = Dropped(0.5, 7, &a);
+  EXPECT_EQ(Dropped(0.5, 7, &b), first);
+  EXPECT_NE(Dropped(0.5, 8, &c), first);
+  // 400 rows at 0.5: the count is binomial(400, 0.5), within 5 sd (10 each) of 200
+  EXPECT_GT(a, 150);
+  EXPECT_LT(a, 250);
+  Dropped(0.0, 7, &none);
+  Dropped(1.0, 7, &all);
+  EXPECT_EQ(none, 0);
+  EXPECT_EQ(all, 400);
 }
 
 TEST(SharedData, ReleasedMiniRecordsAssembleAndExport) {

@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <thread>
 
 #include "driver/driver.h"
@@ -90,6 +91,17 @@ TEST(TrainOptions, CheckNamesTheFlag) {
   o.prompt.reason = false;  // nothing to move: a flag that would do nothing is refused
   EXPECT_NE(o.Check().message().find("--reason-from other-scene moves the reasoning"), std::string::npos)
       << o.Check().ToString();
+  o.prompt.reason = true;
+  o.prompt.reason_from = ReasonFrom::kOwn;
+  for (const double bad : {-0.1, 1.5, std::nan("")}) {
+    o.reason_dropout = bad;
+    EXPECT_NE(o.Check().message().find("--reason-dropout must be a probability in [0, 1]"), std::string::npos) << bad;
+  }
+  o.reason_dropout = 0.5;
+  EXPECT_TRUE(o.Check().ok()) << o.Check().ToString();
+  o.prompt.reason = false;  // nothing to drop
+  EXPECT_NE(o.Check().message().find("give --reason"), std::string::npos) << o.Check().ToString();
+  o.reason_dropout = 0;
   PredictOptions p;
   p.model_dir = "m", p.shards.clips = "c", p.out_path = "o";
   EXPECT_TRUE(p.Check().ok());

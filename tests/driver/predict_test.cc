@@ -11,6 +11,7 @@
 
 #include "driver/driver.h"
 #include "driver_fixture.h"
+#include "shard/metadata.h"
 #include "shard/reader.h"
 
 namespace navidrive::driver {
@@ -52,6 +53,44 @@ TEST(Predict, RandomWeightsStillParseIntoTwelveWaypoints) {
   auto un = Predict(p);
   ASSERT_TRUE(un.ok());
   EXPECT_GT(un->parse_failures, 0);
+}
+
+// A model trained with reasoning dropout predicts with --no-reason: the prompts are those of rows
+// whose texts are empty (the reasoning block left out, nothing else), no reasons shard is read, and
+// the shard's params say so.
+TEST(Predict, NoReasonLeavesOutTheTextTheModelWasTrainedWith) {
+  const fs::path data = TempDir("noreason_data");
+  WriteShards(data, FourRows());
+  std::vector<Row> blank = FourRows();
+  for (Row& r : blank) r.reason = "";
+  const fs::path empty_texts = TempDir("noreason_blank");
+  WriteShards(empty_texts, blank);
+  const fs::path model = TempDir("noreason_model");
+  TrainOptions o = TinyTrain(data, model);
+  o.reason_dropout = 0.5;
+  ASSERT_TRUE(Train(o).ok());
+  PredictOptions p;
+  p.model_dir = model.string();
+  p.shards = PathsIn(data);
+  p.shards.reasons.clear();
+  p.no_reason = true;
+  p.k = 3;
+  p.out_path = (model / "no_reason.arrow").string();
+  ASSERT_TRUE(Predict(p).ok());
+  p.no_reason = false;
+  p.shards = PathsIn(empty_texts);
+  p.out_path = (model / "empty_texts.arrow").string();
+  ASSERT_TRUE(Predict(p).ok());
+  EXPECT_EQ(WaypointValues((model / "no_reason.arrow").string()), WaypointValues(p.out_path));
+  p.shards = PathsIn(data);
+  p.out_path = (model / "own_texts.arrow").string();
+  ASSERT_TRUE(Predict(p).ok());
+  EXPECT_NE(WaypointValues((model / "no_reason.arrow").string()), WaypointValues(p.out_path));
+  auto reader = ShardReader::Open((model / "no_reason.arrow").string()).value();
+  const auto params = nlohmann::json::parse(ShardMetadata::FromSchema(reader->schema()).params_json);
+  EXPECT_EQ(params.value("reason", true), false) << params.dump();
+  auto with = ShardReader::Open(p.out_path).value();
+  EXPECT_FALSE(nlohmann::json::parse(ShardMetadata::FromSchema(with->schema()).params_json).contains("reason"));
 }
 
 }  // namespace

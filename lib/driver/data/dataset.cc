@@ -6,7 +6,6 @@
 #include <filesystem>
 #include <map>
 #include <numeric>
-#include <random>
 #include <set>
 
 #include <nlohmann/json.hpp>
@@ -21,6 +20,7 @@
 #include "shard/reader.h"
 #include "shard/writer.h"
 #include "util/file.h"
+#include "util/rng.h"
 #include "util/logging.h"
 
 namespace navidrive::driver {
@@ -105,6 +105,16 @@ Status MoveReasonsToOtherScenes(std::vector<Example>* examples) {
   for (size_t k = 0; k < n; ++k) moved[order[k]] = ex[order[(k + largest) % n]].reasoning;
   for (size_t i = 0; i < n; ++i) ex[i].reasoning = std::move(moved[i]);
   return Status::Ok();
+}
+
+int64_t DropReasons(std::vector<Example>* examples, double p, uint64_t seed) {
+  int64_t dropped = 0;
+  for (size_t i = 0; i < examples->size(); ++i) {
+    Example& e = (*examples)[i];
+    Rng rng(Rng::Mix(seed * 0x9E3779B97F4A7C15ull + i + 0xD50F));
+    if (!e.reasoning.empty() && rng.Chance(p)) e.reasoning.clear(), ++dropped;
+  }
+  return dropped;
 }
 
 std::string UserMessage(const Example& e) {

@@ -73,6 +73,11 @@ std::string UserMessage(const Example& e);
 // Fails when one scene holds more than half the rows (no such permutation exists).
 Status MoveReasonsToOtherScenes(std::vector<Example>* examples);
 
+// Reasoning dropout: each example's reasoning is emptied with probability p, drawn per example from
+// (seed, its row), so the same data and seed drop the same rows. Returns how many were dropped
+// (of those that had a text).
+int64_t DropReasons(std::vector<Example>* examples, double p, uint64_t seed);
+
 struct AssembleStats {
   int64_t rows = 0;
   int64_t without_reason = 0;   // reason on, but the row's text is null or empty

@@ -47,6 +47,7 @@ std::string PredictParamsJson(const PredictOptions& o, const ModelConfig& model,
   j["stride"] = o.stride;
   j["seed"] = o.seed;
   j["model"] = PresetName(model.preset);
+  if (o.no_reason) j["reason"] = false;
   if (!o.ensemble.empty()) j["ensemble"] = o.ensemble.size() + 1;
   if (max_step_m > 0) j["max_step_m"] = ShortestNumber(max_step_m);
   return j.dump();
