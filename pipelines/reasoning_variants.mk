@@ -5,8 +5,13 @@
 #   other_reason  (c) reasoning of a clip of another scene + command: the same texts, their
 #                     information about the clip gone (driver-sft --reason-from other-scene)
 #   reason_only   (d) reasoning, no command
+# and, by name in VARIANTS only:
+#   dropout_reason    reasoning + command, each training example's text left out with
+#                     probability 0.5 (driver-sft train --reason-dropout): one model that learns
+#                     to drive with the text and without it
 FLAGS_with_reason  ?= --reason --command
 FLAGS_command_only ?= --no-reason --command
 FLAGS_other_reason ?= --reason --reason-from other-scene --command
 FLAGS_reason_only  ?= --reason --no-command
+FLAGS_dropout_reason ?= --reason --reason-dropout 0.5 --command
 VARIANTS ?= with_reason command_only other_reason reason_only

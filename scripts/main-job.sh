@@ -31,6 +31,14 @@ i = cmd.index("--out")
 print("\n".join(cmd[:i] + cmd[i + 2:]))' "$out/report.manifest.json")
 echo
 "${eval_cmd[@]}" --summary --no-figures --out "$scratch/report" | grep -v '^Report: '
+if [ -f "$out/model/config.json" ]; then
+  python3 -c '
+import json, sys
+p = json.load(open(sys.argv[1])).get("prompt", {})
+parts = ["ego state", "past trajectory"] + (["command"] if p.get("command") else []) + (["front image"] if p.get("image") else [])
+print("Driver prompt: " + ", ".join(parts) + ". Navigator reasoning in the prompt: " +
+      ("yes" if p.get("reason") else "no (--no-reason)") + ".")' "$out/model/config.json"
+fi
 echo
 echo "Stage wall time (s; stages that were up to date are not listed):"
 sed -n 's/^.*\] info: \([^:]*\): done in \([0-9.]*\) s$/  \1 \2/p' "$log" | awk '{printf "  %-22s %7.1f\n", $1, $2}'
