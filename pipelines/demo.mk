@@ -6,8 +6,9 @@
 #   make -f pipelines/demo.mk DRIVER=mlp NAVIGATOR=none REFERENCE=
 #
 # The Driver recipe: 38 train scenes (912 windows), the 2 mini_val scenes (48 windows) held out; the
-# tiny preset with its ego-status encoder, no Navigator text in the prompt (the grounded text does
-# not fit the tiny context of 512 tokens and its 3-epoch budget), action targets (acceleration,
+# tiny preset with its ego-status encoder, no Navigator text in the prompt (no clip of this fixture
+# has a future that only the text tells, and with the text the Driver scores worse: docs/results.md,
+# "The main job"; pipelines/traffic_lights.mk is where it helps), action targets (acceleration,
 # curvature: integrated from the current speed, so a sample cannot leave the road at 2 s), 20 epochs
 # of batches of 16 on one thread (two threads are slower at this size), and 6 candidates chosen
 # from 24 samples. On the fixture it beats constant velocity and ca_yr on the min-of-6 and on the
