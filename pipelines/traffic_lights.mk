@@ -105,20 +105,26 @@ train_inputs := $(foreach f,clips commands reasons actions,$(OUT)/train/$(f).arr
 val_inputs := $(foreach f,clips commands reasons actions,$(OUT)/val/$(f).arrow)
 event_inputs := $(foreach f,clips commands reasons,$(OUT)/events/$(f).arrow)
 
-define VARIANT_RULES
+define TRAIN_RULE
 $(OUT)/$(1)/model.manifest.json: $(train_inputs) $(val_inputs) FORCE
 	@mkdir -p $(OUT)/$(1)
 	$$(call run,train-$(1),$$@,$(train_inputs) $(val_inputs),$(OUT)/$(1)/model,\
 	  $(BIN)/driver-sft -q train $(foreach f,clips commands reasons actions,--$(f) $(OUT)/train/$(f).arrow) \
 	  $(foreach f,clips commands reasons actions,--val-$(f) $(OUT)/val/$(f).arrow) \
 	  $(LM_FLAGS) $(FLAGS_$(1)) --seed $(SEED) --out $(OUT)/$(1)/model)
-
-$(OUT)/$(1)/predictions.arrow: $(OUT)/$(1)/model.manifest.json $(event_inputs) FORCE
-	$$(call run,predict-$(1),$$@.manifest.json,$(OUT)/$(1)/model $(event_inputs),$$@,\
-	  $(BIN)/driver-sft -q predict --model $(OUT)/$(1)/model \
-	  $(foreach f,clips commands reasons,--$(f) $(OUT)/events/$(f).arrow) $(PREDICT_FLAGS) --seed $(SEED) --out $$@)
 endef
-$(foreach v,$(VARIANTS),$(eval $(call VARIANT_RULES,$(v))))
+# A variant with MODEL_OF_<name> trains nothing: it predicts with that variant's model and its own
+# PREDICT_FLAGS_<name> (reasoning_variants.mk: dropout_no_reason).
+define PREDICT_RULE
+$(OUT)/$(1)/predictions.arrow: $(OUT)/$(2)/model.manifest.json $(event_inputs) FORCE
+	@mkdir -p $(OUT)/$(1)
+	$$(call run,predict-$(1),$$@.manifest.json,$(OUT)/$(2)/model $(event_inputs),$$@,\
+	  $(BIN)/driver-sft -q predict --model $(OUT)/$(2)/model \
+	  $(foreach f,clips commands reasons,--$(f) $(OUT)/events/$(f).arrow) $(PREDICT_FLAGS) $(PREDICT_FLAGS_$(1)) \
+	  --seed $(SEED) --out $$@)
+endef
+$(foreach v,$(VARIANTS),$(if $(MODEL_OF_$(v)),,$(eval $(call TRAIN_RULE,$(v)))))
+$(foreach v,$(VARIANTS),$(eval $(call PREDICT_RULE,$(v),$(or $(MODEL_OF_$(v)),$(v)))))
 
 $(OUT)/mlp/model.manifest.json: $(OUT)/train/clips.arrow $(OUT)/train/commands.arrow FORCE
 	@mkdir -p $(OUT)/mlp
