@@ -310,8 +310,8 @@ Agent& AddLight(Scenario& sc, const Road& road, const char* category) {
 
 // A kTrafficLight scene: the braking time within the keyframes, the light where a red one makes
 // the ego stop (2-4 m past its stop) and turning red kLightReaction_s before the braking, the
-// green scene driven through it. Background agents are
-// placed along the green path in both, so they say nothing of the colour.
+// green scene driven through it. Background agents are placed along the green path in both, so
+// they say nothing of the colour.
 Scenario SimulateTrafficLight(const ScenarioOptions& o, Rng& rng) {
   Scenario sc;
   sc.kind = ScenarioKind::kTrafficLight;

@@ -20,8 +20,8 @@
 #include "shard/reader.h"
 #include "shard/writer.h"
 #include "util/file.h"
-#include "util/rng.h"
 #include "util/logging.h"
+#include "util/rng.h"
 
 namespace navidrive::driver {
 
