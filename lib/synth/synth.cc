@@ -609,20 +609,14 @@ Result<std::vector<std::string>> SceneNames(bool trainval, int num_scenes) {
 }
 
 // The empty temp sibling of out_dir that the dataroot is written into.
-Result<std::string> FreshTempDir(const SynthOptions& o) {
-  namespace fs = std::filesystem;
+// --out may be replaced only with --overwrite (the replacement itself is util's AtomicDirectory:
+// written under a temp name, exchanged with the old dataroot in one step).
+Status CheckOutDir(const SynthOptions& o) {
   std::error_code ec;
-  if (fs::exists(o.out_dir, ec) && !o.overwrite) {
+  if (std::filesystem::exists(o.out_dir, ec) && !o.overwrite) {
     return Status::InvalidArgument("{}: already exists (pass --overwrite to replace it)", o.out_dir);
   }
-  const fs::path out(o.out_dir);
-  const fs::path parent = out.has_parent_path() ? out.parent_path() : fs::path(".");
-  if (!fs::is_directory(parent, ec)) return Status::IOError("{}: parent directory does not exist", o.out_dir);
-  // A killed run's temp directory would otherwise stay beside the dataroot for good.
-  RemoveStaleTemps(o.out_dir);
-  const std::string tmp = (parent / ("." + out.filename().string() + ".tmp-" + std::to_string(::getpid()))).string();
-  fs::remove_all(tmp, ec);
-  return tmp;
+  return Status::Ok();
 }
 
 // The dataroot's folders: the tables', can_bus and, with images, the cameras'.
@@ -664,25 +658,18 @@ Status RunSynth(const SynthOptions& options, SynthStats* stats_out) {
   const bool trainval = o.preset == "trainval";
   if (o.agents_per_scene < 0) o.agents_per_scene = trainval ? 76 : 14;
   NAVI_ASSIGN_OR_RETURN(const std::vector<std::string> names, SceneNames(trainval, o.num_scenes));
-  NAVI_ASSIGN_OR_RETURN(const std::string tmp, FreshTempDir(o));
+  NAVI_RETURN_IF_ERROR(CheckOutDir(o));
+  NAVI_ASSIGN_OR_RETURN(const std::unique_ptr<AtomicDirectory> dir, AtomicDirectory::Create(o.out_dir));
+  const std::string& tmp = dir->path();
 
   Writer w{o, tmp, trainval ? "v1.0-trainval" : "v1.0-mini", o.images < 0 ? !trainval : o.images == 1, Tokens(o.seed),
            {}, {}, {}, {}, {}, {}, {}};
   w.stats.version = w.version;
   NAVI_RETURN_IF_ERROR(CreateFolders(tmp, w.version, w.images));
-  namespace fs = std::filesystem;
-  auto cleanup = [&](Status st) {
-    std::error_code ignored;
-    fs::remove_all(tmp, ignored);
-    return st;
-  };
-  Status st = w.WriteTables(names);
-  if (!st.ok()) return cleanup(st);
-
-  std::error_code ec;
-  if (fs::exists(o.out_dir, ec)) fs::remove_all(o.out_dir, ec);
-  fs::rename(tmp, o.out_dir, ec);
-  if (ec) return cleanup(Status::IOError("{}: rename from {} failed: {}", o.out_dir, tmp, ec.message()));
+  NAVI_RETURN_IF_ERROR(w.WriteTables(names));
+  // An earlier dataroot is exchanged with the new one whole: a kill at any moment leaves one or
+  // the other (removing the old one first lost it, and a kill during the removal left a part).
+  NAVI_RETURN_IF_ERROR(dir->Commit());
   log::Info("{}: {} {} scenes, {} samples, {} sample_data, {} annotations of {} instances, {} images, {} CAN messages",
             o.out_dir, w.version, w.stats.scenes, w.stats.samples, w.stats.sample_data, w.stats.annotations,
             w.stats.instances, w.stats.images, w.stats.can_messages);
