@@ -1,6 +1,5 @@
 #include "synth/synth.h"
 
-#include <unistd.h>
 
 #include <cmath>
 #include <filesystem>
@@ -608,7 +607,6 @@ Result<std::vector<std::string>> SceneNames(bool trainval, int num_scenes) {
   return names;
 }
 
-// The empty temp sibling of out_dir that the dataroot is written into.
 // --out may be replaced only with --overwrite (the replacement itself is util's AtomicDirectory:
 // written under a temp name, exchanged with the old dataroot in one step).
 Status CheckOutDir(const SynthOptions& o) {
