@@ -1,6 +1,5 @@
 #include "synth/synth.h"
 
-
 #include <cmath>
 #include <filesystem>
 #include <map>
