@@ -14,6 +14,7 @@
 #include <random>
 
 #include "driver_train_step.h"
+#include "driver/kernels/train_attention.h"
 #include "driver/sample/consensus.h"
 #include "driver/data/dataset.h"
 #include "driver/data/grammar.h"
@@ -86,6 +87,26 @@ BENCHMARK(BM_TrainStep)
     ->ArgsProduct({{256}, {6}, {8}, {298, 600}, {0, 1}})
     ->Unit(benchmark::kMillisecond)
     ->Iterations(1);
+
+// The training step's causal attention alone, forward and backward (kernels/train_attention.h),
+// over 16 unpadded rows of `seq` tokens, width 128, 4 heads: its share of BM_TrainStep's time.
+void BM_TrainAttention(benchmark::State& state) {
+  TrainAttentionShape s;
+  s.B = 16, s.T = state.range(0), s.D = 128, s.H = 4, s.pad.assign(s.B, 0);
+  s.scale = 1.0f / std::sqrt(32.0f);
+  std::mt19937 rng(1);
+  std::normal_distribution<float> n(0, 1);
+  std::vector<float> qkv(s.B * s.T * 3 * s.D), y(s.B * s.T * s.D), dqkv(qkv.size());
+  for (auto& v : qkv) v = n(rng);
+  for (auto _ : state) {
+    if (!CausalAttentionForward(s, qkv.data(), y.data()) || !CausalAttentionBackward(s, qkv.data(), y.data(), dqkv.data())) {
+      state.SkipWithError("oneDNN's sgemm is not loaded");
+      return;
+    }
+    benchmark::DoNotOptimize(dqkv.data());
+  }
+}
+BENCHMARK(BM_TrainAttention)->Arg(206)->Arg(600)->Unit(benchmark::kMillisecond);
 
 void BM_GrammarMask(benchmark::State& state) {
   std::vector<std::string> corpus;

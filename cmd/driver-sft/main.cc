@@ -74,7 +74,7 @@ Status CheckSplitPaths(const clip::SceneSplitOptions& o) {
 struct TrainFlags {
   driver::TrainOptions o;
   std::string target = "waypoints", preset = "small", kind = "lm", numbers = "pieces", device = "cpu", step = "fast",
-              reason_from = "own";
+              reason_from = "own", precision = "auto";
   int vocab = 0, layers = 0, width = 0, heads = 0, context = 0, ego_tokens = -1, dist_timeout_s = 60;
   double max_step_m = driver::kDefaultMaxStepM;
   CLI::Option* reason_flag = nullptr;  // --reason / --no-reason, to tell a given --reason from the default
@@ -98,6 +98,7 @@ Result<driver::TrainOptions> TrainOptionsFrom(const TrainFlags& f) {
   NAVI_ASSIGN_OR_RETURN(o.prompt.reason_from, driver::ParseReasonFrom(f.reason_from));
   NAVI_ASSIGN_OR_RETURN(o.device, driver::ParseDevice(f.device));
   NAVI_ASSIGN_OR_RETURN(o.step, driver::ParseTrainStep(f.step));
+  NAVI_ASSIGN_OR_RETURN(o.precision, driver::ParseTrainPrecision(f.precision));
   NAVI_ASSIGN_OR_RETURN(o.dist, driver::DistributedFromEnvironment());
   o.dist.timeout_s = f.dist_timeout_s;
   if (o.model.kind == driver::ModelKind::kMlp && f.reason_flag->count() > 0 && o.prompt.reason) {
@@ -168,6 +169,12 @@ void AddTrainFlags(CLI::App* t, TrainFlags* f) {
                 "over the same modules; the same losses up to float rounding, slower)")
       ->capture_default_str()
       ->check(CLI::IsMember({"fast", "reference"}));
+  t->add_option("--precision", f->precision,
+                "The fast step's linear-layer products: bf16 (bfloat16 operands, float accumulation; the weights, "
+                "gradients and optimizer stay float), fp32, or auto (bf16 where the CPU multiplies bfloat16 natively, "
+                "AVX-512 BF16; fp32 elsewhere). The summary's \"precision\" says which ran")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"auto", "fp32", "bf16"}));
   t->add_option("--max-steps", f->o.max_steps, "Stop after this many optimizer steps");
   t->add_option("--export-jsonl", f->o.export_jsonl, "Also write the training examples as chat JSONL");
   t->add_option("--tokenizer-reasons", f->o.tokenizer_reasons,

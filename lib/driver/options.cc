@@ -33,6 +33,17 @@ Result<TrainStep> ParseTrainStep(std::string_view name) {
   return Status::InvalidArgument("--step must be fast or reference, not '{}'", name);
 }
 
+const char* TrainPrecisionName(TrainPrecision p) {
+  return p == TrainPrecision::kBf16 ? "bf16" : p == TrainPrecision::kFloat ? "fp32" : "auto";
+}
+
+Result<TrainPrecision> ParseTrainPrecision(std::string_view name) {
+  if (name == "auto") return TrainPrecision::kAuto;
+  if (name == "fp32") return TrainPrecision::kFloat;
+  if (name == "bf16") return TrainPrecision::kBf16;
+  return Status::InvalidArgument("--precision must be auto, fp32 or bf16, not '{}'", name);
+}
+
 Result<Selection> ParseSelection(std::string_view name) {
   if (name == "clusters") return Selection::kClusters;
   if (name == "risk") return Selection::kRisk;
@@ -111,6 +122,10 @@ Status TrainOptions::Check() const {
   }
   NAVI_RETURN_IF_ERROR(CheckThreads(threads));
   NAVI_RETURN_IF_ERROR(CheckMaxStep(model.max_step_m));
+  if (precision == TrainPrecision::kBf16 && step == TrainStep::kReference) {
+    return Status::InvalidArgument("--precision bf16 sets the fast step's products; --step reference is torch's float "
+                                   "autograd (drop one of them)");
+  }
   if (!(reason_dropout >= 0 && reason_dropout <= 1)) {
     return Status::InvalidArgument("--reason-dropout must be a probability in [0, 1], not {}", reason_dropout);
   }

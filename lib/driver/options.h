@@ -48,6 +48,14 @@ enum class TrainStep { kFast, kReference };
 const char* TrainStepName(TrainStep step);
 Result<TrainStep> ParseTrainStep(std::string_view name);  // "fast" | "reference"
 
+// The fast step's linear-layer products (--precision): kAuto is bf16 where the CPU multiplies
+// bfloat16 natively (AVX-512 BF16) and oneDNN's bfloat16 product is there, fp32 elsewhere; kBf16
+// asks for it wherever oneDNN has the product. The weights, gradients and optimizer stay float;
+// the reference step is float always.
+enum class TrainPrecision { kAuto, kFloat, kBf16 };
+const char* TrainPrecisionName(TrainPrecision p);
+Result<TrainPrecision> ParseTrainPrecision(std::string_view name);  // "auto" | "fp32" | "bf16"
+
 struct TrainOptions {
   ShardPaths train;
   ShardPaths val;  // val.clips empty: no validation
@@ -77,6 +85,7 @@ struct TrainOptions {
   int threads = 0;  // 0: torch's default
   Device device = Device::kCpu;
   TrainStep step = TrainStep::kFast;
+  TrainPrecision precision = TrainPrecision::kAuto;
   int64_t max_steps = -1;  // stop after this many optimizer steps (benchmarks); -1: all
   std::string export_jsonl;  // also write the training examples as chat JSONL here
   std::string tokenizer_reasons;  // a reasons shard whose texts join the tokenizer's corpus
@@ -108,6 +117,7 @@ struct TrainSummary {
   int64_t longest_sequence = 0;     // tokens, prompt and target, over training and validation
   double reasoning_tokens = 0;      // mean tokens per reasoning text in the prompts (0: none)
   int64_t examples = 0;
+  std::string precision = "fp32";  // the linear layers' products that ran: fp32 or bf16
   int start_epoch = 0;  // first epoch trained by this call (> 0 after --resume)
   double gradient_sum_seconds = 0;  // in the all-reduce of the gradients (world size > 1)
 };

@@ -27,7 +27,8 @@ Json TrainSummaryJson(const TrainSummary& s) {
               {"val_loss", LastOrNull(s.val_losses)},
               {"truncated_prompts", s.truncated_prompts},
               {"longest_sequence", s.longest_sequence},
-              {"reasoning_tokens", Rounded(s.reasoning_tokens, 1)}};
+              {"reasoning_tokens", Rounded(s.reasoning_tokens, 1)},
+              {"precision", s.precision}};
 }
 
 Json DistributedSummaryJson(const DistributedOptions& d, const TrainSummary& s) {

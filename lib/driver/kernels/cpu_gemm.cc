@@ -2,6 +2,10 @@
 
 #include <dlfcn.h>
 
+#include <immintrin.h>
+
+#include <cstring>
+
 namespace navidrive::driver {
 
 namespace {
@@ -11,9 +15,17 @@ namespace {
 using Sgemm = int (*)(char, char, int64_t, int64_t, int64_t, float, const float*, int64_t, const float*, int64_t, float,
                       float*, int64_t);
 using SetThreads = void (*)(int);
+// dnnl_gemm_bf16bf16f32: the same with bfloat16 A and B (dnnl_bfloat16_t, 16 bits).
+using GemmBf16Fn = int (*)(char, char, int64_t, int64_t, int64_t, float, const uint16_t*, int64_t, const uint16_t*,
+                           int64_t, float, float*, int64_t);
 
 Sgemm LookUpSgemm() {
   static const Sgemm f = reinterpret_cast<Sgemm>(dlsym(RTLD_DEFAULT, "dnnl_sgemm"));
+  return f;
+}
+
+GemmBf16Fn LookUpGemmBf16() {
+  static const GemmBf16Fn f = reinterpret_cast<GemmBf16Fn>(dlsym(RTLD_DEFAULT, "dnnl_gemm_bf16bf16f32"));
   return f;
 }
 
@@ -44,6 +56,55 @@ bool CpuGemm(const Gemm& g) {
   if (sgemm == nullptr) return false;
   ThreadsHere(g.threads < 1 ? 1 : g.threads);
   return sgemm(Op(g.trans_a), Op(g.trans_b), g.M, g.N, g.K, g.alpha, g.A, g.lda, g.B, g.ldb, g.beta, g.C, g.ldc) == 0;
+}
+
+bool HaveCpuGemmBf16() { return LookUpGemmBf16() != nullptr; }
+
+bool CpuHasNativeBf16() {
+  static const bool yes = __builtin_cpu_supports("avx512bf16");
+  return yes;
+}
+
+namespace {
+
+void ToBf16Scalar(const float* x, int64_t n, uint16_t* out) {
+  for (int64_t i = 0; i < n; ++i) {
+    uint32_t u;
+    std::memcpy(&u, x + i, sizeof u);
+    const bool nan = (u & 0x7fffffffu) > 0x7f800000u;
+    const bool subnormal = (u & 0x7f800000u) == 0;
+    // add half an ulp of the kept bits, rounding a tie to the even one
+    const uint32_t rounded = u + 0x7fffu + ((u >> 16) & 1u);
+    out[i] = static_cast<uint16_t>(nan ? (u >> 16) | 0x40u : subnormal ? (u >> 16) & 0x8000u : rounded >> 16);
+  }
+}
+
+// 16 at a time by the CPU's own conversion (the same rounding, subnormals to zero, quiet NaN),
+// the rest as above.
+__attribute__((target("avx512f,avx512bf16"))) void ToBf16Avx512(const float* x, int64_t n, uint16_t* out) {
+  int64_t i = 0;
+  for (; i + 16 <= n; i += 16) {
+    const __m256bh v = _mm512_cvtneps_pbh(_mm512_loadu_ps(x + i));
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(out + i), reinterpret_cast<const __m256i&>(v));
+  }
+  ToBf16Scalar(x + i, n - i, out + i);
+}
+
+}  // namespace
+
+void ToBf16(const float* x, int64_t n, uint16_t* out) {
+  if (CpuHasNativeBf16()) {
+    ToBf16Avx512(x, n, out);
+  } else {
+    ToBf16Scalar(x, n, out);
+  }
+}
+
+bool CpuGemmBf16(const GemmBf16& g) {
+  const GemmBf16Fn gemm = LookUpGemmBf16();
+  if (gemm == nullptr) return false;
+  ThreadsHere(g.threads < 1 ? 1 : g.threads);
+  return gemm(Op(g.trans_a), Op(g.trans_b), g.M, g.N, g.K, g.alpha, g.A, g.lda, g.B, g.ldb, g.beta, g.C, g.ldc) == 0;
 }
 
 }  // namespace navidrive::driver

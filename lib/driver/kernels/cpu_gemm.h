@@ -37,4 +37,34 @@ struct Gemm {
 };
 bool CpuGemm(const Gemm& g);
 
+// The training step's bfloat16 products: oneDNN's gemm_bf16bf16f32 (bfloat16 inputs, float
+// accumulation and output, looked up like the sgemm) runs at about twice the float rate on a CPU
+// with AVX-512 BF16 (this machine's), which multiplies bfloat16 pairs natively.
+// Whether oneDNN's bfloat16 product is there, and whether the CPU multiplies bfloat16 natively
+// (AVX-512 BF16; elsewhere oneDNN converts, with no gain over float).
+bool HaveCpuGemmBf16();
+bool CpuHasNativeBf16();
+
+// out[i] = x[i] rounded to bfloat16 (to nearest, ties to even; NaN stays NaN; a subnormal
+// becomes a zero of its sign, as AVX-512 BF16's conversion makes it), as its 16 bits.
+void ToBf16(const float* x, int64_t n, uint16_t* out);
+
+// C[M, N] = alpha * op(A) * op(B) + beta * C over bfloat16 A and B (their bits), float C,
+// row-major with leading dimensions, on `threads` OpenMP threads. False when the product is not
+// there or failed.
+struct GemmBf16 {
+  bool trans_a = false, trans_b = false;
+  int64_t M = 0, N = 0, K = 0;
+  float alpha = 1.0f;
+  const uint16_t* A = nullptr;
+  int64_t lda = 0;
+  const uint16_t* B = nullptr;
+  int64_t ldb = 0;
+  float beta = 0.0f;
+  float* C = nullptr;
+  int64_t ldc = 0;
+  int threads = 1;
+};
+bool CpuGemmBf16(const GemmBf16& g);
+
 }  // namespace navidrive::driver

@@ -54,7 +54,7 @@ struct HostBatch {
   int64_t B = 0, T = 0;
   std::vector<int64_t> ids, pos;
   std::vector<uint8_t> valid, vis, ego;
-  std::vector<int64_t> target_index, targets;
+  std::vector<int64_t> target_index, targets, target_first;
 };
 
 // Row i, left-padded to T; with targets, the hidden state at position p predicts ids[p + 1].
@@ -69,6 +69,7 @@ void FillRow(const Encoded& r, int64_t i, bool with_targets, HostBatch* h) {
     if (r.ego_begin >= 0 && j >= r.ego_begin && j < r.ego_end) h->ego[at] = 1;
   }
   if (!with_targets) return;
+  h->target_first.push_back(r.target_begin - 1);
   for (int64_t j = r.target_begin; j < n; ++j) {
     h->target_index.push_back(i * T + pad + j - 1);
     h->targets.push_back(r.ids[j]);
@@ -120,6 +121,7 @@ Batch MakeBatch(const std::vector<const Encoded*>& rows, const PrefixInputs& inp
     b.target_index = LongTensor(h.target_index, {static_cast<int64_t>(h.target_index.size())});
     b.targets = LongTensor(h.targets, {static_cast<int64_t>(h.targets.size())});
     b.target_tokens = static_cast<int64_t>(h.targets.size());
+    b.target_first = h.target_first;
   }
   return b;
 }

@@ -34,6 +34,9 @@ struct PrefixInputs {
 // targets, the flat indices of the hidden states that predict each target token, and those tokens.
 struct Batch {
   torch::Tensor ids, pos, valid, targets, target_index;
+  // With targets, per row the first position that predicts one, counted from its first real
+  // position (the window DriverLM::HiddenAt computes the last block at).
+  std::vector<int64_t> target_first;
   Prefix prefix;
   int64_t tokens = 0;
   int64_t target_tokens = 0;

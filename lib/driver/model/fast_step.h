@@ -17,12 +17,22 @@ namespace navidrive::driver {
 // on or off: training's validation loss takes it too).
 bool FastStepApplies(const torch::Tensor& x);
 
-// y = x w^T + b (b may be undefined), x [..., in], w [out, in].
-torch::Tensor FastLinear(const torch::Tensor& x, const torch::Tensor& w, const torch::Tensor& b);
+// The linear layers' products: float, or bfloat16 operands with float accumulation (the float
+// weights and gradients stay the optimizer's; train --precision).
+enum class Products { kFloat, kBf16 };
+
+// y = x w^T + b (b may be undefined), x [..., in], w [out, in]. With bfloat16 products the forward
+// keeps x and w as bfloat16 for the backward (half the memory), and the gradient is rounded to
+// bfloat16 once for both of the backward's products.
+torch::Tensor FastLinear(const torch::Tensor& x, const torch::Tensor& w, const torch::Tensor& b,
+                         Products p = Products::kFloat);
 
 // Causal multi-head attention of left-padded rows: qkv [B, T, 3 D] (queries, keys, values of
-// n_heads heads), pad[b] the padding positions of row b -> [B, T, D] (pad rows zero).
-torch::Tensor FastCausalAttention(const torch::Tensor& qkv, const std::vector<int64_t>& pad, int64_t n_heads);
+// n_heads heads), pad[b] the padding positions of row b -> [B, T, D] (pad rows zero). With
+// `first` ([B]), only row b's queries from its real position first[b] on are computed (the rows
+// before are zero and pass no gradient): the last block's, at the positions that predict targets.
+torch::Tensor FastCausalAttention(const torch::Tensor& qkv, const std::vector<int64_t>& pad, int64_t n_heads,
+                                  const std::vector<int64_t>& first = {});
 
 // The padding of each row of key_valid [B, T] when every row is left-padded (false* true*);
 // empty when some row is not (the caller then takes the reference path).

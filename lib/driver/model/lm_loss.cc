@@ -6,8 +6,7 @@ namespace {
 
 // Logits at the positions that predict the batch's target tokens [n_targets, V].
 torch::Tensor TargetLogits(DriverLM& model, const Batch& b) {
-  auto h = model->Hidden(b.ids, b.pos, b.valid, b.prefix, nullptr);
-  return model->Logits(h.reshape({-1, h.size(2)}).index_select(0, b.target_index));
+  return model->Logits(model->HiddenAt(b.ids, b.pos, b.valid, b.prefix, b.target_index, b.target_first));
 }
 
 }  // namespace

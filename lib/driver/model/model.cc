@@ -117,10 +117,21 @@ torch::Tensor BlockImpl::forward(const torch::Tensor& x, const torch::Tensor& ma
   return h + Apply(fc2, torch::gelu(Apply(fc1, ln2(h))));
 }
 
-torch::Tensor BlockImpl::ForwardFast(const torch::Tensor& x, const std::vector<int64_t>& pad) {
-  auto y = FastCausalAttention(FastLinear(ln1(x), qkv->weight, qkv->bias), pad, n_heads);
-  auto h = x + FastLinear(y, proj->weight, proj->bias);
-  return h + FastLinear(torch::gelu(FastLinear(ln2(h), fc1->weight, fc1->bias)), fc2->weight, fc2->bias);
+torch::Tensor BlockImpl::ForwardFast(const torch::Tensor& x, const std::vector<int64_t>& pad, Products p) {
+  auto y = FastCausalAttention(FastLinear(ln1(x), qkv->weight, qkv->bias, p), pad, n_heads);
+  return FeedForwardFast(x + FastLinear(y, proj->weight, proj->bias, p), p);
+}
+
+torch::Tensor BlockImpl::FeedForwardFast(const torch::Tensor& h, Products p) {
+  return h + FastLinear(torch::gelu(FastLinear(ln2(h), fc1->weight, fc1->bias, p)), fc2->weight, fc2->bias, p);
+}
+
+torch::Tensor BlockImpl::ForwardFastAt(const torch::Tensor& x, const std::vector<int64_t>& pad,
+                                       const std::vector<int64_t>& first, const torch::Tensor& index, Products p) {
+  const int64_t D = x.size(2);
+  auto y = FastCausalAttention(FastLinear(ln1(x), qkv->weight, qkv->bias, p), pad, n_heads, first);
+  auto at = [&](const torch::Tensor& t) { return t.reshape({-1, D}).index_select(0, index); };
+  return FeedForwardFast(at(x) + FastLinear(at(y), proj->weight, proj->bias, p), p);
 }
 
 DriverLMImpl::DriverLMImpl(const ModelConfig& c) : config(c) {
@@ -146,9 +157,7 @@ DriverLMImpl::DriverLMImpl(const ModelConfig& c) : config(c) {
   }
 }
 
-torch::Tensor DriverLMImpl::Hidden(const torch::Tensor& ids, const torch::Tensor& pos, const torch::Tensor& key_valid,
-                                   const Prefix& prefix, std::vector<LayerCache>* cache) {
-  const int64_t T = ids.size(1), Tk = key_valid.size(1), past = Tk - T;
+torch::Tensor DriverLMImpl::Embed(const torch::Tensor& ids, const torch::Tensor& pos, const Prefix& prefix) {
   auto x = tok_emb(ids);
   if (config.image && prefix.images.defined() && prefix.is_visual.defined()) {
     auto vis = image_encoder(prefix.images);  // [B, V, D], fills the is_visual slots row by row
@@ -158,11 +167,22 @@ torch::Tensor DriverLMImpl::Hidden(const torch::Tensor& ids, const torch::Tensor
     auto ego = ego_encoder(prefix.ego);  // [B, E, D], fills the is_ego slots row by row
     x = x.masked_scatter(prefix.is_ego.unsqueeze(-1).expand_as(x), ego.to(x.dtype()));
   }
-  x = x + pos_emb(pos);
-  if (fast_step && cache == nullptr && past == 0 && FastStepApplies(x)) {
-    const std::vector<int64_t> pad = LeftPadding(key_valid);
+  return x + pos_emb(pos);
+}
+
+std::vector<int64_t> DriverLMImpl::FastPadding(const torch::Tensor& ids, const torch::Tensor& key_valid) const {
+  if (!fast_step || key_valid.size(1) != ids.size(1) || !FastStepApplies(tok_emb->weight)) return {};
+  return LeftPadding(key_valid);
+}
+
+torch::Tensor DriverLMImpl::Hidden(const torch::Tensor& ids, const torch::Tensor& pos, const torch::Tensor& key_valid,
+                                   const Prefix& prefix, std::vector<LayerCache>* cache) {
+  const int64_t T = ids.size(1), Tk = key_valid.size(1), past = Tk - T;
+  auto x = Embed(ids, pos, prefix);
+  if (cache == nullptr) {
+    const std::vector<int64_t> pad = FastPadding(ids, key_valid);
     if (!pad.empty()) {
-      for (auto& block : blocks) x = block->ForwardFast(x, pad);
+      for (auto& block : blocks) x = block->ForwardFast(x, pad, products);
       return ln_f(x);
     }
   }
@@ -175,8 +195,21 @@ torch::Tensor DriverLMImpl::Hidden(const torch::Tensor& ids, const torch::Tensor
   return ln_f(x);
 }
 
+torch::Tensor DriverLMImpl::HiddenAt(const torch::Tensor& ids, const torch::Tensor& pos, const torch::Tensor& key_valid,
+                                     const Prefix& prefix, const torch::Tensor& index,
+                                     const std::vector<int64_t>& first) {
+  const std::vector<int64_t> pad = FastPadding(ids, key_valid);
+  if (pad.empty() || first.size() != pad.size() || blocks.empty()) {
+    auto h = Hidden(ids, pos, key_valid, prefix, nullptr);
+    return h.reshape({-1, h.size(2)}).index_select(0, index);
+  }
+  auto x = Embed(ids, pos, prefix);
+  for (size_t i = 0; i + 1 < blocks.size(); ++i) x = blocks[i]->ForwardFast(x, pad, products);
+  return ln_f(blocks.back()->ForwardFastAt(x, pad, first, index, products));
+}
+
 torch::Tensor DriverLMImpl::Logits(const torch::Tensor& hidden) {
-  if (fast_step && FastStepApplies(hidden)) return FastLinear(hidden, tok_emb->weight, torch::Tensor());
+  if (fast_step && FastStepApplies(hidden)) return FastLinear(hidden, tok_emb->weight, torch::Tensor(), products);
   return torch::matmul(hidden, tok_emb->weight.t());
 }
 

@@ -7,6 +7,7 @@
 
 #include "driver/data/dataset.h"
 #include "driver/data/model_config.h"
+#include "driver/model/fast_step.h"
 #include "util/status.h"
 
 #include <torch/torch.h>
@@ -53,7 +54,14 @@ struct BlockImpl : torch::nn::Module {
   // x [B, T, D]; mask [B, 1, T, Tk] (true = may attend); cache: keys / values so far (updated).
   torch::Tensor forward(const torch::Tensor& x, const torch::Tensor& mask, LayerCache* cache);
   // The same block by the fast step (fast_step.h) over left-padded rows: pad[b] of row b.
-  torch::Tensor ForwardFast(const torch::Tensor& x, const std::vector<int64_t>& pad);
+  torch::Tensor ForwardFast(const torch::Tensor& x, const std::vector<int64_t>& pad, Products p);
+  // h + the feed-forward of ln2(h), by the fast step.
+  torch::Tensor FeedForwardFast(const torch::Tensor& h, Products p);
+  // ForwardFast's outputs at the flat positions `index` of [B * T] only ([n, D]), which lie in
+  // the rows' query windows (row b's real positions from first[b] on): the keys and values of
+  // every position, everything else at the window's queries.
+  torch::Tensor ForwardFastAt(const torch::Tensor& x, const std::vector<int64_t>& pad,
+                              const std::vector<int64_t>& first, const torch::Tensor& index, Products p);
   torch::nn::LayerNorm ln1{nullptr}, ln2{nullptr};
   torch::nn::Linear qkv{nullptr}, proj{nullptr}, fc1{nullptr}, fc2{nullptr};
   int n_heads;
@@ -72,11 +80,22 @@ struct DriverLMImpl : torch::nn::Module {
   // the final norm.
   torch::Tensor Hidden(const torch::Tensor& ids, const torch::Tensor& pos, const torch::Tensor& key_valid,
                        const Prefix& prefix, std::vector<LayerCache>* cache);
+  // Hidden's rows at the flat positions `index` of [B * T] ([n, D]; no cache), which lie in row
+  // b's positions from its real position first[b] on (counted from its first real position). The
+  // fast step runs the last block at those windows' queries only: nothing else reaches the head.
+  torch::Tensor HiddenAt(const torch::Tensor& ids, const torch::Tensor& pos, const torch::Tensor& key_valid,
+                         const Prefix& prefix, const torch::Tensor& index, const std::vector<int64_t>& first);
   torch::Tensor Logits(const torch::Tensor& hidden);
   ModelConfig config;
   // Training's forward and backward by the fast step's functions (fast_step.h) where they apply;
   // off: torch's autograd over the same modules (train --step reference, and all of inference).
   bool fast_step = false;
+  Products products = Products::kFloat;  // the fast step's linear layers (fast_step.h)
+  // The token, prefix-slot and position embeddings of a batch [B, T, D].
+  torch::Tensor Embed(const torch::Tensor& ids, const torch::Tensor& pos, const Prefix& prefix);
+  // The rows' left padding when the fast step applies to ids [B, T] with keys key_valid [B, T]
+  // (no cache), else empty.
+  std::vector<int64_t> FastPadding(const torch::Tensor& ids, const torch::Tensor& key_valid) const;
   torch::nn::Embedding tok_emb{nullptr}, pos_emb{nullptr};
   std::vector<Block> blocks;
   torch::nn::LayerNorm ln_f{nullptr};

@@ -19,6 +19,7 @@
 #include "util/logging.h"
 #include "util/progress.h"
 #include "util/rng.h"
+#include "driver/kernels/cpu_gemm.h"
 #include "driver/model/batch.h"
 #include "driver/model/checkpoint.h"
 #include "driver/train/collective_ops.h"
@@ -68,6 +69,22 @@ Status CheckedLoss(double loss, int epoch, int64_t step, int64_t micro, const st
 torch::Device TrainDevice(const TrainOptions& o) {
   if (o.device == Device::kCuda && o.dist.enabled()) return torch::Device(torch::kCUDA, o.dist.local_rank);
   return TorchDevice(o.device);
+}
+
+// The fast step's linear-layer products for --precision (the reference step and a GPU: float).
+Result<Products> FastProducts(const TrainOptions& o) {
+  if (o.step != TrainStep::kFast || o.device != Device::kCpu || o.precision == TrainPrecision::kFloat) {
+    return Products::kFloat;
+  }
+  if (o.precision == TrainPrecision::kAuto) {
+    return CpuHasNativeBf16() && HaveCpuGemmBf16() ? Products::kBf16 : Products::kFloat;
+  }
+  if (!HaveCpuGemmBf16()) {
+    return Status::Unimplemented("--precision bf16: this process's libdnnl has no bfloat16 product "
+                                 "(dnnl_gemm_bf16bf16f32); use --precision fp32 or auto");
+  }
+  if (!CpuHasNativeBf16()) log::Warn("--precision bf16 on a CPU without AVX-512 BF16: oneDNN converts, no faster than fp32");
+  return Products::kBf16;
 }
 
 int64_t TokenCount(const std::vector<Encoded>& rows) {
@@ -274,6 +291,8 @@ class LmTraining {
     }
     model_->to(device_);
     model_->fast_step = o_.step == TrainStep::kFast;
+    NAVI_ASSIGN_OR_RETURN(model_->products, FastProducts(o_));
+    sum_.precision = model_->products == Products::kBf16 ? "bf16" : "fp32";
     opt_ = MakeOptimizer(*model_, o_);
     sum_.parameters = CountParameters(*model_);
     sum_.examples = static_cast<int64_t>(data_.train.size());
