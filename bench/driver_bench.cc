@@ -1,4 +1,5 @@
-// Driver benchmarks: this machine's fp32 matmul peak (BM_MatmulPeak: libtorch's BLAS or oneDNN, the faster),
+// Driver benchmarks: this machine's fp32 matmul peak (BM_MatmulPeak: libtorch's BLAS or oneDNN, the faster)
+// and oneDNN's bf16 one (BM_MatmulPeakBf16), the training step's causal attention alone,
 // the training step (tokens/s, and model-FLOPs utilization against the peak measured in the same
 // run; NAVIDRIVE_PEAK_GFLOPS overrides it), and
 // the grammar mask the sampler computes per decoding step, and the two ways predict --samples
@@ -25,6 +26,7 @@ using namespace navidrive::driver;
 namespace {
 
 double g_peak_gflops = 0;  // measured by BM_MatmulPeak (registered first, so it runs first)
+double g_bf16_peak_gflops = 0;  // by BM_MatmulPeakBf16, the peak of the bf16 step
 
 // Torch intra-op threads for both benchmarks: NAVIDRIVE_THREADS (0 or unset: torch's default).
 int Threads() {
@@ -47,8 +49,24 @@ void BM_MatmulPeak(benchmark::State& state) {
 }
 BENCHMARK(BM_MatmulPeak)->Arg(512)->Arg(1024)->Arg(2048)->Unit(benchmark::kMillisecond)->Iterations(1);
 
-// Width, layers, heads, sequence length and the step (1: --step fast, 0: reference) as the
-// benchmark's arguments; batches of 16 sequences, the last 47 % of each supervised (298 tokens
+void BM_MatmulPeakBf16(benchmark::State& state) {
+  double gflops = 0;
+  for (auto _ : state) {
+    auto r = MeasureBf16MatmulGflops(static_cast<int>(state.range(0)), 5, Threads());
+    if (!r.ok()) {
+      state.SkipWithError(r.status().ToString().c_str());
+      return;
+    }
+    gflops = *r;
+  }
+  g_bf16_peak_gflops = std::max(g_bf16_peak_gflops, gflops);
+  state.counters["gflops"] = gflops;
+}
+BENCHMARK(BM_MatmulPeakBf16)->Arg(2048)->Unit(benchmark::kMillisecond)->Iterations(1);
+
+// Width, layers, heads, sequence length and the step (0: --step reference, 1: fast with fp32
+// products, 2: fast with bf16 products; MFU against the peak of its products) as the benchmark's
+// arguments; batches of 16 sequences, the last 47 % of each supervised (298 tokens
 // with 140 supervised: the real-scale run's mean sequence; ~600: prompts with reasoning).
 void BM_TrainStep(benchmark::State& state) {
   ModelConfig c;
@@ -60,10 +78,10 @@ void BM_TrainStep(benchmark::State& state) {
   c.d_ff = 4 * c.d_model;
   const int batch = 16, seq = static_cast<int>(state.range(3)), target = seq * 140 / 298;
   c.context = std::max(c.context, seq);
-  const bool fast = state.range(4) != 0;
+  const bool fast = state.range(4) != 0, bf16 = state.range(4) == 2;
   double tps = 0;
   for (auto _ : state) {
-    auto r = BenchmarkTrainStep(c, batch, seq, target, 3, Threads(), fast);
+    auto r = BenchmarkTrainStep(c, batch, seq, target, 3, Threads(), fast, bf16 ? Products::kBf16 : Products::kFloat);
     if (!r.ok()) {
       state.SkipWithError(r.status().ToString().c_str());
       return;
@@ -73,18 +91,19 @@ void BM_TrainStep(benchmark::State& state) {
   const double d = c.d_model, L = c.n_layers;
   // 6 x non-embedding parameters per token, plus the attention score / value products.
   const double flops_per_token = 6.0 * L * 12 * d * d + 6.0 * L * 2 * seq * d + 6.0 * d * c.vocab_size * target / seq;
-  const char* peak_env = std::getenv("NAVIDRIVE_PEAK_GFLOPS");
-  const double peak = peak_env ? std::atof(peak_env) : g_peak_gflops > 0 ? g_peak_gflops : 1.0;
+  const char* peak_env = std::getenv(bf16 ? "NAVIDRIVE_BF16_PEAK_GFLOPS" : "NAVIDRIVE_PEAK_GFLOPS");
+  const double measured = bf16 ? g_bf16_peak_gflops : g_peak_gflops;
+  const double peak = peak_env ? std::atof(peak_env) : measured > 0 ? measured : 1.0;
   state.counters["tokens_per_s"] = tps;
   state.counters["model_gflops"] = tps * flops_per_token / 1e9;
   state.counters["peak_gflops"] = peak;
   state.counters["mfu"] = tps * flops_per_token / 1e9 / peak;
 }
 BENCHMARK(BM_TrainStep)
-    ->ArgNames({"width", "layers", "heads", "seq", "fast"})
-    ->ArgsProduct({{128}, {4}, {4}, {298, 600}, {0, 1}})
-    ->ArgsProduct({{64}, {2}, {2}, {298}, {0, 1}})
-    ->ArgsProduct({{256}, {6}, {8}, {298, 600}, {0, 1}})
+    ->ArgNames({"width", "layers", "heads", "seq", "step"})
+    ->ArgsProduct({{128}, {4}, {4}, {298, 600}, {0, 1, 2}})
+    ->ArgsProduct({{64}, {2}, {2}, {298}, {0, 1, 2}})
+    ->ArgsProduct({{256}, {6}, {8}, {298, 600}, {0, 1, 2}})
     ->Unit(benchmark::kMillisecond)
     ->Iterations(1);
 

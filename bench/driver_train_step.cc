@@ -39,6 +39,22 @@ Result<double> MeasureMatmulGflops(int n, int reps, int threads) {
   return 2.0 * n * n * static_cast<double>(n) / best / 1e9;
 }
 
+Result<double> MeasureBf16MatmulGflops(int n, int reps, int threads) {
+  if (n < 16 || reps < 1) return Status::InvalidArgument("need n >= 16 and reps >= 1");
+  if (!HaveCpuGemmBf16()) return Status::Unimplemented("oneDNN's bfloat16 product is not loaded");
+  std::vector<uint16_t> a(static_cast<size_t>(n) * n, 0x3f80), b(a.size(), 0x3f80);  // ones
+  std::vector<float> c(a.size());
+  const GemmBf16 g{false, false, n, n, n, 1.0f, a.data(), n, b.data(), n, 0.0f, c.data(), n, std::max(1, threads)};
+  CpuGemmBf16(g);
+  double best = 1e30;
+  for (int i = 0; i < reps; ++i) {
+    const auto t0 = std::chrono::steady_clock::now();
+    if (!CpuGemmBf16(g)) return Status::Internal("oneDNN's bfloat16 product failed");
+    best = std::min(best, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  }
+  return 2.0 * n * n * static_cast<double>(n) / best / 1e9;
+}
+
 namespace {
 
 // `batch` rows of seq_len random non-special tokens, the last target_len supervised.
@@ -57,7 +73,7 @@ std::vector<Encoded> RandomRows(const ModelConfig& mc, int batch, int seq_len, i
 }  // namespace
 
 Result<double> BenchmarkTrainStep(const ModelConfig& mc, int batch, int seq_len, int target_len, int steps,
-                                  int threads, bool fast) {
+                                  int threads, bool fast, Products products) {
   KeepLargeAllocationsInTheHeap();
   NAVI_RETURN_IF_ERROR(mc.Check());
   if (seq_len > mc.context || target_len >= seq_len || steps < 1) {
@@ -70,6 +86,7 @@ Result<double> BenchmarkTrainStep(const ModelConfig& mc, int batch, int seq_len,
   torch::manual_seed(0);
   DriverLM model(mc);
   model->fast_step = fast;
+  model->products = products;
   auto opt = MakeOptimizer(*model, TrainOptions{});
   const std::vector<Encoded> rows = RandomRows(mc, batch, seq_len, target_len);
   Batch b = MakeBatch(RowPointers(rows), PrefixInputs{}, true);

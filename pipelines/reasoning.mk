@@ -22,10 +22,12 @@
 #                       information about the clip gone (driver-sft --reason-from other-scene)
 #   reason_only     (d) reasoning, no command
 #   mlp, and eval-l2's cv and ca_yr
+# and, with JOINT_VARIANTS (below), the other recipe: one Driver per fold trained from scratch on
+# the pretraining clips and the records together with reasoning dropout.
 # `make table` prints the report. Every stage runs through navi-stage
 # (pipelines/common.mk): a second make runs nothing.
 
-.PHONY: all table clean
+.PHONY: all table joint clean
 .SECONDARY:
 # A stage that writes several shards is a grouped target (&:, GNU make 4.3): one run writes them all.
 
@@ -150,8 +152,63 @@ $(OUT)/$(1)/predictions.arrow: $(call variant_parts,$(1)) FORCE
 endef
 $(foreach v,$(VARIANTS),$(eval $(call MERGE_RULES,$(v))))
 
+# --- the joint recipe: one Driver per fold from scratch, the pretraining clips and the records ---
+# JOINT_VARIANTS="joint_dropout joint_no_reason" adds them to the report (default: none). Per fold,
+# one model trained from scratch like the pretrained one (PRE_EPOCHS, the same flags) on the
+# pretraining clips, which have no reasoning (navi-gen --backend none), joined with the fold's
+# training records (shard cat --union --common-columns: the records carry fewer columns), with --reason --reason-dropout JOINT_DROPOUT: each text
+# left out with that probability. joint_dropout predicts with the records' text, joint_no_reason
+# the same model without it.
+JOINT_VARIANTS ?=
+JOINT_DROPOUT ?= 0.5
+JOINT_FLAGS ?= $(LM_FLAGS) --reason --reason-dropout $(JOINT_DROPOUT) --command --lr 1.5e-3 --epochs $(PRE_EPOCHS)
+PREDICT_FLAGS_joint_dropout ?=
+PREDICT_FLAGS_joint_no_reason ?= --no-reason
+
+$(PRE)/split/train_reasons.arrow: $(PRE)/split/train_clips.arrow FORCE
+	$(call run,pre-reasons,$@.manifest.json,$(deps),$@,$(BIN)/navi-gen -q --clips $< --backend none --out $@)
+
+joint_dir = $(call fold_dir,$(1))/joint
+joint_train = $(foreach f,clips commands reasons actions,$(call joint_dir,$(1))/train_$(f).arrow)
+
+# $(1) fold, $(2) shard kind
+define JOINT_DATA_RULES
+$(call joint_dir,$(1))/train_$(2).arrow: $(PRE)/split/train_$(2).arrow $(call fold_shards,$(1)) FORCE
+	@mkdir -p $(call joint_dir,$(1))
+	$$(call run,joint-$(2)-$(1),$$@.manifest.json,$(PRE)/split/train_$(2).arrow $(call fold_dir,$(1))/train_$(2).arrow,$$@,\
+	  $(BIN)/shard -q cat --union --common-columns --out $$@ $(PRE)/split/train_$(2).arrow $(call fold_dir,$(1))/train_$(2).arrow)
+endef
+
+# $(1) fold
+define JOINT_RULES
+$(call joint_dir,$(1))/model.manifest.json: $(call joint_train,$(1)) $(call fold_shards,$(1)) \
+    $(OUT)/tokenizer-text/reasons.arrow FORCE
+	$$(call run,train-joint-$(1),$$@,$(call joint_train,$(1)) $(call fold_shards,$(1)) $(OUT)/tokenizer-text/reasons.arrow,\
+	  $(call joint_dir,$(1))/model,\
+	  $(BIN)/driver-sft -q train $(foreach f,clips commands reasons actions,--$(f) $(call joint_dir,$(1))/train_$(f).arrow \
+	  --val-$(f) $(call fold_dir,$(1))/val_$(f).arrow) --tokenizer-reasons $(OUT)/tokenizer-text/reasons.arrow \
+	  $(JOINT_FLAGS) --seed $(SEED) --out $(call joint_dir,$(1))/model)
+endef
+
+# $(1) variant, $(2) fold
+define JOINT_PREDICT_RULES
+$(call fold_dir,$(2))/$(1)/predictions.arrow: $(call joint_dir,$(2))/model.manifest.json FORCE
+	@mkdir -p $(call fold_dir,$(2))/$(1)
+	$$(call run,predict-$(1)-$(2),$$@.manifest.json,$(call joint_dir,$(2))/model $(call fold_shards,$(2)),$$@,\
+	  $(BIN)/driver-sft -q predict --model $(call joint_dir,$(2))/model \
+	  $(foreach f,clips commands reasons,--$(f) $(call fold_dir,$(2))/val_$(f).arrow) $(PREDICT_FLAGS) \
+	  $(PREDICT_FLAGS_$(1)) --seed $(SEED) --out $$@)
+endef
+
+$(foreach f,$(FOLD_IDS),$(foreach k,clips commands reasons actions,$(eval $(call JOINT_DATA_RULES,$(f),$(k)))))
+$(foreach f,$(FOLD_IDS),$(eval $(call JOINT_RULES,$(f))))
+$(foreach v,$(JOINT_VARIANTS),$(foreach f,$(FOLD_IDS),$(eval $(call JOINT_PREDICT_RULES,$(v),$(f)))))
+$(foreach v,$(JOINT_VARIANTS),$(eval $(call MERGE_RULES,$(v))))
+# `make joint`: the joint variants' merged predictions alone (no report).
+joint: $(foreach v,$(JOINT_VARIANTS),$(OUT)/$(v)/predictions.arrow)
+
 # --- scoring ----------------------------------------------------------------------------------
-MODELS := $(VARIANTS) mlp
+MODELS := $(VARIANTS) $(JOINT_VARIANTS) mlp
 PREDICTIONS := $(foreach m,$(MODELS),$(OUT)/$(m)/predictions.arrow)
 
 $(OUT)/report.manifest.json: $(REC)/clips.arrow $(REC)/commands.arrow $(PREDICTIONS) FORCE

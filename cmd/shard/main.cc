@@ -101,9 +101,10 @@ struct CatOptions {
   int64_t offset = 0;
   int64_t limit = -1;
   bool union_runs = false;
+  bool common_columns = false;  // --union only: keep the columns every file has
   // The flags given on the command line, of those that apply to one mode only.
   std::vector<std::string> print_flags;  // --format, --offset, --limit
-  std::vector<std::string> out_flags;    // --union, --compression, --batch-rows
+  std::vector<std::string> out_flags;    // --union, --common-columns, --compression, --batch-rows
   Status Check() const;
 };
 
@@ -114,6 +115,10 @@ Status CatOptions::Check() const {
     return Status::InvalidArgument("{} chooses how rows are printed; --out writes every row of every file as a "
                                    "shard (drop {}, or print the rows instead)",
                                    print_flags.front(), print_flags.front());
+  }
+  if (common_columns && !union_runs) {
+    return Status::InvalidArgument("--common-columns joins shards of different columns, a --union of runs (add "
+                                   "--union, or drop --common-columns)");
   }
   if (out.empty() && !out_flags.empty()) {
     return Status::InvalidArgument("{} applies to the shard --out writes; without --out the rows are printed (give "
@@ -130,7 +135,7 @@ Status WriteCat(const CatOptions& o) {
   WriterOptions writer;
   writer.batch_rows = o.batch_rows;
   NAVI_ASSIGN_OR_RETURN(writer.compression, ParseCompression(o.compression));
-  NAVI_RETURN_IF_ERROR(o.union_runs ? UnionShards(o.files, o.out, writer) : ConcatShards(o.files, o.out, writer));
+  NAVI_RETURN_IF_ERROR(o.union_runs ? UnionShards(o.files, o.out, writer, o.common_columns) : ConcatShards(o.files, o.out, writer));
   log::Info("wrote {} from {} shards", o.out, o.files.size());
   return Status::Ok();
 }
@@ -162,13 +167,16 @@ void AddCat(cli::Tool& tool, CatOptions* o) {
   cmd->add_flag("--union", o->union_runs,
                 "With --out: join shards of different runs (same columns and kind, no shared token); the "
                 "output lists each source's metadata under navidrive.union_sources");
+  cmd->add_flag("--common-columns", o->common_columns,
+                "With --union: the files' columns may differ; keep the first file's columns that every file has "
+                "with the same type (e.g. nusc-slice's clips with import-navidrive's), logging the others");
   cmd->add_option("--compression", o->compression, "With --out: none, zstd or lz4")->capture_default_str();
   cmd->add_option("--batch-rows", o->batch_rows, "With --out: rows per record batch")->capture_default_str();
   cmd->parse_complete_callback([o, cmd] {
     for (const char* flag : {"--format", "--offset", "--limit"}) {
       if (cmd->count(flag) > 0) o->print_flags.emplace_back(flag);
     }
-    for (const char* flag : {"--union", "--compression", "--batch-rows"}) {
+    for (const char* flag : {"--union", "--common-columns", "--compression", "--batch-rows"}) {
       if (cmd->count(flag) > 0) o->out_flags.emplace_back(flag);
     }
   });

@@ -118,6 +118,7 @@ struct TrainSummary {
   double reasoning_tokens = 0;      // mean tokens per reasoning text in the prompts (0: none)
   int64_t examples = 0;
   std::string precision = "fp32";  // the linear layers' products that ran: fp32 or bf16
+  std::vector<double> peak_rss_mb;  // per rank: its peak resident memory over the run (MB)
   int start_epoch = 0;  // first epoch trained by this call (> 0 after --resume)
   double gradient_sum_seconds = 0;  // in the all-reduce of the gradients (world size > 1)
 };

@@ -28,7 +28,8 @@ Json TrainSummaryJson(const TrainSummary& s) {
               {"truncated_prompts", s.truncated_prompts},
               {"longest_sequence", s.longest_sequence},
               {"reasoning_tokens", Rounded(s.reasoning_tokens, 1)},
-              {"precision", s.precision}};
+              {"precision", s.precision},
+              {"peak_rss_mb", s.peak_rss_mb}};
 }
 
 Json DistributedSummaryJson(const DistributedOptions& d, const TrainSummary& s) {

@@ -1,5 +1,6 @@
 // driver-sft train: what every model kind shares — the options, the runtime, the ranks of a
 // data-parallel run, the examples — then the kind's own training (driver_model.h).
+#include <algorithm>
 #include <filesystem>
 #include <optional>
 
@@ -87,9 +88,11 @@ Result<TrainingSet> LoadTrainingSet(const TrainOptions& o, const PromptOptions& 
   data.prompt = prompt;
   NAVI_ASSIGN_OR_RETURN(data.train, AssembleExamples(o.train, prompt, true));
   if (o.reason_dropout > 0) {
+    const int64_t with_text = std::count_if(data.train.begin(), data.train.end(),
+                                            [](const Example& e) { return !e.reasoning.empty(); });
     const int64_t dropped = DropReasons(&data.train, o.reason_dropout, o.seed);
-    log::Info("--reason-dropout {}: {} of {} training examples without their reasoning", o.reason_dropout, dropped,
-              data.train.size());
+    log::Info("--reason-dropout {}: {} of the {} training examples with reasoning left without it ({} in all)",
+              o.reason_dropout, dropped, with_text, data.train.size());
   }
   if (!o.val.clips.empty()) {
     ShardPaths vp = o.val;

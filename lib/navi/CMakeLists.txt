@@ -1,5 +1,5 @@
 # navi: the Navigator stage — prompts, the Navigator interface and its registry, the grounded /
-# replay / OpenAI-compatible backends (one *_navigator.cc each), the reply cache, and the
+# replay / OpenAI-compatible / none backends (one *_navigator.cc each), the reply cache, and the
 # action-vs-command score.
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgcodecs imgproc)
 find_package(CURL REQUIRED)
@@ -33,6 +33,7 @@ add_library(navidrive_navi STATIC
   ${CMAKE_CURRENT_SOURCE_DIR}/grounded_navigator.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/replay_navigator.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/openai_navigator.cc
+  ${CMAKE_CURRENT_SOURCE_DIR}/none_navigator.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/registry.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/generate.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/action_cues.cc ${CMAKE_CURRENT_SOURCE_DIR}/score.cc

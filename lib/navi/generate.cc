@@ -165,6 +165,7 @@ Status RunNaviGen(const NaviGenOptions& o, NaviGenStats* stats_out) {
   log::Info("wrote {} rows ({} backend) to {}: {} with text, {} with an error{}{}", stats.rows, backend, o.out_path,
             stats.rows_with_text, stats.rows_with_error, stats.first_errors.empty() ? "" : "; first: ",
             stats.first_errors.empty() ? "" : stats.first_errors.front());
+  if (!navigator->WritesText()) return Status::Ok();
   if (stats.rows > 0 && stats.rows_with_text == 0) {
     return Status::IOError("no row got any reasoning ({} written with every row's error); first: {}", o.out_path,
                            stats.first_errors.empty() ? "?" : stats.first_errors.front());

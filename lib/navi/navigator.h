@@ -41,6 +41,9 @@ class Navigator {
   // elsewhere stay byte-identical.
   virtual void AddParams(nlohmann::json* params) const = 0;
 
+  // False for a backend that writes no text by design (none): a run without text is then no failure.
+  virtual bool WritesText() const { return true; }
+
   // Inputs besides the clips and commands shards, as (name, content hash), for the shard metadata.
   virtual std::vector<std::pair<std::string, std::string>> InputHashes() const { return {}; }
 };

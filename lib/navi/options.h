@@ -15,7 +15,7 @@
 namespace navidrive::navi {
 
 // The Navigator backends; the registry (navi/registry.h) holds their names, flags and factories.
-enum class Backend { kGrounded, kReplay, kOpenAi };
+enum class Backend { kGrounded, kReplay, kOpenAi, kNone };
 
 struct NaviGenOptions {
   std::string clips_path;

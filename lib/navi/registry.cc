@@ -7,7 +7,7 @@
 namespace navidrive::navi {
 namespace {
 
-constexpr std::array<NavigatorEntry, 3> kNavigators = {{
+constexpr std::array<NavigatorEntry, 4> kNavigators = {{
     {Backend::kGrounded, "grounded",
      "deterministic text from the clip's annotations and ego state, no GPU (the default)",
      internal::CheckGroundedOptions, nullptr, internal::CreateGroundedNavigator},
@@ -17,6 +17,10 @@ constexpr std::array<NavigatorEntry, 3> kNavigators = {{
      "any OpenAI-compatible chat completions server (--endpoint URL --model M: vLLM, SGLang, llama.cpp, Ollama, "
      "LM Studio, hosted), resumable through a reply cache",
      internal::CheckOpenAiOptions, internal::AddOpenAiFlags, internal::CreateOpenAiNavigator},
+    {Backend::kNone, "none",
+     "no Navigator: a null text on every row, no error (clips without reasoning, to join clips with it in one "
+     "training set)",
+     internal::CheckNoneOptions, nullptr, internal::CreateNoneNavigator},
 }};
 
 }  // namespace

@@ -39,7 +39,7 @@ const NavigatorEntry& NavigatorFor(Backend backend);
 // "grounded" -> Backend::kGrounded; an unknown name is a usage error naming the known ones.
 Result<Backend> ParseBackend(std::string_view name);
 std::string_view BackendName(Backend backend);
-// "grounded, replay or openai".
+// "grounded, replay, openai or none".
 std::string BackendNameList();
 
 }  // namespace navidrive::navi

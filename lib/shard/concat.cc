@@ -6,24 +6,29 @@
 #include <map>
 #include <string_view>
 
+#include <fmt/format.h>
+#include <fmt/ranges.h>
 #include <nlohmann/json.hpp>
 
+#include "shard/declared.h"
 #include "shard/metadata.h"
+#include "util/logging.h"
 
 namespace navidrive::shard {
 namespace {
 
-// Same column names and types, and the same declared kind.
-Status CheckSameSchema(const ShardReader& first, const ShardReader& r) {
+// The same declared kind, and (unless `common` keeps only the shared columns) the same column
+// names and types.
+Status CheckSameSchema(const ShardReader& first, const ShardReader& r, bool common) {
   const Schema& a = first.schema();
   const Schema& b = r.schema();
   bool same = a.fields.size() == b.fields.size();
   for (size_t i = 0; same && i < b.fields.size(); ++i) {
     same = a.fields[i].name == b.fields[i].name && a.fields[i].type.Equals(b.fields[i].type);
   }
-  if (!same) {
-    return Status::InvalidData("{}: its columns differ from {}:\n{}vs\n{}", r.path(), first.path(), b.ToString(),
-                               a.ToString());
+  if (!same && !common) {
+    return Status::InvalidData("{}: its columns differ from {} (--common-columns keeps the columns both have):\n{}vs\n{}",
+                               r.path(), first.path(), b.ToString(), a.ToString());
   }
   if (a.GetMetadata(kMetaSchema) != b.GetMetadata(kMetaSchema)) {
     return Status::InvalidData("{}: schema '{}' differs from {}'s '{}'", r.path(), b.GetMetadata(kMetaSchema).value_or(""),
@@ -32,12 +37,18 @@ Status CheckSameSchema(const ShardReader& first, const ShardReader& r) {
   return Status::Ok();
 }
 
-// The readers' rows in order, re-batched to options.batch_rows.
+// The readers' rows in order, re-batched to options.batch_rows: each of `schema`'s columns from
+// the reader's column of that name.
 Status WriteConcatenation(const std::vector<std::unique_ptr<ShardReader>>& readers, const std::string& out_path,
                           Schema schema, const WriterOptions& options) {
+  std::vector<std::vector<int>> source(readers.size());
+  for (size_t i = 0; i < readers.size(); ++i) {
+    for (const Field& f : schema.fields) source[i].push_back(readers[i]->schema().FieldIndex(f.name));
+  }
   NAVI_ASSIGN_OR_RETURN(auto writer, ShardWriter::Open(out_path, std::move(schema), options));
   RecordBatchBuilder& builder = writer->builder();
-  for (const auto& r : readers) {
+  for (size_t i = 0; i < readers.size(); ++i) {
+    const auto& r = readers[i];
     for (int b = 0; b < r->num_batches(); ++b) {
       NAVI_ASSIGN_OR_RETURN(RecordBatch batch, r->ReadBatch(b));
       int64_t row = 0;
@@ -45,7 +56,8 @@ Status WriteConcatenation(const std::vector<std::unique_ptr<ShardReader>>& reade
         const int64_t room = options.batch_rows - builder.num_rows();
         const int64_t n = std::min(room, batch.num_rows - row);
         for (int c = 0; c < builder.num_columns(); ++c) {
-          NAVI_RETURN_IF_ERROR(AppendSlice(batch.columns[c], row, row + n, &builder.column(c)).WithContext(r->path()));
+          NAVI_RETURN_IF_ERROR(
+              AppendSlice(batch.columns[source[i][c]], row, row + n, &builder.column(c)).WithContext(r->path()));
         }
         NAVI_RETURN_IF_ERROR(writer->EndRows(n));
         row += n;
@@ -77,9 +89,37 @@ Status CheckDistinctTokens(const std::vector<std::unique_ptr<ShardReader>>& read
   return Status::Ok();
 }
 
+// The first reader's columns that every reader has with the same type, in its order; the others
+// are logged. A declared kind's required column that is not among them is an error.
+Result<Schema> CommonColumns(const std::vector<std::unique_ptr<ShardReader>>& readers) {
+  Schema schema = readers[0]->schema();
+  std::vector<std::string> dropped;
+  std::erase_if(schema.fields, [&](const Field& f) {
+    for (const auto& r : readers) {
+      const int i = r->schema().FieldIndex(f.name);
+      if (i < 0 || !r->schema().fields[i].type.Equals(f.type)) {
+        dropped.push_back(fmt::format("{} ({} {})", f.name, r->path(), i < 0 ? "lacks it" : "has another type"));
+        return true;
+      }
+    }
+    return false;
+  });
+  for (const auto& r : readers) {
+    for (const Field& f : r->schema().fields) {
+      if (readers[0]->schema().FieldIndex(f.name) < 0) dropped.push_back(fmt::format("{} (only in {})", f.name, r->path()));
+    }
+  }
+  if (!dropped.empty()) log::Info("--common-columns: {} columns left out: {}", dropped.size(), fmt::join(dropped, "; "));
+  if (const auto kind = schema.GetMetadata(kMetaSchema)) {
+    NAVI_RETURN_IF_ERROR(CheckDeclared(schema, "the columns common to the inputs", *kind));
+  }
+  return schema;
+}
+
 }  // namespace
 
-Status UnionShards(const std::vector<std::string>& inputs, const std::string& out_path, const WriterOptions& options) {
+Status UnionShards(const std::vector<std::string>& inputs, const std::string& out_path, const WriterOptions& options,
+                   bool common_columns) {
   if (inputs.empty()) return Status::InvalidArgument("no input shards to join");
   ReaderOptions read_options;
   read_options.check_utf8 = true;
@@ -87,7 +127,7 @@ Status UnionShards(const std::vector<std::string>& inputs, const std::string& ou
   nlohmann::ordered_json sources = nlohmann::ordered_json::array();
   for (const std::string& path : inputs) {
     NAVI_ASSIGN_OR_RETURN(auto r, ShardReader::Open(path, read_options));
-    if (!readers.empty()) NAVI_RETURN_IF_ERROR(CheckSameSchema(*readers[0], *r));
+    if (!readers.empty()) NAVI_RETURN_IF_ERROR(CheckSameSchema(*readers[0], *r, common_columns));
     nlohmann::ordered_json meta = nlohmann::ordered_json::object();
     for (const auto& [k, v] : r->schema().metadata) meta[k] = v;
     sources.push_back({{"path", path}, {"rows", r->num_rows()}, {"metadata", meta}});
@@ -97,6 +137,9 @@ Status UnionShards(const std::vector<std::string>& inputs, const std::string& ou
   // The first source's schema, its run metadata replaced by every source's: the union was made by
   // none of their runs alone.
   Schema schema = readers[0]->schema();
+  if (common_columns) {
+    NAVI_ASSIGN_OR_RETURN(schema, CommonColumns(readers));
+  }
   const auto kind = schema.GetMetadata(kMetaSchema);
   const auto version = schema.GetMetadata(kMetaSchemaVersion);
   schema.metadata.clear();

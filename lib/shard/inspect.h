@@ -51,8 +51,12 @@ namespace navidrive::shard {
 
 // Joins shards of different runs (two scene lists, two halves of a prediction run) into one: the
 // columns and declared kind must match and no token may appear twice; the output's metadata
-// lists every source's (navidrive.union_sources: path, rows, metadata).
-Status UnionShards(const std::vector<std::string>& inputs, const std::string& out_path, const WriterOptions& options);
+// lists every source's (navidrive.union_sources: path, rows, metadata). With common_columns the
+// columns may differ: the output keeps the first input's columns that every input has with the
+// same type (the others are logged; the kind's required columns must be among the kept), e.g.
+// nusc-slice's clips with import-navidrive's, which carry fewer columns.
+Status UnionShards(const std::vector<std::string>& inputs, const std::string& out_path, const WriterOptions& options,
+                   bool common_columns = false);
 
 // Concatenates shards of one schema, in the order given, into `out_path`, re-batched to
 // options.batch_rows — so parts written with --shard I/N merge into exactly the file an unsharded

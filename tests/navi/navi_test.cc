@@ -308,6 +308,36 @@ TEST(Generate, GroundedShardColumnsMetadataAndShardsMergeByteForByte) {
   std::filesystem::remove_all(dir);
 }
 
+// --backend none: every row a null text and no error, the run a success (the grounded and replay
+// backends fail a run where no row gets text), the shard a declared reasons shard.
+TEST(Generate, NoneBackendWritesANullTextOnEveryRowAndSucceeds) {
+  const std::string dir = testing::TempDir("none");
+  std::vector<ClipInput> clips;
+  for (int i = 0; i < 4; ++i) clips.push_back(StraightClip("tok" + std::to_string(i), 3.0 + i, 0.0));
+  testing::WriteClips(dir + "/clips.arrow", clips);
+  NaviGenOptions o;
+  o.clips_path = dir + "/clips.arrow";
+  o.out_path = dir + "/reasons.arrow";
+  o.backend = Backend::kNone;
+  NaviGenStats stats;
+  const Status st = RunNaviGen(o, &stats);
+  ASSERT_TRUE(st.ok()) << st.ToString();
+  EXPECT_EQ(stats.rows, 4);
+  EXPECT_EQ(stats.rows_with_text, 0);
+  EXPECT_EQ(stats.rows_with_error, 0);
+  auto reader = std::move(shard::ShardReader::Open(o.out_path)).value();
+  EXPECT_TRUE(shard::CheckDeclared(reader->schema(), o.out_path, "reasons").ok());
+  EXPECT_NE(shard::ShardMetadata::FromSchema(reader->schema()).params_json.find("\"backend\":\"none\""),
+            std::string::npos);
+  const auto tokens = ReadColumn(o.out_path, "token");
+  ASSERT_EQ(tokens.size(), 4u);
+  EXPECT_EQ(*tokens[3], "tok3");
+  for (const char* column : {"text", "perception", "action", "reasoning", "error"}) {
+    for (const auto& v : ReadColumn(o.out_path, column)) EXPECT_FALSE(v.has_value()) << column;
+  }
+  std::filesystem::remove_all(dir);
+}
+
 TEST(Replay, ReleasedRecordsByTokenWithReportOfMissing) {
   const std::string jsonl = kReasons + "/nuscenes_reasons_mini_Qwen_8B.jsonl";
   if (!std::filesystem::exists(jsonl)) GTEST_SKIP() << jsonl << " absent (no ../shared/data)";
@@ -368,12 +398,12 @@ TEST(Registry, OneEntryPerBackendNamesRoundTripAndErrorsListThem) {
     EXPECT_NE(e.create, nullptr) << e.name;
     EXPECT_NE(e.check, nullptr) << e.name;
   }
-  EXPECT_EQ(names.size(), 3u);
-  EXPECT_EQ(BackendNameList(), "grounded, replay or openai");
+  EXPECT_EQ(names.size(), 4u);
+  EXPECT_EQ(BackendNameList(), "grounded, replay, openai or none");
   const auto bad = ParseBackend("gpt");
   ASSERT_FALSE(bad.ok());
   EXPECT_EQ(bad.status().code(), StatusCode::kInvalidArgument);
-  EXPECT_EQ(bad.status().message(), "--backend 'gpt': expected grounded, replay or openai");
+  EXPECT_EQ(bad.status().message(), "--backend 'gpt': expected grounded, replay, openai or none");
 
   NaviGenOptions o;
   EXPECT_EQ(o.Check().message(), "--clips is required");

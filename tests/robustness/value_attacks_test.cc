@@ -304,6 +304,43 @@ TEST(ShardToolAttack, UnionJoinsRunsAndRefusesSharedTokens) {
   EXPECT_EQ(std::count(head.out.begin(), head.out.end(), '\n'), 5) << head.out;
 }
 
+// Runs whose clips carry different optional columns (nusc-slice's against import-navidrive's):
+// --union refuses them and names --common-columns, which keeps the columns both have (the first
+// file's order), logs the others, and refuses without --union.
+TEST(ShardToolAttack, UnionWithCommonColumnsKeepsTheSharedOnes) {
+  const std::string dir = TestDir("union_common");
+  std::filesystem::create_directories(dir);
+  std::vector<test_common::ClipsShardRow> rows(2);
+  rows[0].token = "p0", rows[1].token = "p1";
+  test_common::ClipsShardColumns full;
+  full.image_paths = true, full.keyframe_times = true;  // and agents
+  ASSERT_TRUE(test_common::WriteClipsShard(dir + "/full.arrow", rows, full).ok());
+  rows[0].token = "r0", rows[1].token = "r1";
+  test_common::ClipsShardColumns few;
+  few.agents = false, few.producer = "import";
+  ASSERT_TRUE(test_common::WriteClipsShard(dir + "/few.arrow", rows, few).ok());
+  const std::string files = dir + "/full.arrow " + dir + "/few.arrow";
+  const ToolRun plain = RunTool("shard", "cat --union --out " + dir + "/u.arrow " + files);
+  EXPECT_EQ(plain.exit_code, 1);
+  EXPECT_NE(plain.err.find("--common-columns keeps the columns both have"), std::string::npos) << plain.err;
+  EXPECT_FALSE(std::filesystem::exists(dir + "/u.arrow"));
+  const ToolRun alone = RunTool("shard", "cat --common-columns --out " + dir + "/u.arrow " + files);
+  EXPECT_EQ(alone.exit_code, 2);
+  EXPECT_NE(alone.err.find("add --union"), std::string::npos) << alone.err;
+  const ToolRun joined = RunTool("shard", "cat --union --common-columns --out " + dir + "/u.arrow " + files);
+  ASSERT_EQ(joined.exit_code, 0) << joined.err;
+  EXPECT_NE(joined.err.find("columns left out: image_paths (" + dir + "/few.arrow lacks it)"), std::string::npos)
+      << joined.err;
+  const ToolRun schema = RunTool("shard", "schema " + dir + "/u.arrow");
+  EXPECT_EQ(schema.out.find("image_paths"), std::string::npos) << schema.out;
+  EXPECT_EQ(schema.out.find("agents"), std::string::npos) << schema.out;
+  EXPECT_NE(schema.out.find("wp_future"), std::string::npos) << schema.out;
+  const ToolRun head = RunTool("shard", "head -n 10 " + dir + "/u.arrow");
+  for (const char* token : {"\"p0\"", "\"p1\"", "\"r0\"", "\"r1\""}) {
+    EXPECT_NE(head.out.find(token), std::string::npos) << token << head.out;
+  }
+}
+
 // shard cat --out of one file twice would write every row twice under one token: refused, naming
 // the token and both files. A flag of the other mode (printing / writing) is a usage error.
 TEST(ShardToolAttack, CatRefusesRepeatedTokensAndFlagsOfTheOtherMode) {

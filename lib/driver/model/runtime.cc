@@ -3,6 +3,10 @@
 #include <dlfcn.h>
 #include <malloc.h>
 
+#include <cstdlib>
+#include <fstream>
+#include <string>
+
 #include "driver/model/batch.h"
 
 namespace navidrive::driver {
@@ -20,6 +24,15 @@ void KeepLargeAllocationsInTheHeap() {
 }
 
 void ReleaseFreeHeapPages() { malloc_trim(0); }
+
+int64_t PeakResidentBytes() {
+  std::ifstream in("/proc/self/status");
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.rfind("VmHWM:", 0) == 0) return std::atoll(line.c_str() + 6) * 1024;  // "VmHWM:   123456 kB"
+  }
+  return 0;
+}
 
 // OpenBLAS keeps its own thread pool, sized to the machine whatever torch's thread count: with
 // --threads 1 every small matrix product of a decode step was still handed to a second thread

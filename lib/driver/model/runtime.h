@@ -2,6 +2,8 @@
 // train / predict drivers that call it compile without libtorch).
 #pragma once
 
+#include <cstdint>
+
 #include "driver/options.h"
 #include "util/status.h"
 
@@ -19,5 +21,9 @@ void KeepLargeAllocationsInTheHeap();
 // Hands the heap's free pages back to the kernel (malloc_trim): called between epochs, so that
 // blocks freed in one epoch's pattern of batch shapes do not stay resident into the next.
 void ReleaseFreeHeapPages();
+
+// This process's peak resident memory so far (VmHWM of /proc/self/status) in bytes; 0 where the
+// kernel does not say.
+int64_t PeakResidentBytes();
 
 }  // namespace navidrive::driver

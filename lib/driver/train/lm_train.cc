@@ -8,6 +8,8 @@
 #include <filesystem>
 #include <numeric>
 
+#include <fmt/ranges.h>
+
 #include "driver/train/lm_train.h"
 
 #include "clip/row_shards.h"
@@ -122,15 +124,25 @@ class LmTraining {
     sum_.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     sum_.tokens_per_s = tokens_ / std::max(1e-9, sum_.seconds);
     sum_.gradient_sum_seconds = GradientSumSeconds(ranks_);
+    NAVI_ASSIGN_OR_RETURN(sum_.peak_rss_mb, PeakRssPerRank());
     if (!ranks_.root()) return sum_;
     NAVI_RETURN_IF_ERROR(SaveCheckpoint((fs::path(o_.out_dir) / "model.pt").string(), *model_, fingerprint_, nullptr,
                                    o_.epochs, step_));
-    log::Info("trained {} steps, {} tokens in {:.1f} s ({:.0f} tokens/s); model in {}", step_, tokens_, sum_.seconds,
-              sum_.tokens_per_s, o_.out_dir);
+    log::Info("trained {} steps, {} tokens in {:.1f} s ({:.0f} tokens/s); peak RSS {} MB; model in {}", step_, tokens_,
+              sum_.seconds, sum_.tokens_per_s, fmt::join(sum_.peak_rss_mb, " / "), o_.out_dir);
     return sum_;
   }
 
  private:
+  // Each rank's peak resident memory so far (MB, whole), gathered to every rank.
+  Result<std::vector<double>> PeakRssPerRank() {
+    auto peaks = torch::zeros({ranks_.world_size()}, torch::kFloat64);
+    peaks[ranks_.rank()] = std::round(static_cast<double>(PeakResidentBytes()) / (1 << 20));
+    if (ranks_.enabled()) NAVI_RETURN_IF_ERROR(SumOverRanks(ranks_, peaks));
+    peaks = peaks.contiguous();
+    return std::vector<double>(peaks.data_ptr<double>(), peaks.data_ptr<double>() + peaks.numel());
+  }
+
   std::string OutPath(const std::string& name) const { return (fs::path(o_.out_dir) / name).string(); }
   fs::path CheckpointDir() const { return fs::path(o_.out_dir) / "checkpoints"; }
 
@@ -293,6 +305,7 @@ class LmTraining {
     model_->fast_step = o_.step == TrainStep::kFast;
     NAVI_ASSIGN_OR_RETURN(model_->products, FastProducts(o_));
     sum_.precision = model_->products == Products::kBf16 ? "bf16" : "fp32";
+    log::Info("training step: {}, {} linear-layer products", TrainStepName(o_.step), sum_.precision);
     opt_ = MakeOptimizer(*model_, o_);
     sum_.parameters = CountParameters(*model_);
     sum_.examples = static_cast<int64_t>(data_.train.size());
@@ -452,8 +465,8 @@ class LmTraining {
       metrics_.AddVal(epoch + 1, step_, vl);
       val_text = fmt::format(", validation loss {:.4f}", vl);
     }
-    log::Info("epoch {}/{}: train loss {:.4f}{}", epoch + 1, o_.epochs,
-              totals.nll / std::max<int64_t>(1, totals.targets), val_text);
+    log::Info("epoch {}/{}: train loss {:.4f}{}; peak RSS {} MB", epoch + 1, o_.epochs,
+              totals.nll / std::max<int64_t>(1, totals.targets), val_text, PeakResidentBytes() >> 20);
     if (!ranks_.root()) return Status::Ok();
     NAVI_RETURN_IF_ERROR(metrics_.Write(o_.out_dir));
     if (stop_) return Status::Ok();

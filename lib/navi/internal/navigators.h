@@ -28,4 +28,8 @@ Status CheckOpenAiOptions(const NaviGenOptions& options);
 void AddOpenAiFlags(CLI::App* app, NaviGenOptions* options);
 Result<std::unique_ptr<Navigator>> CreateOpenAiNavigator(const NaviGenOptions& options);
 
+// none_navigator.cc
+Status CheckNoneOptions(const NaviGenOptions& options);
+Result<std::unique_ptr<Navigator>> CreateNoneNavigator(const NaviGenOptions& options);
+
 }  // namespace navidrive::navi::internal
