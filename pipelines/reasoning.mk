@@ -156,9 +156,9 @@ $(foreach v,$(VARIANTS),$(eval $(call MERGE_RULES,$(v))))
 # JOINT_VARIANTS="joint_dropout joint_no_reason" adds them to the report (default: none). Per fold,
 # one model trained from scratch like the pretrained one (PRE_EPOCHS, the same flags) on the
 # pretraining clips, which have no reasoning (navi-gen --backend none), joined with the fold's
-# training records (shard cat --union --common-columns: the records carry fewer columns), with --reason --reason-dropout JOINT_DROPOUT: each text
-# left out with that probability. joint_dropout predicts with the records' text, joint_no_reason
-# the same model without it.
+# training records (shard cat --union --common-columns: the records carry fewer columns), with
+# --reason --reason-dropout JOINT_DROPOUT: each text left out with that probability.
+# joint_dropout predicts with the records' text, joint_no_reason the same model without it.
 JOINT_VARIANTS ?=
 JOINT_DROPOUT ?= 0.5
 JOINT_FLAGS ?= $(LM_FLAGS) --reason --reason-dropout $(JOINT_DROPOUT) --command --lr 1.5e-3 --epochs $(PRE_EPOCHS)
