@@ -135,7 +135,8 @@ Status WriteCat(const CatOptions& o) {
   WriterOptions writer;
   writer.batch_rows = o.batch_rows;
   NAVI_ASSIGN_OR_RETURN(writer.compression, ParseCompression(o.compression));
-  NAVI_RETURN_IF_ERROR(o.union_runs ? UnionShards(o.files, o.out, writer, o.common_columns) : ConcatShards(o.files, o.out, writer));
+  NAVI_RETURN_IF_ERROR(o.union_runs ? UnionShards(o.files, o.out, writer, o.common_columns)
+                                     : ConcatShards(o.files, o.out, writer));
   log::Info("wrote {} from {} shards", o.out, o.files.size());
   return Status::Ok();
 }

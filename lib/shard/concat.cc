@@ -38,12 +38,18 @@ Status CheckSameSchema(const ShardReader& first, const ShardReader& r, bool comm
 }
 
 // The readers' rows in order, re-batched to options.batch_rows: each of `schema`'s columns from
-// the reader's column of that name.
+// the reader's column at its position when that one has its name (a schema like the first's), else
+// from the reader's column of that name (--common-columns).
 Status WriteConcatenation(const std::vector<std::unique_ptr<ShardReader>>& readers, const std::string& out_path,
                           Schema schema, const WriterOptions& options) {
   std::vector<std::vector<int>> source(readers.size());
   for (size_t i = 0; i < readers.size(); ++i) {
-    for (const Field& f : schema.fields) source[i].push_back(readers[i]->schema().FieldIndex(f.name));
+    const auto& fields = readers[i]->schema().fields;
+    for (size_t c = 0; c < schema.fields.size(); ++c) {
+      const std::string& name = schema.fields[c].name;
+      const bool here = c < fields.size() && fields[c].name == name;
+      source[i].push_back(here ? static_cast<int>(c) : readers[i]->schema().FieldIndex(name));
+    }
   }
   NAVI_ASSIGN_OR_RETURN(auto writer, ShardWriter::Open(out_path, std::move(schema), options));
   RecordBatchBuilder& builder = writer->builder();

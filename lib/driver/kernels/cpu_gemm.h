@@ -1,9 +1,9 @@
-// Internal to lib/driver (torch-free): the single-threaded float matrix product of the decode
-// step on the CPU. Torch's CPU products go to the system's BLAS (OpenBLAS here, whose kernels
-// OPENBLAS_CORETYPE may pin to AVX2); oneDNN's sgemm, in the libdnnl that Debian's libtorch is
-// linked with, picks its kernels for the CPU it runs on (AVX-512 here: twice OpenBLAS's AVX2
-// rate on the step's 48 x 128 x 384 products). Looked up at run time: without it, callers use
-// torch's product.
+// Internal to lib/driver (torch-free): the matrix products of the decode step and of the
+// training step on the CPU, float and bfloat16. Torch's CPU products go to the system's BLAS
+// (OpenBLAS here, whose kernels OPENBLAS_CORETYPE may pin to AVX2); oneDNN's sgemm, in the libdnnl
+// that Debian's libtorch is linked with, picks its kernels for the CPU it runs on (AVX-512 here:
+// twice OpenBLAS's AVX2 rate on the step's 48 x 128 x 384 products). Looked up at run time:
+// without it, callers use torch's product.
 #pragma once
 
 #include <cstdint>
@@ -39,9 +39,9 @@ bool CpuGemm(const Gemm& g);
 
 // The training step's bfloat16 products: oneDNN's gemm_bf16bf16f32 (bfloat16 inputs, float
 // accumulation and output, looked up like the sgemm) runs at about twice the float rate on a CPU
-// with AVX-512 BF16 (this machine's), which multiplies bfloat16 pairs natively.
-// Whether oneDNN's bfloat16 product is there, and whether the CPU multiplies bfloat16 natively
-// (AVX-512 BF16; elsewhere oneDNN converts, with no gain over float).
+// with AVX-512 BF16 (this machine's: 420 against 206 GFLOP/s at 2048^3), which multiplies
+// bfloat16 pairs natively. Whether that product is there, and whether the CPU has AVX-512 BF16
+// (train --precision auto takes bf16 only then).
 bool HaveCpuGemmBf16();
 bool CpuHasNativeBf16();
 

@@ -11,7 +11,7 @@
 // The softmax weights are not kept: the backward recomputes each tile's weights by the same
 // code (the same bits) into a scratch buffer, so memory stays O(B T D) whatever the length (kept
 // [B, H, T, T] weights were 0.6 GB at prompts of 756 tokens, and peak RSS grew faster from epoch to
-// epoch with them), for one more product per pair.
+// epoch with them), for one more product per tile.
 #pragma once
 
 #include <cstdint>
@@ -31,8 +31,8 @@ struct TrainAttentionShape {
   int64_t hd() const { return D / H; }
 };
 
-// y = softmax(scale q k^T, causal) v per head (pad rows and rows before `first` zeroed). False where a product failed
-// (oneDNN missing).
+// y = softmax(scale q k^T, causal) v per head (pad rows and rows before `first` zeroed). False
+// where a product failed (oneDNN missing).
 bool CausalAttentionForward(const TrainAttentionShape& s, const float* qkv, float* y);
 
 // dqkv [B, T, 3 D] (overwritten; pad rows zero) from dy (its rows before `first` unread) and the

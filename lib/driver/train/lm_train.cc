@@ -85,9 +85,12 @@ Result<Products> FastProducts(const TrainOptions& o) {
     return Status::Unimplemented("--precision bf16: this process's libdnnl has no bfloat16 product "
                                  "(dnnl_gemm_bf16bf16f32); use --precision fp32 or auto");
   }
-  if (!CpuHasNativeBf16()) log::Warn("--precision bf16 on a CPU without AVX-512 BF16: oneDNN converts, no faster than fp32");
+  if (!CpuHasNativeBf16()) log::Warn("--precision bf16 on a CPU without AVX-512 BF16: it may run no faster than fp32");
   return Products::kBf16;
 }
+
+// This process's peak resident memory so far, in whole MB.
+double PeakRssMb() { return std::round(static_cast<double>(PeakResidentBytes()) / (1 << 20)); }
 
 int64_t TokenCount(const std::vector<Encoded>& rows) {
   int64_t n = 0;
@@ -137,7 +140,7 @@ class LmTraining {
   // Each rank's peak resident memory so far (MB, whole), gathered to every rank.
   Result<std::vector<double>> PeakRssPerRank() {
     auto peaks = torch::zeros({ranks_.world_size()}, torch::kFloat64);
-    peaks[ranks_.rank()] = std::round(static_cast<double>(PeakResidentBytes()) / (1 << 20));
+    peaks[ranks_.rank()] = PeakRssMb();
     if (ranks_.enabled()) NAVI_RETURN_IF_ERROR(SumOverRanks(ranks_, peaks));
     peaks = peaks.contiguous();
     return std::vector<double>(peaks.data_ptr<double>(), peaks.data_ptr<double>() + peaks.numel());
@@ -466,7 +469,7 @@ class LmTraining {
       val_text = fmt::format(", validation loss {:.4f}", vl);
     }
     log::Info("epoch {}/{}: train loss {:.4f}{}; peak RSS {} MB", epoch + 1, o_.epochs,
-              totals.nll / std::max<int64_t>(1, totals.targets), val_text, PeakResidentBytes() >> 20);
+              totals.nll / std::max<int64_t>(1, totals.targets), val_text, PeakRssMb());
     if (!ranks_.root()) return Status::Ok();
     NAVI_RETURN_IF_ERROR(metrics_.Write(o_.out_dir));
     if (stop_) return Status::Ok();
