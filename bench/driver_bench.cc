@@ -1,7 +1,8 @@
 // Driver benchmarks: this machine's fp32 matmul peak (BM_MatmulPeak: libtorch's BLAS or oneDNN, the faster)
-// and oneDNN's bf16 one (BM_MatmulPeakBf16), the training step's causal attention alone,
-// the training step (tokens/s, and model-FLOPs utilization against the peak measured in the same
-// run; NAVIDRIVE_PEAK_GFLOPS overrides it), and
+// and oneDNN's bf16 one (BM_MatmulPeakBf16), the training step's causal attention alone
+// (BM_TrainAttention), the training step (tokens/s, and model-FLOPs utilization against the peak
+// of its products measured in the same run; NAVIDRIVE_PEAK_GFLOPS / NAVIDRIVE_BF16_PEAK_GFLOPS
+// override them), and
 // the grammar mask the sampler computes per decoding step, and the two ways predict --samples
 // turns one clip's samples into K = 6 candidates (BM_Selection: 0 = clusters, 1 = risk; the
 // second argument is the sample count), to set beside the decoding time of those samples. The
