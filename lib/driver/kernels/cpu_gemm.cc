@@ -40,6 +40,14 @@ void ThreadsHere(int threads) {
 
 char Op(bool trans) { return trans ? 'T' : 'N'; }
 
+// g by oneDNN's `gemm` of its type (nullptr: not there), on g.threads threads.
+template <typename Fn, typename T>
+bool Run(Fn gemm, const GemmOf<T>& g) {
+  if (gemm == nullptr) return false;
+  ThreadsHere(g.threads < 1 ? 1 : g.threads);
+  return gemm(Op(g.trans_a), Op(g.trans_b), g.M, g.N, g.K, g.alpha, g.A, g.lda, g.B, g.ldb, g.beta, g.C, g.ldc) == 0;
+}
+
 }  // namespace
 
 bool HaveCpuGemm() { return LookUpSgemm() != nullptr; }
@@ -51,12 +59,7 @@ bool CpuGemmNT(int64_t M, int64_t N, int64_t K, const float* A, const float* B, 
   return sgemm('N', 'T', M, N, K, 1.0f, A, K, B, K, beta, C, N) == 0;
 }
 
-bool CpuGemm(const Gemm& g) {
-  const Sgemm sgemm = LookUpSgemm();
-  if (sgemm == nullptr) return false;
-  ThreadsHere(g.threads < 1 ? 1 : g.threads);
-  return sgemm(Op(g.trans_a), Op(g.trans_b), g.M, g.N, g.K, g.alpha, g.A, g.lda, g.B, g.ldb, g.beta, g.C, g.ldc) == 0;
-}
+bool CpuGemm(const Gemm& g) { return Run(LookUpSgemm(), g); }
 
 bool HaveCpuGemmBf16() { return LookUpGemmBf16() != nullptr; }
 
@@ -100,11 +103,6 @@ void ToBf16(const float* x, int64_t n, uint16_t* out) {
   }
 }
 
-bool CpuGemmBf16(const GemmBf16& g) {
-  const GemmBf16Fn gemm = LookUpGemmBf16();
-  if (gemm == nullptr) return false;
-  ThreadsHere(g.threads < 1 ? 1 : g.threads);
-  return gemm(Op(g.trans_a), Op(g.trans_b), g.M, g.N, g.K, g.alpha, g.A, g.lda, g.B, g.ldb, g.beta, g.C, g.ldc) == 0;
-}
+bool CpuGemmBf16(const GemmBf16& g) { return Run(LookUpGemmBf16(), g); }
 
 }  // namespace navidrive::driver

@@ -22,19 +22,21 @@ bool CpuGemmNT(int64_t M, int64_t N, int64_t K, const float* A, const float* B, 
 // row-major with leading dimensions lda / ldb / ldc (the training step's products on strided
 // views: a head's queries inside the fused qkv rows), on `threads` OpenMP threads (the calling
 // thread's team, as training's --threads). False as above.
-struct Gemm {
+template <typename T>
+struct GemmOf {
   bool trans_a = false, trans_b = false;
   int64_t M = 0, N = 0, K = 0;
   float alpha = 1.0f;
-  const float* A = nullptr;
+  const T* A = nullptr;
   int64_t lda = 0;
-  const float* B = nullptr;
+  const T* B = nullptr;
   int64_t ldb = 0;
   float beta = 0.0f;
   float* C = nullptr;
   int64_t ldc = 0;
   int threads = 1;
 };
+using Gemm = GemmOf<float>;
 bool CpuGemm(const Gemm& g);
 
 // The training step's bfloat16 products: oneDNN's gemm_bf16bf16f32 (bfloat16 inputs, float
@@ -52,19 +54,7 @@ void ToBf16(const float* x, int64_t n, uint16_t* out);
 // C[M, N] = alpha * op(A) * op(B) + beta * C over bfloat16 A and B (their bits), float C,
 // row-major with leading dimensions, on `threads` OpenMP threads. False when the product is not
 // there or failed.
-struct GemmBf16 {
-  bool trans_a = false, trans_b = false;
-  int64_t M = 0, N = 0, K = 0;
-  float alpha = 1.0f;
-  const uint16_t* A = nullptr;
-  int64_t lda = 0;
-  const uint16_t* B = nullptr;
-  int64_t ldb = 0;
-  float beta = 0.0f;
-  float* C = nullptr;
-  int64_t ldc = 0;
-  int threads = 1;
-};
+using GemmBf16 = GemmOf<uint16_t>;  // A and B as bfloat16 bits
 bool CpuGemmBf16(const GemmBf16& g);
 
 }  // namespace navidrive::driver
