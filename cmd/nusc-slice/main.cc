@@ -46,11 +46,16 @@ void ReexecWithMallocTunables(char** argv) {
 struct SliceFlags {
   clip::SliceOptions o;
   std::string ego_state = "auto";
+  std::string protocol = "window";
   std::string navidrive_jsonl;
 };
 
 Status RunSlice(SliceFlags& f) {
   NAVI_ASSIGN_OR_RETURN(f.o.ego_state, clip::ParseEgoStateMode(f.ego_state));
+  NAVI_ASSIGN_OR_RETURN(f.o.protocol, clip::ParseSliceProtocol(f.protocol));
+  if (f.o.protocol == clip::SliceProtocol::kKeyframe && !f.navidrive_jsonl.empty()) {
+    return Status::InvalidArgument("--navidrive-jsonl writes 6 s records: it takes --protocol window");
+  }
   NAVI_RETURN_IF_ERROR(CheckOutputsDistinct({{"--out", f.o.out_path}, {"--navidrive-jsonl", f.navidrive_jsonl}}, {}));
   return release::SliceWithRecords(f.o, f.navidrive_jsonl);
 }
@@ -62,6 +67,12 @@ void AddSliceFlags(CLI::App* app, SliceFlags* f) {
   app->add_option("--scenes", f->o.scenes, "Scene names instead of a split")->delimiter(',');
   app->add_option("--out", f->o.out_path, "Clips shard to write");
   app->add_option("--navidrive-jsonl", f->navidrive_jsonl, "Also write the paper's released record layout here");
+  app->add_option("--protocol", f->protocol,
+                  "window: every 8 s window (4 past, 12 future keyframes). keyframe: the nuScenes planning tables' "
+                  "protocol (UniAD, VAD, ST-P3): one clip per keyframe sample with up to 3 s of future and a "
+                  "keyframe_valid mask, for eval-l2 only (docs/eval.md)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"window", "keyframe"}));
   app->add_option("--ego-state", f->ego_state,
                   "auto (CAN bus where present, else ego-pose differences), can_bus (required; drops the CAN "
                   "blacklist) or ego_pose")

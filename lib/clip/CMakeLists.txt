@@ -9,6 +9,6 @@ add_library(navidrive_clips_shard STATIC clips_shard.cc plausibility.cc predicti
 target_include_directories(navidrive_clips_shard PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_link_libraries(navidrive_clips_shard PUBLIC navidrive_shard navidrive_util PRIVATE nlohmann_json::nlohmann_json)
 
-add_library(navidrive_clip STATIC slicer.cc sample_tokens.cc slice_report.cc)
+add_library(navidrive_clip STATIC slicer.cc slice_options.cc sample_tokens.cc slice_report.cc)
 target_include_directories(navidrive_clip PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_link_libraries(navidrive_clip PUBLIC navidrive_clips_shard navidrive_nusc navidrive_shard)

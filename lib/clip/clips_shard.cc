@@ -20,7 +20,7 @@ constexpr const char* kRequiredNames[kNumRequiredColumns] = {
     "ego_state_source"};
 constexpr const char* kOptionalNames[kNumOptionalColumns] = {
     "scene_token", "location", "ego_pose_world", "lidar_path", "keyframe_time_s", "image_paths", "cam_intrinsic",
-    "cam_extrinsic", "agents"};
+    "cam_extrinsic", "agents", "keyframe_valid"};
 
 // The agents struct's fields, in declared order.
 enum AgentField { kFrame, kInstance, kCategory, kX, kY, kZ, kWidth, kLength, kHeight, kYaw, kVisibility };
@@ -201,6 +201,7 @@ Result<ClipsBatch> ClipsReader::ReadBatch(int b) const {
   NAVI_RETURN_IF_ERROR(shard::CheckDeclaredNotNull(out.batch, shard_->schema(), path(), kKind, out.first_row));
   NAVI_RETURN_IF_ERROR(ReadRequired(&out));
   NAVI_RETURN_IF_ERROR(ReadOptional(&out));
+  NAVI_RETURN_IF_ERROR(RefusePartial(out));
   return out;
 }
 
@@ -256,6 +257,36 @@ Status ClipsReader::ReadOptional(ClipsBatch* out) const {
   NAVI_RETURN_IF_ERROR(rows(ClipsColumn::kCamExtrinsic, kExtrinsicWidth, &out->cam_extrinsic));
   if (const shard::ArrayData* a = column(ClipsColumn::kAgents)) {
     NAVI_ASSIGN_OR_RETURN(out->agents, AsAgents(*a, p));
+  }
+  if (const shard::ArrayData* a = column(ClipsColumn::kKeyframeValid)) {
+    auto v = shard::AsFlatFixedSizeList<uint8_t>(*a, kKeyframeTimeWidth);
+    if (!v.ok()) return v.status().WithContext(p);
+    out->keyframe_valid = KeyframeValidRows{v->values};
+  }
+  return Status::Ok();
+}
+
+int KeyframeValidRows::FutureHeld(int64_t i) const {
+  int n = 0;
+  while (n < kNumFuture && valid(i, kNumPast + n)) ++n;
+  return n;
+}
+
+int KeyframeValidRows::PastHeld(int64_t i) const {
+  int n = 0;
+  while (n < kNumPast && valid(i, kNumPast - 1 - n)) ++n;
+  return n;
+}
+
+Status ClipsReader::RefusePartial(const ClipsBatch& b) const {
+  if (accept_partial_ || !b.keyframe_valid) return Status::Ok();
+  for (int64_t i = 0; i < b.num_rows; ++i) {
+    const int past = b.keyframe_valid->PastHeld(i), future = b.keyframe_valid->FutureHeld(i);
+    if (past == kNumPast && future == kNumFuture) continue;
+    return Status::InvalidData(
+        "{}: row {} (token {}) holds {} of the {} past and {} of the {} future keyframes (a sample of nusc-slice "
+        "--protocol keyframe); only eval-l2 scores such clips: slice with --protocol window for this tool",
+        path(), b.first_row + i, b.token[i], past, kNumPast, future, kNumFuture);
   }
   return Status::Ok();
 }
@@ -377,6 +408,10 @@ Status ClipsWriter::AppendOptional(const ClipsRow& row) {
   values(ClipsColumn::kCamIntrinsic, row.cam_intrinsic);
   values(ClipsColumn::kCamExtrinsic, row.cam_extrinsic);
   if (has(ClipsColumn::kAgents)) NAVI_RETURN_IF_ERROR(AppendAgents(row.agents));
+  if (has(ClipsColumn::kKeyframeValid)) {
+    NAVI_CHECK_MSG(row.keyframe_valid != nullptr, "ClipsRow has no keyframe_valid");
+    Column<shard::FixedSizeListBuilder>(optional_[Index(ClipsColumn::kKeyframeValid)]).AppendValues(row.keyframe_valid);
+  }
   return Status::Ok();
 }
 

@@ -33,8 +33,9 @@ enum class ClipsColumn {
   kCamIntrinsic,
   kCamExtrinsic,
   kAgents,
+  kKeyframeValid,  // nusc-slice --protocol keyframe only
 };
-inline constexpr int kNumOptionalColumns = 9;
+inline constexpr int kNumOptionalColumns = 10;
 inline constexpr int kNumRequiredColumns = 9;  // token ... ego_state_source
 const char* ClipsColumnName(ClipsColumn column);
 
@@ -78,6 +79,17 @@ struct AgentsView {
   shard::NumericView<int8_t> visibility;
 };
 
+// keyframe_valid: per row, 1 for each wp_past then wp_future keyframe the clip holds (the
+// keyframe_time_s order), 0 for one it has not (before the scene's start, after its end or past
+// the protocol's horizon; such a waypoint holds the nearest held pose).
+struct KeyframeValidRows {
+  const uint8_t* values = nullptr;
+  bool valid(int64_t i, int k) const { return values[i * kKeyframeTimeWidth + k] != 0; }
+  // The future keyframes held before the first that is not (12 for a full window).
+  int FutureHeld(int64_t i) const;
+  int PastHeld(int64_t i) const;  // likewise, counted back from the current keyframe
+};
+
 // One record batch of a clips shard. Views borrow from `batch`, so a ClipsBatch moves but never
 // copies.
 struct ClipsBatch {
@@ -110,6 +122,7 @@ struct ClipsBatch {
   std::optional<Float64Rows> cam_intrinsic;    // kIntrinsicWidth
   std::optional<Float64Rows> cam_extrinsic;    // kExtrinsicWidth
   std::optional<AgentsView> agents;
+  std::optional<KeyframeValidRows> keyframe_valid;
 };
 
 // Why row i of a waypoint column of `batch` (wp_past or wp_future) cannot be used: a NaN or an
@@ -131,8 +144,12 @@ class ClipsReader {
   int64_t batch_rows(int b) const { return shard_->batch_rows(b); }
   bool has(ClipsColumn column) const { return optional_index_[static_cast<int>(column)] >= 0; }
 
-  // Errors name the file, the column and the reason (a null item in a waypoint list, ...).
+  // Errors name the file, the column and the reason (a null item in a waypoint list, ...), and,
+  // unless AcceptPartialClips was called, a row that does not hold all 17 keyframes (a sample of
+  // nusc-slice --protocol keyframe: only eval-l2 scores those).
   Result<ClipsBatch> ReadBatch(int b) const;
+  // For the evaluator, which scores such clips on the keyframes they hold.
+  void AcceptPartialClips() { accept_partial_ = true; }
   // Every row's token, in order (the usual row-alignment key).
   Result<std::vector<std::string>> ReadTokens() const;
 
@@ -141,11 +158,13 @@ class ClipsReader {
   Status ResolveColumns();
   Status ReadRequired(ClipsBatch* out) const;
   Status ReadOptional(ClipsBatch* out) const;
+  Status RefusePartial(const ClipsBatch& b) const;
 
   std::unique_ptr<shard::ShardReader> shard_;
   int required_index_[kNumRequiredColumns] = {};
   int optional_index_[kNumOptionalColumns] = {};
   std::vector<int64_t> first_rows_;  // per batch
+  bool accept_partial_ = false;
 };
 
 // One box of ClipsRow::agents.
@@ -181,6 +200,7 @@ struct ClipsRow {
   const double* cam_intrinsic = nullptr;     // kIntrinsicWidth
   const double* cam_extrinsic = nullptr;     // kExtrinsicWidth
   std::span<const ClipsAgent> agents;
+  const uint8_t* keyframe_valid = nullptr;   // kKeyframeTimeWidth
 };
 
 enum class ImagePathsLayout {

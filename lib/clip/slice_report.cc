@@ -29,8 +29,13 @@ std::string SliceParamsJson(const SliceOptions& o) {
   const bool bounds_changed = o.plausible.max_speed_mps != defaults.max_speed_mps ||
                               o.plausible.max_accel_mps2 != defaults.max_accel_mps2 ||
                               o.plausible.max_step_m != defaults.max_step_m;
-  if (o.sample_tokens_path.empty() && !bounds_changed) return DumpSpaced(params);
+  const bool keyframes = o.protocol == SliceProtocol::kKeyframe;
+  if (o.sample_tokens_path.empty() && !bounds_changed && !keyframes) return DumpSpaced(params);
   Json more = params;
+  if (keyframes) {
+    more["protocol"] = "keyframe";
+    more["num_future"] = kKeyframeHorizon;
+  }
   if (!o.sample_tokens_path.empty()) more["sample_tokens"] = o.sample_tokens_path;
   if (bounds_changed) {
     more["plausible"] = {{"max_speed_mps", o.plausible.max_speed_mps},
@@ -47,7 +52,7 @@ void LogSliceSummary(const SliceOptions& o, const SliceStats& stats) {
             stats.can_gap_fallbacks ? fmt::format(", {} for lack of a CAN message within {} s", stats.can_gap_fallbacks,
                                                   o.max_can_gap_s)
                                     : "",
-            stats.scenes_too_short, kWindow, stats.scenes_blacklisted, stats.scenes_missing, stats.agents,
+            stats.scenes_too_short, o.protocol == SliceProtocol::kKeyframe ? 1 : kWindow, stats.scenes_blacklisted, stats.scenes_missing, stats.agents,
             stats.windows_heading_jump
                 ? fmt::format("; {} windows span a heading jump ({} left out)", stats.windows_heading_jump, stats.windows_dropped)
                 : "",
@@ -59,6 +64,13 @@ void LogSliceSummary(const SliceOptions& o, const SliceStats& stats) {
               "|acceleration| {} m/s^2, a 0.5 s step {} m), e.g. {}",
               stats.windows_implausible, o.plausible.max_speed_mps, o.plausible.max_accel_mps2, o.plausible.max_step_m,
               fmt::join(stats.implausible_examples, "; "));
+  }
+  if (o.protocol == SliceProtocol::kKeyframe) {
+    log::Info("keyframe protocol: {} samples, {} of them with less than {} s of future (a scene's last {} keyframes: "
+              "eval-l2 scores only the others, as VAD and ST-P3 do); {} samples left out without an ego state (no "
+              "CAN message, fewer than 2 past keyframes)",
+              stats.windows, stats.windows_short_future, kKeyframeHorizon / 2, kKeyframeHorizon,
+              stats.windows_no_ego_state);
   }
 }
 

@@ -133,10 +133,18 @@ struct SceneInputs {
   std::string can_path;
 };
 
+// The keyframes a window holds around its current one c: back to c - past, on to c + future
+// (the whole 17 in the window protocol).
+struct Span {
+  int past = kNumPast;
+  int future = kNumFuture;
+};
+
 struct Window {
   double wp_past[kNumPast * 3];
   double wp_future[kNumFuture * 3];
-  double keyframe_time_s[kNumPast + kNumFuture];
+  double keyframe_time_s[kKeyframeTimeWidth];
+  uint8_t valid[kKeyframeTimeWidth];
   nusc::EgoState ego;
   bool from_can = false;
 };
@@ -187,7 +195,7 @@ struct HeadingJumps {
   std::vector<int> before;
   nusc::RelativePose2 worst{};  // the largest such step, from keyframe worst_k to worst_k + 1
   int worst_k = -1;
-  bool Spans(int c) const { return before[c + kNumFuture] > before[c - kNumPast]; }
+  bool Spans(int c, Span span) const { return before[c + span.future] > before[c - span.past]; }
 };
 
 HeadingJumps FindHeadingJumps(const std::vector<nusc::Pose>& poses, double max_step_rad) {
@@ -203,19 +211,18 @@ HeadingJumps FindHeadingJumps(const std::vector<nusc::Pose>& poses, double max_s
   return j;
 }
 
-void FillWaypoints(const SceneInputs& in, int c, Window* w) {
+// Keyframe j of the window (wp_past's then wp_future's) is c - 4 + j, or c + 1 + (j - 4); one
+// outside the span repeats the nearest held pose, with a NaN time and valid 0.
+void FillWaypoints(const SceneInputs& in, int c, Span span, Window* w) {
   const nusc::Pose& cur = in.poses[c];
-  for (int j = 0; j < kNumPast; ++j) {
-    const auto r = nusc::Relative(cur, in.poses[c - kNumPast + j]);
-    w->wp_past[3 * j] = r.x, w->wp_past[3 * j + 1] = r.y, w->wp_past[3 * j + 2] = r.yaw;
-  }
-  for (int j = 0; j < kNumFuture; ++j) {
-    const auto r = nusc::Relative(cur, in.poses[c + 1 + j]);
-    w->wp_future[3 * j] = r.x, w->wp_future[3 * j + 1] = r.y, w->wp_future[3 * j + 2] = r.yaw;
-  }
-  for (int j = 0; j < kNumPast + kNumFuture; ++j) {
-    const int k = j < kNumPast ? c - kNumPast + j : c + 1 + (j - kNumPast);
-    w->keyframe_time_s[j] = static_cast<double>(in.pose_time_us[k] - in.pose_time_us[c]) * 1e-6;
+  for (int j = 0; j < kKeyframeTimeWidth; ++j) {
+    const int want = j < kNumPast ? c - kNumPast + j : c + 1 + (j - kNumPast);
+    const int k = std::clamp(want, c - span.past, c + span.future);
+    const auto r = nusc::Relative(cur, in.poses[k]);
+    double* wp = j < kNumPast ? w->wp_past + 3 * j : w->wp_future + 3 * (j - kNumPast);
+    wp[0] = r.x, wp[1] = r.y, wp[2] = r.yaw;
+    w->valid[j] = k == want ? 1 : 0;
+    w->keyframe_time_s[j] = k == want ? static_cast<double>(in.pose_time_us[k] - in.pose_time_us[c]) * 1e-6 : kNaN;
   }
 }
 
@@ -273,9 +280,19 @@ class Slicer {
   bool IsAgent(const nusc::SampleAnnotation& ann, const nusc::Frame& own_frame, double* dist) const;
   Status LoadScene(int32_t scene_id, CanPrefetcher* can_prefetch, SceneInputs* in, bool* used);
   void FindCandidates(const SceneInputs& in);
-  Status EgoState(const SceneInputs& in, int c, Window* w);
+  // Sets *has to whether window c has an ego state (always, but in the keyframe protocol).
+  Status EgoState(const SceneInputs& in, int c, Span span, Window* w, bool* has);
   Status WriteWindow(const SceneInputs& in, int c, const Window& w);
-  void CollectAgents(const nusc::Pose& cur, int c);
+  void CollectAgents(const nusc::Pose& cur, int c, int future);
+  bool Keyframes() const { return o_.protocol == SliceProtocol::kKeyframe; }
+  // The fewest keyframes a scene needs for one window.
+  int MinKeyframes() const { return Keyframes() ? 1 : kWindow; }
+  // A scene of n keyframes has the windows c in [FirstWindow(), EndWindow(n)), each holding SpanOf(c, n).
+  int FirstWindow() const { return Keyframes() ? 0 : kNumPast; }
+  int EndWindow(int n) const { return Keyframes() ? n : n - kNumFuture; }
+  Span SpanOf(int c, int n) const {
+    return Keyframes() ? Span{std::min(kNumPast, c), std::min(kKeyframeHorizon, n - 1 - c)} : Span{};
+  }
   void WarnHeadingJumps(const SceneInputs& in, const HeadingJumps& jumps, int64_t windows) const;
   // With --sample-tokens: whether window c is listed (and then remembered as found).
   bool Listed(const SceneInputs& in, int c);
@@ -311,7 +328,10 @@ bool Slicer::Listed(const SceneInputs& in, int c) {
 
 Status Slicer::Open(Lap& lap) {
   ClipsWriterOptions options;
-  for (int c = 0; c < kNumOptionalColumns; ++c) options.columns.push_back(static_cast<ClipsColumn>(c));
+  for (int c = 0; c < kNumOptionalColumns; ++c) {
+    const auto column = static_cast<ClipsColumn>(c);
+    if (column != ClipsColumn::kKeyframeValid || Keyframes()) options.columns.push_back(column);
+  }
   NAVI_ASSIGN_OR_RETURN(shard::ShardMetadata meta, ClipsWriter::Metadata("nusc-slice"));
   meta.params_json = SliceParamsJson(o_);
   NAVI_ASSIGN_OR_RETURN(std::string tables_hash, HashTables(db_));
@@ -345,7 +365,7 @@ Status Slicer::ReserveAgents(const std::vector<int32_t>& scene_ids) {
     if (SkipsBlacklisted() && nusc::IsCanBlacklisted(db_.scenes[scene_id].name)) continue;
     const std::vector<int32_t>& keyframes = db_.scene_samples[scene_id];
     const int n = static_cast<int>(keyframes.size());
-    if (n < kWindow) continue;
+    if (n < MinKeyframes()) continue;
     count.assign(n, 0), ibytes.assign(n, 0), cbytes.assign(n, 0);
     for (int k = 0; k < n; ++k) {
       const int32_t sd = db_.sample_slots[keyframes[k]][nusc::kLidarSlot];
@@ -360,8 +380,8 @@ Status Slicer::ReserveAgents(const std::vector<int32_t>& scene_ids) {
         cbytes[k] += static_cast<int64_t>(CategoryOf(ann).size());
       }
     }
-    for (int c = kNumPast; c + kNumFuture < n; ++c) {
-      for (int f = 0; f <= kNumFuture; ++f) {
+    for (int c = FirstWindow(); c < EndWindow(n); ++c) {
+      for (int f = 0; f <= SpanOf(c, n).future; ++f) {
         boxes += count[c + f], instance_bytes += ibytes[c + f], category_bytes += cbytes[c + f];
       }
     }
@@ -381,9 +401,9 @@ Status Slicer::LoadScene(int32_t scene_id, CanPrefetcher* can_prefetch, SceneInp
   }
   in->keyframes = db_.scene_samples[scene_id];
   const int n = static_cast<int>(in->keyframes.size());
-  if (n < kWindow) {
+  if (n < MinKeyframes()) {
     ++stats_.scenes_too_short;
-    log::Debug("{}: {} keyframes, fewer than a window of {}: skipped", name, n, kWindow);
+    log::Debug("{}: {} keyframes, fewer than a window of {}: skipped", name, n, MinKeyframes());
     return Status::Ok();
   }
   for (int32_t s : in->keyframes) {
@@ -438,9 +458,10 @@ Status Slicer::SliceScene(int32_t scene_id, CanPrefetcher* can_prefetch) {
   const HeadingJumps jumps = FindHeadingJumps(in.poses, o_.max_heading_step_rad);
   int64_t jump_windows = 0;
   const int n = static_cast<int>(in.keyframes.size());
-  for (int c = kNumPast; c + kNumFuture < n; ++c) {
+  for (int c = FirstWindow(); c < EndWindow(n); ++c) {
     if (!Listed(in, c)) continue;
-    if (jumps.Spans(c)) {
+    const Span span = SpanOf(c, n);
+    if (jumps.Spans(c, span)) {
       ++jump_windows;
       ++stats_.windows_heading_jump;
       if (o_.drop_heading_jumps) {
@@ -449,11 +470,17 @@ Status Slicer::SliceScene(int32_t scene_id, CanPrefetcher* can_prefetch) {
       }
     }
     Window w;
-    FillWaypoints(in, c, &w);
-    NAVI_RETURN_IF_ERROR(EgoState(in, c, &w));
+    FillWaypoints(in, c, span, &w);
+    bool has_ego = true;
+    NAVI_RETURN_IF_ERROR(EgoState(in, c, span, &w, &has_ego));
+    if (!has_ego) {
+      ++stats_.windows_no_ego_state;
+      continue;
+    }
     if (Implausible(in, c, w)) continue;
     NAVI_RETURN_IF_ERROR(WriteWindow(in, c, w));
     ++stats_.windows;
+    if (Keyframes() && span.future < kKeyframeHorizon) ++stats_.windows_short_future;
     ++(w.from_can ? stats_.windows_can_bus : stats_.windows_ego_pose);
   }
   if (jump_windows > 0) WarnHeadingJumps(in, jumps, jump_windows);
@@ -461,8 +488,8 @@ Status Slicer::SliceScene(int32_t scene_id, CanPrefetcher* can_prefetch) {
 }
 
 // The CAN bus message nearest the keyframe when there is one close enough, else (auto mode)
-// finite differences of the poses.
-Status Slicer::EgoState(const SceneInputs& in, int c, Window* w) {
+// finite differences of the poses, which need two past keyframes.
+Status Slicer::EgoState(const SceneInputs& in, int c, Span span, Window* w, bool* has) {
   if (!in.can.empty()) {
     const int64_t m = nusc::NearestMessage(in.can, in.pose_time_us[c]);
     const int64_t gap = std::llabs(in.can[m].utime - in.pose_time_us[c]);
@@ -477,7 +504,8 @@ Status Slicer::EgoState(const SceneInputs& in, int c, Window* w) {
       ++stats_.can_gap_fallbacks;
     }
   }
-  if (!w->from_can) EgoStateFromPoses(in, c, w);
+  *has = w->from_can || span.past >= 2;
+  if (!w->from_can && *has) EgoStateFromPoses(in, c, w);
   return Status::Ok();
 }
 
@@ -489,7 +517,7 @@ Status Slicer::WriteWindow(const SceneInputs& in, int c, const Window& w) {
                                     cur.rotation[1],    cur.rotation[2],    cur.rotation[3]};
   Cameras cameras;
   FillCameras(db_, slots, &cameras);
-  CollectAgents(cur, c);
+  CollectAgents(cur, c, SpanOf(c, static_cast<int>(in.keyframes.size())).future);
 
   ClipsRow row;
   row.token = sample.token;
@@ -510,6 +538,7 @@ Status Slicer::WriteWindow(const SceneInputs& in, int c, const Window& w) {
   row.cam_intrinsic = cameras.intrinsic;
   row.cam_extrinsic = cameras.extrinsic;
   row.agents = agents_;
+  row.keyframe_valid = w.valid;
   NAVI_RETURN_IF_ERROR(writer_->Append(row));
   stats_.agents += static_cast<int64_t>(agents_.size());
   return Status::Ok();
@@ -517,11 +546,11 @@ Status Slicer::WriteWindow(const SceneInputs& in, int c, const Window& w) {
 
 // The candidates of the current and future keyframes in the current ego frame, by frame, then
 // distance.
-void Slicer::CollectAgents(const nusc::Pose& cur, int c) {
+void Slicer::CollectAgents(const nusc::Pose& cur, int c, int future) {
   agents_.clear();
   if (!o_.agents) return;
   const nusc::Frame cur_frame = nusc::MakeFrame(cur);
-  for (int f = 0; f <= kNumFuture; ++f) {
+  for (int f = 0; f <= future; ++f) {
     for (const Candidate& cand : candidates_[c + f]) {
       const nusc::SampleAnnotation& ann = db_.annotations[cand.ann];
       const auto rel = nusc::Relative(cur_frame, ann.translation, cand.rotation);
@@ -603,28 +632,6 @@ std::unique_ptr<CanPrefetcher> StartCanPrefetch(const SliceOptions& o, std::vect
 
 
 }  // namespace
-
-Result<EgoStateMode> ParseEgoStateMode(std::string_view text) {
-  if (text == "auto") return EgoStateMode::kAuto;
-  if (text == "can_bus") return EgoStateMode::kCanBus;
-  if (text == "ego_pose") return EgoStateMode::kEgoPose;
-  return Status::InvalidArgument("--ego-state '{}': expected auto, can_bus or ego_pose", text);
-}
-
-Status SliceOptions::Check() const {
-  if (dataroot.empty()) return Status::InvalidArgument("--dataroot is required");
-  if (version.empty()) return Status::InvalidArgument("--version is required");
-  if (out_path.empty()) return Status::InvalidArgument("--out is required");
-  if (!split.empty() && !scenes.empty()) return Status::InvalidArgument("give --split or --scenes, not both");
-  if (!split.empty() && std::find(nusc::SplitNames().begin(), nusc::SplitNames().end(), split) == nusc::SplitNames().end()) {
-    return Status::InvalidArgument("--split must be one of train, val, mini_train, mini_val");
-  }
-  if (!(max_can_gap_s > 0)) return Status::InvalidArgument("--max-can-gap-s must be > 0");
-  if (!(agent_radius_m > 0)) return Status::InvalidArgument("--agent-radius-m must be > 0");
-  if (min_visibility < 0 || min_visibility > 4) return Status::InvalidArgument("--min-visibility must be 0..4");
-  if (!(max_heading_step_rad >= 0)) return Status::InvalidArgument("--max-heading-step must be >= 0 (0: no check)");
-  return plausible.Check();
-}
 
 Status RunSlice(const SliceOptions& o, SliceStats* stats_out) {
   NAVI_RETURN_IF_ERROR(o.Check());

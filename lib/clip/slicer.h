@@ -48,6 +48,16 @@ namespace navidrive::clip {
 
 enum class EgoStateMode { kAuto, kCanBus, kEgoPose };
 
+// window (the default): every run of 17 consecutive keyframes, as above. keyframe: the field's
+// planning protocol (UniAD, VAD, ST-P3 score the 6,019 val keyframes so): one clip per keyframe
+// sample of each scene, with the past keyframes it has (up to 4) and the future ones up to 3 s
+// (kKeyframeHorizon), the keyframe_valid mask saying which are held; a missing keyframe repeats
+// the nearest held pose and has a NaN keyframe_time_s. Its ego state is the CAN bus's, else
+// ego-pose differences, which need two past keyframes: a scene's first two samples without a CAN
+// message are left out, counted (windows_no_ego_state). Only eval-l2 reads these clips.
+enum class SliceProtocol { kWindow, kKeyframe };
+inline constexpr int kKeyframeHorizon = 6;  // future keyframes of --protocol keyframe: 3 s
+
 struct SliceOptions {
   std::string dataroot;
   std::string version = "v1.0-trainval";
@@ -55,6 +65,7 @@ struct SliceOptions {
   std::vector<std::string> scenes;  // explicit scene names (instead of split)
   std::string out_path;             // clips shard
   EgoStateMode ego_state = EgoStateMode::kAuto;
+  SliceProtocol protocol = SliceProtocol::kWindow;
   double max_can_gap_s = 0.5;
   bool exclude_can_blacklist = false;
   bool agents = true;
@@ -87,10 +98,13 @@ struct SliceStats {
   int64_t tokens_listed = 0;         // in --sample-tokens
   int64_t tokens_not_windows = 0;    // of those, no window's current keyframe
   int64_t windows_implausible = 0;   // left out: an ego state or a step past the plausible bounds
+  int64_t windows_no_ego_state = 0;  // --protocol keyframe: left out, no CAN message and < 2 past keyframes
+  int64_t windows_short_future = 0;  // --protocol keyframe: written with less than 3 s of future
   std::vector<std::string> implausible_examples;  // "token: why", the first 5
 };
 
 Result<EgoStateMode> ParseEgoStateMode(std::string_view text);  // auto | can_bus | ego_pose
+Result<SliceProtocol> ParseSliceProtocol(std::string_view text);  // window | keyframe
 
 Status RunSlice(const SliceOptions& options, SliceStats* stats = nullptr);
 

@@ -51,7 +51,8 @@ ClipTable EmptyClipTable(const clip::ClipsReader& reader) {
   t.has_agents = reader.has(ClipsColumn::kAgents);
   t.has_cameras = reader.has(ClipsColumn::kImagePaths) && reader.has(ClipsColumn::kCamIntrinsic) &&
                   reader.has(ClipsColumn::kCamExtrinsic);
-  t.has_keyframe_times = reader.has(ClipsColumn::kKeyframeTimeS);
+  // The nominal-time diagnostic re-times all 12 future keyframes; keyframe-protocol clips hold 6.
+  t.has_keyframe_times = reader.has(ClipsColumn::kKeyframeTimeS) && !reader.has(ClipsColumn::kKeyframeValid);
   const int64_t n = reader.num_rows();
   t.num_rows = n;
   t.tokens.reserve(n);
@@ -63,6 +64,8 @@ ClipTable EmptyClipTable(const clip::ClipsReader& reader) {
   t.yaw_rate_rps.resize(n);
   t.ego_ok.resize(n);
   if (t.has_agents) t.agent_offsets.push_back(0);
+  t.keyframe_protocol = reader.has(ClipsColumn::kKeyframeValid);
+  t.future_ok.assign(n, 1);
   if (t.has_keyframe_times) {
     t.future_time_s.resize(n * kNumFuture);
     t.nominal_gt_xy.resize(n * kValuesPerCandidate);
@@ -136,21 +139,42 @@ void AddFrontCamera(const clip::ClipsBatch& b, int64_t i, int64_t row, ClipTable
   }
 }
 
+// Keyframe-protocol clips: the horizon is 3 s (6 waypoints) unless a clip holds all 12; a clip
+// short of it is not future_ok.
+Status SetHorizon(const std::vector<int8_t>& held, ClipTable* t) {
+  if (!t->keyframe_protocol) return Status::Ok();
+  const int most = held.empty() ? 0 : *std::max_element(held.begin(), held.end());
+  if (most < kShortHorizonWaypoints) {
+    return Status::InvalidData("{}: no clip holds {} s of future keyframes (keyframe_valid): nothing to score",
+                               t->path, kShortHorizonWaypoints * kStepS);
+  }
+  t->horizon_waypoints = most >= kNumFuture ? kNumFuture : kShortHorizonWaypoints;
+  for (int64_t r = 0; r < t->num_rows; ++r) {
+    t->future_ok[r] = held[r] >= t->horizon_waypoints;
+    t->short_future += !t->future_ok[r];
+  }
+  return Status::Ok();
+}
+
 }  // namespace
 
 Result<ClipTable> LoadClips(const std::string& path, const clip::PlausibilityBounds& plausible) {
   NAVI_ASSIGN_OR_RETURN(auto reader, clip::ClipsReader::Open(path));
+  reader->AcceptPartialClips();
   ClipTable t = EmptyClipTable(*reader);
+  std::vector<int8_t> future_held;  // keyframe protocol: per row
   for (int b = 0; b < reader->num_batches(); ++b) {
     NAVI_ASSIGN_OR_RETURN(clip::ClipsBatch batch, reader->ReadBatch(b));
     for (int64_t i = 0; i < batch.num_rows; ++i) {
       const int64_t row = batch.first_row + i;
       NAVI_RETURN_IF_ERROR(AddTruthAndEgo(batch, i, row, plausible, &t));
+      if (batch.keyframe_valid) future_held.push_back(static_cast<int8_t>(batch.keyframe_valid->FutureHeld(i)));
       if (t.has_keyframe_times) AddKeyframeTimes(*batch.keyframe_time_s, i, row, &t);
       if (t.has_agents) AddAgents(*batch.agents, i, &t);
       if (t.has_cameras) AddFrontCamera(batch, i, row, &t);
     }
   }
+  NAVI_RETURN_IF_ERROR(SetHorizon(future_held, &t));
   return t;
 }
 
@@ -270,12 +294,14 @@ void PredictionLoader::AddRow(const shard::StringView& tokens, const clip::Candi
     ++kept;
   }
   const bool row_ok = o_.drop_invalid_candidates ? kept > 0 : first_bad.empty();
-  if (!row_ok || !clips_.gt_ok[clip_row]) {
+  if (!row_ok || !clips_.gt_ok[clip_row] || !clips_.future_ok[clip_row]) {
     p_.xy.resize(row_offset * kValuesPerCandidate);
     if (!row_ok) {
       Exclude(first_bad, token, first_detail);
-    } else {
+    } else if (!clips_.gt_ok[clip_row]) {
       Exclude("gt_non_finite", token, "the clip's ground truth has NaN / inf or a coordinate beyond 1e6 m");
+    } else {
+      Exclude("short_future", token, "the keyframe-protocol clip holds less than 3 s of future");
     }
     return;
   }
@@ -303,6 +329,7 @@ Result<PredictionSet> LoadPredictions(const std::string& path, const std::string
     for (int64_t i = 0; i < batch.num_rows; ++i) loader.AddRow(batch.token, batch.waypoints, i);
   }
   if (p.k == 0) p.k = o.k;
+  p.num_waypoints = std::min(p.num_waypoints, clips.horizon_waypoints);
   return p;
 }
 

@@ -36,19 +36,28 @@ struct ClipTable {
   std::vector<double> cam_front_extrinsic;  // n x 7: sensor -> ego translation xyz, quaternion wxyz
   // With the optional keyframe_time_s column (nusc-slice writes it): the 12 future keyframes'
   // times, and the ground truth re-timed to the nominal 0.5 (i + 1) s (TruthAtNominalTimes);
-  // nominal_ok is 0 where the times are unusable or the ground truth is not finite.
+  // nominal_ok is 0 where the times are unusable or the ground truth is not finite. Not for
+  // keyframe-protocol clips (keyframe_valid), which hold 6 future keyframes.
   bool has_keyframe_times = false;
   std::vector<double> future_time_s;  // n x 12
   std::vector<double> nominal_gt_xy;  // n x 24
   std::vector<uint8_t> nominal_ok;
+  // With the optional keyframe_valid column (nusc-slice --protocol keyframe): every figure ends at
+  // horizon_waypoints (6: 3 s), and a clip that holds fewer future keyframes is not future_ok:
+  // every entry excludes it (short_future), as VAD and ST-P3 score only the samples with a full
+  // 3 s. Without the column: 12, and every clip is future_ok.
+  bool keyframe_protocol = false;
+  int horizon_waypoints = kNumFuture;
+  std::vector<uint8_t> future_ok;
+  int64_t short_future = 0;
   std::unordered_map<std::string, int64_t> row_of_token;
 
   const double* gt(int64_t row) const { return gt_xy.data() + row * kValuesPerCandidate; }
   const double* nominal_gt(int64_t row) const { return nominal_gt_xy.data() + row * kValuesPerCandidate; }
 };
 
-// Fails on an unreadable shard, a schema that is not the declared clips schema, or duplicate
-// tokens (a clips shard is keyed by token).
+// Fails on an unreadable shard, a schema that is not the declared clips schema, duplicate tokens
+// (a clips shard is keyed by token), or keyframe-protocol clips none of which holds 3 s of future.
 // A clip whose ego state passes `plausible` is not ego_ok: the baselines exclude it, saying so.
 Result<ClipTable> LoadClips(const std::string& path, const clip::PlausibilityBounds& plausible = {});
 
@@ -65,7 +74,8 @@ struct BadInputCounts {
   // reason -> rows excluded for it (each row counted once, under its first reason, in this order):
   // duplicate_token, token_not_in_clips, null_row, no_candidates, fewer_than_k, wrong_waypoint_count,
   // non_finite, implausible_value (a coordinate beyond kMaxAbsCoordinateM), horizon_mismatch (6
-  // waypoints where the shard's first scored row has 12, or the reverse), gt_non_finite
+  // waypoints where the shard's first scored row has 12, or the reverse), gt_non_finite,
+  // short_future (a keyframe-protocol clip with less than 3 s of future)
   std::map<std::string, int64_t> excluded;
   int64_t candidates_dropped = 0;  // with drop_invalid_candidates
   int64_t rows_partial_k = 0;
@@ -78,7 +88,8 @@ struct PredictionSet {
   std::string path;
   int k = 0;  // candidates per scored row (the K of min-of-K)
   // Waypoints per candidate: 12 (6 s), or 6 (3 s: a candidate of 12 values, or 24 whose last 12
-  // are NaN). The first usable candidate sets it; a row of the other length is excluded.
+  // are NaN). The first usable candidate sets it; a row of the other length is excluded. At most
+  // the clips' horizon_waypoints (a 6 s prediction of keyframe-protocol clips is scored to 3 s).
   int num_waypoints = kNumFuture;
   std::vector<int64_t> clip_row;        // scored rows -> clips row
   std::vector<int32_t> num_candidates;  // per scored row (== k unless drop_invalid_candidates)

@@ -33,6 +33,7 @@ struct ClipRef {
 
 Result<std::unordered_map<std::string, ClipRef>> ReadClipRefs(const std::string& path) {
   NAVI_ASSIGN_OR_RETURN(auto reader, clip::ClipsReader::Open(path));
+  reader->AcceptPartialClips();  // keyframe-protocol samples: eval-l2 scores them
   std::unordered_map<std::string, ClipRef> refs;
   for (int b = 0; b < reader->num_batches(); ++b) {
     NAVI_ASSIGN_OR_RETURN(clip::ClipsBatch batch, reader->ReadBatch(b));

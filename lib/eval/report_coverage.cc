@@ -51,14 +51,22 @@ Status CheckCommonClips(const ReportModel& model) {
 
 std::vector<std::string> CoverageNotes(const ReportModel& model) {
   std::vector<std::string> notes;
+  const ClipTable& clips = model.inputs.clips;
+  if (clips.keyframe_protocol) {
+    notes.push_back(fmt::format(
+        "The clips follow the keyframe protocol of the nuScenes planning tables (nusc-slice --protocol keyframe): "
+        "every entry is scored at 1 / 2 / 3 s in both conventions on the {} of {} samples that hold {} s of "
+        "future ({} left out, as VAD and ST-P3 leave them out); the 6 s, ADE, FDE and failure figures are —.",
+        clips.num_rows - clips.short_future, clips.num_rows, clips.horizon_waypoints * kStepS, clips.short_future));
+  }
   for (const PredictionSet& s : model.inputs.sets) {
-    if (s.num_waypoints == kNumFuture || s.bad.rows_scored == 0) continue;
+    if (s.num_waypoints == kNumFuture || s.bad.rows_scored == 0 || clips.keyframe_protocol) continue;
     notes.push_back(fmt::format(
         "`{}` predicts {} s ({} waypoints): it is scored at 1 / 2 / 3 s in both conventions; its 6 s, ADE, FDE and "
         "failure figures are — and its collision rate ends at 3 s.",
         s.name, s.num_waypoints / 2, s.num_waypoints));
   }
-  const int64_t scorable = model.inputs.clips.num_rows - model.gt_non_finite;
+  const int64_t scorable = clips.num_rows - model.gt_non_finite - clips.short_future;
   for (size_t h : model.headline) {
     const Entry& e = model.entries[h];
     if (scorable == 0 || e.summary.n >= kLowCoverage * static_cast<double>(scorable)) continue;

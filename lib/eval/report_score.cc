@@ -58,6 +58,7 @@ std::vector<uint16_t> GtCollisions(const ClipTable& clips) {
 // Why a baseline cannot score clips row r, or nullptr when it can.
 const char* BaselineExclusion(const ClipTable& clips, int64_t r) {
   if (!clips.gt_ok[r]) return "gt_non_finite";
+  if (!clips.future_ok[r]) return "short_future";
   if (!clips.ego_ok[r]) {
     const bool finite = std::isfinite(clips.speed_mps[r]) && std::isfinite(clips.accel_x_mps2[r]) &&
                         std::isfinite(clips.yaw_rate_rps[r]);
@@ -160,9 +161,9 @@ std::vector<size_t> OneTrajectoryEntries(const std::vector<Entry>& entries) {
 TruthComfort TruthComfortOf(const ClipTable& clips) {
   TruthComfort t;
   for (int64_t r = 0; r < clips.num_rows; ++r) {
-    if (!clips.gt_ok[r]) continue;
+    if (!clips.gt_ok[r] || !clips.future_ok[r]) continue;
     ++t.clips;
-    t.comfortable += Comfort(clips.gt(r), kNumFuture).comfortable;
+    t.comfortable += Comfort(clips.gt(r), clips.horizon_waypoints).comfortable;
   }
   return t;
 }
@@ -253,14 +254,17 @@ Entry ScoreBaselineEntry(Baseline b, const std::vector<int64_t>& clip_rows, cons
     }
     BaselineTrajectory(b, clips, r, traj);
     e.baseline_xy.insert(e.baseline_xy.end(), traj, traj + kValuesPerCandidate);
-    AddScoredRow(e, r, -1, ScoreClip(clips.gt(r), traj, 1, Selection::kSingle), traj, clips, gt_collision,
+    const int n = clips.horizon_waypoints;
+    AddScoredRow(e, r, -1, ScoreClip(clips.gt(r), traj, 1, Selection::kSingle, n), traj, clips, gt_collision,
                  failure_threshold_m);
     if (clips.has_keyframe_times && clips.nominal_ok[r]) {
-      const ClipScore sn = ScoreClip(clips.nominal_gt(r), traj, 1, Selection::kSingle);
+      const ClipScore sn = ScoreClip(clips.nominal_gt(r), traj, 1, Selection::kSingle, n);
       e.nominal_metrics.push_back(PerClipMetrics(WithQuality(sn, traj, clips.nominal_gt(r)), failure_threshold_m));
     }
   }
-  for (const auto& [reason, n] : e.excluded) log::Warn("baseline {}: excluded {} clips: {}", e.name, n, reason);
+  for (const auto& [reason, n] : e.excluded) {
+    if (reason != "short_future") log::Warn("baseline {}: excluded {} clips: {}", e.name, n, reason);
+  }
   return e;
 }
 

@@ -203,8 +203,15 @@ Status WriteMetricsJson(const ReportModel& model, const EvalOptions& o) {
       parent[std::string(info.json_name)] = MeanOrNull(e.summary, m);
     }
     j["n"] = e.summary.n;
+    // The collision rate as UniAD (at_time) and ST-P3 / VAD (averaged) report it, when the clips
+    // carry agents.
+    if (model.inputs.clips.has_agents) {
+      const ordered_json c = CollisionJson(e.collision_summary);
+      j["collision"] = {{"at_time", c["at_time"]}, {"averaged", c["averaged"]}, {"clips", c["clips"]}};
+    }
     // Only for a 3 s planner, whose figures beyond 3 s are null for that reason.
-    const int waypoints = e.pred_set >= 0 ? model.inputs.sets[e.pred_set].num_waypoints : kNumFuture;
+    const int waypoints =
+        e.pred_set >= 0 ? model.inputs.sets[e.pred_set].num_waypoints : model.inputs.clips.horizon_waypoints;
     if (waypoints != kNumFuture) j["horizon_s"] = waypoints * kStepS;
     metrics[e.name] = j;
   }

@@ -313,11 +313,21 @@ TEST(ClipsWriter, RoundTripsARowThroughTheReader) {
   row.cam_intrinsic = r.cam_intrinsic.data();
   row.cam_extrinsic = r.cam_extrinsic.data();
   row.agents = {&agent, 1};
+  // A keyframe-protocol sample: 3 of the 4 past keyframes, 6 of the 12 future ones.
+  uint8_t valid[kKeyframeTimeWidth] = {0, 1, 1, 1, 1, 1, 1, 1, 1, 1, 0, 0, 0, 0, 0, 0};
+  row.keyframe_valid = valid;
   ASSERT_TRUE((*writer)->Append(row).ok());
   ASSERT_TRUE((*writer)->Finish().ok());
 
+  auto refusing = ClipsReader::Open(path);
+  ASSERT_TRUE(refusing.ok()) << refusing.status().ToString();
+  const Status refused = (*refusing)->ReadBatch(0).status();
+  EXPECT_NE(refused.message().find("row 0 (token a) holds 3 of the 4 past and 6 of the 12 future keyframes"),
+            std::string::npos)
+      << refused.ToString();
   auto reader = ClipsReader::Open(path);
   ASSERT_TRUE(reader.ok()) << reader.status().ToString();
+  (*reader)->AcceptPartialClips();
   auto batch = (*reader)->ReadBatch(0);
   ASSERT_TRUE(batch.ok()) << batch.status().ToString();
   EXPECT_EQ(batch->ego_state_source[0], "ego_pose");
@@ -331,6 +341,9 @@ TEST(ClipsWriter, RoundTripsARowThroughTheReader) {
   EXPECT_EQ(batch->agents->frame[0], 3);
   EXPECT_EQ(batch->agents->instance_token[0], "inst");
   EXPECT_EQ(batch->agents->yaw[0], 0.25);
+  EXPECT_EQ(batch->keyframe_valid->PastHeld(0), 3);
+  EXPECT_EQ(batch->keyframe_valid->FutureHeld(0), 6);
+  for (int k = 0; k < kKeyframeTimeWidth; ++k) EXPECT_EQ(batch->keyframe_valid->valid(0, k), valid[k] == 1) << k;
 }
 
 TEST(RowShards, ReadsTokenStringsAndNamesTheFirstMisalignedRow) {

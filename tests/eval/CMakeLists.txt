@@ -5,6 +5,6 @@ navidrive_test(eval_test SOURCES metrics_test.cc inputs_test.cc report_test.cc r
 # link the driver's data library.
 navidrive_test(eval_driver_score_test SOURCES driver_score_test.cc
                LIBS navidrive_driver_data navidrive_eval nlohmann_json::nlohmann_json)
-# eval-l2 import against clips nusc-slice wrote from a nusc-synth dataroot.
-navidrive_test(eval_planner_import_test SOURCES planner_import_test.cc
+# eval-l2 import, and the keyframe protocol, against clips nusc-slice wrote from a nusc-synth dataroot.
+navidrive_test(eval_planner_import_test SOURCES planner_import_test.cc keyframe_protocol_test.cc
                LIBS navidrive_eval navidrive_clip navidrive_synth navidrive_shard nlohmann_json::nlohmann_json)

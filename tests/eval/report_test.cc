@@ -144,9 +144,16 @@ TEST_F(ReportTest, MetricsJsonHasTheDesignKeysAndHandValues) {
     std::vector<std::string> keys;
     for (const auto& [k, unused] : v.items()) keys.push_back(k);
     std::sort(keys.begin(), keys.end());  // nlohmann::json keeps keys sorted; the file keeps our order
-    EXPECT_EQ(keys, (std::vector<std::string>{"ade", "at_time", "averaged", "comfort_rate", "failure_rate", "fde", "n",
-                                              "progress", "selection"}))
+    EXPECT_EQ(keys, (std::vector<std::string>{"ade", "at_time", "averaged", "collision", "comfort_rate", "failure_rate",
+                                              "fde", "n", "progress", "selection"}))
         << name;
+  }
+  // The collision rate in both conventions, as report.json has it (the agent sits on ramp's path).
+  const json r = ReadJson(dir_ + "/report/report.json");
+  for (const char* name : {"ramp", "cv"}) {
+    for (const char* convention : {"at_time", "averaged"}) {
+      EXPECT_EQ(m[name]["collision"][convention], r["models"][name]["collision"][convention]) << name << convention;
+    }
   }
   // The file keeps the DESIGN.md order.
   auto text = ReadFileToString(dir_ + "/report/metrics.json");
@@ -155,7 +162,7 @@ TEST_F(ReportTest, MetricsJsonHasTheDesignKeysAndHandValues) {
   std::vector<std::string> order;
   for (const auto& [k, unused] : file["ramp"].items()) order.push_back(k);
   EXPECT_EQ(order, (std::vector<std::string>{"selection", "at_time", "averaged", "ade", "fde", "failure_rate",
-                                             "comfort_rate", "progress", "n"}));
+                                             "comfort_rate", "progress", "n", "collision"}));
 }
 
 TEST_F(ReportTest, ReportJsonLabelsExclusionsCollisionsAndBreakdowns) {
