@@ -66,6 +66,7 @@ ClipTable EmptyClipTable(const clip::ClipsReader& reader) {
   if (t.has_agents) t.agent_offsets.push_back(0);
   t.keyframe_protocol = reader.has(ClipsColumn::kKeyframeValid);
   t.future_ok.assign(n, 1);
+  t.future_held.assign(n, kNumFuture);
   if (t.has_keyframe_times) {
     t.future_time_s.resize(n * kNumFuture);
     t.nominal_gt_xy.resize(n * kValuesPerCandidate);
@@ -141,16 +142,17 @@ void AddFrontCamera(const clip::ClipsBatch& b, int64_t i, int64_t row, ClipTable
 
 // Keyframe-protocol clips: the horizon is 3 s (6 waypoints) unless a clip holds all 12; a clip
 // short of it is not future_ok.
-Status SetHorizon(const std::vector<int8_t>& held, ClipTable* t) {
+Status SetHorizon(std::vector<int8_t> held, ClipTable* t) {
   if (!t->keyframe_protocol) return Status::Ok();
-  const int most = held.empty() ? 0 : *std::max_element(held.begin(), held.end());
+  t->future_held = std::move(held);
+  const int most = t->future_held.empty() ? 0 : *std::max_element(t->future_held.begin(), t->future_held.end());
   if (most < kShortHorizonWaypoints) {
     return Status::InvalidData("{}: no clip holds {} s of future keyframes (keyframe_valid): nothing to score",
                                t->path, kShortHorizonWaypoints * kStepS);
   }
   t->horizon_waypoints = most >= kNumFuture ? kNumFuture : kShortHorizonWaypoints;
   for (int64_t r = 0; r < t->num_rows; ++r) {
-    t->future_ok[r] = held[r] >= t->horizon_waypoints;
+    t->future_ok[r] = t->future_held[r] >= t->horizon_waypoints;
     t->short_future += !t->future_ok[r];
   }
   return Status::Ok();
@@ -174,7 +176,7 @@ Result<ClipTable> LoadClips(const std::string& path, const clip::PlausibilityBou
       if (t.has_cameras) AddFrontCamera(batch, i, row, &t);
     }
   }
-  NAVI_RETURN_IF_ERROR(SetHorizon(future_held, &t));
+  NAVI_RETURN_IF_ERROR(SetHorizon(std::move(future_held), &t));
   return t;
 }
 
@@ -294,14 +296,20 @@ void PredictionLoader::AddRow(const shard::StringView& tokens, const clip::Candi
     ++kept;
   }
   const bool row_ok = o_.drop_invalid_candidates ? kept > 0 : first_bad.empty();
-  if (!row_ok || !clips_.gt_ok[clip_row] || !clips_.future_ok[clip_row]) {
+  if (row_ok && clips_.gt_ok[clip_row] && !clips_.future_ok[clip_row]) {
+    // Not scored, but kept (its candidates stay in xy) for UniAD's masked at-time rule.
+    Exclude("short_future", token, "the keyframe-protocol clip holds less than 3 s of future");
+    p_.short_clip_row.push_back(clip_row);
+    p_.short_offsets.push_back(row_offset);
+    p_.short_num_candidates.push_back(kept);
+    return;
+  }
+  if (!row_ok || !clips_.gt_ok[clip_row]) {
     p_.xy.resize(row_offset * kValuesPerCandidate);
     if (!row_ok) {
       Exclude(first_bad, token, first_detail);
-    } else if (!clips_.gt_ok[clip_row]) {
-      Exclude("gt_non_finite", token, "the clip's ground truth has NaN / inf or a coordinate beyond 1e6 m");
     } else {
-      Exclude("short_future", token, "the keyframe-protocol clip holds less than 3 s of future");
+      Exclude("gt_non_finite", token, "the clip's ground truth has NaN / inf or a coordinate beyond 1e6 m");
     }
     return;
   }

@@ -49,6 +49,7 @@ struct ClipTable {
   bool keyframe_protocol = false;
   int horizon_waypoints = kNumFuture;
   std::vector<uint8_t> future_ok;
+  std::vector<int8_t> future_held;  // per row: the future keyframes it holds (12 without the column)
   int64_t short_future = 0;
   std::unordered_map<std::string, int64_t> row_of_token;
 
@@ -95,6 +96,10 @@ struct PredictionSet {
   std::vector<int32_t> num_candidates;  // per scored row (== k unless drop_invalid_candidates)
   std::vector<int64_t> offsets;         // per scored row, into xy (in candidates)
   std::vector<double> xy;               // candidates x 24
+  // The rows excluded as short_future (keyframe protocol), kept for UniAD's masked at-time rule
+  // (report_model.h): clips row, offset into xy and candidates of each.
+  std::vector<int64_t> short_clip_row, short_offsets;
+  std::vector<int32_t> short_num_candidates;
   BadInputCounts bad;
   const double* candidates(int64_t i) const { return xy.data() + offsets[i] * kValuesPerCandidate; }
 };

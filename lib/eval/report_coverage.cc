@@ -56,7 +56,9 @@ std::vector<std::string> CoverageNotes(const ReportModel& model) {
     notes.push_back(fmt::format(
         "The clips follow the keyframe protocol of the nuScenes planning tables (nusc-slice --protocol keyframe): "
         "every entry is scored at 1 / 2 / 3 s in both conventions on the {} of {} samples that hold {} s of "
-        "future ({} left out, as VAD and ST-P3 leave them out); the 6 s, ADE, FDE and failure figures are —.",
+        "future ({} left out, as VAD and ST-P3 leave them out); the 6 s, ADE, FDE and failure figures are —. "
+        "metrics.json's at_time_uniad has the at-time L2 by UniAD's rule: over every sample, a step it does not "
+        "hold counting as zero error.",
         clips.num_rows - clips.short_future, clips.num_rows, clips.horizon_waypoints * kStepS, clips.short_future));
   }
   for (const PredictionSet& s : model.inputs.sets) {

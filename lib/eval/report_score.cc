@@ -43,6 +43,30 @@ void AddScoredRow(Entry& e, int64_t clip_row, int64_t pred_row, const ClipScore&
   AddCollision(mask, gt_collision[clip_row], &e.collision_summary, s.num_waypoints);
 }
 
+// One sample's share of UniAD's masked at-time rule (Entry::uniad_at_time_sum): the errors at
+// 1 / 2 / 3 s of the steps it holds.
+void AddUniadSample(const ClipScore& s, int held, Entry& e) {
+  for (int h = 0; h < 3; ++h) {
+    if (kHorizonIndex[h] < std::min(held, s.num_waypoints)) e.uniad_at_time_sum[h] += s.l2_m[kHorizonIndex[h]];
+  }
+  ++e.uniad_n;
+}
+
+// The samples a model entry did not score for want of 3 s of future, under UniAD's rule.
+void AddShortSamples(const PredictionSet& set, Selection rule, const ClipTable& clips, Entry& e) {
+  for (size_t i = 0; i < set.short_clip_row.size(); ++i) {
+    const int64_t row = set.short_clip_row[i];
+    const int held = std::min<int>(clips.future_held[row], set.num_waypoints);
+    ClipScore s;
+    s.num_waypoints = 0;
+    if (held > 0) {
+      s = ScoreClip(clips.gt(row), set.xy.data() + set.short_offsets[i] * kValuesPerCandidate,
+                    set.short_num_candidates[i], rule, held);
+    }
+    AddUniadSample(s, held, e);
+  }
+}
+
 // Each clip's ground-truth collisions, the steps every entry's collision rate masks out.
 std::vector<uint16_t> GtCollisions(const ClipTable& clips) {
   std::vector<uint16_t> gt_collision(clips.num_rows, 0);
@@ -149,6 +173,17 @@ PairTable PairAll(const std::vector<Entry>& entries, const std::vector<size_t>& 
   return table;
 }
 
+// A short_future sample of a baseline under UniAD's rule.
+void AddShortBaselineSample(Baseline b, const ClipTable& clips, int64_t r, Entry& e) {
+  double traj[kValuesPerCandidate];
+  BaselineTrajectory(b, clips, r, traj);
+  const int held = clips.future_held[r];
+  ClipScore s;
+  s.num_waypoints = 0;
+  if (held > 0) s = ScoreClip(clips.gt(r), traj, 1, Selection::kSingle, held);
+  AddUniadSample(s, held, e);
+}
+
 std::vector<size_t> OneTrajectoryEntries(const std::vector<Entry>& entries) {
   std::vector<size_t> out;
   for (size_t i = 0; i < entries.size(); ++i) {
@@ -234,7 +269,9 @@ Entry ScoreModelEntry(const PredictionSet& set, int set_index, Selection rule, c
       const double* traj_n = set.candidates(i) + static_cast<int64_t>(sn.selected) * kValuesPerCandidate;
       e.nominal_metrics.push_back(PerClipMetrics(WithQuality(sn, traj_n, clips.nominal_gt(row)), failure_threshold_m));
     }
+    if (clips.keyframe_protocol) AddUniadSample(s, clips.future_held[row], e);
   }
+  if (clips.keyframe_protocol) AddShortSamples(set, rule, clips, e);
   return e;
 }
 
@@ -250,6 +287,7 @@ Entry ScoreBaselineEntry(Baseline b, const std::vector<int64_t>& clip_rows, cons
   for (int64_t r : clip_rows) {
     if (const char* why = BaselineExclusion(clips, r)) {
       ++e.excluded[why];
+      if (std::string_view(why) == "short_future" && clips.ego_ok[r]) AddShortBaselineSample(b, clips, r, e);
       continue;
     }
     BaselineTrajectory(b, clips, r, traj);
@@ -257,6 +295,7 @@ Entry ScoreBaselineEntry(Baseline b, const std::vector<int64_t>& clip_rows, cons
     const int n = clips.horizon_waypoints;
     AddScoredRow(e, r, -1, ScoreClip(clips.gt(r), traj, 1, Selection::kSingle, n), traj, clips, gt_collision,
                  failure_threshold_m);
+    if (clips.keyframe_protocol) AddUniadSample(e.scores.back(), clips.future_held[r], e);
     if (clips.has_keyframe_times && clips.nominal_ok[r]) {
       const ClipScore sn = ScoreClip(clips.nominal_gt(r), traj, 1, Selection::kSingle, n);
       e.nominal_metrics.push_back(PerClipMetrics(WithQuality(sn, traj, clips.nominal_gt(r)), failure_threshold_m));

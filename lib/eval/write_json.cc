@@ -209,6 +209,16 @@ Status WriteMetricsJson(const ReportModel& model, const EvalOptions& o) {
       const ordered_json c = CollisionJson(e.collision_summary);
       j["collision"] = {{"at_time", c["at_time"]}, {"averaged", c["averaged"]}, {"clips", c["clips"]}};
     }
+    // Keyframe-protocol clips: at-time L2 by UniAD's rule (every sample, a missing step adds 0).
+    if (model.inputs.clips.keyframe_protocol) {
+      ordered_json u;
+      for (int h = 0; h < 3; ++h) {
+        u[std::string(kHorizonKey[h])] =
+            e.uniad_n ? Num(e.uniad_at_time_sum[h] / static_cast<double>(e.uniad_n)) : ordered_json(nullptr);
+      }
+      u["n"] = e.uniad_n;
+      j["at_time_uniad"] = u;
+    }
     // Only for a 3 s planner, whose figures beyond 3 s are null for that reason.
     const int waypoints =
         e.pred_set >= 0 ? model.inputs.sets[e.pred_set].num_waypoints : model.inputs.clips.horizon_waypoints;

@@ -76,6 +76,18 @@ TEST(KeyframeProtocolEval, ScoresTheSamplesWithThreeSecondsOfFutureToThreeSecond
     EXPECT_NEAR(m["shift"]["at_time"][key].get<double>(), 1.0, 1e-9) << key;
     EXPECT_NEAR(m["shift"]["averaged"][key].get<double>(), 1.0, 1e-9) << key;
   }
+  // UniAD's rule: all 40 samples count, a step a sample does not hold adds 0. A scene's last 6
+  // samples hold 5, 4, 3, 2, 1 and 0 future keyframes: 4 of them the step at 1 s (index 1), 2 the
+  // one at 2 s (index 3), none the one at 3 s. So (28 + 8) / 40, (28 + 4) / 40 and 28 / 40.
+  const json& u = m["shift"]["at_time_uniad"];
+  EXPECT_EQ(u["n"], 40);
+  EXPECT_NEAR(u["l2_1s"].get<double>(), 0.9, 1e-9);
+  EXPECT_NEAR(u["l2_2s"].get<double>(), 0.8, 1e-9);
+  EXPECT_NEAR(u["l2_3s"].get<double>(), 0.7, 1e-9);
+  // cv at 3 s: the same 28 errors over 40.
+  EXPECT_EQ(m["cv"]["at_time_uniad"]["n"], 40);
+  EXPECT_NEAR(m["cv"]["at_time_uniad"]["l2_3s"].get<double>(), m["cv"]["at_time"]["l2_3s"].get<double>() * 28 / 40,
+              1e-6);
   const json r = json::parse(std::ifstream(dir + "/report/report.json"));
   EXPECT_EQ(r["inputs"]["predictions"]["shift"]["bad_input"]["excluded_by_reason"]["short_future"], 12);
   auto md = ReadFileToString(dir + "/report/report.md");

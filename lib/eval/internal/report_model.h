@@ -65,6 +65,12 @@ struct Entry {
   std::vector<Interval> nominal_ci;
   Breakdown per_command;  // only with a commands shard
   Breakdown per_scene;
+  // Keyframe-protocol clips: the at-time L2 at 1 / 2 / 3 s as UniAD's code computes it. Every
+  // sample counts (short_future ones too, scored on the keyframes they hold), and a step a sample
+  // does not hold adds zero error: its planning metric multiplies the error by the mask and
+  // divides by all samples.
+  std::array<double, 3> uniad_at_time_sum{};
+  int64_t uniad_n = 0;
   std::unordered_map<int64_t, int64_t> index_of_clip;  // clips row -> index into clip_rows
 
   // The headline entries are the ones compared: every baseline and each shard's min-of-K (a
