@@ -52,7 +52,8 @@ void LogSliceSummary(const SliceOptions& o, const SliceStats& stats) {
             stats.can_gap_fallbacks ? fmt::format(", {} for lack of a CAN message within {} s", stats.can_gap_fallbacks,
                                                   o.max_can_gap_s)
                                     : "",
-            stats.scenes_too_short, o.protocol == SliceProtocol::kKeyframe ? 1 : kWindow, stats.scenes_blacklisted, stats.scenes_missing, stats.agents,
+            stats.scenes_too_short, o.protocol == SliceProtocol::kKeyframe ? 1 : kWindow, stats.scenes_blacklisted,
+            stats.scenes_missing, stats.agents,
             stats.windows_heading_jump
                 ? fmt::format("; {} windows span a heading jump ({} left out)", stats.windows_heading_jump, stats.windows_dropped)
                 : "",

@@ -292,12 +292,12 @@ Entry ScoreBaselineEntry(Baseline b, const std::vector<int64_t>& clip_rows, cons
     }
     BaselineTrajectory(b, clips, r, traj);
     e.baseline_xy.insert(e.baseline_xy.end(), traj, traj + kValuesPerCandidate);
-    const int n = clips.horizon_waypoints;
-    AddScoredRow(e, r, -1, ScoreClip(clips.gt(r), traj, 1, Selection::kSingle, n), traj, clips, gt_collision,
+    const int waypoints = clips.horizon_waypoints;
+    AddScoredRow(e, r, -1, ScoreClip(clips.gt(r), traj, 1, Selection::kSingle, waypoints), traj, clips, gt_collision,
                  failure_threshold_m);
     if (clips.keyframe_protocol) AddUniadSample(e.scores.back(), clips.future_held[r], e);
     if (clips.has_keyframe_times && clips.nominal_ok[r]) {
-      const ClipScore sn = ScoreClip(clips.nominal_gt(r), traj, 1, Selection::kSingle, n);
+      const ClipScore sn = ScoreClip(clips.nominal_gt(r), traj, 1, Selection::kSingle, waypoints);
       e.nominal_metrics.push_back(PerClipMetrics(WithQuality(sn, traj, clips.nominal_gt(r)), failure_threshold_m));
     }
   }

@@ -189,42 +189,47 @@ Status WriteJson(const EvalOptions& o, const char* file, const ordered_json& j) 
   return WriteFileAtomic((fs::path(o.out_dir) / file).string(), j.dump(2) + "\n");
 }
 
+// The at-time L2 of keyframe-protocol clips by UniAD's rule (every sample, a missing step adds 0).
+ordered_json UniadAtTimeJson(const Entry& e) {
+  ordered_json u;
+  for (int h = 0; h < 3; ++h) {
+    u[std::string(kHorizonKey[h])] =
+        e.uniad_n ? Num(e.uniad_at_time_sum[h] / static_cast<double>(e.uniad_n)) : ordered_json(nullptr);
+  }
+  u["n"] = e.uniad_n;
+  return u;
+}
+
+// One entry of metrics.json: the DESIGN.md keys in their order, then what the clips allow.
+ordered_json MetricsEntryJson(const Entry& e, const ReportModel& model) {
+  ordered_json j;
+  j["selection"] = e.selection_label;
+  for (int m = 0; m < kNumMetrics; ++m) {
+    const MetricInfo& info = GetMetricInfo(m);
+    if (info.json_name.empty()) continue;
+    ordered_json& parent = info.json_group.empty() ? j : j[std::string(info.json_group)];
+    parent[std::string(info.json_name)] = MeanOrNull(e.summary, m);
+  }
+  j["n"] = e.summary.n;
+  // The collision rate as UniAD (at_time) and ST-P3 / VAD (averaged) report it, when the clips
+  // carry agents.
+  if (model.inputs.clips.has_agents) {
+    const ordered_json c = CollisionJson(e.collision_summary);
+    j["collision"] = {{"at_time", c["at_time"]}, {"averaged", c["averaged"]}, {"clips", c["clips"]}};
+  }
+  if (model.inputs.clips.keyframe_protocol) j["at_time_uniad"] = UniadAtTimeJson(e);
+  // Only for a 3 s planner or 3 s clips, whose figures beyond 3 s are null for that reason.
+  const int waypoints =
+      e.pred_set >= 0 ? model.inputs.sets[e.pred_set].num_waypoints : model.inputs.clips.horizon_waypoints;
+  if (waypoints != kNumFuture) j["horizon_s"] = waypoints * kStepS;
+  return j;
+}
+
 }  // namespace
 
 Status WriteMetricsJson(const ReportModel& model, const EvalOptions& o) {
   ordered_json metrics = ordered_json::object();
-  for (const Entry& e : model.entries) {
-    ordered_json j;
-    j["selection"] = e.selection_label;
-    for (int m = 0; m < kNumMetrics; ++m) {
-      const MetricInfo& info = GetMetricInfo(m);
-      if (info.json_name.empty()) continue;
-      ordered_json& parent = info.json_group.empty() ? j : j[std::string(info.json_group)];
-      parent[std::string(info.json_name)] = MeanOrNull(e.summary, m);
-    }
-    j["n"] = e.summary.n;
-    // The collision rate as UniAD (at_time) and ST-P3 / VAD (averaged) report it, when the clips
-    // carry agents.
-    if (model.inputs.clips.has_agents) {
-      const ordered_json c = CollisionJson(e.collision_summary);
-      j["collision"] = {{"at_time", c["at_time"]}, {"averaged", c["averaged"]}, {"clips", c["clips"]}};
-    }
-    // Keyframe-protocol clips: at-time L2 by UniAD's rule (every sample, a missing step adds 0).
-    if (model.inputs.clips.keyframe_protocol) {
-      ordered_json u;
-      for (int h = 0; h < 3; ++h) {
-        u[std::string(kHorizonKey[h])] =
-            e.uniad_n ? Num(e.uniad_at_time_sum[h] / static_cast<double>(e.uniad_n)) : ordered_json(nullptr);
-      }
-      u["n"] = e.uniad_n;
-      j["at_time_uniad"] = u;
-    }
-    // Only for a 3 s planner, whose figures beyond 3 s are null for that reason.
-    const int waypoints =
-        e.pred_set >= 0 ? model.inputs.sets[e.pred_set].num_waypoints : model.inputs.clips.horizon_waypoints;
-    if (waypoints != kNumFuture) j["horizon_s"] = waypoints * kStepS;
-    metrics[e.name] = j;
-  }
+  for (const Entry& e : model.entries) metrics[e.name] = MetricsEntryJson(e, model);
   return WriteJson(o, "metrics.json", metrics);
 }
 
