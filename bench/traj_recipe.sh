@@ -14,6 +14,13 @@ OUT=${2:-traj-recipe}
 DATA=$(cd "$(dirname "$0")/../../shared/data/nuscenes-traj-train" 2>/dev/null && pwd) ||
   { echo "traj_recipe: ../shared/data/nuscenes-traj-train is not there" >&2; exit 2; }
 mkdir -p "$OUT" && cd "$OUT"
+# The machine's speed of the day beside the times: one thread's fp32 2048^3 product (the same
+# kind of machine has measured 180 to 270 GFLOP/s on different days).
+if [ -x "$BIN/driver_bench" ]; then
+  peak=$(OPENBLAS_NUM_THREADS=1 NAVIDRIVE_THREADS=1 "$BIN/driver_bench" --benchmark_filter="BM_MatmulPeak/2048" \
+    --benchmark_format=console 2>/dev/null | sed -n 's/.*gflops=\([0-9.]*\).*/\1/p')
+  echo "machine: fp32 matmul peak ${peak:-?} GFLOP/s (one thread); load $(cut -d' ' -f1-3 /proc/loadavg)"
+fi
 start=$(date +%s)
 SEEDS=${SEEDS:-0 1}
 stage() {  # name command...
