@@ -35,34 +35,25 @@ int Threads() {
   return t ? std::atoi(t) : 0;
 }
 
-void BM_MatmulPeak(benchmark::State& state) {
+// One n^3 product's rate by `measure` (n the benchmark's argument), kept in *peak when higher.
+void MeasurePeak(benchmark::State& state, navidrive::Result<double> (*measure)(int, int, int), double* peak) {
   double gflops = 0;
   for (auto _ : state) {
-    auto r = MeasureMatmulGflops(static_cast<int>(state.range(0)), 5, Threads());
+    auto r = measure(static_cast<int>(state.range(0)), 5, Threads());
     if (!r.ok()) {
       state.SkipWithError(r.status().ToString().c_str());
       return;
     }
     gflops = *r;
   }
-  g_peak_gflops = std::max(g_peak_gflops, gflops);
+  *peak = std::max(*peak, gflops);
   state.counters["gflops"] = gflops;
 }
+
+void BM_MatmulPeak(benchmark::State& state) { MeasurePeak(state, MeasureMatmulGflops, &g_peak_gflops); }
 BENCHMARK(BM_MatmulPeak)->Arg(512)->Arg(1024)->Arg(2048)->Unit(benchmark::kMillisecond)->Iterations(1);
 
-void BM_MatmulPeakBf16(benchmark::State& state) {
-  double gflops = 0;
-  for (auto _ : state) {
-    auto r = MeasureBf16MatmulGflops(static_cast<int>(state.range(0)), 5, Threads());
-    if (!r.ok()) {
-      state.SkipWithError(r.status().ToString().c_str());
-      return;
-    }
-    gflops = *r;
-  }
-  g_bf16_peak_gflops = std::max(g_bf16_peak_gflops, gflops);
-  state.counters["gflops"] = gflops;
-}
+void BM_MatmulPeakBf16(benchmark::State& state) { MeasurePeak(state, MeasureBf16MatmulGflops, &g_bf16_peak_gflops); }
 BENCHMARK(BM_MatmulPeakBf16)->Arg(2048)->Unit(benchmark::kMillisecond)->Iterations(1);
 
 // Width, layers, heads, sequence length and the step (0: --step reference, 1: fast with fp32

@@ -1,6 +1,8 @@
 #include "driver_train_step.h"
 
+#include <algorithm>
 #include <chrono>
+#include <optional>
 #include <random>
 
 #include "driver/kernels/cpu_gemm.h"
@@ -10,6 +12,25 @@
 #include "driver/train/schedule.h"
 
 namespace navidrive::driver {
+namespace {
+
+// The fastest of `reps` runs of product() after one warm-up, in seconds; a run that returns false
+// fails the measurement.
+template <typename Product>
+std::optional<double> BestSeconds(int reps, Product product) {
+  product();
+  double best = 1e30;
+  for (int i = 0; i < reps; ++i) {
+    const auto t0 = std::chrono::steady_clock::now();
+    if (!product()) return std::nullopt;
+    best = std::min(best, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  }
+  return best;
+}
+
+double GflopsOfProduct(int n, double seconds) { return 2.0 * n * n * static_cast<double>(n) / seconds / 1e9; }
+
+}  // namespace
 
 Result<double> MeasureMatmulGflops(int n, int reps, int threads) {
   if (n < 16 || reps < 1) return Status::InvalidArgument("need n >= 16 and reps >= 1");
@@ -20,23 +41,18 @@ Result<double> MeasureMatmulGflops(int n, int reps, int threads) {
   torch::manual_seed(0);
   auto a = torch::randn({n, n}), b = torch::randn({n, n}), c = torch::empty({n, n});
   // the faster of torch's product (the system BLAS) and oneDNN's (the fast step's), on `threads`
-  auto best_of = [&](auto product) {
-    product();
-    double best = 1e30;
-    for (int i = 0; i < reps; ++i) {
-      const auto t0 = std::chrono::steady_clock::now();
-      product();
-      best = std::min(best, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
-    }
-    return best;
-  };
-  double best = best_of([&] { torch::matmul_out(c, a, b); });
+  double best = *BestSeconds(reps, [&] {
+    torch::matmul_out(c, a, b);
+    return true;
+  });
   if (HaveCpuGemm()) {
     const Gemm g{false, false, n, n, n, 1.0f, a.data_ptr<float>(), n, b.data_ptr<float>(), n, 0.0f, c.data_ptr<float>(), n,
                  std::max(1, threads > 0 ? threads : torch::get_num_threads())};
-    best = std::min(best, best_of([&] { CpuGemm(g); }));
+    const auto onednn = BestSeconds(reps, [&] { return CpuGemm(g); });
+    if (!onednn) return Status::Internal("oneDNN's float product failed");
+    best = std::min(best, *onednn);
   }
-  return 2.0 * n * n * static_cast<double>(n) / best / 1e9;
+  return GflopsOfProduct(n, best);
 }
 
 Result<double> MeasureBf16MatmulGflops(int n, int reps, int threads) {
@@ -45,14 +61,9 @@ Result<double> MeasureBf16MatmulGflops(int n, int reps, int threads) {
   std::vector<uint16_t> a(static_cast<size_t>(n) * n, 0x3f80), b(a.size(), 0x3f80);  // ones
   std::vector<float> c(a.size());
   const GemmBf16 g{false, false, n, n, n, 1.0f, a.data(), n, b.data(), n, 0.0f, c.data(), n, std::max(1, threads)};
-  CpuGemmBf16(g);
-  double best = 1e30;
-  for (int i = 0; i < reps; ++i) {
-    const auto t0 = std::chrono::steady_clock::now();
-    if (!CpuGemmBf16(g)) return Status::Internal("oneDNN's bfloat16 product failed");
-    best = std::min(best, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
-  }
-  return 2.0 * n * n * static_cast<double>(n) / best / 1e9;
+  const auto best = BestSeconds(reps, [&] { return CpuGemmBf16(g); });
+  if (!best) return Status::Internal("oneDNN's bfloat16 product failed");
+  return GflopsOfProduct(n, *best);
 }
 
 namespace {

@@ -282,7 +282,7 @@ class Slicer {
   void FindCandidates(const SceneInputs& in);
   // Sets *has to whether window c has an ego state (always, but in the keyframe protocol).
   Status EgoState(const SceneInputs& in, int c, Span span, Window* w, bool* has);
-  Status WriteWindow(const SceneInputs& in, int c, const Window& w);
+  Status WriteWindow(const SceneInputs& in, int c, Span span, const Window& w);
   void CollectAgents(const nusc::Pose& cur, int c, int future);
   bool Keyframes() const { return o_.protocol == SliceProtocol::kKeyframe; }
   // The fewest keyframes a scene needs for one window.
@@ -478,7 +478,7 @@ Status Slicer::SliceScene(int32_t scene_id, CanPrefetcher* can_prefetch) {
       continue;
     }
     if (Implausible(in, c, w)) continue;
-    NAVI_RETURN_IF_ERROR(WriteWindow(in, c, w));
+    NAVI_RETURN_IF_ERROR(WriteWindow(in, c, span, w));
     ++stats_.windows;
     if (Keyframes() && span.future < kKeyframeHorizon) ++stats_.windows_short_future;
     ++(w.from_can ? stats_.windows_can_bus : stats_.windows_ego_pose);
@@ -509,7 +509,7 @@ Status Slicer::EgoState(const SceneInputs& in, int c, Span span, Window* w, bool
   return Status::Ok();
 }
 
-Status Slicer::WriteWindow(const SceneInputs& in, int c, const Window& w) {
+Status Slicer::WriteWindow(const SceneInputs& in, int c, Span span, const Window& w) {
   const nusc::Sample& sample = db_.samples[in.keyframes[c]];
   const nusc::Pose& cur = in.poses[c];
   const auto& slots = db_.sample_slots[in.keyframes[c]];
@@ -517,7 +517,7 @@ Status Slicer::WriteWindow(const SceneInputs& in, int c, const Window& w) {
                                     cur.rotation[1],    cur.rotation[2],    cur.rotation[3]};
   Cameras cameras;
   FillCameras(db_, slots, &cameras);
-  CollectAgents(cur, c, SpanOf(c, static_cast<int>(in.keyframes.size())).future);
+  CollectAgents(cur, c, span.future);
 
   ClipsRow row;
   row.token = sample.token;

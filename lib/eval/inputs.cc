@@ -65,7 +65,6 @@ ClipTable EmptyClipTable(const clip::ClipsReader& reader) {
   t.ego_ok.resize(n);
   if (t.has_agents) t.agent_offsets.push_back(0);
   t.keyframe_protocol = reader.has(ClipsColumn::kKeyframeValid);
-  t.future_ok.assign(n, 1);
   t.future_held.assign(n, kNumFuture);
   if (t.has_keyframe_times) {
     t.future_time_s.resize(n * kNumFuture);
@@ -141,20 +140,16 @@ void AddFrontCamera(const clip::ClipsBatch& b, int64_t i, int64_t row, ClipTable
 }
 
 // Keyframe-protocol clips: the horizon is 3 s (6 waypoints) unless a clip holds all 12; a clip
-// short of it is not future_ok.
-Status SetHorizon(std::vector<int8_t> held, ClipTable* t) {
+// short of it is not FutureOk.
+Status SetHorizon(ClipTable* t) {
   if (!t->keyframe_protocol) return Status::Ok();
-  t->future_held = std::move(held);
   const int most = t->future_held.empty() ? 0 : *std::max_element(t->future_held.begin(), t->future_held.end());
   if (most < kShortHorizonWaypoints) {
     return Status::InvalidData("{}: no clip holds {} s of future keyframes (keyframe_valid): nothing to score",
                                t->path, kShortHorizonWaypoints * kStepS);
   }
   t->horizon_waypoints = most >= kNumFuture ? kNumFuture : kShortHorizonWaypoints;
-  for (int64_t r = 0; r < t->num_rows; ++r) {
-    t->future_ok[r] = t->future_held[r] >= t->horizon_waypoints;
-    t->short_future += !t->future_ok[r];
-  }
+  for (int64_t r = 0; r < t->num_rows; ++r) t->short_future += !t->FutureOk(r);
   return Status::Ok();
 }
 
@@ -164,19 +159,18 @@ Result<ClipTable> LoadClips(const std::string& path, const clip::PlausibilityBou
   NAVI_ASSIGN_OR_RETURN(auto reader, clip::ClipsReader::Open(path));
   reader->AcceptPartialClips();
   ClipTable t = EmptyClipTable(*reader);
-  std::vector<int8_t> future_held;  // keyframe protocol: per row
   for (int b = 0; b < reader->num_batches(); ++b) {
     NAVI_ASSIGN_OR_RETURN(clip::ClipsBatch batch, reader->ReadBatch(b));
     for (int64_t i = 0; i < batch.num_rows; ++i) {
       const int64_t row = batch.first_row + i;
       NAVI_RETURN_IF_ERROR(AddTruthAndEgo(batch, i, row, plausible, &t));
-      if (batch.keyframe_valid) future_held.push_back(static_cast<int8_t>(batch.keyframe_valid->FutureHeld(i)));
+      if (batch.keyframe_valid) t.future_held[row] = static_cast<int8_t>(batch.keyframe_valid->FutureHeld(i));
       if (t.has_keyframe_times) AddKeyframeTimes(*batch.keyframe_time_s, i, row, &t);
       if (t.has_agents) AddAgents(*batch.agents, i, &t);
       if (t.has_cameras) AddFrontCamera(batch, i, row, &t);
     }
   }
-  NAVI_RETURN_IF_ERROR(SetHorizon(std::move(future_held), &t));
+  NAVI_RETURN_IF_ERROR(SetHorizon(&t));
   return t;
 }
 
@@ -296,7 +290,7 @@ void PredictionLoader::AddRow(const shard::StringView& tokens, const clip::Candi
     ++kept;
   }
   const bool row_ok = o_.drop_invalid_candidates ? kept > 0 : first_bad.empty();
-  if (row_ok && clips_.gt_ok[clip_row] && !clips_.future_ok[clip_row]) {
+  if (row_ok && clips_.gt_ok[clip_row] && !clips_.FutureOk(clip_row)) {
     // Not scored, but kept (its candidates stay in xy) for UniAD's masked at-time rule.
     Exclude("short_future", token, "the keyframe-protocol clip holds less than 3 s of future");
     p_.short_clip_row.push_back(clip_row);

@@ -43,16 +43,16 @@ struct ClipTable {
   std::vector<double> nominal_gt_xy;  // n x 24
   std::vector<uint8_t> nominal_ok;
   // With the optional keyframe_valid column (nusc-slice --protocol keyframe): every figure ends at
-  // horizon_waypoints (6: 3 s), and a clip that holds fewer future keyframes is not future_ok:
+  // horizon_waypoints (6: 3 s), and a clip that holds fewer future keyframes is not FutureOk:
   // every entry excludes it (short_future), as VAD and ST-P3 score only the samples with a full
-  // 3 s. Without the column: 12, and every clip is future_ok.
+  // 3 s. Without the column: 12, and every clip is FutureOk.
   bool keyframe_protocol = false;
   int horizon_waypoints = kNumFuture;
-  std::vector<uint8_t> future_ok;
   std::vector<int8_t> future_held;  // per row: the future keyframes it holds (12 without the column)
-  int64_t short_future = 0;
+  int64_t short_future = 0;         // rows that are not FutureOk
   std::unordered_map<std::string, int64_t> row_of_token;
 
+  bool FutureOk(int64_t row) const { return future_held[row] >= horizon_waypoints; }
   const double* gt(int64_t row) const { return gt_xy.data() + row * kValuesPerCandidate; }
   const double* nominal_gt(int64_t row) const { return nominal_gt_xy.data() + row * kValuesPerCandidate; }
 };

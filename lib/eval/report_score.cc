@@ -82,7 +82,7 @@ std::vector<uint16_t> GtCollisions(const ClipTable& clips) {
 // Why a baseline cannot score clips row r, or nullptr when it can.
 const char* BaselineExclusion(const ClipTable& clips, int64_t r) {
   if (!clips.gt_ok[r]) return "gt_non_finite";
-  if (!clips.future_ok[r]) return "short_future";
+  if (!clips.FutureOk(r)) return "short_future";
   if (!clips.ego_ok[r]) {
     const bool finite = std::isfinite(clips.speed_mps[r]) && std::isfinite(clips.accel_x_mps2[r]) &&
                         std::isfinite(clips.yaw_rate_rps[r]);
@@ -196,7 +196,7 @@ std::vector<size_t> OneTrajectoryEntries(const std::vector<Entry>& entries) {
 TruthComfort TruthComfortOf(const ClipTable& clips) {
   TruthComfort t;
   for (int64_t r = 0; r < clips.num_rows; ++r) {
-    if (!clips.gt_ok[r] || !clips.future_ok[r]) continue;
+    if (!clips.gt_ok[r] || !clips.FutureOk(r)) continue;
     ++t.clips;
     t.comfortable += Comfort(clips.gt(r), clips.horizon_waypoints).comfortable;
   }

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <filesystem>
 #include <map>
+#include <regex>
 #include <string>
 #include <vector>
 
@@ -86,13 +87,19 @@ Scenes ReadScenes(const std::string& tables) {
 
 double Wrap(double a) { return std::atan2(std::sin(a), std::cos(a)); }
 
-TEST(KeyframeProtocol, EverySampleWithTheKeyframesItHoldsAndTheMask) {
-  const std::string root = Synth("every", true);
+// The keyframe-protocol slice of a dataroot's v1.0-mini tables into DIR/clips.arrow.
+SliceOptions KeyframeSlice(const std::string& dataroot, const std::string& dir) {
   SliceOptions o;
-  o.dataroot = root;
+  o.dataroot = dataroot;
   o.version = "v1.0-mini";
   o.protocol = SliceProtocol::kKeyframe;
-  o.out_path = TempDir("every") + "/clips.arrow";
+  o.out_path = TempDir(dir) + "/clips.arrow";
+  return o;
+}
+
+TEST(KeyframeProtocol, EverySampleWithTheKeyframesItHoldsAndTheMask) {
+  const std::string root = Synth("every", true);
+  const SliceOptions o = KeyframeSlice(root, "every");
   SliceStats stats;
   const Status st = RunSlice(o, &stats);
   ASSERT_TRUE(st.ok()) << st.ToString();
@@ -154,11 +161,7 @@ TEST(KeyframeProtocol, EverySampleWithTheKeyframesItHoldsAndTheMask) {
 
 TEST(KeyframeProtocol, WithoutCanBusTheFirstTwoSamplesHaveNoEgoState) {
   const std::string root = Synth("nocan", false);
-  SliceOptions o;
-  o.dataroot = root;
-  o.version = "v1.0-mini";
-  o.protocol = SliceProtocol::kKeyframe;
-  o.out_path = TempDir("nocan") + "/clips.arrow";
+  const SliceOptions o = KeyframeSlice(root, "nocan");
   SliceStats stats;
   const Status st = RunSlice(o, &stats);
   ASSERT_TRUE(st.ok()) << st.ToString();
@@ -171,11 +174,7 @@ TEST(KeyframeProtocol, WithoutCanBusTheFirstTwoSamplesHaveNoEgoState) {
 
 TEST(KeyframeProtocol, OtherToolsRefuseAPartialClipNamingIt) {
   const std::string root = Synth("refuse", true);
-  SliceOptions o;
-  o.dataroot = root;
-  o.version = "v1.0-mini";
-  o.protocol = SliceProtocol::kKeyframe;
-  o.out_path = TempDir("refuse") + "/clips.arrow";
+  SliceOptions o = KeyframeSlice(root, "refuse");
   ASSERT_TRUE(RunSlice(o).ok());
   command::LabelerOptions lo;
   lo.clips_path = o.out_path;
@@ -197,20 +196,29 @@ TEST(KeyframeProtocol, OtherToolsRefuseAPartialClipNamingIt) {
   EXPECT_FALSE((*reader)->has(ClipsColumn::kKeyframeValid));
 }
 
-// scene-0916 (a val scene, the one whose ego poses this machine holds; no CAN bus): every sample
-// but its first two, and each keyframe it holds as the window protocol's clip of the same sample
-// has it (those are checked against the released records in clip_test).
-TEST(KeyframeProtocol, RealScene0916AgreesWithTheWindows) {
+// The numbers of a released record's "(x, y, yaw) (x, y, yaw) ..." field, in order.
+std::vector<double> RecordNumbers(const std::string& field) {
+  std::vector<double> out;
+  const std::regex number(R"(-?[0-9]+(\.[0-9]+)?)");
+  for (auto it = std::sregex_iterator(field.begin(), field.end(), number); it != std::sregex_iterator(); ++it) {
+    out.push_back(std::stod(it->str()));
+  }
+  return out;
+}
+
+// scene-0916 (a val scene, the one whose ego poses the test data holds; no CAN bus): every sample
+// but its first two. Each keyframe a sample holds is the paper's released record's of that sample
+// (2 decimals), and the window protocol's clip's bit for bit.
+TEST(KeyframeProtocol, RealScene0916AgreesWithTheReleasedRecordsAndTheWindows) {
   const std::string root = "../shared/data/nuscenes-scene-0916";
-  if (!std::filesystem::exists(root + "/v1.0-mini/sample.json")) GTEST_SKIP() << root << " absent";
+  const std::string records = "../shared/data/navidrive-reasons/nuscenes_reasons_mini_val_Qwen_8B.jsonl";
+  if (!std::filesystem::exists(root + "/v1.0-mini/sample.json") || !std::filesystem::exists(records)) {
+    GTEST_SKIP() << root << " or " << records << " absent";
+  }
   const Scenes scenes = ReadScenes(root + "/v1.0-mini");
   ASSERT_EQ(scenes.tokens.size(), 1u);
-  SliceOptions o;
-  o.dataroot = root;
-  o.version = "v1.0-mini";
+  SliceOptions o = KeyframeSlice(root, "scene0916");
   o.scenes = {"scene-0916"};
-  o.protocol = SliceProtocol::kKeyframe;
-  o.out_path = TempDir("scene0916") + "/samples.arrow";
   SliceStats stats;
   const Status st = RunSlice(o, &stats);
   ASSERT_TRUE(st.ok()) << st.ToString();
@@ -236,6 +244,26 @@ TEST(KeyframeProtocol, RealScene0916AgreesWithTheWindows) {
   samples->AcceptPartialClips();
   ClipsBatch sb = samples->ReadBatch(0).value();
   ASSERT_EQ(samples->num_batches(), 1);
+  std::map<std::string, std::vector<double>> released;  // past then future, as in the clips
+  for (const auto& r : navidrive::testing::ReadJsonl(records)) {
+    std::vector<double> v = RecordNumbers(r["wp_past"].get<std::string>());
+    const std::vector<double> future = RecordNumbers(r["wp_future"].get<std::string>());
+    v.insert(v.end(), future.begin(), future.end());
+    released[r["token"][0].get<std::string>()] = v;
+  }
+  int64_t against_records = 0;
+  for (int64_t i = 0; i < sb.num_rows; ++i) {
+    auto it = released.find(std::string(sb.token[i]));
+    if (it == released.end()) continue;
+    ASSERT_EQ(it->second.size(), static_cast<size_t>(kPastWidth + kFutureWidth)) << sb.token[i];
+    for (int j = 0; j < kKeyframeTimeWidth; ++j) {
+      if (!sb.keyframe_valid->valid(i, j)) continue;
+      const double* v = j < kNumPast ? sb.wp_past.row(i) + 3 * j : sb.wp_future.row(i) + 3 * (j - kNumPast);
+      for (int k = 0; k < 3; ++k) EXPECT_NEAR(v[k], it->second[3 * j + k], 0.005 + 1e-9) << sb.token[i] << " " << j;
+    }
+    ++against_records;
+  }
+  EXPECT_EQ(against_records, 25);  // the released mini_val records of scene-0916
   int64_t compared = 0;
   for (int64_t i = 0; i < sb.num_rows; ++i) {
     auto it = window_values.find(std::string(sb.token[i]));
